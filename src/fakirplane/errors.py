@@ -1,0 +1,39 @@
+"""Errors meant for people: every problem of a file at once, each with where, what and how to fix."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Problem:
+    file: str
+    message: str
+    fix: str = ""
+    line: int | None = None
+    column: str | None = None
+
+    def render(self) -> str:
+        where = self.file
+        if self.line is not None:
+            where += f", line {self.line}"
+        if self.column is not None:
+            where += f", column '{self.column}'"
+        text = f"  - {where}: {self.message}"
+        if self.fix:
+            text += f"\n    fix: {self.fix}"
+        return text
+
+
+class InputError(Exception):
+    """Bad input: carries every problem found, rendered as one readable block."""
+
+    def __init__(self, problems: list[Problem], title: str = "invalid input"):
+        self.problems = list(problems)
+        self.title = title
+        super().__init__(self.render())
+
+    def render(self) -> str:
+        n = len(self.problems)
+        head = f"fakirplane: {self.title} ({n} problem{'s' if n != 1 else ''}):"
+        return "\n".join([head, *(p.render() for p in self.problems)])

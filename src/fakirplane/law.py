@@ -1,0 +1,127 @@
+"""The stability law of a granular layer on a rough incline, eq. (1) of Benito et al. (2012).
+
+    tan(theta(h)) = tan(theta1) + (tan(theta2) - tan(theta1)) * f(h / lambda)
+
+with ``f(x) = 1 / (1 + x)`` (the paper's "hyperbolic" law) or ``f(x) = exp(-x)`` (the
+"exponential" law of Daerr & Douady, Pouliquen and others).
+
+Numerics.  Differences of tangents are written with the exact identity
+``tan a - tan b = sin(a - b) / (cos a cos b)``, so no difference of two nearly equal tangents is
+ever formed: the inverse stays accurate as theta approaches theta1 (h -> infinity) or theta2
+(h -> 0), near 90 degrees, and when theta1 > theta2 (a forest dense enough to lift theta1 above
+theta2).  ``f`` is computed as ``lambda / (lambda + h)`` so that h / lambda up to 1e12, h -> infinity
+and lambda -> 0 never overflow.  Values outside the domain give NaN silently.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LAWS = ("hyperbolic", "exponential")
+
+
+def _check_law(law: str) -> None:
+    if law not in LAWS:
+        raise ValueError(f"unknown law {law!r}; expected one of {', '.join(LAWS)}")
+
+
+def _valid_angle(theta_deg: np.ndarray) -> np.ndarray:
+    return (theta_deg >= 0.0) & (theta_deg < 90.0)
+
+
+def _scalar_or_array(value: np.ndarray, *inputs) -> np.ndarray | float:
+    if all(np.ndim(x) == 0 for x in inputs):
+        return float(value)
+    return value
+
+
+def bottom_fraction(h_mm, lambda_mm, law: str = "hyperbolic"):
+    """Weight f(h/lambda) of the bottom term: 1 at h = 0, 0 as h -> infinity."""
+    _check_law(law)
+    h = np.asarray(h_mm, dtype=float)
+    lam = np.asarray(lambda_mm, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if law == "hyperbolic":
+            f = lam / (lam + h)
+        else:
+            f = np.exp(-(h / lam))
+        # h = 0 is theta2 whatever lambda (0/0 when lambda = 0 too); h = inf is theta1.
+        f = np.where(h == 0.0, 1.0, f)
+        f = np.where(np.isposinf(h) & (lam >= 0), 0.0, f)
+        f = np.where((h < 0) | (lam < 0) | np.isnan(h) | np.isnan(lam), np.nan, f)
+    return f
+
+
+def tan_theta_from_h(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """tan(theta) of the stability curve at thickness h (mm)."""
+    t1 = np.radians(np.asarray(theta1_deg, dtype=float))
+    t2 = np.radians(np.asarray(theta2_deg, dtype=float))
+    f = bottom_fraction(h_mm, lambda_mm, law)
+    with np.errstate(invalid="ignore"):
+        span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))
+        out = np.tan(t1) + span * f
+        ok = _valid_angle(np.degrees(t1)) & _valid_angle(np.degrees(t2))
+        out = np.where(ok, out, np.nan)
+    return _scalar_or_array(out, h_mm, theta1_deg, theta2_deg, lambda_mm)
+
+
+def theta_from_h(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """Angle (degrees) of the stability curve at thickness h (mm), vectorised.
+
+    Written as theta1 + atan(tan(theta - theta1)) so that theta stays exact to the last bit
+    as h / lambda -> infinity.
+    """
+    t1 = np.radians(np.asarray(theta1_deg, dtype=float))
+    t2 = np.radians(np.asarray(theta2_deg, dtype=float))
+    f = bottom_fraction(h_mm, lambda_mm, law)
+    with np.errstate(invalid="ignore"):
+        tan1 = np.tan(t1)
+        excess = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2)) * f  # tan(theta) - tan(theta1)
+        # tan(theta - theta1) = excess / (1 + tan1 * (tan1 + excess))
+        shift = np.arctan2(excess, 1.0 + tan1 * (tan1 + excess))
+        out = np.degrees(t1 + shift)
+        ok = _valid_angle(np.degrees(t1)) & _valid_angle(np.degrees(t2))
+        out = np.where(ok, out, np.nan)
+    return _scalar_or_array(out, h_mm, theta1_deg, theta2_deg, lambda_mm)
+
+
+def reduced_thickness(theta_deg, theta1_deg, theta2_deg):
+    """x = h/lambda of the hyperbolic law at angle theta, exactly:
+
+        x = sin(theta2 - theta) cos(theta1) / (sin(theta - theta1) cos(theta2)).
+
+    +inf at theta = theta1, 0 at theta = theta2, NaN outside the interval between them (either
+    order) and when theta1 == theta2.
+    """
+    th = np.asarray(theta_deg, dtype=float)
+    a1 = np.asarray(theta1_deg, dtype=float)
+    a2 = np.asarray(theta2_deg, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        num = np.sin(np.radians(a2 - th)) * np.cos(np.radians(a1))
+        den = np.sin(np.radians(th - a1)) * np.cos(np.radians(a2))
+        x = num / den
+        x = np.where(th == a1, np.inf, x)
+        lo, hi = np.minimum(a1, a2), np.maximum(a1, a2)
+        inside = (th >= lo) & (th <= hi) & (a1 != a2)
+        ok = inside & _valid_angle(th) & _valid_angle(a1) & _valid_angle(a2)
+        x = np.where(ok & (x >= 0), x, np.nan)
+    return x
+
+
+def h_from_theta(theta_deg, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """Thickness (mm) on the stability curve at angle theta (degrees), vectorised.
+
+    Goes cleanly to +inf as theta -> theta1 and to 0 at theta2; NaN outside the interval.
+    """
+    _check_law(law)
+    x = reduced_thickness(theta_deg, theta1_deg, theta2_deg)
+    lam = np.asarray(lambda_mm, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        if law == "exponential":
+            # exp(-x_e) = 1/(1 + x_h)  =>  x_e = log1p(x_h), accurate at both ends.
+            x = np.log1p(x)
+        h = lam * x
+        # lambda -> 0: a step at theta2; keep +inf at theta1 rather than 0 * inf = NaN.
+        h = np.where((lam == 0) & np.isposinf(x), np.inf, h)
+        h = np.where(lam >= 0, h, np.nan)
+    return _scalar_or_array(h, theta_deg, theta1_deg, theta2_deg, lambda_mm)
