@@ -1,0 +1,60 @@
+# fakirplane configuration. Every key is documented in config/README.md and checked against
+# workflow/schemas/config.schema.yaml before anything runs.
+
+# Folder holding one sub-folder per dataset (dataset.yaml + avalanches.csv). Never written to.
+raw_data: raw_data
+
+# Optional dataset selection by id (folder name). Empty include = every dataset found.
+include: []
+exclude: []
+
+# Two datasets with the same grain size and plane are refused unless pooled into one fit.
+pool_duplicates: false
+
+# Stability law fitted: "hyperbolic" (eq. 1 of the paper) or "exponential".
+law: hyperbolic
+
+mass_balance:
+  warn_fraction: 0.01   # closure |outflow + residual - pour| / pour above this: warning in qc.csv
+  error_fraction: 0.05  # above this: the dataset is rejected
+
+uncertainty:
+  method: covariance    # covariance | bootstrap | profile | emcee
+  n_boot: 1000          # bootstrap resamples (whole runs)
+  emcee_steps: 2000
+  seed: 20121212
+
+collapse:
+  alpha: 5.0            # drag coefficient of one cylinder (Albert et al. 1999)
+  alpha_sd: 1.0
+
+figures:
+  fig2_grain_diameters_mm: [0.33, 0.75, 1.2]
+  fig4_grain_diameter_mm: 0.75
+  # Geometry drawn in Fig. 1 (the set-up schematic).
+  schematic:
+    plane_length_mm: 300
+    plane_width_mm: 180
+    nail_diameter_mm: 2.0
+    nail_spacing_mm: 7.0710678
+    nail_height_mm: 35
+    tilt_deg: 25
+
+# Compare the results with config/published.yaml and fail when out of tolerance.
+# Turn off (--config validate=false) when analysing logs other than the bundled ones.
+validate: true
+published: config/published.yaml
+
+# Build results/manuscript/manuscript.pdf when a TeX engine (latexmk + pdflatex) is present.
+manuscript: true
+
+# Forest design scenarios: results/forest/<name>.{json,pdf}
+forest:
+  reference_grain_diameter_mm: 0.75
+  scenarios:
+    trunks_rocks:
+      description: "0.2 m trunks at 4 m spacing holding 5 cm rocks"
+      obstacle_diameter_mm: 200
+      spacing_mm: 4000
+      grain_diameter_mm: 50
+      lattice: square

@@ -1,0 +1,137 @@
+"""Compare reproduced numbers with the published ones listed in config/published.yaml."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError, Problem
+
+COLUMNS = ["quantity", "source", "unit", "published", "reproduced", "ci_lo", "ci_hi", "tolerance",
+           "pass"]
+SPACING_RTOL = 0.01  # published spacings are rounded (10*sqrt(2) mm is quoted as 14 mm)
+
+
+def _close(a: float, b: float, rtol: float) -> bool:
+    return abs(a - b) <= rtol * max(abs(a), abs(b))
+
+
+def _fit_row(fits: pd.DataFrame, sel: dict) -> pd.Series | None:
+    rows = fits[
+        np.isclose(fits["grain_diameter_mm"], sel["grain_diameter_mm"], rtol=1e-6)
+        & (fits["curve"] == sel["curve"])
+    ]
+    if sel.get("plane") == "bottom":
+        rows = rows[rows["nail_spacing_mm"].isna()]
+    else:
+        spacing = float(sel["nail_spacing_mm"])
+        rows = rows[
+            rows["nail_spacing_mm"].notna()
+            & np.isclose(rows["nail_spacing_mm"].fillna(-1), spacing, rtol=SPACING_RTOL)
+        ]
+    return None if rows.empty else rows.iloc[0]
+
+
+def _reproduce(entry: dict, fits: pd.DataFrame, collapse: dict) -> tuple[float, float, float]:
+    sel = entry["from"]
+    kind = sel["kind"]
+    nan = float("nan")
+    if kind == "fit":
+        row = _fit_row(fits, sel)
+        if row is None:
+            return nan, nan, nan
+        col = sel["column"]
+        stem, unit = col.rsplit("_", 1)
+        return (
+            float(row[col]),
+            float(row.get(f"{stem}_lo_{unit}", nan)),
+            float(row.get(f"{stem}_hi_{unit}", nan)),
+        )
+    if kind == "collapse":
+        key = sel["key"]
+        ci = collapse.get(f"{key}_ci95") or [None, None]
+        return _num(collapse.get(key)), _num(ci[0]), _num(ci[1])
+    if kind == "per_spacing":
+        for item in collapse.get("per_spacing", []):
+            if _close(float(item["nail_spacing_mm"]), float(sel["nail_spacing_mm"]), SPACING_RTOL):
+                ci = item.get(sel["key"].replace("_per_mm", "") + "_ci95") or item.get(
+                    "slope_ci95", [None, None]
+                )
+                return _num(item[sel["key"]]), _num(ci[0]), _num(ci[1])
+        return nan, nan, nan
+    if kind == "mean_difference":
+        bottom = fits[fits["nail_spacing_mm"].isna()]
+        col = sel["column"]
+        wide = bottom.pivot_table(index="grain_diameter_mm", columns="curve", values=col)
+        if not {"start", "stop"} <= set(wide.columns):
+            return nan, nan, nan
+        diff = (wide["start"] - wide["stop"]).dropna()
+        if diff.empty:
+            return nan, nan, nan
+        half = 1.96 * diff.std(ddof=1) / math.sqrt(len(diff)) if len(diff) > 1 else nan
+        return float(diff.mean()), float(diff.mean() - half), float(diff.mean() + half)
+    raise ValueError(f"unknown kind {kind!r}")
+
+
+def _num(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def check_published(published: dict, source: str = "config/published.yaml") -> list[dict]:
+    """Structural checks of the published-values file, reported all at once."""
+    problems = []
+    entries = published.get("quantities") if isinstance(published, dict) else None
+    if not isinstance(entries, list) or not entries:
+        raise InputError([Problem(source, "no 'quantities' list", "list the published numbers")])
+    seen = set()
+    for i, entry in enumerate(entries, start=1):
+        where = f"entry {i}"
+        for key in ("quantity", "source", "value", "tolerance", "from"):
+            if key not in entry:
+                problems.append(Problem(source, f"{where} has no '{key}'", f"add '{key}'"))
+        name = entry.get("quantity")
+        if name in seen:
+            problems.append(Problem(source, f"{where}: quantity '{name}' repeated", "rename it"))
+        seen.add(name)
+    if problems:
+        raise InputError(problems, title="invalid published-values file")
+    return entries
+
+
+def validation_table(published: dict, fits: pd.DataFrame, collapse: dict) -> pd.DataFrame:
+    """One row per published quantity: published, reproduced (with its CI), tolerance, pass."""
+    rows = []
+    for entry in check_published(published):
+        value, lo, hi = _reproduce(entry, fits, collapse)
+        ok = bool(np.isfinite(value) and abs(value - float(entry["value"])) <= entry["tolerance"])
+        rows.append(
+            {
+                "quantity": entry["quantity"],
+                "source": entry["source"],
+                "unit": entry.get("unit", ""),
+                "published": float(entry["value"]),
+                "reproduced": value,
+                "ci_lo": lo,
+                "ci_hi": hi,
+                "tolerance": float(entry["tolerance"]),
+                "pass": ok,
+            }
+        )
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def failures_message(table: pd.DataFrame) -> str:
+    bad = table[~table["pass"]]
+    lines = [f"fakirplane: {len(bad)} of {len(table)} published numbers not reproduced:"]
+    for row in bad.itertuples():
+        got = "missing" if not np.isfinite(row.reproduced) else f"{row.reproduced:.4g}"
+        lines.append(
+            f"  - {row.quantity} ({row.source}): published {row.published:g} +- "
+            f"{row.tolerance:g} {row.unit}, reproduced {got}"
+        )
+    lines.append(
+        "  (for logs other than the bundled ones, turn this check off: --config validate=false)"
+    )
+    return "\n".join(lines)

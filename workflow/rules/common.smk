@@ -1,0 +1,118 @@
+# Dataset discovery and the helpers that turn wildcards into input lists.
+import re
+import shutil
+import sys
+from pathlib import Path
+
+from fakirplane.catalog import METADATA_FILE, EVENTS_FILE, discover
+from fakirplane.errors import InputError
+
+
+RAW = Path(config["raw_data"])
+FIGURES = [f"fig{n}" for n in range(1, 7)] + ["fig_hc"]
+
+try:
+    CATALOG = discover(
+        RAW,
+        include=config.get("include", []),
+        exclude=config.get("exclude", []),
+        pool_duplicates=config.get("pool_duplicates", False),
+    )
+except InputError as error:
+    # Bad raw data is reported as one readable block, without a traceback.
+    print(error.render(), file=sys.stderr)
+    sys.exit(1)
+
+DATASETS = sorted(CATALOG.entries)
+GROUPS = sorted(CATALOG.groups)
+
+
+wildcard_constraints:
+    dataset="|".join(map(re.escape, DATASETS)),
+    group="|".join(map(re.escape, GROUPS)),
+    figure="|".join(FIGURES),
+
+
+def tex_available():
+    return shutil.which("latexmk") is not None and shutil.which("pdflatex") is not None
+
+
+def raw_inputs(wildcards):
+    """The two raw files of one dataset."""
+    folder = RAW / wildcards.dataset
+    return {"metadata": folder / METADATA_FILE, "events": folder / EVENTS_FILE}
+
+
+def group_points(group):
+    return [f"results/data/{d}/points.csv" for d in CATALOG.groups[group]]
+
+
+def group_metadata(group):
+    return [RAW / d / METADATA_FILE for d in CATALOG.groups[group]]
+
+
+def fit_inputs(wildcards):
+    """Points and metadata of a fit group; a fakir plane also needs its bottom reference fit."""
+    inputs = {
+        "points": group_points(wildcards.group),
+        "metadata": group_metadata(wildcards.group),
+    }
+    if wildcards.group in CATALOG.reference:
+        inputs["reference"] = f"results/fits/{CATALOG.reference[wildcards.group]}.json"
+    return inputs
+
+
+def fit_files(groups):
+    return [f"results/fits/{g}.json" for g in groups]
+
+
+def points_files(groups):
+    return [p for g in groups for p in group_points(g)]
+
+
+def groups_for_grains(grains_mm, bottom_only=False):
+    chosen = []
+    for grain in grains_mm:
+        for group in CATALOG.groups_with_grain(float(grain)):
+            if bottom_only and CATALOG.group_entry(group).is_fakir:
+                continue
+            chosen.append(group)
+    return sorted(set(chosen))
+
+
+def fig2_groups():
+    return groups_for_grains(config["figures"]["fig2_grain_diameters_mm"], bottom_only=True)
+
+
+def fig4_groups():
+    return groups_for_grains([config["figures"]["fig4_grain_diameter_mm"]])
+
+
+def forest_scenarios():
+    return sorted(config.get("forest", {}).get("scenarios", {}))
+
+
+def all_targets():
+    targets = [
+        "results/tables/fits.csv",
+        "results/tables/critical_height.csv",
+        "results/tables/model_comparison.csv",
+        "results/collapse.json",
+        "results/joint_fit.json",
+        "results/validation.csv",
+        "results/provenance.json",
+    ]
+    targets += expand("results/figures/{figure}.{ext}", figure=FIGURES, ext=["pdf", "png", "csv"])
+    targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
+    targets += expand("results/forest/{scenario}.{ext}", scenario=forest_scenarios(), ext=["json", "pdf"])
+    if config.get("manuscript", True):
+        if tex_available():
+            targets.append("results/manuscript/manuscript.pdf")
+        else:
+            print(
+                "fakirplane: no TeX engine found, so the manuscript PDF is skipped; install it with "
+                "'apt-get install latexmk texlive-latex-recommended texlive-latex-extra "
+                "texlive-fonts-recommended'",
+                file=sys.stderr,
+            )
+    return targets

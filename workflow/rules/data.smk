@@ -1,0 +1,45 @@
+# Stage "data": validate one dataset's raw logs, check the mass balance, infer the thickness.
+
+
+rule data:
+    input:
+        unpack(raw_inputs),
+    output:
+        points="results/data/{dataset}/points.csv",
+        qc="results/data/{dataset}/qc.csv",
+    params:
+        dataset="{dataset}",
+        warn_fraction=config["mass_balance"]["warn_fraction"],
+        error_fraction=config["mass_balance"]["error_fraction"],
+    log:
+        "logs/data/{dataset}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    group:
+        "datasets"
+    script:
+        "../scripts/data.py"
+
+
+rule datasets_table:
+    input:
+        metadata=[RAW / d / METADATA_FILE for d in DATASETS],
+        events=[RAW / d / EVENTS_FILE for d in DATASETS],
+    output:
+        report(
+            "results/tables/datasets.csv",
+            caption="../report/datasets.rst",
+            category="Tables",
+        ),
+    params:
+        datasets=DATASETS,
+    log:
+        "logs/datasets_table.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/datasets_table.py"

@@ -1,0 +1,140 @@
+# Stage "figures": one rule per figure, each asking only for what it plots, so that
+# `snakemake results/figures/fig4.pdf` runs just the jobs of the d_g = 0.75 mm datasets.
+
+
+def figure_outputs(name, caption):
+    return {
+        "pdf": report(
+            f"results/figures/{name}.pdf", caption=f"../report/{caption}.rst", category="Figures"
+        ),
+        "png": f"results/figures/{name}.png",
+        "csv": f"results/figures/{name}.csv",
+    }
+
+
+rule fig1:
+    output:
+        **figure_outputs("fig1", "fig1"),
+    params:
+        figure="fig1",
+        geometry=config["figures"]["schematic"],
+    log:
+        "logs/figures/fig1.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig2:
+    input:
+        points=points_files(fig2_groups()),
+        fits=fit_files(fig2_groups()),
+    output:
+        **figure_outputs("fig2", "fig2"),
+    params:
+        figure="fig2",
+        grains_mm=config["figures"]["fig2_grain_diameters_mm"],
+        law=config["law"],
+    log:
+        "logs/figures/fig2.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig3:
+    input:
+        fits=fit_files(CATALOG.bottom_groups()),
+    output:
+        **figure_outputs("fig3", "fig3"),
+    params:
+        figure="fig3",
+    log:
+        "logs/figures/fig3.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig4:
+    input:
+        points=points_files(fig4_groups()),
+        fits=fit_files(fig4_groups()),
+    output:
+        **figure_outputs("fig4", "fig4"),
+    params:
+        figure="fig4",
+        grain_mm=config["figures"]["fig4_grain_diameter_mm"],
+        law=config["law"],
+    log:
+        "logs/figures/fig4.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig5:
+    input:
+        points="results/tables/collapse_points.csv",
+        summary="results/collapse.json",
+    output:
+        **figure_outputs("fig5", "fig5"),
+    params:
+        figure="fig5",
+    log:
+        "logs/figures/fig5.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig6:
+    input:
+        points="results/tables/collapse_points.csv",
+        summary="results/collapse.json",
+    output:
+        **figure_outputs("fig6", "fig6"),
+    params:
+        figure="fig6",
+    log:
+        "logs/figures/fig6.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"
+
+
+rule fig_hc:
+    input:
+        critical="results/tables/critical_height.csv",
+        summary="results/collapse.json",
+    output:
+        **figure_outputs("fig_hc", "fig_hc"),
+    params:
+        figure="fig_hc",
+        alpha=config["collapse"]["alpha"],
+    log:
+        "logs/figures/fig_hc.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/figures.py"

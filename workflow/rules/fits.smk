@@ -1,0 +1,84 @@
+# Stage "fits": bottom fits (theta1, theta2, lambda free) and fakir fits (theta1 free, theta2 and
+# lambda held at the bottom fit of the same grain size), both curves of each group.
+
+
+rule fit:
+    input:
+        unpack(fit_inputs),
+    output:
+        "results/fits/{group}.json",
+    params:
+        group="{group}",
+        law=config["law"],
+        uncertainty=config["uncertainty"],
+    log:
+        "logs/fits/{group}.log",
+    benchmark:
+        "benchmarks/fits/{group}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    script:
+        "../scripts/fits.py"
+
+
+rule fits_table:
+    input:
+        fit_files(GROUPS),
+    output:
+        report("results/tables/fits.csv", caption="../report/fits.rst", category="Tables"),
+    log:
+        "logs/fits_table.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/fits_table.py"
+
+
+rule model_comparison:
+    input:
+        points=points_files(CATALOG.bottom_groups()),
+        metadata=[m for g in CATALOG.bottom_groups() for m in group_metadata(g)],
+    output:
+        report(
+            "results/tables/model_comparison.csv",
+            caption="../report/model_comparison.rst",
+            category="Tables",
+        ),
+        residuals="results/tables/model_residuals.csv",
+    params:
+        groups={g: CATALOG.groups[g] for g in CATALOG.bottom_groups()},
+    log:
+        "logs/model_comparison.log",
+    benchmark:
+        "benchmarks/model_comparison.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    script:
+        "../scripts/model_comparison.py"
+
+
+rule joint_fit:
+    input:
+        points=points_files(GROUPS),
+        metadata=[m for g in GROUPS for m in group_metadata(g)],
+    output:
+        "results/joint_fit.json",
+    params:
+        groups=CATALOG.groups,
+        law=config["law"],
+    log:
+        "logs/joint_fit.log",
+    benchmark:
+        "benchmarks/joint_fit.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    script:
+        "../scripts/joint_fit.py"

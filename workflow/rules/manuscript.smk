@@ -1,0 +1,26 @@
+# Stage "manuscript": latexmk over manuscript/ with the generated tables, macros and figures.
+
+
+rule manuscript:
+    input:
+        tex="manuscript/manuscript.tex",
+        bib=list(Path("manuscript").glob("*.bib")),
+        tables=expand("results/tex/{name}.tex", name=TEX_TABLES),
+        figures=expand("results/figures/{figure}.pdf", figure=FIGURES),
+        forest=expand("results/forest/{scenario}.pdf", scenario=forest_scenarios()),
+    output:
+        report(
+            "results/manuscript/manuscript.pdf",
+            caption="../report/manuscript.rst",
+            category="Manuscript",
+        ),
+    log:
+        "logs/manuscript.log",
+    benchmark:
+        "benchmarks/manuscript.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/manuscript.py"

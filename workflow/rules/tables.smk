@@ -1,0 +1,40 @@
+# Stage "tables": LaTeX tables and the macros file holding every number the manuscript quotes.
+
+TEX_TABLES = [
+    "macros",
+    "fits_table",
+    "validation_table",
+    "model_comparison_table",
+    "datasets_table",
+]
+
+
+rule tables:
+    input:
+        fits="results/tables/fits.csv",
+        collapse="results/collapse.json",
+        critical="results/tables/critical_height.csv",
+        validation="results/validation.csv",
+        model_comparison="results/tables/model_comparison.csv",
+        joint="results/joint_fit.json",
+        datasets="results/tables/datasets.csv",
+        forest=expand("results/forest/{scenario}.json", scenario=forest_scenarios()),
+        published=config["published"],
+    output:
+        expand("results/tex/{name}.tex", name=TEX_TABLES),
+    params:
+        names=TEX_TABLES,
+        config_values={
+            "law": config["law"],
+            "uncertainty_method": config["uncertainty"]["method"],
+            "alpha": config["collapse"]["alpha"],
+            "alpha_sd": config["collapse"]["alpha_sd"],
+        },
+    log:
+        "logs/tables.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/tables.py"

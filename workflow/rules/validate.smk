@@ -1,0 +1,22 @@
+# Stage "validate": the reproduced numbers against the published ones (config/published.yaml).
+
+
+rule validate:
+    input:
+        fits="results/tables/fits.csv",
+        collapse="results/collapse.json",
+        published=config["published"],
+    output:
+        report(
+            "results/validation.csv", caption="../report/validation.rst", category="Validation"
+        ),
+    params:
+        enforce=config["validate"],
+    log:
+        "logs/validate.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/validate.py"

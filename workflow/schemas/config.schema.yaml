@@ -1,0 +1,94 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: fakirplane configuration
+description: Configuration of the fakirplane workflow (config/config.yaml); see config/README.md.
+type: object
+additionalProperties: false
+required: [raw_data, law, mass_balance, uncertainty, collapse, figures, validate, published]
+properties:
+  raw_data:
+    type: string
+    minLength: 1
+    description: folder holding one sub-folder per dataset
+  include:
+    type: array
+    items: {type: string}
+    default: []
+  exclude:
+    type: array
+    items: {type: string}
+    default: []
+  pool_duplicates:
+    type: boolean
+    default: false
+  law:
+    type: string
+    enum: [hyperbolic, exponential]
+  mass_balance:
+    type: object
+    additionalProperties: false
+    required: [warn_fraction, error_fraction]
+    properties:
+      warn_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
+      error_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
+  uncertainty:
+    type: object
+    additionalProperties: false
+    required: [method]
+    properties:
+      method: {type: string, enum: [covariance, bootstrap, profile, emcee]}
+      n_boot: {type: integer, minimum: 10, default: 1000}
+      emcee_steps: {type: integer, minimum: 100, default: 2000}
+      seed: {type: integer, minimum: 0, default: 20121212}
+  collapse:
+    type: object
+    additionalProperties: false
+    required: [alpha, alpha_sd]
+    properties:
+      alpha: {type: number, exclusiveMinimum: 0, description: dimensionless drag coefficient}
+      alpha_sd: {type: number, minimum: 0}
+  figures:
+    type: object
+    additionalProperties: false
+    properties:
+      fig2_grain_diameters_mm:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 1
+      fig4_grain_diameter_mm: {type: number, exclusiveMinimum: 0}
+      schematic:
+        type: object
+        additionalProperties: false
+        properties:
+          plane_length_mm: {type: number, exclusiveMinimum: 0}
+          plane_width_mm: {type: number, exclusiveMinimum: 0}
+          nail_diameter_mm: {type: number, exclusiveMinimum: 0}
+          nail_spacing_mm: {type: number, exclusiveMinimum: 0}
+          nail_height_mm: {type: number, exclusiveMinimum: 0}
+          tilt_deg: {type: number, minimum: 0, exclusiveMaximum: 90}
+  validate:
+    type: boolean
+  published:
+    type: string
+  manuscript:
+    type: boolean
+    default: true
+  forest:
+    type: object
+    additionalProperties: false
+    properties:
+      reference_grain_diameter_mm: {type: number, exclusiveMinimum: 0}
+      scenarios:
+        type: object
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [obstacle_diameter_mm, spacing_mm, grain_diameter_mm]
+          properties:
+            description: {type: string}
+            obstacle_diameter_mm: {type: number, exclusiveMinimum: 0}
+            spacing_mm: {type: number, exclusiveMinimum: 0}
+            grain_diameter_mm: {type: number, exclusiveMinimum: 0}
+            lattice: {type: string, enum: [square, triangular], default: square}
+  study:
+    type: object
+    description: speed/accuracy study (benchmark target)
