@@ -14,7 +14,7 @@ rule fit:
     log:
         "logs/fits/{group}.log",
     benchmark:
-        "benchmarks/fits/{group}.tsv"
+        "logs/benchmarks/fits/{group}.tsv"
     threads: 1
     resources:
         mem_mb=1000,
@@ -54,7 +54,7 @@ rule model_comparison:
     log:
         "logs/model_comparison.log",
     benchmark:
-        "benchmarks/model_comparison.tsv"
+        "logs/benchmarks/model_comparison.tsv"
     threads: 1
     resources:
         mem_mb=1000,
@@ -75,7 +75,7 @@ rule joint_fit:
     log:
         "logs/joint_fit.log",
     benchmark:
-        "benchmarks/joint_fit.tsv"
+        "logs/benchmarks/joint_fit.tsv"
     threads: 1
     resources:
         mem_mb=2000,

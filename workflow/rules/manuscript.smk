@@ -17,7 +17,7 @@ rule manuscript:
     log:
         "logs/manuscript.log",
     benchmark:
-        "benchmarks/manuscript.tsv"
+        "logs/benchmarks/manuscript.tsv"
     threads: 1
     resources:
         mem_mb=2000,
