@@ -116,3 +116,12 @@ def all_targets():
                 file=sys.stderr,
             )
     return targets
+
+
+def group_metadata_params(wildcards):
+    """Validated metadata of a group's datasets (read once, at parse time)."""
+    return [CATALOG.entries[d].metadata for d in CATALOG.groups[wildcards.group]]
+
+
+def metadata_of_groups(groups):
+    return {g: [CATALOG.entries[d].metadata for d in CATALOG.groups[g]] for g in groups}

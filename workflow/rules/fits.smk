@@ -9,6 +9,7 @@ rule fit:
         "results/fits/{group}.json",
     params:
         group="{group}",
+        metadata=group_metadata_params,
         law=config["law"],
         uncertainty=config["uncertainty"],
     log:
@@ -50,7 +51,8 @@ rule model_comparison:
         ),
         residuals="results/tables/model_residuals.csv",
     params:
-        groups={g: CATALOG.groups[g] for g in CATALOG.bottom_groups()},
+        metadata=metadata_of_groups(CATALOG.bottom_groups()),
+        law=config["law"],
     log:
         "logs/model_comparison.log",
     benchmark:
@@ -70,7 +72,7 @@ rule joint_fit:
     output:
         "results/joint_fit.json",
     params:
-        groups=CATALOG.groups,
+        metadata=metadata_of_groups(GROUPS),
         law=config["law"],
     log:
         "logs/joint_fit.log",

@@ -1,0 +1,14 @@
+"""Write results/provenance.json: inputs (SHA-256), config and code version of each result."""
+
+from fakirplane.fileio import run_script, write_json
+from fakirplane.provenance import provenance_record
+
+
+def main(snakemake):
+    write_json(
+        snakemake.output[0],
+        provenance_record(snakemake.params.depends, snakemake.params.config, snakemake.params.code),
+    )
+
+
+run_script(snakemake, main)  # noqa: F821 - injected by Snakemake
