@@ -5,21 +5,23 @@ rule collapse:
     input:
         fits="results/tables/fits.csv",
     output:
-        summary=report("results/collapse.json", caption="../report/collapse.rst", category="Model"),
+        summary=report(
+            "results/collapse.json", caption="../report/collapse.rst", category="Model"
+        ),
         points="results/tables/collapse_points.csv",
         critical=report(
             "results/tables/critical_height.csv",
             caption="../report/critical_height.rst",
             category="Tables",
         ),
-    params:
-        alpha=config["collapse"]["alpha"],
-        alpha_sd=config["collapse"]["alpha_sd"],
     log:
         "logs/collapse.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=10,
+    params:
+        alpha=config["collapse"]["alpha"],
+        alpha_sd=config["collapse"]["alpha_sd"],
     script:
         "../scripts/collapse.py"

@@ -7,22 +7,23 @@ from pathlib import Path
 from fakirplane.catalog import METADATA_FILE, EVENTS_FILE, discover
 from fakirplane.errors import InputError
 
-
 RAW = Path(config["raw_data"])
 FIGURES = [f"fig{n}" for n in range(1, 7)] + ["fig_hc"]
 
-try:
-    CATALOG = discover(
-        RAW,
-        include=config.get("include", []),
-        exclude=config.get("exclude", []),
-        pool_duplicates=config.get("pool_duplicates", False),
-    )
-except InputError as error:
-    # Bad raw data is reported as one readable block, without a traceback.
-    print(error.render(), file=sys.stderr)
-    sys.exit(1)
 
+def load_catalog():
+    """Discover the datasets; bad raw data is one readable block, without a traceback."""
+    try:
+        selection = {key: config.get(key, []) for key in ("include", "exclude")}
+        return discover(
+            RAW, **selection, pool_duplicates=config.get("pool_duplicates", False)
+        )
+    except InputError as error:
+        print(error.render(), file=sys.stderr)
+        sys.exit(1)
+
+
+CATALOG = load_catalog()
 DATASETS = sorted(CATALOG.entries)
 GROUPS = sorted(CATALOG.groups)
 
@@ -81,7 +82,9 @@ def groups_for_grains(grains_mm, bottom_only=False):
 
 
 def fig2_groups():
-    return groups_for_grains(config["figures"]["fig2_grain_diameters_mm"], bottom_only=True)
+    return groups_for_grains(
+        config["figures"]["fig2_grain_diameters_mm"], bottom_only=True
+    )
 
 
 def fig4_groups():
@@ -102,9 +105,15 @@ def all_targets():
         "results/validation.csv",
         "results/provenance.json",
     ]
-    targets += expand("results/figures/{figure}.{ext}", figure=FIGURES, ext=["pdf", "png", "csv"])
+    targets += expand(
+        "results/figures/{figure}.{ext}", figure=FIGURES, ext=["pdf", "png", "csv"]
+    )
     targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
-    targets += expand("results/forest/{scenario}.{ext}", scenario=forest_scenarios(), ext=["json", "pdf"])
+    targets += expand(
+        "results/forest/{scenario}.{ext}",
+        scenario=forest_scenarios(),
+        ext=["json", "pdf"],
+    )
     if config.get("manuscript", True):
         if tex_available():
             targets.append("results/manuscript/manuscript.pdf")

@@ -7,18 +7,18 @@ rule data:
     output:
         points="results/data/{dataset}/points.csv",
         qc="results/data/{dataset}/qc.csv",
-    params:
-        dataset="{dataset}",
-        warn_fraction=config["mass_balance"]["warn_fraction"],
-        error_fraction=config["mass_balance"]["error_fraction"],
     log:
         "logs/data/{dataset}.log",
+    group:
+        "datasets"
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
-    group:
-        "datasets"
+    params:
+        dataset="{dataset}",
+        warn_fraction=config["mass_balance"]["warn_fraction"],
+        error_fraction=config["mass_balance"]["error_fraction"],
     script:
         "../scripts/data.py"
 
@@ -33,13 +33,13 @@ rule datasets_table:
             caption="../report/datasets.rst",
             category="Tables",
         ),
-    params:
-        datasets=DATASETS,
     log:
         "logs/datasets_table.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
+    params:
+        datasets=DATASETS,
     script:
         "../scripts/datasets_table.py"

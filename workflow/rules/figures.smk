@@ -5,7 +5,9 @@
 def figure_outputs(name, caption):
     return {
         "pdf": report(
-            f"results/figures/{name}.pdf", caption=f"../report/{caption}.rst", category="Figures"
+            f"results/figures/{name}.pdf",
+            caption=f"../report/{caption}.rst",
+            category="Figures",
         ),
         "png": f"results/figures/{name}.png",
         "csv": f"results/figures/{name}.csv",
@@ -15,15 +17,15 @@ def figure_outputs(name, caption):
 rule fig1:
     output:
         **figure_outputs("fig1", "fig1"),
-    params:
-        figure="fig1",
-        geometry=config["figures"]["schematic"],
     log:
         "logs/figures/fig1.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig1",
+        geometry=config["figures"]["schematic"],
     script:
         "../scripts/figures.py"
 
@@ -34,16 +36,16 @@ rule fig2:
         fits=fit_files(fig2_groups()),
     output:
         **figure_outputs("fig2", "fig2"),
-    params:
-        figure="fig2",
-        grains_mm=config["figures"]["fig2_grain_diameters_mm"],
-        law=config["law"],
     log:
         "logs/figures/fig2.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig2",
+        grains_mm=config["figures"]["fig2_grain_diameters_mm"],
+        law=config["law"],
     script:
         "../scripts/figures.py"
 
@@ -53,14 +55,14 @@ rule fig3:
         fits=fit_files(CATALOG.bottom_groups()),
     output:
         **figure_outputs("fig3", "fig3"),
-    params:
-        figure="fig3",
     log:
         "logs/figures/fig3.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig3",
     script:
         "../scripts/figures.py"
 
@@ -71,16 +73,16 @@ rule fig4:
         fits=fit_files(fig4_groups()),
     output:
         **figure_outputs("fig4", "fig4"),
-    params:
-        figure="fig4",
-        grain_mm=config["figures"]["fig4_grain_diameter_mm"],
-        law=config["law"],
     log:
         "logs/figures/fig4.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig4",
+        grain_mm=config["figures"]["fig4_grain_diameter_mm"],
+        law=config["law"],
     script:
         "../scripts/figures.py"
 
@@ -91,14 +93,14 @@ rule fig5:
         summary="results/collapse.json",
     output:
         **figure_outputs("fig5", "fig5"),
-    params:
-        figure="fig5",
     log:
         "logs/figures/fig5.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig5",
     script:
         "../scripts/figures.py"
 
@@ -109,14 +111,14 @@ rule fig6:
         summary="results/collapse.json",
     output:
         **figure_outputs("fig6", "fig6"),
-    params:
-        figure="fig6",
     log:
         "logs/figures/fig6.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig6",
     script:
         "../scripts/figures.py"
 
@@ -127,14 +129,14 @@ rule fig_hc:
         summary="results/collapse.json",
     output:
         **figure_outputs("fig_hc", "fig_hc"),
-    params:
-        figure="fig_hc",
-        alpha=config["collapse"]["alpha"],
     log:
         "logs/figures/fig_hc.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig_hc",
+        alpha=config["collapse"]["alpha"],
     script:
         "../scripts/figures.py"

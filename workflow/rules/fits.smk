@@ -7,11 +7,6 @@ rule fit:
         unpack(fit_inputs),
     output:
         "results/fits/{group}.json",
-    params:
-        group="{group}",
-        metadata=group_metadata_params,
-        law=config["law"],
-        uncertainty=config["uncertainty"],
     log:
         "logs/fits/{group}.log",
     benchmark:
@@ -20,6 +15,11 @@ rule fit:
     resources:
         mem_mb=1000,
         runtime=30,
+    params:
+        group="{group}",
+        metadata=group_metadata_params,
+        law=config["law"],
+        uncertainty=config["uncertainty"],
     script:
         "../scripts/fits.py"
 
@@ -28,7 +28,9 @@ rule fits_table:
     input:
         fit_files(GROUPS),
     output:
-        report("results/tables/fits.csv", caption="../report/fits.rst", category="Tables"),
+        report(
+            "results/tables/fits.csv", caption="../report/fits.rst", category="Tables"
+        ),
     log:
         "logs/fits_table.log",
     threads: 1
@@ -50,9 +52,6 @@ rule model_comparison:
             category="Tables",
         ),
         residuals="results/tables/model_residuals.csv",
-    params:
-        metadata=metadata_of_groups(CATALOG.bottom_groups()),
-        law=config["law"],
     log:
         "logs/model_comparison.log",
     benchmark:
@@ -61,6 +60,9 @@ rule model_comparison:
     resources:
         mem_mb=1000,
         runtime=30,
+    params:
+        metadata=metadata_of_groups(CATALOG.bottom_groups()),
+        law=config["law"],
     script:
         "../scripts/model_comparison.py"
 
@@ -71,9 +73,6 @@ rule joint_fit:
         metadata=[m for g in GROUPS for m in group_metadata(g)],
     output:
         "results/joint_fit.json",
-    params:
-        metadata=metadata_of_groups(GROUPS),
-        law=config["law"],
     log:
         "logs/joint_fit.log",
     benchmark:
@@ -82,5 +81,8 @@ rule joint_fit:
     resources:
         mem_mb=2000,
         runtime=30,
+    params:
+        metadata=metadata_of_groups(GROUPS),
+        law=config["law"],
     script:
         "../scripts/joint_fit.py"

@@ -8,18 +8,22 @@ rule forest:
     output:
         json="results/forest/{scenario}.json",
         pdf=report(
-            "results/forest/{scenario}.pdf", caption="../report/forest.rst", category="Forest"
+            "results/forest/{scenario}.pdf",
+            caption="../report/forest.rst",
+            category="Forest",
         ),
-    params:
-        scenario=lambda wildcards: config["forest"]["scenarios"][wildcards.scenario],
-        reference_grain_mm=config.get("forest", {}).get("reference_grain_diameter_mm", 0.75),
-        alpha=config["collapse"]["alpha"],
-        alpha_sd=config["collapse"]["alpha_sd"],
     log:
         "logs/forest/{scenario}.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        scenario=lambda wildcards: config["forest"]["scenarios"][wildcards.scenario],
+        reference_grain_mm=config.get("forest", {}).get(
+            "reference_grain_diameter_mm", 0.75
+        ),
+        alpha=config["collapse"]["alpha"],
+        alpha_sd=config["collapse"]["alpha_sd"],
     script:
         "../scripts/forest.py"

@@ -37,15 +37,15 @@ rule provenance:
         results=list(provenance_map()),
     output:
         "results/provenance.json",
-    params:
-        depends=provenance_map(),
-        config=config,
-        code=["src/fakirplane", "workflow", "Snakefile"],
     log:
         "logs/provenance.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
+    params:
+        depends=provenance_map(),
+        config=config,
+        code=["src/fakirplane", "workflow", "Snakefile"],
     script:
         "../scripts/provenance.py"

@@ -22,6 +22,12 @@ rule tables:
         published=config["published"],
     output:
         expand("results/tex/{name}.tex", name=TEX_TABLES),
+    log:
+        "logs/tables.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     params:
         names=TEX_TABLES,
         config_values={
@@ -30,11 +36,5 @@ rule tables:
             "alpha": config["collapse"]["alpha"],
             "alpha_sd": config["collapse"]["alpha_sd"],
         },
-    log:
-        "logs/tables.log",
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
     script:
         "../scripts/tables.py"

@@ -8,15 +8,17 @@ rule validate:
         published=config["published"],
     output:
         report(
-            "results/validation.csv", caption="../report/validation.rst", category="Validation"
+            "results/validation.csv",
+            caption="../report/validation.rst",
+            category="Validation",
         ),
-    params:
-        enforce=config["validate"],
     log:
         "logs/validate.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
+    params:
+        enforce=config["validate"],
     script:
         "../scripts/validate.py"
