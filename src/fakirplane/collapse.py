@@ -1,0 +1,382 @@
+"""The pillar effect: Delta tan(theta1) against D d_g / Delta^2, h_s, and the critical thickness.
+
+Model (eq. 3): tan(theta1(Delta)) = tan(theta1_inf) + alpha D h_s / Delta^2, and with h_s
+proportional to d_g the shift is a line through the origin in x = D d_g / Delta^2 whose slope is
+alpha h_s / d_g.  Eq. (6): h_c / d_g ~ (tan(theta2) - tan(theta1)) / alpha * Delta^2 / (D d_g).
+
+Inputs are the fits table (``fits.fits_table``); outputs are DataFrames and dicts.  No file I/O.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from scipy import optimize, stats
+
+from .errors import InputError, Problem
+from .fits import CI_LEVEL, same_grain
+
+Z95 = stats.norm.ppf(0.5 + CI_LEVEL / 2)
+
+
+def _is_fakir(row) -> bool:
+    s = row.get("nail_spacing_mm")
+    return s is not None and np.isfinite(float(s))
+
+
+def _theta_sd_deg(row, prefix="theta1"):
+    """1-sigma of an angle: the fit's sd column if present, else the CI half-width / 1.96."""
+    sd = row.get(f"{prefix}_sd_deg", math.nan)
+    if sd is not None and np.isfinite(sd):
+        return float(sd)
+    lo, hi = row.get(f"{prefix}_lo_deg", math.nan), row.get(f"{prefix}_hi_deg", math.nan)
+    if np.isfinite(lo) and np.isfinite(hi):
+        return float(hi - lo) / (2 * Z95)
+    return math.nan
+
+
+def _tan_and_sd(theta_deg, sd_deg):
+    t = math.radians(theta_deg)
+    return math.tan(t), math.radians(sd_deg) / math.cos(t) ** 2
+
+
+def _bottom_rows(fits: pd.DataFrame):
+    return [r for r in fits.to_dict("records") if not _is_fakir(r)]
+
+
+def _reference_row(row, bottoms):
+    matches = [
+        b
+        for b in bottoms
+        if b["curve"] == row["curve"]
+        and same_grain(b["grain_diameter_mm"], row["grain_diameter_mm"])
+    ]
+    if not matches:
+        return None, Problem(
+            file="results/tables/fits.csv",
+            column="grain_diameter_mm",
+            message=(
+                f"fakir dataset {row['dataset']!r} ({row['curve']} curve, grain_diameter_mm = "
+                f"{row['grain_diameter_mm']:g}) has no fit of a plane without nails with the same "
+                f"grain size and curve"
+            ),
+            fix=(
+                f"add a dataset without nails with grain_diameter_mm {row['grain_diameter_mm']:g}, "
+                f"or exclude {row['dataset']!r}"
+            ),
+        )
+    if len(matches) > 1:
+        names = ", ".join(sorted(str(m["dataset"]) for m in matches))
+        return None, Problem(
+            file="results/tables/fits.csv",
+            column="grain_diameter_mm",
+            message=f"several bottom fits match {row['dataset']!r} ({row['curve']}): {names}",
+            fix="keep one bottom dataset per grain size (or pool them before fitting)",
+        )
+    return matches[0], None
+
+
+def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
+    """One row per fakir fit: Delta tan(theta1) against its bottom reference, with sd.
+
+    The sd combines both fits' theta1 uncertainties in quadrature (the fits use disjoint
+    points).  Columns: dataset, reference_dataset, grain_diameter_mm, nail_diameter_mm,
+    nail_spacing_mm, curve, tan_theta1, tan_theta1_sd, tan_theta1_inf, tan_theta1_inf_sd,
+    delta_tan_theta1, delta_tan_theta1_sd, x_D_dg_over_spacing2, identified.
+    """
+    bottoms = _bottom_rows(fits)
+    rows, problems = [], []
+    for r in fits.to_dict("records"):
+        if not _is_fakir(r):
+            continue
+        ref, problem = _reference_row(r, bottoms)
+        if problem is not None:
+            problems.append(problem)
+            continue
+        t, t_sd = _tan_and_sd(r["theta1_deg"], _theta_sd_deg(r))
+        t0, t0_sd = _tan_and_sd(ref["theta1_deg"], _theta_sd_deg(ref))
+        d, dn, sp = r["grain_diameter_mm"], r["nail_diameter_mm"], r["nail_spacing_mm"]
+        rows.append(
+            {
+                "dataset": r["dataset"],
+                "reference_dataset": ref["dataset"],
+                "grain_diameter_mm": float(d),
+                "nail_diameter_mm": float(dn),
+                "nail_spacing_mm": float(sp),
+                "curve": r["curve"],
+                "tan_theta1": t,
+                "tan_theta1_sd": t_sd,
+                "tan_theta1_inf": t0,
+                "tan_theta1_inf_sd": t0_sd,
+                "delta_tan_theta1": t - t0,
+                "delta_tan_theta1_sd": math.hypot(t_sd, t0_sd),
+                "x_D_dg_over_spacing2": float(dn) * float(d) / float(sp) ** 2,
+                "identified": bool(r.get("identified", True)) and bool(ref.get("identified", True)),
+            }
+        )
+    if problems:
+        raise InputError(problems, title="missing bottom reference")
+    cols = [
+        "dataset",
+        "reference_dataset",
+        "grain_diameter_mm",
+        "nail_diameter_mm",
+        "nail_spacing_mm",
+        "curve",
+        "tan_theta1",
+        "tan_theta1_sd",
+        "tan_theta1_inf",
+        "tan_theta1_inf_sd",
+        "delta_tan_theta1",
+        "delta_tan_theta1_sd",
+        "x_D_dg_over_spacing2",
+        "identified",
+    ]
+    out = pd.DataFrame(rows, columns=cols)
+    return out.sort_values(["nail_spacing_mm", "grain_diameter_mm", "curve"], kind="mergesort")
+
+
+def weighted_slope_through_origin(x, y, sd) -> dict:
+    """Weighted least squares y = s x with weights 1/sd^2 and a t-based 95% CI.
+
+    The propagated sds are taken at face value unless the scatter says they are too small:
+    when the reduced chi2 exceeds 1 the slope sd is scaled by sqrt(chi2_red) (``ci_scaled``).
+    The t quantile has n - 1 degrees of freedom.  Points with a non-finite or non-positive sd
+    are left out and counted.
+    """
+    x, y, sd = (np.asarray(v, dtype=float) for v in (x, y, sd))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(sd) & (sd > 0)
+    x, y, sd = x[ok], y[ok], sd[ok]
+    n = int(x.size)
+    out = {"n_points": n, "n_excluded": int((~ok).sum())}
+    if n == 0 or not np.any(x != 0):
+        return {
+            **out,
+            "slope": math.nan,
+            "slope_sd": math.nan,
+            "slope_ci95": [math.nan] * 2,
+            "chi2_reduced": math.nan,
+            "ci_scaled": False,
+        }
+    w = 1.0 / sd**2
+    sxx = float(np.sum(w * x * x))
+    s = float(np.sum(w * x * y) / sxx)
+    var = 1.0 / sxx
+    chi2_red = float(np.sum(w * (y - s * x) ** 2) / (n - 1)) if n > 1 else math.nan
+    scaled = bool(np.isfinite(chi2_red) and chi2_red > 1.0)
+    if scaled:
+        var *= chi2_red
+    se = math.sqrt(var)
+    q = stats.t.ppf(0.5 + CI_LEVEL / 2, n - 1) if n > 1 else math.nan
+    return {
+        **out,
+        "slope": s,
+        "slope_sd": se,
+        "slope_ci95": [s - q * se, s + q * se],
+        "chi2_reduced": chi2_red,
+        "ci_scaled": scaled,
+    }
+
+
+def power_law_fit(x, y, sd) -> dict:
+    """Fit y = k x^beta (weights 1/sd^2): beta = 1 is the linear collapse, beta < 1 sublinear.
+
+    Non-linear least squares in y (not in log y, so that points with y <= 0 are kept);
+    started from a log-log line through the positive points.  The covariance is scaled by the
+    reduced chi2 when it exceeds 1; t quantile with n - 2 degrees of freedom.
+    """
+    x, y, sd = (np.asarray(v, dtype=float) for v in (x, y, sd))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(sd) & (sd > 0) & (x > 0)
+    x, y, sd = x[ok], y[ok], sd[ok]
+    n = int(x.size)
+    nan = {
+        "k": math.nan,
+        "k_ci95": [math.nan] * 2,
+        "beta": math.nan,
+        "beta_ci95": [math.nan] * 2,
+        "n_points": n,
+        "identified": False,
+    }
+    if n < 3:
+        return {**nan, "reasons": [f"{n} points cannot fit k and beta with an uncertainty"]}
+    pos = y > 0
+    if pos.sum() >= 2 and np.ptp(np.log(x[pos])) > 0:
+        b0, lk0 = np.polyfit(np.log(x[pos]), np.log(y[pos]), 1)
+        k0 = math.exp(lk0)
+    else:
+        b0, k0 = 1.0, float(np.sum(x * y) / np.sum(x * x))
+
+    # Fit log k so that k stays positive and the model never takes a root of a negative value.
+    def model(xx, logk, beta):
+        return np.exp(logk + beta * np.log(xx))
+
+    try:
+        popt, pcov = optimize.curve_fit(
+            model,
+            x,
+            y,
+            p0=[math.log(max(k0, 1e-12)), b0],
+            sigma=sd,
+            absolute_sigma=True,
+            maxfev=20000,
+        )
+    except (RuntimeError, ValueError) as exc:
+        return {**nan, "reasons": [f"power-law fit failed: {exc}"]}
+    chi2_red = float(np.sum(((y - model(x, *popt)) / sd) ** 2) / (n - 2))
+    scaled = chi2_red > 1
+    if scaled:
+        pcov = pcov * chi2_red
+    q = stats.t.ppf(0.5 + CI_LEVEL / 2, n - 2)
+    se = np.sqrt(np.diag(pcov))
+    reasons = []
+    if not np.all(np.isfinite(se)):
+        reasons.append("singular covariance for (k, beta)")
+    logk, beta = popt
+    return {
+        "k": math.exp(logk),
+        "k_ci95": [math.exp(logk - q * se[0]), math.exp(logk + q * se[0])],
+        "beta": float(beta),
+        "beta_sd": float(se[1]),
+        "beta_ci95": [float(beta - q * se[1]), float(beta + q * se[1])],
+        "n_points": n,
+        "chi2_reduced": chi2_red,
+        "ci_scaled": bool(scaled),
+        "identified": not reasons,
+        "reasons": reasons,
+    }
+
+
+def collapse_summary(points: pd.DataFrame, alpha: float = 5.0, alpha_sd: float = 1.0) -> dict:
+    """The collapse (results/collapse.json): the slope against D d_g / Delta^2 with its 95% CI,
+    the per-spacing slopes against d_g (mm^-1), alpha h_s / d_g = slope and h_s / d_g =
+    slope / alpha with alpha = 5 +- 1 (Albert et al. 1999), plus per-curve slopes and the
+    power-law (sublinearity) fit.  Only identified points enter the fits.
+    """
+    use = points[points["identified"].astype(bool)] if "identified" in points else points
+    x = use["x_D_dg_over_spacing2"].to_numpy(float)
+    y = use["delta_tan_theta1"].to_numpy(float)
+    sd = use["delta_tan_theta1_sd"].to_numpy(float)
+    main = weighted_slope_through_origin(x, y, sd)
+    s, s_sd = main["slope"], main["slope_sd"]
+
+    per_spacing = []
+    keys = use[["nail_spacing_mm", "nail_diameter_mm"]].drop_duplicates()
+    for sp, dn in sorted(keys.itertuples(index=False, name=None)):
+        sel = use[(use["nail_spacing_mm"] == sp) & (use["nail_diameter_mm"] == dn)]
+        f = weighted_slope_through_origin(
+            sel["grain_diameter_mm"], sel["delta_tan_theta1"], sel["delta_tan_theta1_sd"]
+        )
+        per_spacing.append(
+            {
+                "nail_spacing_mm": float(sp),
+                "nail_diameter_mm": float(dn),
+                "slope_per_mm": f["slope"],
+                "slope_ci95": f["slope_ci95"],
+                "slope_sd_per_mm": f["slope_sd"],
+                "n_points": f["n_points"],
+                "chi2_reduced": f["chi2_reduced"],
+                "ci_scaled": f["ci_scaled"],
+                # What the collapse slope predicts for this lattice: slope * D / Delta^2.
+                "slope_from_collapse_per_mm": s * float(dn) / float(sp) ** 2,
+            }
+        )
+
+    by_curve = {}
+    for curve in sorted(use["curve"].unique()):
+        sel = use[use["curve"] == curve]
+        f = weighted_slope_through_origin(
+            sel["x_D_dg_over_spacing2"], sel["delta_tan_theta1"], sel["delta_tan_theta1_sd"]
+        )
+        by_curve[curve] = {
+            "slope": f["slope"],
+            "slope_ci95": f["slope_ci95"],
+            "n_points": f["n_points"],
+        }
+
+    # h_s / d_g = slope / alpha; relative variances add (delta method), normal 95% interval
+    # because alpha's uncertainty is quoted as a plain +- sd.
+    hs = s / alpha
+    hs_sd = abs(hs) * math.sqrt((s_sd / s) ** 2 + (alpha_sd / alpha) ** 2) if s else math.nan
+    if main["ci_scaled"]:
+        ci_note = (
+            f"t({main['n_points'] - 1}) quantile; slope sd scaled by sqrt(reduced chi2) = "
+            f"{math.sqrt(main['chi2_reduced']):.3g}"
+        )
+    else:
+        ci_note = f"t({main['n_points'] - 1}) quantile; propagated sds (reduced chi2 <= 1)"
+    return {
+        "slope": s,
+        "slope_ci95": main["slope_ci95"],
+        "slope_sd": s_sd,
+        "n_points": main["n_points"],
+        "n_excluded": int(len(points) - len(use)) + main["n_excluded"],
+        "chi2_reduced": main["chi2_reduced"],
+        "ci_scaled": main["ci_scaled"],
+        "ci_method": ci_note,
+        "per_spacing": per_spacing,
+        "by_curve": by_curve,
+        "alpha": alpha,
+        "alpha_sd": alpha_sd,
+        "alpha_h_s_over_d": s,
+        "alpha_h_s_over_d_ci95": main["slope_ci95"],
+        "h_s_over_d": hs,
+        "h_s_over_d_sd": hs_sd,
+        "h_s_over_d_ci95": [hs - Z95 * hs_sd, hs + Z95 * hs_sd],
+        "power_law": power_law_fit(x, y, sd),
+    }
+
+
+def critical_height(fits: pd.DataFrame, alpha: float = 5.0, alpha_sd: float = 1.0) -> pd.DataFrame:
+    """Eq. (6) per fakir fit: h_c / d_g = (tan theta2 - tan theta1) / alpha * Delta^2 / (D d_g).
+
+    theta2 is the bottom reference's (the fakir fit holds it there) and theta1 is the fakir
+    plane's theta1(Delta), the bottom term of eq. (4).  The sd propagates theta1, theta2 and
+    alpha (delta method); the CI is normal.
+    """
+    bottoms = _bottom_rows(fits)
+    rows, problems = [], []
+    for r in fits.to_dict("records"):
+        if not _is_fakir(r):
+            continue
+        ref, problem = _reference_row(r, bottoms)
+        if problem is not None:
+            problems.append(problem)
+            continue
+        t1, t1_sd = _tan_and_sd(r["theta1_deg"], _theta_sd_deg(r))
+        t2, t2_sd = _tan_and_sd(ref["theta2_deg"], _theta_sd_deg(ref, "theta2"))
+        d, dn, sp = (
+            float(r["grain_diameter_mm"]),
+            float(r["nail_diameter_mm"]),
+            float(r["nail_spacing_mm"]),
+        )
+        geom = sp**2 / (dn * d)
+        span = t2 - t1
+        hc = span / alpha * geom
+        rel2 = (math.hypot(t1_sd, t2_sd) / span) ** 2 + (alpha_sd / alpha) ** 2
+        hc_sd = abs(hc) * math.sqrt(rel2)
+        rows.append(
+            {
+                "dataset": r["dataset"],
+                "reference_dataset": ref["dataset"],
+                "curve": r["curve"],
+                "grain_diameter_mm": d,
+                "nail_diameter_mm": dn,
+                "nail_spacing_mm": sp,
+                "tan_theta1": t1,
+                "tan_theta2": t2,
+                "spacing2_over_D_dg": geom,
+                "alpha": alpha,
+                "h_c_over_d": hc,
+                "h_c_over_d_lo": hc - Z95 * hc_sd,
+                "h_c_over_d_hi": hc + Z95 * hc_sd,
+                "h_c_mm": hc * d,
+            }
+        )
+    if problems:
+        raise InputError(problems, title="missing bottom reference")
+    out = pd.DataFrame(rows)
+    if out.empty:
+        return out
+    return out.sort_values(["nail_spacing_mm", "grain_diameter_mm", "curve"], kind="mergesort")
