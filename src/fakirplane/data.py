@@ -194,6 +194,12 @@ def schema_defaults() -> dict:
     return {k: v["default"] for k, v in load_schema()["properties"].items() if "default" in v}
 
 
+def _in_file_order(problems: list[Problem]) -> list[Problem]:
+    """Drop repeats; file-level problems first, then by line (stable within a line)."""
+    unique = list(dict.fromkeys(problems))
+    return sorted(unique, key=lambda p: -1 if p.line is None else p.line)
+
+
 def _yaml_line(error: yaml.YAMLError) -> int | None:
     mark = getattr(error, "problem_mark", None) or getattr(error, "context_mark", None)
     return mark.line + 1 if mark is not None else None
@@ -319,6 +325,7 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
                         filename,
                         f"required key '{k}' is missing{why}",
                         f"add a line '{k}: ...' ({hint})",
+                        line=lines.get("synthetic") if in_then else None,
                         column=k,
                     )
                 )
@@ -369,7 +376,7 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
             )
         elif v in ("if", "allOf"):
             continue  # the failing "then" branch is reported as its own "required" error
-        elif v == "type" or not key:
+        elif not key:
             problems.append(Problem(filename, err.message, "see the dataset schema"))
         else:
             problems.append(
@@ -467,6 +474,7 @@ def parse_metadata(text: str, filename: str) -> dict:
     data = {str(k): v.isoformat() if isinstance(v, _dt.date) else v for k, v in data.items()}
     problems += _schema_problems(data, filename, lines)
     problems += _cross_problems(data, filename, lines)
+    problems = _in_file_order(problems)
     if problems:
         raise InputError(problems, title=f"invalid {filename}")
     metadata = dict(data)
@@ -707,7 +715,7 @@ def _parse_avalanches(text: str, filename: str, metadata: dict):
 
     problems += _structure_problems(records, filename, resolution_g)
     if problems:
-        return None, problems
+        return None, _in_file_order(problems)
     frame = pd.DataFrame(
         {
             "run": pd.array([r[1] for r in records], dtype="int64"),
@@ -753,7 +761,7 @@ def _structure_problems(records, filename: str, resolution_g: float) -> list[Pro
                 Problem(
                     filename,
                     f"run {run} has no pour row",
-                    f"add 'run {run},pour,0,<poured mass in g>' as the first row of the run",
+                    f"add a row '{run},pour,0,<poured mass in g>' as the first row of run {run}",
                     line=recs[0][0],
                     column="event",
                 )
