@@ -187,6 +187,12 @@ def test_metadata_unquoted_version_gets_quote_fix():
     assert 'generator_version: "0.1"' in p.fix
 
 
+def test_metadata_number_written_with_unit():
+    text = GOOD_YAML.replace("grain_diameter_mm: 0.75", "grain_diameter_mm: 0.75 mm")
+    p = find(yaml_problems(text), "must be a number", line=3, column="grain_diameter_mm")
+    assert "without quotes or unit" in p.fix
+
+
 def test_metadata_reports_all_problems_at_once():
     text = GOOD_YAML.replace("0.6", "0.9").replace("material: glass beads\n", "") + "colour: red\n"
     problems = yaml_problems(text)

@@ -52,8 +52,9 @@ then one row per weighing, in the order they were made. Required columns, in any
 =========== ==========================================================================
 run         non-negative integer; the rows of one run are consecutive
 event       ``pour``, ``avalanche`` or ``residual``
-angle_deg   plane angle in degrees, in [0, 90); 0 for ``pour``; may be empty for
-            ``residual``
+angle_deg   plane angle in degrees, in [0, 90): 0 for ``pour``, the angle at which the
+            avalanche started for ``avalanche``; for ``residual`` the angle when it was
+            weighed, or empty (it is not used)
 mass_g      mass in grams, >= 0 (``pour``: > 0); decimal point ``.``, no thousands separator
 =========== ==========================================================================
 
@@ -72,12 +73,47 @@ Example::
     1,avalanche,26.1,22.8,
     1,residual,,95.7,weighed after tilting back
 
+What the loader rejects
+-----------------------
+Every problem of a file is reported at once, each with the file, the line (1-based, the header
+is line 1), the key or column, what is wrong and how to fix it (``errors.InputError``).
+
+* dataset.yaml: invalid YAML; anchors/aliases; files over 1 MB; a top level that is not a
+  mapping; a key given twice; missing required keys; unknown keys (with a did-you-mean); wrong
+  types (numbers with units or in quotes, an unquoted generator_version); NaN or infinite
+  values; values outside the physical ranges above; a nail diameter without a spacing or the
+  reverse; a spacing not larger than the diameter; grain_diameter_sd_mm not below
+  grain_diameter_mm; synthetic: true without generator, generator_version and seed.
+* avalanches.csv: an empty file or a header with no rows; ';'- or tab-separated files; missing
+  columns (with a did-you-mean), duplicate or empty column names; rows with too few fields (a
+  cut-off last line is named as such) or too many (an unquoted decimal comma); empty,
+  non-numeric, NaN or infinite values, thousands separators and decimal commas; run numbers that
+  are not whole numbers >= 0, or runs whose rows are not consecutive; unknown events (with a
+  did-you-mean); negative masses, a zero pour; a run without a pour, with two, or whose pour is
+  not its first row; a pour at an angle other than 0; any row after a residual; an avalanche
+  angle below the previous one in its run; angles outside [0, 90); a file whose avalanche angles
+  are all below 1.6 (radians); a cumulative outflow above the pour by more than (number of
+  weighings so far) x balance_resolution_g.
+* the folder: a missing file, a file that is not UTF-8, a folder name that is not a valid id.
+  Across datasets (``check_duplicate_datasets``): two datasets with one id, or, unless pooled,
+  with the same grain diameter and plane (nail diameter and spacing).
+
+Mass balance
+============
+
+Per run with a residual, closure = (sum of avalanche masses + residual - poured) / poured;
+negative means mass lost (spill), positive gained (a mis-weighing). ``mass_balance`` grades it
+``ok`` (|closure| <= warn_fraction, default 0.01), ``warning`` (<= error_fraction, default 0.05)
+or ``error``; a run without residual is ``no_residual``.
+
 Thickness inference
 ===================
 
 The layer thickness follows from the mass M on the plane, h = M / (rho phi L l) (M in g -> kg,
-L l in mm^2 -> m^2, h in mm). Avalanche k of a run gives a point of the starting curve,
-(theta_k, h before it), and one of the stopping curve, (theta_k, h after it).
+L l in mm^2 -> m^2, h in mm); for glass (2500 kg/m^3), phi = 0.6 and a 300 mm x 180 mm plane,
+rho phi L l = 81 kg/m, so 81 g on the plane is a 1 mm layer. Avalanche k of a run gives a point
+of the starting curve, (theta_k, h before it), and one of the stopping curve, (theta_k, h after
+it).
 
 Which end the masses are counted from matters, because grains spilled beside the collecting box
 are missing from the recorded outflows:
@@ -335,6 +371,11 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
             fix = f"give {key} as a {want} ({desc})"
             if "string" in str(want) and isinstance(err.instance, int | float):
                 fix = f'write the value in quotes, e.g. {key}: "{err.instance}"'
+            elif "number" in str(want) and isinstance(err.instance, str):
+                fix = (
+                    f"write a plain number without quotes or unit ({desc}); exponents need a "
+                    "decimal point in YAML, e.g. 1.0e-5"
+                )
             problems.append(
                 Problem(
                     filename,
