@@ -577,6 +577,30 @@ def test_duplicate_datasets(tmp_path):
         data.check_duplicate_datasets([a, same_id], pool=True)
 
 
+def test_datasets_table(tmp_path):
+    a = make_folder(tmp_path, "a")
+    b = make_folder(
+        tmp_path,
+        "b",
+        GOOD_YAML.replace("nail_diameter_mm: 2.0\n", "").replace("nail_spacing_mm: 7.07\n", "")
+        + "synthetic: true\ngenerator: g\ngenerator_version: "
+        '"1"\nseed: 7\n',
+    )
+    folders = [b, a]
+    table = data.datasets_table(
+        [f / "dataset.yaml" for f in folders], [f / "avalanches.csv" for f in folders], ["b", "a"]
+    )
+    assert list(table.columns) == list(data.DATASETS_TABLE_COLUMNS)
+    assert table.dataset.tolist() == ["b", "a"]
+    assert table.n_runs.tolist() == [2, 2] and table.n_avalanches.tolist() == [3, 3]
+    assert table.synthetic.tolist() == [True, False]
+    assert table.seed[0] == 7 and pd.isna(table.seed[1]) and pd.isna(table.nail_spacing_mm[0])
+    assert table.avalanches_csv_sha256[1] == data.load_dataset(a).sha256["avalanches.csv"]
+    (a / "avalanches.csv").write_text("")
+    with pytest.raises(InputError, match="empty"):
+        data.datasets_table([a / "dataset.yaml"], [a / "avalanches.csv"], ["a"])
+
+
 def test_command_line_exit_codes(tmp_path, capsys):
     good = make_folder(tmp_path, "good")
     bad = make_folder(tmp_path, "bad", csv=csv_text(with_row(3, "1,avalanche,24.6,-3")))

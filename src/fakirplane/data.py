@@ -1074,6 +1074,85 @@ def check_duplicate_datasets(datasets: Iterable[Dataset], pool: bool = False) ->
         raise InputError(problems, title="duplicate datasets")
 
 
+DATASETS_TABLE_COLUMNS = (
+    "dataset",
+    "grain_diameter_mm",
+    "nail_diameter_mm",
+    "nail_spacing_mm",
+    "material",
+    "description",
+    "synthetic",
+    "generator",
+    "generator_version",
+    "seed",
+    "n_runs",
+    "n_avalanches",
+    "dataset_yaml_sha256",
+    "avalanches_csv_sha256",
+)
+
+
+def datasets_table(metadata_paths, events_paths, dataset_ids) -> pd.DataFrame:
+    """One row per dataset (columns ``DATASETS_TABLE_COLUMNS``), in the order of ``dataset_ids``.
+
+    The three sequences are parallel: the i-th dataset.yaml, avalanches.csv and id. Both files
+    are validated; the SHA-256 digests are of the raw bytes, so the table identifies exactly the
+    logs that were analysed. Raises one InputError with the problems of every dataset.
+    """
+    metadata_paths, events_paths, dataset_ids = (
+        list(metadata_paths),
+        list(events_paths),
+        list(dataset_ids),
+    )
+    if not len(metadata_paths) == len(events_paths) == len(dataset_ids):
+        raise ValueError("metadata_paths, events_paths and dataset_ids differ in length")
+    problems: list[Problem] = []
+    rows = []
+    for meta_path, events_path, dataset_id in zip(
+        metadata_paths, events_paths, dataset_ids, strict=True
+    ):
+        meta_path, events_path = Path(meta_path), Path(events_path)
+        meta_text, meta_sha = _read_text(meta_path, problems, MAX_METADATA_BYTES)
+        csv_text, csv_sha = _read_text(events_path, problems)
+        metadata = None
+        if meta_text is not None:
+            try:
+                metadata = parse_metadata(meta_text, str(meta_path))
+            except InputError as error:
+                problems += error.problems
+        events = None
+        if csv_text is not None:
+            events, csv_problems = _parse_avalanches(
+                csv_text, str(events_path), metadata or schema_defaults()
+            )
+            problems += csv_problems
+        if metadata is None or events is None:
+            continue
+        rows.append(
+            {
+                "dataset": str(dataset_id),
+                "grain_diameter_mm": metadata["grain_diameter_mm"],
+                "nail_diameter_mm": metadata["nail_diameter_mm"],
+                "nail_spacing_mm": metadata["nail_spacing_mm"],
+                "material": metadata["material"],
+                "description": metadata["description"],
+                "synthetic": bool(metadata["synthetic"]),
+                "generator": metadata.get("generator", ""),
+                "generator_version": metadata.get("generator_version", ""),
+                "seed": metadata.get("seed"),
+                "n_runs": int(events["run"].nunique()),
+                "n_avalanches": int((events["event"] == "avalanche").sum()),
+                "dataset_yaml_sha256": meta_sha,
+                "avalanches_csv_sha256": csv_sha,
+            }
+        )
+    if problems:
+        raise InputError(problems, title="cannot list the datasets")
+    table = pd.DataFrame(rows, columns=list(DATASETS_TABLE_COLUMNS))
+    table["seed"] = table["seed"].astype("Int64")
+    return table
+
+
 # --------------------------------------------------------------------------------------------
 # mass balance and thickness
 # --------------------------------------------------------------------------------------------
