@@ -293,9 +293,11 @@ def _true_curves(p: dict) -> dict:
             dtt = float(p["delta_tan_theta1"][curve])
         else:
             dtt = float(p["delta_tan_theta1"])
-        tan1 = math.tan(math.radians(bottom["theta1_deg"])) + dtt
+        theta1 = float(bottom["theta1_deg"])
+        if dtt != 0.0:  # keep the given value exact on a plane without nails
+            theta1 = math.degrees(math.atan(math.tan(math.radians(theta1)) + dtt))
         out[curve] = {
-            "theta1_deg": math.degrees(math.atan(tan1)),
+            "theta1_deg": theta1,
             "theta2_deg": float(bottom["theta2_deg"]),
             "lambda_mm": float(bottom["lambda_mm"]),
             "theta1_inf_deg": float(bottom["theta1_deg"]),
