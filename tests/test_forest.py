@@ -66,18 +66,26 @@ def test_paper_dense_plane_matches_hand_computed_eqs_3_5_6():
     assert start["delta_theta1_ci95_deg"] == pytest.approx([lo, hi], abs=1e-9)
     assert start["delta_tan_theta1"] == pytest.approx(0.165, rel=1e-12)
 
-    span = tan_deg(46.9) - tan_deg(25.4)  # 1.06862 - 0.47483 = 0.59379
-    assert span == pytest.approx(0.59379, abs=1e-5)
-    # eq. (6): h_c / d_g = span / alpha * Delta^2 / (D d_g) = 0.59379 / 5 * 50 / 1.5 = 3.9586
+    # Eqs. (5) and (6) use the bottom term of eq. (4): tan theta2 - tan theta1(forest).
+    span = tan_deg(46.9) - (tan_deg(25.4) + 0.165)  # 1.06862 - 0.63983 = 0.42879
+    assert span == pytest.approx(0.42879, abs=1e-5)
+    # eq. (6): h_c / d_g = span / alpha * Delta^2 / (D d_g) = 0.42879 / 5 * 50 / 1.5 = 2.8586
     assert start["h_c_eq6_over_d"] == pytest.approx(span / 5 * 50 / 1.5, rel=1e-12)
-    assert start["h_c_eq6_over_d"] == pytest.approx(3.9586, abs=1e-4)
+    assert start["h_c_eq6_over_d"] == pytest.approx(2.8586, abs=1e-4)
     assert start["h_c_eq6_mm"] == pytest.approx(0.75 * span / 5 * 50 / 1.5, rel=1e-12)
-    # eq. (5): h_c = lambda (span / (slope x) - 1) = 0.71 (0.59379 / 0.165 - 1) = 1.8451 mm
+    a_lo, a_hi = 5 * math.exp(-Z * 0.2), 5 * math.exp(Z * 0.2)  # alpha = 5 +- 1, log-normal
+    assert start["h_c_eq6_ci95_mm"] == pytest.approx(
+        [0.75 * span / a_hi * 50 / 1.5, 0.75 * span / a_lo * 50 / 1.5], rel=1e-12
+    )
+    # eq. (5): h_c = lambda (span / (slope x) - 1) = 0.71 (0.42879 / 0.165 - 1) = 1.1351 mm
     assert start["h_c_eq5_mm"] == pytest.approx(0.71 * (span / 0.165 - 1), rel=1e-12)
-    assert start["h_c_eq5_mm"] == pytest.approx(1.8451, abs=1e-4)
-    # A larger slope means an earlier crossover: the CI is ordered [slope_hi, slope_lo].
+    assert start["h_c_eq5_mm"] == pytest.approx(1.1351, abs=1e-4)
+    # A larger slope means an earlier crossover: the CI is ordered [slope_hi, slope_lo], and
+    # the slope moves theta1(forest) too.
+    span_hi = tan_deg(46.9) - (tan_deg(25.4) + 6.0 * 0.03)
+    span_lo = tan_deg(46.9) - (tan_deg(25.4) + 5.0 * 0.03)
     assert start["h_c_eq5_ci95_mm"] == pytest.approx(
-        [0.71 * (span / (6.0 * 0.03) - 1), 0.71 * (span / (5.0 * 0.03) - 1)], rel=1e-12
+        [0.71 * (span_hi / 0.18 - 1), 0.71 * (span_lo / 0.15 - 1)], rel=1e-12
     )
 
     stop = res["curves"]["stop"]
@@ -144,9 +152,8 @@ def test_very_sparse_forest_gives_no_shift():
         c = res["curves"][curve]
         assert c["delta_tan_theta1"] == pytest.approx(5.5 * x, rel=1e-12)
         assert abs(c["delta_theta1_deg"]) < 1e-6
-        assert c["h_c_eq6_over_d"] == pytest.approx(
-            (tan_deg(c["theta2_deg"]) - tan_deg(c["theta1_inf_deg"])) / 5 / x, rel=1e-12
-        )
+        span = tan_deg(c["theta2_deg"]) - (tan_deg(c["theta1_inf_deg"]) + 5.5 * x)
+        assert c["h_c_eq6_over_d"] == pytest.approx(span / 5 / x, rel=1e-12)
         assert not c["theta1_exceeds_theta2"]
     for row in res["table"]:
         for curve in forest.CURVES:
@@ -171,6 +178,7 @@ def test_very_dense_forest_lifts_theta1_above_theta2_and_says_what_it_means():
     assert "any thickness" in start["message"]
     # eq. (5): the forest term 0.6336 exceeds the bottom term span = 0.390 even at h = 0.
     assert start["h_c_eq5_mm"] == 0.0
+    assert start["h_c_eq6_mm"] == 0.0  # clipped, not negative
     assert start["forest_dominates_at_all_thickness"]
     assert res["extrapolation"]
     holds = [r["start"]["forest"]["holds"] for r in res["table"]]
@@ -210,8 +218,10 @@ def test_rocks_in_a_trunk_forest_are_inside_the_paper_ranges():
     # lambda is scaled from the 0.75 mm beads: 0.71 * 50 / 0.75 = 47.33 mm, and said so.
     assert start["lambda_mm"] == pytest.approx(0.71 * 50 / 0.75)
     assert any("scaled" in n for n in res["notes"])
-    # h_c/d_g (eq. 6) = 0.59379 / 5 / 6.25e-4 = 190.0: far beyond h/d_g = 20, said in words.
-    assert start["h_c_eq6_over_d"] == pytest.approx((tan_deg(46.9) - tan_deg(25.4)) / 5 / x)
+    # h_c/d_g (eq. 6) = (1.06862 - 0.47827) / 5 / 6.25e-4 = 188.9: far beyond h/d_g = 20.
+    span = tan_deg(46.9) - (tan_deg(25.4) + 5.5 * x)
+    assert start["h_c_eq6_over_d"] == pytest.approx(span / 5 / x, rel=1e-12)
+    assert start["h_c_eq6_over_d"] == pytest.approx(188.9, abs=0.1)
     assert any("h_c (eq. 6)" in n and "beyond" in n for n in res["notes"])
 
 
@@ -368,6 +378,13 @@ def test_bottom_from_fits():
         forest.bottom_from_fits(fits_table(), "nope")
     with pytest.raises(InputError, match="plane with nails"):
         forest.bottom_from_fits(fits_table(), "nails7")
+
+
+def test_reference_dataset_picks_the_bare_plane_at_that_grain_size():
+    fits = fits_table()
+    assert forest.reference_dataset(fits, 0.75) == "bare"
+    with pytest.raises(InputError, match="among: 0.75"):
+        forest.reference_dataset(fits, 1.2)
 
 
 # ---------------------------------------------------------------- output

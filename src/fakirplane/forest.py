@@ -16,10 +16,15 @@ with the forest term of eq. (3): eq. (5), solved exactly,
 
     h_c = lambda * ((tan theta2 - tan theta1) / (slope x) - 1),
 
-and its scaling form, eq. (6), h_c / d_g ~ (tan theta2 - tan theta1) / (alpha x d_g / d_g)
-= (tan theta2 - tan theta1) / alpha * Delta^2 / (D d_g).  In both, theta1 is the bare-bottom
-theta1_inf: the paper derives them assuming the forest changes tan theta1 little compared with
-tan theta2 - tan theta1.
+and its scaling form (h_s ~ lambda ~ d_g), eq. (6),
+
+    h_c / d_g ~ (tan theta2 - tan theta1) / (alpha x) = (tan theta2 - tan theta1) / alpha
+                * Delta^2 / (D d_g)   (square lattice).
+
+In both, theta1 is theta1(forest): tan theta2 - tan theta1(forest) is the amplitude of the bottom
+term of eq. (4), and the same choice is made for the fitted planes in fakirplane.collapse.  When
+the forest lifts theta1 to theta2 or beyond, the forest term wins at every thickness and h_c is
+reported as 0, with a flag.
 
 Lattices.  The paper's nails stand on a square lattice (n = 1/Delta^2 for nearest-neighbour
 spacing Delta).  A triangular lattice with the same nearest-neighbour spacing holds
@@ -108,6 +113,14 @@ def critical_thickness_eq5_mm(
     """
     span = math.tan(math.radians(theta2_deg)) - math.tan(math.radians(theta1_deg))
     return lambda_mm * (span / (slope * x) - 1.0)
+
+
+def _eq5_at_slope(theta1_inf_deg, theta2_deg, lambda_mm, slope, x) -> float:
+    """Eq. (5) with theta1(forest) taken at the same slope as the forest term."""
+    if slope <= 0:
+        return math.inf
+    theta1_deg = theta1_with_forest_deg(theta1_inf_deg, slope, x)
+    return critical_thickness_eq5_mm(theta1_deg, theta2_deg, lambda_mm, slope, x)
 
 
 def held_thickness(theta_deg: float, theta1_deg: float, theta2_deg: float, lambda_mm: float):
@@ -419,13 +432,17 @@ def scenario_result(
             "is used in eq. (3), assuming the obstacles still act independently."
         )
 
-    # h_s = (slope / alpha) d_g.  The CI combines the slope CI and alpha's sd in log space,
-    # which keeps it positive; collapse.json's own value is used when alpha is its default.
+    # h_s = (slope / alpha) d_g.  The collapse summary's own value is used when it was made
+    # with the same alpha, so the pipeline quotes one number; otherwise the slope CI and
+    # alpha's sd are combined here in log space, which keeps the interval positive.
     slope_sd = (slope_hi - slope_lo) / (2 * Z95)
+    same_alpha = math.isclose(
+        alpha, _number(collapse.get("alpha", DEFAULT_ALPHA)) or math.nan
+    ) and math.isclose(alpha_sd, _number(collapse.get("alpha_sd", DEFAULT_ALPHA_SD)) or math.nan)
     from_collapse = (
         _number(collapse.get("h_s_over_d")) is not None
         and collapse.get("h_s_over_d_ci95") is not None
-        and "alpha" not in scenario
+        and same_alpha
     )
     if from_collapse:
         h_s_over_d = float(collapse["h_s_over_d"])
@@ -462,22 +479,23 @@ def scenario_result(
         if p.get("identified") is False:
             notes.append(f"The {curve} bottom fit is marked not identified; its h(theta) is loose.")
 
-        h6 = critical_thickness_eq6_mm(t1, t2, alpha, x, grain_mm)
+        # Eq. (6), CI from alpha (log-normal, so it stays positive); clipped at 0 when the
+        # forest lifts theta1 to theta2 or beyond.
         a_lo, a_hi = (
             alpha * math.exp(-Z95 * alpha_sd / alpha),
             alpha * math.exp(Z95 * alpha_sd / alpha),
         )
+        h6, h6_lo, h6_hi = (
+            max(critical_thickness_eq6_mm(t1f, t2, a, x, grain_mm), 0.0)
+            for a in (alpha, a_hi, a_lo)
+        )
         c["h_c_eq6_mm"] = h6
         c["h_c_eq6_over_d"] = h6 / grain_mm
-        c["h_c_eq6_ci95_mm"] = [
-            critical_thickness_eq6_mm(t1, t2, a_hi, x, grain_mm),
-            critical_thickness_eq6_mm(t1, t2, a_lo, x, grain_mm),
-        ]
-        h5 = critical_thickness_eq5_mm(t1, t2, lam, slope, x) if slope > 0 else math.inf
-        h5_ci = [
-            critical_thickness_eq5_mm(t1, t2, lam, s, x) if s > 0 else math.inf
-            for s in (slope_hi, slope_lo)
-        ]
+        c["h_c_eq6_ci95_mm"] = [h6_lo, h6_hi]
+
+        # Eq. (5), CI from the slope, which enters both theta1(forest) and the forest term.
+        h5 = _eq5_at_slope(t1, t2, lam, slope, x)
+        h5_ci = [_eq5_at_slope(t1, t2, lam, s, x) for s in (slope_hi, slope_lo)]
         c["h_c_eq5_mm"] = max(h5, 0.0)
         c["h_c_eq5_over_d"] = max(h5, 0.0) / grain_mm
         c["h_c_eq5_ci95_mm"] = [max(h, 0.0) for h in h5_ci]
@@ -635,6 +653,31 @@ def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
     if problems:
         raise InputError(problems, title="incomplete fits")
     return out
+
+
+def reference_dataset(fits, grain_diameter_mm: float, where: str = "fits table") -> str:
+    """Id of the plane without nails fitted at this grain size (the first, sorted, if several).
+
+    Raises InputError naming the grain sizes that do have a bare-bottom fit.
+    """
+    bare = fits[fits["nail_spacing_mm"].isna()] if "nail_spacing_mm" in fits else fits
+    grains = bare["grain_diameter_mm"].astype(float)
+    match = bare[np.isclose(grains, float(grain_diameter_mm), rtol=1e-6, atol=0.0)]
+    if match.empty:
+        have = ", ".join(f"{g:g}" for g in sorted(set(grains))) or "none"
+        raise InputError(
+            [
+                Problem(
+                    where,
+                    f"no plane without nails at grain diameter {grain_diameter_mm:g} mm",
+                    f"choose a reference grain diameter among: {have} (mm)",
+                    None,
+                    "grain_diameter_mm",
+                )
+            ],
+            title="missing bottom reference",
+        )
+    return sorted(match["dataset"].astype(str))[0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -1088,8 +1131,9 @@ def _inputs_from_args(args) -> tuple[dict, dict, dict]:
     return scenario, bottom, collapse
 
 
-def save_figure(fig, path: Path) -> None:
+def save_figure(fig, path) -> None:
     """Save with fixed metadata so identical inputs give identical bytes."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     suffix = path.suffix.lower()
     metadata = {
