@@ -228,6 +228,11 @@ def _point_values(res) -> dict:
 _INTERNAL = {"theta1": "theta1_deg", "theta2": "theta2_deg", "lambda": "log_lambda_mm"}
 
 
+def _exp_or_nan(v: float) -> float:
+    """exp of a log-scale bound; a bound that over- or underflows is unknown, not 0 or inf."""
+    return math.exp(v) if -700.0 < v < 700.0 else math.nan
+
+
 def _ci_from_center_sd(center: dict, sd: dict, q: float, free: list) -> dict:
     ci = {}
     for name in PARAMS:
@@ -240,7 +245,7 @@ def _ci_from_center_sd(center: dict, sd: dict, q: float, free: list) -> dict:
         if s is None or not np.isfinite(s):
             ci[name] = (math.nan, math.nan)
         elif name == "lambda":
-            ci[name] = (math.exp(c - q * s), math.exp(c + q * s))
+            ci[name] = (_exp_or_nan(c - q * s), _exp_or_nan(c + q * s))
         else:
             ci[name] = (c - q * s, c + q * s)
     return ci
@@ -513,17 +518,25 @@ def _fit(angle_deg, h_mm, run, curve, law, method, seed, start, vary_theta2, var
 def _check_identifiability(ci, values, angle, h, law, vary_theta2, vary_lambda):
     reasons = []
     ci = dict(ci)
-    if not np.all(np.isfinite(ci["theta1"])):
+    # A bound beyond [0, 90) deg is not a measurement: it becomes unknown (NaN), and says so.
+    lo, hi = ci["theta1"]
+    if (np.isfinite(lo) and lo < 0.0) or (np.isfinite(hi) and hi >= ANGLE_MAX_DEG):
+        reasons.append(f"theta1 interval [{lo:.3g}, {hi:.3g}] deg is absurd (outside 0-90 deg)")
+        ci["theta1"] = (math.nan, math.nan)
+    elif not np.all(np.isfinite(ci["theta1"])):
         reasons.append("theta1 has no finite confidence interval")
     if vary_theta2:
         lo, hi = ci["theta2"]
+        if np.isfinite(lo) and lo < 0.0:
+            lo = math.nan
         if np.isfinite(hi) and hi >= ANGLE_MAX_DEG:
             reasons.append(
-                f"theta2 upper bound {hi:.1f} deg reaches 90 deg: only a lower bound is known"
+                f"theta2 upper bound {hi:.3g} deg reaches 90 deg: at most a lower bound is known"
             )
-            ci["theta2"] = (lo, math.nan)
+            hi = math.nan
         elif not (np.isfinite(lo) and np.isfinite(hi)):
             reasons.append("theta2 has no finite confidence interval")
+        ci["theta2"] = (lo, hi)
         # The thinnest point's bottom weight says how far theta2 is extrapolated.
         f_max = float(np.nanmax(law_mod.bottom_fraction(h.min(), values["lambda_mm"], law)))
         if f_max < F_MIN_THETA2 and values["theta2_deg"] > angle.max():

@@ -1,0 +1,345 @@
+"""Fits of the stability law: recovery on the virtual bench, CIs, identifiability, methods."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fakirplane import bench, data, fits, law
+from fakirplane.errors import InputError
+
+# Truth deliberately unlike the paper: lambda/d_g = 1.5, another grain size and other angles.
+BOTTOM = {
+    "grain_diameter_mm": 0.6,
+    "start": {"theta1_deg": 23.0, "theta2_deg": 44.0, "lambda_mm": 0.9},
+    "stop": {"theta1_deg": 20.5, "theta2_deg": 42.0, "lambda_mm": 0.8},
+    "n_runs": 12,
+    "min_h_over_d": 0.5,
+}
+
+
+def bench_points(params, seed):
+    """Simulate a dataset on the virtual bench and infer its points, all in memory."""
+    meta, events, truth = bench.simulate_dataset(params, seed)
+    md = data.parse_metadata(bench.format_metadata(meta), "dataset.yaml")
+    ev = data.parse_avalanches(bench.format_events(events, meta), "avalanches.csv", md)
+    ds = data.Dataset(id=truth["dataset_id"], folder=Path("."), metadata=md, events=ev)
+    return md, data.thickness_points(ds), truth
+
+
+def scattered_points(
+    seed,
+    theta1=21.0,
+    theta2=41.0,
+    lam=0.5,
+    d=0.5,
+    sd=0.4,
+    n_runs=8,
+    per_run=10,
+    which="hyperbolic",
+    run_offset_sd=0.0,
+    h_over_d=(1.0, 20.0),
+):
+    """Points scattered in angle around the law (independent, or with a shared offset per run)."""
+    rng = np.random.default_rng(seed)
+    angle, h, run = [], [], []
+    for r in range(n_runs):
+        hd = rng.uniform(*h_over_d, per_run)
+        offset = run_offset_sd * rng.standard_normal()
+        th = law.theta_from_h(hd * d, theta1, theta2, lam, which)
+        th = th + offset + sd * rng.standard_normal(per_run)
+        keep = th <= 45.0
+        angle += list(th[keep])
+        h += list(hd[keep] * d)
+        run += [r] * int(keep.sum())
+    return np.array(angle), np.array(h), np.array(run)
+
+
+# ------------------------------------------------------------------ starting values and recovery
+
+
+def test_start_values_come_from_the_data():
+    a, h, _ = scattered_points(3, theta1=19.0, theta2=38.0, lam=1.3, d=1.0)
+    s = fits.start_values(a, h)
+    assert s["theta1_deg"] == pytest.approx(19.0, abs=1.0)
+    assert s["lambda_mm"] == pytest.approx(1.3, rel=0.5)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_bottom_fit_recovers_bench_truth(seed):
+    _, pts, truth = bench_points(BOTTOM, seed)
+    for curve in ("start", "stop"):
+        fit = fits.fit_points(pts, curve).to_dict()
+        true = truth["curves"][curve]
+        assert fit["identified"], fit["reasons"]
+        assert abs(fit["theta1_deg"] - true["theta1_deg"]) < 0.5
+        assert abs(fit["lambda_mm"] / true["lambda_mm"] - 1) < 0.15
+        assert fit["theta1_lo_deg"] < fit["theta1_deg"] < fit["theta1_hi_deg"]
+        assert 0 < fit["lambda_lo_mm"] < fit["lambda_mm"] < fit["lambda_hi_mm"]
+        assert fit["n_runs"] == 12 and fit["n_points"] == (pts["curve"] == curve).sum()
+
+
+def test_fakir_fit_recovers_theta1_with_fixed_bottom_parameters():
+    _, bottom_pts, _ = bench_points(BOTTOM, 21)
+    fakir = {**BOTTOM, "nail_diameter_mm": 3.0, "nail_spacing_mm": 11.0, "collapse_slope": 8.0}
+    _, pts, truth = bench_points(fakir, 22)
+    for curve in ("start", "stop"):
+        ref = fits.fit_points(bottom_pts, curve).to_dict()
+        plain = fits.fit_fakir(
+            pts.loc[pts.curve == curve, "angle_deg"],
+            pts.loc[pts.curve == curve, "h_mm"],
+            ref["theta2_deg"],
+            ref["lambda_mm"],
+            curve=curve,
+        ).to_dict()
+        full = fits.fit_points(pts, curve, reference=ref).to_dict()
+        assert full["fixed"] == ["theta2", "lambda"]
+        assert full["theta2_deg"] == ref["theta2_deg"] and full["lambda_mm"] == ref["lambda_mm"]
+        assert abs(full["theta1_deg"] - truth["curves"][curve]["theta1_deg"]) < 0.5
+        # Same estimate; the reference's uncertainty only widens the interval.
+        assert full["theta1_deg"] == pytest.approx(plain["theta1_deg"])
+        assert (
+            full["reference_uncertainty_included"] and not plain["reference_uncertainty_included"]
+        )
+        w_full = full["theta1_hi_deg"] - full["theta1_lo_deg"]
+        w_plain = plain["theta1_hi_deg"] - plain["theta1_lo_deg"]
+        assert w_full > w_plain
+        # The reference CIs are carried for the fixed parameters; unknown without a reference.
+        assert full["theta2_lo_deg"] == ref["theta2_lo_deg"]
+        assert math.isnan(plain["theta2_lo_deg"])
+
+
+# ------------------------------------------------------------------ methods
+
+
+@pytest.mark.parametrize("method", fits.METHODS)
+def test_every_method_fills_the_same_fields(method):
+    a, h, r = scattered_points(5)
+    fit = fits.fit_bottom(a, h, run=r, method=method, seed=1, n_boot=60, steps=300, burn=100)
+    d = fit.to_dict()
+    for key in (
+        "curve",
+        "law",
+        "method",
+        "theta1_deg",
+        "theta1_lo_deg",
+        "theta1_hi_deg",
+        "theta2_deg",
+        "theta2_lo_deg",
+        "theta2_hi_deg",
+        "lambda_mm",
+        "lambda_lo_mm",
+        "lambda_hi_mm",
+        "fixed",
+        "identified",
+        "reasons",
+        "n_points",
+        "n_runs",
+        "chisqr",
+        "aic",
+        "bic",
+        "residual_sd_deg",
+    ):
+        assert key in d
+    assert d["method"] == method and d["fixed"] == []
+    for name, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
+        assert d[f"{name}_lo_{unit}"] < d[f"{name}_{unit}"] < d[f"{name}_hi_{unit}"]
+    # All methods agree with the covariance interval on a well-posed problem, within a factor 2.
+    cov = fits.fit_bottom(a, h, run=r).to_dict()
+    width = d["theta1_hi_deg"] - d["theta1_lo_deg"]
+    assert 0.5 < width / (cov["theta1_hi_deg"] - cov["theta1_lo_deg"]) < 2.0
+    assert d["residual_sd_deg"] == pytest.approx(0.4, rel=0.3)
+
+
+@pytest.mark.parametrize("method", ["bootstrap", "emcee"])
+def test_random_methods_are_reproducible_from_the_seed(method):
+    a, h, r = scattered_points(6)
+    kw = {"n_boot": 40, "steps": 200, "burn": 50}
+    one = fits.fit_bottom(a, h, run=r, method=method, seed=7, **kw).to_dict()
+    two = fits.fit_bottom(a, h, run=r, method=method, seed=7, **kw).to_dict()
+    other = fits.fit_bottom(a, h, run=r, method=method, seed=8, **kw).to_dict()
+    assert one == two
+    assert one["theta1_lo_deg"] != other["theta1_lo_deg"]
+
+
+def test_run_bootstrap_sees_correlation_within_runs():
+    # A shared angle offset per run makes the points of a run correlated: the covariance
+    # interval (independent points) is too narrow, the run bootstrap is not.
+    # With 40 points per run the true sd of theta1 is ~2x the covariance sd (measured over 30
+    # replicates: 0.18 vs 0.09 deg; run bootstrap 0.18 deg).
+    a, h, r = scattered_points(8, sd=0.1, run_offset_sd=0.6, n_runs=10, per_run=40)
+    cov = fits.fit_bottom(a, h, run=r).to_dict()
+    boot = fits.fit_bottom(a, h, run=r, method="bootstrap", seed=2, n_boot=100).to_dict()
+    assert boot["settings"]["resampled_unit"] == "run"
+    w_cov = cov["theta1_hi_deg"] - cov["theta1_lo_deg"]
+    w_boot = boot["theta1_hi_deg"] - boot["theta1_lo_deg"]
+    assert w_boot > 1.5 * w_cov
+
+
+def test_bootstrap_with_too_few_runs_reports_no_interval():
+    a, h, r = scattered_points(9, n_runs=2, per_run=20)
+    fit = fits.fit_bottom(a, h, run=r, method="bootstrap", n_boot=20).to_dict()
+    assert not fit["identified"]
+    assert math.isnan(fit["theta1_lo_deg"]) and math.isnan(fit["theta1_hi_deg"])
+    assert any("2 run" in s for s in fit["reasons"])
+
+
+def test_profile_for_a_single_parameter():
+    a, h, r = scattered_points(10, theta1=24.0)
+    prof = fits.fit_fakir(a, h, 41.0, 0.5, run=r, method="profile").to_dict()
+    cov = fits.fit_fakir(a, h, 41.0, 0.5, run=r).to_dict()
+    assert prof["identified"]
+    assert prof["theta1_lo_deg"] == pytest.approx(cov["theta1_lo_deg"], abs=0.05)
+    assert prof["theta1_hi_deg"] == pytest.approx(cov["theta1_hi_deg"], abs=0.05)
+
+
+# ------------------------------------------------------------------ identifiability
+
+
+def test_lambda_stays_positive_by_construction():
+    # Truth with a tiny lambda: the data barely feel the bottom.
+    a, h, r = scattered_points(12, lam=0.02, d=0.5)
+    fit = fits.fit_bottom(a, h, run=r).to_dict()
+    assert fit["lambda_mm"] > 0
+    assert np.isnan(fit["lambda_lo_mm"]) or fit["lambda_lo_mm"] > 0
+
+
+def test_theta2_far_beyond_the_data_is_not_identified():
+    # Only thick layers (h / lambda from 40 to 400): the curve is almost flat at theta1, so
+    # theta2 is an extrapolation and only bounded below.
+    a, h, r = scattered_points(13, lam=0.05, d=0.5, h_over_d=(4.0, 40.0))
+    fit = fits.fit_bottom(a, h, run=r).to_dict()
+    assert not fit["identified"]
+    assert any("extrapolation" in s for s in fit["reasons"])
+    assert np.isnan(fit["theta2_hi_deg"])
+    # theta1 is still well measured.
+    assert fit["theta1_deg"] == pytest.approx(21.0, abs=0.5)
+    assert np.isfinite(fit["theta1_lo_deg"])
+
+
+def test_singular_covariance_gives_nan_not_a_small_error():
+    # Every point at the same thickness: theta1, theta2 and lambda cannot be separated.
+    rng = np.random.default_rng(0)
+    h = np.full(30, 2.0)
+    a = law.theta_from_h(h, 21.0, 41.0, 0.5) + 0.3 * rng.standard_normal(30)
+    fit = fits.fit_bottom(a, h).to_dict()
+    assert not fit["identified"]
+    assert fit["reasons"]
+    # lmfit returns astronomically large errors here; they become unknown bounds, not numbers.
+    for key in ("theta1_lo_deg", "theta1_hi_deg", "theta2_hi_deg", "lambda_hi_mm"):
+        assert np.isnan(fit[key]), key
+    assert any("absurd" in s or "stderr=None" in s for s in fit["reasons"])
+
+
+def test_bad_arguments():
+    a, h, _ = scattered_points(1)
+    with pytest.raises(ValueError, match="unknown method"):
+        fits.fit_bottom(a, h, method="jackknife")
+    with pytest.raises(ValueError, match="unknown law"):
+        fits.fit_bottom(a, h, law="linear")
+    with pytest.raises(ValueError, match="cannot fit"):
+        fits.fit_bottom(a[:3], h[:3])
+
+
+# ------------------------------------------------------------------ model comparison
+
+
+@pytest.mark.parametrize("which", law.LAWS)
+def test_model_comparison_prefers_the_generating_law(which):
+    params = {**BOTTOM, "law": which, "n_runs": 16}
+    _, pts, _ = bench_points(params, 31)
+    sel = pts[pts.curve == "start"]
+    table = fits.compare_laws(sel["angle_deg"], sel["h_mm"], run=sel["run"])
+    assert list(table["law"]) == list(law.LAWS)
+    assert table.loc[table["preferred"], "law"].tolist() == [which]
+    assert table["akaike_weight"].sum() == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------ references and the table
+
+
+def test_find_bottom_reference():
+    metas = {
+        "b05": {"grain_diameter_mm": 0.5, "nail_spacing_mm": None},
+        "b075": {"grain_diameter_mm": 0.75, "nail_spacing_mm": None},
+        "f075": {"grain_diameter_mm": 0.75, "nail_spacing_mm": 7.07, "nail_diameter_mm": 2.0},
+    }
+    fakir = {"grain_diameter_mm": 0.75 * (1 + 5e-7), "nail_spacing_mm": 7.07}
+    assert fits.find_bottom_reference(fakir, metas) == "b075"
+    with pytest.raises(InputError) as err:
+        fits.find_bottom_reference({"grain_diameter_mm": 0.75 * (1 + 1e-5)}, metas, "f0.75x")
+    text = str(err.value)
+    assert "f0.75x/dataset.yaml" in text and "grain_diameter_mm" in text
+    assert "0.5, 0.75" in text and "add a dataset without nails" in text
+    metas["b075bis"] = {"grain_diameter_mm": 0.75, "nail_spacing_mm": None}
+    with pytest.raises(InputError, match="b075, b075bis"):
+        fits.find_bottom_reference(fakir, metas)
+    assert fits.find_bottom_reference(fakir, metas, pool=True) == ["b075", "b075bis"]
+
+
+def test_fits_table_columns():
+    a, h, r = scattered_points(2)
+    b = fits.fit_bottom(a, h, run=r, curve="stop").to_dict()
+    f = fits.fit_fakir(
+        a, h, b["theta2_deg"], b["lambda_mm"], run=r, curve="stop", reference=b
+    ).to_dict()
+    rows = [
+        {
+            **f,
+            "dataset": "z_fakir",
+            "grain_diameter_mm": 0.5,
+            "nail_diameter_mm": 2.0,
+            "nail_spacing_mm": 7.07,
+        },
+        {
+            **b,
+            "dataset": "a_bottom",
+            "grain_diameter_mm": 0.5,
+            "nail_diameter_mm": None,
+            "nail_spacing_mm": None,
+        },
+    ]
+    table = fits.fits_table(rows)
+    assert list(table.columns[: len(fits.FITS_COLUMNS)]) == fits.FITS_COLUMNS
+    assert list(table["dataset"]) == ["a_bottom", "z_fakir"]
+    assert table.loc[1, "fixed"] == "theta2;lambda" and table.loc[0, "fixed"] == ""
+    assert np.isnan(table.loc[0, "nail_spacing_mm"]) and table.loc[1, "nail_spacing_mm"] == 7.07
+    assert table["identified"].dtype == bool
+
+
+# ------------------------------------------------------------------ coverage
+
+
+@pytest.mark.slow
+def test_covariance_intervals_cover_the_bench_truth():
+    """>= 100 bench replicates (per-run packing scatter, trigger and stop scatter, censoring by
+    the tilt, resolutions): the default covariance CI of theta1 covers the truth 90-98%."""
+    n = 120
+    hits = {(c, p): 0 for c in ("start", "stop") for p in fits.PARAMS}
+    for i in range(n):
+        _, pts, truth = bench_points(BOTTOM, 5000 + i)
+        for curve in ("start", "stop"):
+            fit = fits.fit_points(pts, curve).to_dict()
+            true = truth["curves"][curve]
+            for p, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
+                lo, hi = fit[f"{p}_lo_{unit}"], fit[f"{p}_hi_{unit}"]
+                hits[(curve, p)] += bool(lo <= true[f"{p}_{unit}"] <= hi)
+    cover = {k: v / n for k, v in hits.items()}
+    print("coverage95:", cover)
+    for curve in ("start", "stop"):
+        assert 0.90 <= cover[(curve, "theta1")] <= 0.98, cover
+        # theta2 and lambda: reported above, held to a looser band.
+        assert 0.85 <= cover[(curve, "theta2")] <= 0.99, cover
+        assert 0.85 <= cover[(curve, "lambda")] <= 0.99, cover
+
+
+def test_points_table_fit_ignores_other_curve():
+    a, h, r = scattered_points(4)
+    pts = pd.DataFrame({"curve": "start", "angle_deg": a, "h_mm": h, "run": r})
+    other = pts.assign(curve="stop", angle_deg=pts["angle_deg"] - 3.0)
+    both = pd.concat([pts, other], ignore_index=True)
+    fs = fits.fit_points(both, "start").to_dict()
+    ft = fits.fit_points(both, "stop").to_dict()
+    assert fs["n_points"] == len(pts) and ft["theta1_deg"] < fs["theta1_deg"] - 1.0
