@@ -7,6 +7,16 @@ from pathlib import Path
 from fakirplane.catalog import METADATA_FILE, EVENTS_FILE, discover
 from fakirplane.errors import InputError
 
+def as_flag(value):
+    """--config key=false arrives as the string 'false'."""
+    if isinstance(value, str):
+        return value.lower() in ("true", "yes")
+    return bool(value)
+
+
+for _flag in ("validate", "manuscript", "pool_duplicates"):
+    config[_flag] = as_flag(config.get(_flag, _flag == "manuscript"))
+
 RAW = Path(config["raw_data"])
 FIGURES = [f"fig{n}" for n in range(1, 7)] + ["fig_hc"]
 
@@ -129,8 +139,8 @@ def all_targets():
 
 def group_metadata_params(wildcards):
     """Validated metadata of a group's datasets (read once, at parse time)."""
-    return [CATALOG.entries[d].metadata for d in CATALOG.groups[wildcards.group]]
+    return {d: CATALOG.entries[d].metadata for d in CATALOG.groups[wildcards.group]}
 
 
 def metadata_of_groups(groups):
-    return {g: [CATALOG.entries[d].metadata for d in CATALOG.groups[g]] for g in groups}
+    return {g: {d: CATALOG.entries[d].metadata for d in CATALOG.groups[g]} for g in groups}

@@ -3,6 +3,13 @@ title: fakirplane configuration
 description: Configuration of the fakirplane workflow (config/config.yaml); see config/README.md.
 type: object
 additionalProperties: false
+$defs:
+  flag:
+    description: a yes/no switch; "true"/"false" strings come from --config on the command line
+    anyOf:
+      - type: boolean
+      - type: string
+        enum: ["true", "false", "True", "False", "yes", "no"]
 required: [raw_data, law, mass_balance, uncertainty, collapse, figures, validate, published]
 properties:
   raw_data:
@@ -18,7 +25,7 @@ properties:
     items: {type: string}
     default: []
   pool_duplicates:
-    type: boolean
+    $ref: "#/$defs/flag"
     default: false
   law:
     type: string
@@ -66,11 +73,11 @@ properties:
           nail_height_mm: {type: number, exclusiveMinimum: 0}
           tilt_deg: {type: number, minimum: 0, exclusiveMaximum: 90}
   validate:
-    type: boolean
+    $ref: "#/$defs/flag"
   published:
     type: string
   manuscript:
-    type: boolean
+    $ref: "#/$defs/flag"
     default: true
   forest:
     type: object

@@ -1,0 +1,54 @@
+"""Shared fixtures: a throw-away copy of the repository in which the real workflow runs."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+COPIED = ["Snakefile", "workflow", "config", "raw_data", "manuscript", "profiles", "src"]
+
+
+def copy_repo(dest: Path, raw_data: bool = True) -> Path:
+    """Copy what the workflow needs (not results/, not .snakemake/) into dest."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        src = REPO / name
+        if name == "raw_data" and not raw_data:
+            continue
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("__pycache__"))
+        elif src.exists():
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def snakemake_cmd() -> list[str]:
+    return [str(Path(sys.executable).with_name("snakemake"))]
+
+
+def run_snakemake(workdir: Path, *args: str, timeout: int = 900) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.setdefault("SOURCE_DATE_EPOCH", "0")
+    return subprocess.run(
+        [*snakemake_cmd(), "--cores", "2", *args],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
+
+
+@pytest.fixture(scope="session")
+def built_repo(tmp_path_factory) -> Path:
+    """One full build of the bundled data (manuscript included when TeX is present)."""
+    work = copy_repo(tmp_path_factory.mktemp("build"))
+    proc = run_snakemake(work)
+    assert proc.returncode == 0, proc.stderr[-5000:]
+    return work

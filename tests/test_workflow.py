@@ -1,0 +1,123 @@
+"""End-to-end: the real snakemake command on the bundled data and on modified copies."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+
+import pandas as pd
+import pytest
+import yaml
+
+from conftest import copy_repo, run_snakemake
+
+pytestmark = pytest.mark.e2e
+
+
+def planned_jobs(stdout: str) -> dict[str, int]:
+    """Job counts from the table a dry run prints ("job  count" rows)."""
+    counts = {}
+    in_table = False
+    for line in stdout.splitlines():
+        if re.match(r"^job\s+count", line.strip()):
+            in_table = True
+            continue
+        if in_table:
+            match = re.match(r"^(\S+)\s+(\d+)$", line.strip())
+            if match and match.group(1) != "total":
+                counts[match.group(1)] = int(match.group(2))
+            elif line.strip().startswith("total"):
+                break
+    return counts
+
+
+def test_figure_target_runs_only_what_it_needs(tmp_path):
+    work = copy_repo(tmp_path / "w")
+    proc = run_snakemake(work, "results/figures/fig4.pdf", "--dry-run", "--quiet", "rules")
+    assert proc.returncode == 0, proc.stderr
+    jobs = planned_jobs(proc.stdout)
+    n_075 = sum(1 for d in (work / "raw_data").iterdir() if d.name.startswith("dg0.75"))
+    assert n_075 == 3
+    assert jobs == {"data": n_075, "fit": n_075, "fig4": 1}, proc.stdout
+
+
+def test_full_build_validates_and_rerun_is_noop(built_repo):
+    validation = pd.read_csv(built_repo / "results/validation.csv")
+    failed = validation[~validation["pass"]]
+    assert failed.empty, failed.to_string()
+    assert len(validation) >= 25
+    fits = pd.read_csv(built_repo / "results/tables/fits.csv")
+    assert len(fits) == 2 * len(list((built_repo / "raw_data").glob("*/dataset.yaml")))
+    collapse = json.loads((built_repo / "results/collapse.json").read_text())
+    assert 4.9 <= collapse["slope"] <= 6.1
+    for ext in ("pdf", "png", "csv"):
+        for n in range(1, 7):
+            assert (built_repo / f"results/figures/fig{n}.{ext}").stat().st_size > 0
+    proc = run_snakemake(built_repo, "--dry-run")
+    assert proc.returncode == 0, proc.stderr
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_bad_config_key_is_one_clear_message(tmp_path):
+    work = copy_repo(tmp_path / "w")
+    proc = run_snakemake(work, "--dry-run", "--config", "law=parabolic")
+    assert proc.returncode != 0
+    assert "parabolic" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_perturbed_dataset_fails_validation(tmp_path):
+    work = copy_repo(tmp_path / "w")
+    events = work / "raw_data" / "dg0.75_bottom" / "avalanches.csv"
+    table = pd.read_csv(events)
+    avalanche = table["event"] == "avalanche"
+    # Tilt every avalanche 3 degrees later: theta1 at d_g = 0.75 mm moves far out of tolerance.
+    table.loc[avalanche, "angle_deg"] = (table.loc[avalanche, "angle_deg"] + 3.0).round(1)
+    table.to_csv(events, index=False, lineterminator="\n")
+    proc = run_snakemake(work, "results/validation.csv")
+    assert proc.returncode != 0
+    assert "theta1_start_dg0.75" in proc.stderr
+    assert not (work / "results/validation.csv").exists()
+    proc = run_snakemake(work, "results/validation.csv", "--config", "validate=false")
+    assert proc.returncode == 0, proc.stderr
+    validation = pd.read_csv(work / "results/validation.csv")
+    assert not validation.set_index("quantity").loc["theta1_start_dg0.75", "pass"]
+
+
+def test_new_datasets_are_picked_up_without_edit(tmp_path):
+    from fakirplane import bench
+
+    work = copy_repo(tmp_path / "w")
+    paper = yaml.safe_load((work / "config/bench/paper.yaml").read_text())
+    planes = dict(paper["planes"])
+    planes["D2_S10"] = {"nail_diameter_mm": 2.0, "nail_spacing_mm": 10.0}
+    new_grain = {
+        "grain_diameter_mm": 0.6,
+        "start": {"theta1_deg": 24.0, "theta2_deg": 50.0, "lambda_mm": 0.6},
+        "stop": {"theta1_deg": 22.0, "theta2_deg": 49.0, "lambda_mm": 0.6},
+        "fakir": {
+            label: {"delta_tan_theta1": {"start": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2,
+                                         "stop": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2}}
+            for label, g in planes.items()
+            if g.get("nail_spacing_mm")
+        },
+    }
+    config = {"seed": 7, "defaults": paper["defaults"], "planes": planes, "grains": [new_grain]}
+    added = []
+    for dataset_id, params, seed in bench.expand_config(config):
+        metadata, events, truth = bench.simulate_dataset(params, seed)
+        bench.write_dataset(work / "raw_data" / dataset_id, metadata, events, truth)
+        added.append(dataset_id)
+    assert len(added) == 4
+    proc = run_snakemake(work, "results/collapse.json", "results/figures/fig6.pdf",
+                         "--config", "validate=false")
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    fits = pd.read_csv(work / "results/tables/fits.csv")
+    assert set(added) <= set(fits["dataset"])
+    collapse = json.loads((work / "results/collapse.json").read_text())
+    spacings = {round(s["nail_spacing_mm"], 3) for s in collapse["per_spacing"]}
+    assert len(spacings) == 3
+    fig6 = pd.read_csv(work / "results/figures/fig6.csv")
+    assert fig6["dataset"].isin(added).any()
+    shutil.rmtree(work)
