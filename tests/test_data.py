@@ -218,10 +218,18 @@ def test_metadata_yaml_bomb_refused_without_expansion():
     assert any("anchor" in p.message for p in problems)
 
 
+def test_metadata_deep_nesting_refused():
+    find(yaml_problems("notes: " + "[" * 100_000 + "]" * 100_000 + "\n"), "nested more than")
+
+
 def test_metadata_oversized_file_refused():
     text = GOOD_YAML + "notes: '" + "x" * 1_100_000 + "'\n"
     p = find(yaml_problems(text), "bytes")
     assert "dataset.yaml" in p.fix
+
+
+def test_metadata_too_many_lines_refused():
+    find(yaml_problems(GOOD_YAML + "# padding\n" * 5000), "lines")
 
 
 def test_metadata_syntax_error_has_line():

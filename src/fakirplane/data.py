@@ -8,9 +8,9 @@ digits, ``_``, ``-`` and ``.`` only (not ``.`` or ``..``). The folder holds two 
 
 ``dataset.yaml`` -- what was poured on which plane
 --------------------------------------------------
-A flat YAML mapping, UTF-8, at most 1 MB, without anchors or aliases (``&``/``*``). Keys are
-checked against ``workflow/schemas/dataset.schema.yaml`` (JSON schema); an unknown key is an
-error with a did-you-mean suggestion. Units are in the key names.
+A flat YAML mapping, UTF-8, at most 1 MB and 2000 lines, without anchors or aliases
+(``&``/``*``). Keys are checked against ``workflow/schemas/dataset.schema.yaml`` (JSON schema);
+an unknown key is an error with a did-you-mean suggestion. Units are in the key names.
 
 Required:
 
@@ -165,6 +165,8 @@ METADATA_FILE = "dataset.yaml"
 EVENTS_FILE = "avalanches.csv"
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "dataset.schema.yaml"
 MAX_METADATA_BYTES = 1_000_000
+MAX_FLOW_DEPTH = 32
+MAX_METADATA_LINES = 2000
 
 DATASET_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 REQUIRED_COLUMNS = ("run", "event", "angle_deg", "mass_g")
@@ -241,6 +243,18 @@ def _yaml_line(error: yaml.YAMLError) -> int | None:
     return mark.line + 1 if mark is not None else None
 
 
+def _flow_depth(text: str) -> int:
+    """Deepest nesting of YAML flow brackets, counted naively (quotes ignored)."""
+    depth = deepest = 0
+    for char in text:
+        if char in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char in "]}":
+            depth = max(0, depth - 1)
+    return deepest
+
+
 def _yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Problem]]:
     """Syntax, size, anchors/aliases and duplicate keys, before anything is constructed."""
     size = len(text.encode("utf-8"))
@@ -251,6 +265,26 @@ def _yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Pro
                 f"file is {size} bytes; a dataset.yaml is a few hundred (limit "
                 f"{MAX_METADATA_BYTES})",
                 "check that the right file was saved as dataset.yaml",
+            )
+        ]
+    n_lines = text.count("\n") + 1
+    if n_lines > MAX_METADATA_LINES:
+        return None, [
+            Problem(
+                filename,
+                f"file has {n_lines} lines; a dataset.yaml has a few dozen (limit "
+                f"{MAX_METADATA_LINES})",
+                "check that the right file was saved as dataset.yaml; long notes belong in a "
+                "README beside it",
+            )
+        ]
+    if _flow_depth(text) > MAX_FLOW_DEPTH:
+        # pure-Python YAML slows down badly on deep nesting; a flat file never has any
+        return None, [
+            Problem(
+                filename,
+                f"values are nested more than {MAX_FLOW_DEPTH} levels deep ('[' or '{{')",
+                "dataset.yaml is a flat list of 'key: value' lines",
             )
         ]
     problems = []
@@ -271,6 +305,14 @@ def _yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Pro
         if problems:
             return None, problems
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        return None, [
+            Problem(
+                filename,
+                "values are nested too deeply",
+                "dataset.yaml is a flat list of 'key: value' lines",
+            )
+        ]
     except yaml.YAMLError as error:
         what = getattr(error, "problem", None) or str(error).splitlines()[0]
         return None, [
