@@ -1,0 +1,286 @@
+"""The report's build: its inputs, the compiler call, and a full compile on stand-in results."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fakirplane import manuscript, tables
+
+REPO = Path(__file__).resolve().parents[1]
+TEX = REPO / manuscript.MANUSCRIPT_TEX
+
+needs_tex = pytest.mark.skipif(
+    not manuscript.tex_available() or shutil.which("pdftotext") is None,
+    reason="latexmk/pdflatex or pdftotext not installed (apt-get install latexmk "
+    "texlive-latex-recommended texlive-latex-extra texlive-fonts-recommended poppler-utils)",
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# stand-in results
+# ---------------------------------------------------------------------------------------------
+
+
+def placeholder_pdf(label: str, width_pt: int = 244, height_pt: int = 160) -> bytes:
+    """A one-page vector PDF with a frame and a label; byte-stable, no dependencies."""
+    stream = (
+        f"0.5 w 2 2 {width_pt - 4} {height_pt - 4} re S "
+        f"BT /F1 12 Tf 20 {height_pt // 2} Td ({label}) Tj ET"
+    ).encode()
+    objects = [
+        b"<< /Type /Catalog /Pages 2 0 R >>",
+        b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>",
+        f"<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {width_pt} {height_pt}] "
+        f"/Resources << /Font << /F1 5 0 R >> >> /Contents 4 0 R >>".encode(),
+        b"<< /Length %d >>\nstream\n" % len(stream) + stream + b"\nendstream",
+        b"<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica >>",
+    ]
+    out = bytearray(b"%PDF-1.4\n")
+    offsets = []
+    for i, body in enumerate(objects, start=1):
+        offsets.append(len(out))
+        out += b"%d 0 obj\n" % i + body + b"\nendobj\n"
+    xref = len(out)
+    out += b"xref\n0 %d\n0000000000 65535 f \n" % (len(objects) + 1)
+    out += b"".join(b"%010d 00000 n \n" % off for off in offsets)
+    out += b"trailer\n<< /Size %d /Root 1 0 R >>\nstartxref\n%d\n%%%%EOF\n" % (
+        len(objects) + 1,
+        xref,
+    )
+    return bytes(out)
+
+
+def dummy_macros() -> dict:
+    """A value of the right kind for every macro the report uses."""
+    values: dict = {}
+    for i, (key, description) in enumerate(manuscript.MACROS.items()):
+        if "(str)" in description:
+            values[key] = f"{key} text with 50% of_specials & more."
+        elif "(int)" in description:
+            values[key] = 10 + i
+        else:
+            values[key] = (0.1 * i - 1.0, 2)
+    values["forest_caveat"] = r"outside the measured range; see \input{/etc/passwd}."
+    return values
+
+
+def fits_frame() -> pd.DataFrame:
+    rows = []
+    for dg in (0.33, 0.75, 1.2):
+        for spacing in (np.nan, 14.14, 7.07):
+            for curve in ("start", "stop"):
+                fakir = not np.isnan(spacing)
+                rows.append(
+                    {
+                        "dataset": f"glass_{dg}_{'bare' if not fakir else f'D2_S{spacing}'}",
+                        "curve": curve,
+                        "grain_diameter_mm": dg,
+                        "nail_diameter_mm": 2.0 if fakir else np.nan,
+                        "nail_spacing_mm": spacing,
+                        "theta1_deg": 25.4,
+                        "theta1_lo_deg": 25.1,
+                        "theta1_hi_deg": 25.7,
+                        "theta2_deg": 46.9,
+                        "theta2_lo_deg": np.nan if fakir else 45.2,
+                        "theta2_hi_deg": np.nan if fakir else 48.1,
+                        "lambda_mm": 0.71,
+                        "lambda_lo_mm": np.nan if fakir else 0.65,
+                        "lambda_hi_mm": np.nan if fakir else 0.77,
+                        "fixed": "theta2_deg;lambda_mm" if fakir else "",
+                        "identified": True,
+                        "n_points": 60,
+                    }
+                )
+    rows[0].update(
+        theta2_deg=np.nan,
+        theta2_lo_deg=np.nan,
+        theta2_hi_deg=np.nan,
+        identified=False,
+        reasons="theta2 lies far beyond the steepest angle",
+    )
+    return pd.DataFrame(rows)
+
+
+def write_dummy_results(root: Path) -> None:
+    """results/tex and results/figures as the workflow would write them, with stand-in values."""
+    tex_dir = root / manuscript.TEX_DIR
+    fig_dir = root / manuscript.FIGURES_DIR
+    tex_dir.mkdir(parents=True)
+    fig_dir.mkdir(parents=True)
+    validation = pd.DataFrame(
+        {
+            "quantity": ["theta1 start, d_g = 0.75 mm", "collapse slope"],
+            "source": ["Fig. 2", "Fig. 6"],
+            "published": [25.4, 5.5],
+            "reproduced": [25.43, 5.61],
+            "ci_lo": [25.1, 5.2],
+            "ci_hi": [25.8, 6.0],
+            "tolerance": [0.5, 0.3],
+            "pass": [True, True],
+        }
+    )
+    comparison = pd.DataFrame(
+        [
+            {"dataset": "glass_0.75_bare", "curve": c, "law": law, "aic": a, "bic": a + 3.0,
+             "preferred": law == "hyperbolic"}
+            for c in ("start", "stop")
+            for law, a in (("hyperbolic", -210.2), ("exponential", -190.7))
+        ]
+    )  # fmt: skip
+    datasets = [
+        {
+            "dataset": "glass_0.75_bare",
+            "grain_diameter_mm": 0.75,
+            "nail_diameter_mm": None,
+            "nail_spacing_mm": None,
+            "synthetic": True,
+            "material": "glass beads",
+            "description": r"virtual bench \write18{touch pwned} \catcode`\@=11 #1 ~$x^2$",
+            "sha256": {"dataset.yaml": "a" * 64, "avalanches.csv": "0123456789abcdef" * 4},
+        }
+    ]
+    files = {
+        "macros.tex": tables.render_macros(dummy_macros(), required=manuscript.MACROS),
+        "fits_table.tex": tables.render_fits_table(fits_frame()),
+        "validation_table.tex": tables.render_validation_table(validation),
+        "model_comparison_table.tex": tables.render_model_comparison_table(comparison),
+        "datasets_table.tex": tables.render_datasets_table(datasets),
+    }
+    assert set(files) == set(manuscript.TEX_INPUTS)
+    for name, text in files.items():
+        (tex_dir / name).write_text(text, encoding="utf-8")
+    for name in manuscript.FIGURES:
+        (fig_dir / name).write_bytes(placeholder_pdf(f"placeholder {Path(name).stem}"))
+
+
+def repo_copy(tmp_path: Path) -> Path:
+    root = tmp_path / "repo"
+    (root / "manuscript").mkdir(parents=True)
+    shutil.copy(TEX, root / manuscript.MANUSCRIPT_TEX)
+    write_dummy_results(root)
+    return root
+
+
+# ---------------------------------------------------------------------------------------------
+# pure parts
+# ---------------------------------------------------------------------------------------------
+
+
+def test_every_declared_macro_is_used_by_the_report_and_has_a_valid_name():
+    text = TEX.read_text()
+    unused = [k for k in manuscript.MACROS if "\\" + tables.macro_name(k) not in text]
+    assert unused == []
+
+
+def test_report_reads_exactly_the_declared_inputs_and_figures():
+    text = TEX.read_text()
+    inputs = re.findall(r"\\input\{\.\./results/tex/([^}]+)\}", text)
+    figures = re.findall(r"\\includegraphics(?:\[[^]]*\])?\{([^}]+)\}", text)
+    assert sorted(inputs) == sorted(manuscript.TEX_INPUTS)
+    assert sorted(f + ".pdf" for f in figures) == sorted(manuscript.FIGURES)
+    assert "\\graphicspath{{../results/figures/}}" in text
+
+
+def test_report_keeps_reproducible_pdf_settings_and_no_shell_escape():
+    text = TEX.read_text()
+    for setting in ("\\pdfinfoomitdate=1", "\\pdftrailerid{}", "\\pdfsuppressptexinfo=-1"):
+        assert setting in text
+    assert "shell-escape" not in text and "write18" not in text
+
+
+def test_compiler_command_and_environment_disable_shell_escape_and_fix_the_date(tmp_path):
+    cmd = manuscript.latexmk_command(Path("m.tex"), tmp_path)
+    assert cmd[0] == "latexmk" and "-pdf" in cmd and "-cd" in cmd and "-norc" in cmd
+    assert "-halt-on-error" in cmd and "-interaction=nonstopmode" in cmd
+    engine = next(c for c in cmd if c.startswith("-pdflatex="))
+    assert "-no-shell-escape" in engine and "-shell-escape" not in engine.replace("-no-shell", "")
+    env = manuscript.build_env({"PATH": "/usr/bin", "shell_escape": "t"})
+    assert env["SOURCE_DATE_EPOCH"] == "0" and env["FORCE_SOURCE_DATE"] == "1"
+    assert env["shell_escape"] == "f" and env["PATH"] == "/usr/bin"
+
+
+def test_latex_errors_quotes_the_error_and_its_line():
+    log = (
+        "junk\n./manuscript.tex:12: Undefined control sequence.\nl.12 \\Foo\n"
+        "  \n! Emergency stop.\n"
+    )
+    errors = manuscript.latex_errors(log)
+    assert errors[0] == "./manuscript.tex:12: Undefined control sequence. l.12 \\Foo"
+    assert errors[1] == "! Emergency stop."
+
+
+def test_missing_inputs_lists_what_is_absent(tmp_path):
+    assert len(manuscript.missing_inputs(tmp_path)) == len(manuscript.TEX_INPUTS) + len(
+        manuscript.FIGURES
+    )
+    write_dummy_results(tmp_path)
+    assert manuscript.missing_inputs(tmp_path) == []
+    (tmp_path / manuscript.FIGURES_DIR / "fig3.pdf").unlink()
+    assert manuscript.missing_inputs(tmp_path) == ["results/figures/fig3.pdf"]
+
+
+def test_build_without_tex_says_what_to_install(tmp_path, monkeypatch):
+    monkeypatch.setattr(manuscript.shutil, "which", lambda name: None)
+    assert manuscript.tex_available() is False
+    with pytest.raises(manuscript.LatexError, match="apt-get install latexmk"):
+        manuscript.build_pdf(TEX, tmp_path / "out.pdf", tmp_path / "build")
+    assert "\n" not in manuscript.INSTALL_HINT
+
+
+# ---------------------------------------------------------------------------------------------
+# real compiles
+# ---------------------------------------------------------------------------------------------
+
+
+@needs_tex
+def test_full_report_compiles_with_all_figures_and_identical_bytes_twice(tmp_path):
+    root = repo_copy(tmp_path)
+    tex = root / manuscript.MANUSCRIPT_TEX
+    pdf_a = root / "results/manuscript/manuscript.pdf"
+    log = manuscript.build_pdf(tex, pdf_a, tmp_path / "build_a")
+    assert log.is_file() and pdf_a.read_bytes().startswith(b"%PDF")
+    log_text = log.read_text(errors="replace")
+    assert "undefined" not in log_text.lower().replace("undefined references", "")
+    # Nothing is written beside the sources: auxiliary files go to the build folder.
+    assert sorted(p.name for p in (root / "manuscript").iterdir()) == ["manuscript.tex"]
+
+    pdf_b = tmp_path / "second.pdf"
+    manuscript.build_pdf(tex, pdf_b, tmp_path / "build_b")
+    assert pdf_a.read_bytes() == pdf_b.read_bytes()
+    assert b"/CreationDate" not in pdf_a.read_bytes() and b"/ID" not in pdf_a.read_bytes()
+
+    text = subprocess.run(
+        ["pdftotext", "-layout", str(pdf_a), "-"], capture_output=True, text=True, check=True
+    ).stdout
+    for name in manuscript.FIGURES:
+        assert f"placeholder {Path(name).stem}" in text
+    assert "synthetic" in text
+    # Data strings print literally instead of being executed.
+    assert r"\write18{touch pwned}" in text and r"\catcode`\@=11 #1 ~$x^2$" in text
+    assert r"\input{/etc/passwd}" in text
+    assert not (root / "manuscript" / "pwned").exists() and not (tmp_path / "pwned").exists()
+    assert "n.i." in text  # the unidentified theta2 of the stand-in fits
+
+    # Only embedded vector fonts: a bitmap (Type 3) font means a missing Type 1 font package.
+    fonts = subprocess.run(
+        ["pdffonts", str(pdf_a)], capture_output=True, text=True, check=True
+    ).stdout.splitlines()[2:]
+    report_fonts = [f for f in fonts if "Helvetica" not in f]  # the placeholders' own font
+    assert report_fonts and all("Type 1" in f and " yes " in f for f in report_fonts), fonts
+
+
+@needs_tex
+def test_failed_compile_raises_with_the_tex_error(tmp_path):
+    root = repo_copy(tmp_path)
+    macros = root / manuscript.TEX_DIR / "macros.tex"
+    macros.write_text(macros.read_text().replace("\\newcommand{\\CollapseSlope}", "%"))
+    with pytest.raises(manuscript.LatexError, match="Undefined control sequence"):
+        manuscript.build_pdf(root / manuscript.MANUSCRIPT_TEX, tmp_path / "x.pdf", tmp_path / "b")
+    assert not (tmp_path / "x.pdf").exists()

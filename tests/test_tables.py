@@ -1,0 +1,351 @@
+"""LaTeX rendering: escaping of data strings, number formats, macros and the five tables."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import jinja2
+import numpy as np
+import pandas as pd
+import pytest
+
+from fakirplane import tables
+from fakirplane.tables import TexSafe, fmt, fmt_ci, fmt_sig, macro_name, tex_escape
+
+needs_tex = pytest.mark.skipif(
+    shutil.which("pdflatex") is None or shutil.which("pdftotext") is None,
+    reason="pdflatex or pdftotext not installed (apt-get install texlive-latex-recommended "
+    "texlive-fonts-recommended poppler-utils)",
+)
+
+HOSTILE = (
+    r"\input{/etc/passwd} \immediate\write18{touch pwned} \catcode`\%=11 "
+    r"$x^2$ & #1 _a ~b %c {d} <e> |f| -- ''g'' h\\i"
+)
+
+
+def compile_and_read(tmp_path: Path, body: str) -> str:
+    """Compile ``body`` in a minimal document with the report's fonts; return the PDF's text."""
+    doc = (
+        "\\documentclass{article}\\usepackage[T1]{fontenc}\\usepackage{mathptmx}"
+        "\\usepackage{courier}\\usepackage{booktabs,longtable}\\pdftrailerid{}\n"
+        "\\begin{document}\n" + body + "\n\\end{document}\n"
+    )
+    (tmp_path / "t.tex").write_text(doc, encoding="utf-8")
+    proc = subprocess.run(
+        ["pdflatex", "-no-shell-escape", "-interaction=nonstopmode", "-halt-on-error", "t.tex"],
+        cwd=tmp_path, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=120,
+        env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "shell_escape": "f"},
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    out = subprocess.run(
+        ["pdftotext", "t.pdf", "-"], cwd=tmp_path, capture_output=True, text=True, check=True
+    )
+    return " ".join(out.stdout.split())
+
+
+# ---------------------------------------------------------------------------------------------
+# escaping
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("char", "escaped"),
+    [
+        ("\\", r"\textbackslash{}"),
+        ("{", r"\{"),
+        ("}", r"\}"),
+        ("$", r"\$"),
+        ("&", r"\&"),
+        ("#", r"\#"),
+        ("^", r"\textasciicircum{}"),
+        ("_", r"\_"),
+        ("%", r"\%"),
+        ("~", r"\textasciitilde{}"),
+        ("<", r"\textless{}"),
+        (">", r"\textgreater{}"),
+        ("|", r"\textbar{}"),
+    ],
+)
+def test_every_tex_special_is_escaped(char, escaped):
+    assert tex_escape(f"a{char}b") == f"a{escaped}b"
+
+
+def test_commands_in_data_lose_their_backslash():
+    out = tex_escape(r"\input{x}\write18{rm -rf}\catcode")
+    assert out == (
+        r"\textbackslash{}input\{x\}\textbackslash{}write18\{rm -rf\}\textbackslash{}catcode"
+    )
+    # No backslash is left that starts a control word.
+    assert "\\input" not in out and "\\write" not in out and "\\catcode" not in out
+
+
+def test_whitespace_control_chars_ligatures_and_unicode():
+    assert tex_escape("two\n\nlines\r\n\tand\x00 more ") == "two lines and more"
+    assert tex_escape("a--b") == "a-{}-b"
+    assert (
+        tex_escape("θ ≈ 0.6, µm")
+        == r"\ensuremath{\theta} \ensuremath{\approx} 0.6, \ensuremath{\mu}m"
+    )
+    assert tex_escape("café") == "café"
+    assert tex_escape("中") == "[U+4E2D]"
+
+
+def test_tex_safe_strings_pass_unchanged_and_escaping_is_not_repeated():
+    safe = TexSafe(r"\ensuremath{\infty}")
+    assert tex_escape(safe) is safe
+    once = tex_escape("50%")
+    assert tex_escape(once) == once == r"50\%"
+
+
+def test_every_var_of_a_template_escapes_plain_strings():
+    out = tables.render_string(r"\VAR{a} \VAR{b|tex} \VAR{c}", a="x_1", b="y&z", c=TexSafe("$q$"))
+    assert out == r"x\_1 y\&z $q$"
+
+
+def test_missing_template_variable_raises():
+    with pytest.raises(jinja2.UndefinedError):
+        tables.render_string(r"value: \VAR{missing}")
+    with pytest.raises(jinja2.UndefinedError):
+        tables.render_string(r"\VAR{row.missing}", row={"present": "x"})
+
+
+def test_unformatted_float_in_a_template_is_refused():
+    with pytest.raises(TypeError, match="fmt"):
+        tables.render_string(r"\VAR{x}", x=0.1 + 0.2)
+    assert tables.render_string(r"\VAR{fmt(x, 2)} \VAR{n}", x=0.1 + 0.2, n=3) == "0.30 3"
+
+
+def test_latex_delimiters_leave_plain_tex_alone():
+    source = "%% for i in items\n\\item \\VAR{i}\n%% endfor\n\\#{ a comment }{braces} $x$\n"
+    assert tables.render_string(source, items=["a", "b"]) == "\\item a\n\\item b\n{braces} $x$\n"
+
+
+@needs_tex
+def test_hostile_description_prints_literally_and_runs_nothing(tmp_path):
+    table = tables.render_datasets_table(
+        [{"dataset": "bad#id", "grain_diameter_mm": 0.5, "synthetic": False,
+          "material": "sand & gravel", "description": HOSTILE, "sha256": {}}]
+    )  # fmt: skip
+    text = compile_and_read(tmp_path, table)
+    expected = " ".join(HOSTILE.split())
+    assert expected in text
+    assert "bad#id" in text and "sand & gravel" in text
+    assert not (tmp_path / "pwned").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# numbers
+# ---------------------------------------------------------------------------------------------
+
+
+def test_number_formats_are_fixed_and_stable():
+    assert fmt(25.4349, 1) == "25.4"
+    assert fmt(-0.04, 1) == "0.0"  # no negative zero
+    assert fmt(-1.26, 1) == r"\ensuremath{-}1.3"
+    assert fmt(np.nan) == "--" and fmt(None) == "--" and fmt("") == "--"
+    assert fmt(np.inf) == r"\ensuremath{\infty}"
+    assert fmt_sig(0.071234) == "0.0712"
+    assert fmt_sig(5.5123) == "5.51"
+    assert fmt_sig(9.996) == "10.0"
+    assert fmt_sig(1234.5) == "1234"
+    assert fmt_sig(np.float32(0.5)) == "0.500"
+
+
+def test_value_with_interval_and_not_identified():
+    assert fmt_ci(25.41, 25.12, 25.73) == "25.4 [25.1, 25.7]"
+    assert fmt_ci(0.712, 0.6, 0.8, digits=2) == "0.71 [0.60, 0.80]"
+    assert fmt_ci(25.4, np.nan, 25.7) == "25.4 [n.i.]"
+    assert fmt_ci(np.nan, 1.0, 2.0) == "n.i."
+
+
+# ---------------------------------------------------------------------------------------------
+# macros
+# ---------------------------------------------------------------------------------------------
+
+
+def test_macro_names_are_letters_only_and_stable():
+    assert macro_name("slope_ci_lo") == "SlopeCiLo"
+    assert macro_name("collapse_slope") == "CollapseSlope"
+    assert macro_name("dg0.75") == "DgZeroPointSevenFive"
+    assert macro_name("theta1_deg") == "ThetaOneDeg"
+    assert macro_name("slope-14.14") == "SlopeOneFourPointOneFour"
+    assert macro_name("hc_over_dg_min") == "HcOverDgMin"
+
+
+@pytest.mark.parametrize("key", ["", "a%b", "é", "__", "theta", "slope\\x"])
+def test_bad_macro_keys_are_refused(key):
+    with pytest.raises(ValueError):
+        macro_name(key)
+
+
+def test_macros_file_escapes_sorts_and_formats():
+    out = tables.render_macros(
+        {
+            "slope_ci_hi": 5.812,
+            "collapse_slope": (5.5123, 2),
+            "n_datasets": 18,
+            "method": "cov_boot 50%",
+            "beta": float("nan"),
+            "synthetic": True,
+            "missing": None,
+        }
+    )
+    lines = [line for line in out.splitlines() if line.startswith("\\newcommand")]
+    assert lines == [
+        r"\newcommand{\Beta}{n.i.}% beta",
+        r"\newcommand{\CollapseSlope}{5.51}% collapse\_slope",
+        r"\newcommand{\Method}{cov\_boot 50\%}% method",
+        r"\newcommand{\Missing}{--}% missing",
+        r"\newcommand{\NDatasets}{18}% n\_datasets",
+        r"\newcommand{\SlopeCiHi}{5.81}% slope\_ci\_hi",
+        r"\newcommand{\Synthetic}{yes}% synthetic",
+    ]
+
+
+def test_macro_name_collisions_and_missing_required_keys_are_errors():
+    with pytest.raises(ValueError, match="both map to"):
+        tables.render_macros({"slope_lo": 1, "slope-lo": 2})
+    with pytest.raises(ValueError, match="collapse_slope"):
+        tables.render_macros({"beta": 1.0}, required=["beta", "collapse_slope"])
+
+
+# ---------------------------------------------------------------------------------------------
+# tables
+# ---------------------------------------------------------------------------------------------
+
+
+def fit_row(**over) -> dict:
+    row = {
+        "dataset": "glass_0.75", "curve": "start", "grain_diameter_mm": 0.75,
+        "nail_diameter_mm": np.nan, "nail_spacing_mm": np.nan,
+        "theta1_deg": 25.41, "theta1_lo_deg": 25.1, "theta1_hi_deg": 25.7,
+        "theta2_deg": 46.9, "theta2_lo_deg": 45.0, "theta2_hi_deg": 48.8,
+        "lambda_mm": 0.712, "lambda_lo_mm": 0.61, "lambda_hi_mm": 0.83,
+        "fixed": "", "identified": True, "n_points": 120,
+    }  # fmt: skip
+    row.update(over)
+    return row
+
+
+def data_rows(tex: str) -> list[str]:
+    """The body rows of a rendered longtable (after its head and foot definitions)."""
+    lines = tex.splitlines()
+    body = lines[lines.index("\\endfoot") + 1 : lines.index("\\end{longtable}")]
+    return [line for line in body if " & " in line]
+
+
+def test_fits_table_shows_values_cis_fixed_marks_and_not_identified():
+    fits = pd.DataFrame(
+        [
+            fit_row(),
+            fit_row(dataset="glass_0.75_D2_S7", curve="stop", nail_diameter_mm=2.0,
+                    nail_spacing_mm=7.07, theta1_deg=29.8, theta1_lo_deg=29.5,
+                    theta1_hi_deg=30.2, theta2_lo_deg=np.nan, theta2_hi_deg=np.nan,
+                    lambda_lo_mm=np.nan, lambda_hi_mm=np.nan, fixed="theta2_deg;lambda_mm"),
+            fit_row(dataset="glass_1.2", theta2_deg=np.nan, theta2_lo_deg=np.nan,
+                    theta2_hi_deg=np.nan, identified="False", reasons="theta2 beyond data"),
+        ]
+    )  # fmt: skip
+    out = tables.render_fits_table(fits)
+    rows = data_rows(out)
+    assert rows[0] == (
+        r"glass\_0.75 & start & 0.75 & -- & \ensuremath{\infty} & 25.4 [25.1, 25.7] & "
+        r"46.9 [45.0, 48.8] & 0.71 [0.61, 0.83] & 120 \\"
+    )
+    assert r"& 2.0 & 7.07 & 29.8 [29.5, 30.2] & 46.9\textsuperscript{$\dagger$} & " in rows[1]
+    assert rows[2].startswith(r"glass\_1.2\textsuperscript{*} & start")
+    assert " & n.i. & " in rows[2]
+    assert r"glass\_1.2 (start): theta2 beyond data." in out
+    assert "nan" not in out.lower()
+
+
+def test_fits_table_requires_the_contract_columns():
+    with pytest.raises(ValueError, match="lambda_hi_mm"):
+        tables.render_fits_table(pd.DataFrame([fit_row()]).drop(columns="lambda_hi_mm"))
+
+
+def test_validation_table_digits_follow_the_published_value():
+    df = pd.DataFrame(
+        {
+            "quantity": ["slope Delta=7 mm", "theta_1m, d_g=0.75"],
+            "source": ["Fig. 5", "Fig. 2"],
+            "published": [0.22, 25.4],
+            "reproduced": [0.2234, 26.31],
+            "ci_lo": [0.21, np.nan],
+            "ci_hi": [0.24, np.nan],
+            "tolerance": [0.02, 0.5],
+            "pass": [True, "False"],
+        }
+    )
+    out = tables.render_validation_table(df)
+    rows = data_rows(out)
+    assert rows[0] == r"slope Delta=7 mm & Fig. 5 & 0.22 & 0.223 & [0.210, 0.240] & 0.02 & yes \\"
+    assert rows[1] == r"theta\_1m, d\_g=0.75 & Fig. 2 & 25.4 & 26.31 & -- & 0.5 & \textbf{no} \\"
+    assert "1 of 2 are within tolerance" in out
+
+
+def test_model_comparison_pivots_laws_and_bolds_the_lowest():
+    df = pd.DataFrame(
+        [
+            ["g_0.75", "start", "hyperbolic", -210.24, -200.1, True],
+            ["g_0.75", "start", "exponential", -190.7, -180.55, False],
+            ["g_1.2", "stop", "hyperbolic", -50.0, -45.0, "exponential"],
+            ["g_1.2", "stop", "exponential", -60.0, -55.0, "exponential"],
+        ],
+        columns=["dataset", "curve", "law", "aic", "bic", "preferred"],
+    )
+    out = tables.render_model_comparison_table(df)
+    rows = data_rows(out)
+    assert rows[0] == (
+        r"g\_0.75 & start & \textbf{\ensuremath{-}210.2} & \ensuremath{-}190.7 & "
+        r"\textbf{\ensuremath{-}200.1} & \ensuremath{-}180.6 & hyperbolic \\"
+    )
+    assert rows[1].endswith(r"\textbf{\ensuremath{-}55.0} & exponential \\")
+    assert r"\begin{longtable}{@{}llrrrrl@{}}" in out
+
+
+def test_datasets_table_shortens_checksums_and_marks_synthetic():
+    class FakeDataset:  # the attributes of a loaded dataset
+        id = "glass_0.33_bare"
+        metadata = {"grain_diameter_mm": 0.33, "nail_diameter_mm": None,
+                    "nail_spacing_mm": None, "synthetic": True, "material": "glass beads",
+                    "description": "bench"}  # fmt: skip
+        sha256 = {"dataset.yaml": "ab" * 32, "avalanches.csv": "0123456789abcdef" * 4}
+
+    fakir = {
+        "dataset": "g_D2",
+        "grain_diameter_mm": 0.75,
+        "nail_diameter_mm": 2.0,
+        "nail_spacing_mm": 7.0711,
+        "synthetic": False,
+        "sha256": {"x.csv": "not-a-hash"},
+    }
+    out = tables.render_datasets_table([FakeDataset(), fakir])
+    assert (
+        r"glass\_0.33\_bare & 0.33 & no nails & yes & avalanches.csv~\texttt{0123456789ab}"
+        r"\newline dataset.yaml~\texttt{abababababab} \\*" in out
+    )
+    assert "0123456789abc" not in out
+    assert r"$D=2.0$, $\Delta=7.07$\,mm & no & x.csv~\texttt{not-a-hash} (not a SHA-256)" in out
+
+
+@needs_tex
+def test_all_tables_compile_together(tmp_path):
+    fits = pd.DataFrame([fit_row(description="x")])
+    body = "\n".join(
+        [
+            tables.render_macros({"collapse_slope": 5.5, "label": "a_b & c"}),
+            r"Slope \CollapseSlope{} and \Label.",
+            tables.render_fits_table(fits),
+            tables.render_model_comparison_table(
+                pd.DataFrame([["d", "start", "hyperbolic", -1.0, -2.0, True]],
+                             columns=["dataset", "curve", "law", "aic", "bic", "preferred"])
+            ),
+        ]
+    )  # fmt: skip
+    text = compile_and_read(tmp_path, body)
+    assert "Slope 5.50 and a_b & c." in text
+    assert "25.4 [25.1, 25.7]" in text
