@@ -915,6 +915,8 @@ Bottom parameters: either --dataset ID (a plane without nails in --fits, default
 results/tables/fits.csv) or all six of --theta1-start-deg --theta2-start-deg --lambda-start-mm
 --theta1-stop-deg --theta2-stop-deg --lambda-stop-mm.  Collapse slope: either --collapse
 (default results/collapse.json) or --collapse-slope with --collapse-slope-ci LO HI.
+When --grain-diameter-mm differs from the dataset's grain size, lambda is scaled in
+proportion (lambda ~ d_g, the paper's Fig. 3b) and theta1, theta2 are kept, as the output notes.
 
 Limits: the paper covers 1.5 <= D/d_g <= 15, 4 <= (Delta-D)/d_g <= 100 and h/d_g <= 20 on a
 square lattice; outside, the output says so and flags "extrapolation": true.
@@ -923,7 +925,7 @@ Exit codes: 0 success, 2 bad input (one message, no traceback).
 
 Example:
   python -m fakirplane forest --obstacle-diameter-mm 200 --spacing-mm 4000 \\
-      --grain-diameter-mm 50 --dataset <bare-bottom dataset id>
+      --grain-diameter-mm 50 --dataset dg0.75_bottom --thickness-mm 500 --figure forest.pdf
 """
 
 
@@ -968,18 +970,32 @@ def _parser() -> argparse.ArgumentParser:
         "--fits",
         type=Path,
         default=Path("results/tables/fits.csv"),
+        metavar="CSV",
         help="fits table (default: %(default)s)",
     )
-    b.add_argument("--dataset", help="id of a plane without nails in the fits table")
+    b.add_argument("--dataset", metavar="ID", help="id of a plane without nails in the fits table")
     for curve in CURVES:
-        b.add_argument(f"--theta1-{curve}-deg", type=float, help=f"theta1 of the {curve} curve")
-        b.add_argument(f"--theta2-{curve}-deg", type=float, help=f"theta2 of the {curve} curve")
-        b.add_argument(f"--lambda-{curve}-mm", type=float, help=f"lambda of the {curve} curve")
+        b.add_argument(
+            f"--theta1-{curve}-deg",
+            type=float,
+            metavar="DEG",
+            help=f"theta1 (thick-layer angle) of the {curve} curve",
+        )
+        b.add_argument(
+            f"--theta2-{curve}-deg",
+            type=float,
+            metavar="DEG",
+            help=f"theta2 (thin-layer angle) of the {curve} curve",
+        )
+        b.add_argument(
+            f"--lambda-{curve}-mm", type=float, metavar="MM", help=f"lambda of the {curve} curve"
+        )
     c = p.add_argument_group("collapse (Fig. 6) and drag coefficient")
     c.add_argument(
         "--collapse",
         type=Path,
         default=Path("results/collapse.json"),
+        metavar="JSON",
         help="collapse summary (default: %(default)s)",
     )
     c.add_argument("--collapse-slope", type=float, help="slope alpha h_s / d_g (paper: 5.5)")
