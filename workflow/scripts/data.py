@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from fakirplane.data import load_dataset, mass_balance, thickness_points
-from fakirplane.errors import InputError, Problem
+from fakirplane.data import load_dataset, mass_balance, mass_balance_problems, thickness_points
+from fakirplane.errors import InputError
 from fakirplane.fileio import run_script, write_csv
 
 
@@ -14,19 +14,9 @@ def main(snakemake):
         warn_fraction=snakemake.params.warn_fraction,
         error_fraction=snakemake.params.error_fraction,
     )
-    failed = qc[qc["status"] == "error"]
-    if len(failed):
-        raise InputError(
-            [
-                Problem(
-                    str(snakemake.input.events),
-                    f"run {row.run}: {row.message}",
-                    "check the weighings of this run, or raise mass_balance.error_fraction",
-                )
-                for row in failed.itertuples()
-            ],
-            title="mass balance does not close",
-        )
+    problems = mass_balance_problems(dataset, qc)
+    if problems:
+        raise InputError(problems, title="mass balance does not close")
     write_csv(snakemake.output.qc, qc)
     write_csv(snakemake.output.points, thickness_points(dataset))
 
