@@ -251,8 +251,13 @@ def test_full_report_compiles_with_all_figures_and_identical_bytes_twice(tmp_pat
     # Nothing is written beside the sources: auxiliary files go to the build folder.
     assert sorted(p.name for p in (root / "manuscript").iterdir()) == ["manuscript.tex"]
 
+    # A second checkout elsewhere (as CI's fresh clone) gives the same bytes.
+    other = tmp_path / "elsewhere" / "clone"
+    shutil.copytree(root / "manuscript", other / "manuscript")
+    shutil.copytree(root / manuscript.TEX_DIR, other / manuscript.TEX_DIR)
+    shutil.copytree(root / manuscript.FIGURES_DIR, other / manuscript.FIGURES_DIR)
     pdf_b = tmp_path / "second.pdf"
-    manuscript.build_pdf(tex, pdf_b, tmp_path / "build_b")
+    manuscript.build_pdf(other / manuscript.MANUSCRIPT_TEX, pdf_b, tmp_path / "build_b")
     assert pdf_a.read_bytes() == pdf_b.read_bytes()
     assert b"/CreationDate" not in pdf_a.read_bytes() and b"/ID" not in pdf_a.read_bytes()
 
