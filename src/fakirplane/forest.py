@@ -143,19 +143,6 @@ def held_thickness(theta_deg: float, theta1_deg: float, theta2_deg: float, lambd
 # Input checks
 # --------------------------------------------------------------------------------------------
 
-_DEFAULT_LABELS = {
-    "obstacle_diameter_mm": "obstacle_diameter_mm",
-    "spacing_mm": "spacing_mm",
-    "grain_diameter_mm": "grain_diameter_mm",
-    "lattice": "lattice",
-    "alpha": "alpha",
-    "alpha_sd": "alpha_sd",
-    "angles_deg": "angles_deg",
-    "thickness_mm": "thickness_mm",
-    "slope": "slope",
-    "slope_ci95": "slope_ci95",
-}
-
 
 def _number(value) -> float | None:
     if isinstance(value, bool):
@@ -178,7 +165,7 @@ def _units_hint(value_mm: float, low_mm: float, high_mm: float) -> str:
 def _check_inputs(scenario: dict, bottom: dict, collapse: dict, where: str, labels: dict):
     """All problems of the inputs at once, as Problem objects; also the cleaned values."""
     problems: list[Problem] = []
-    lab = {**_DEFAULT_LABELS, **labels}
+    lab = labels  # input key -> name the user typed (an option on the command line)
 
     def bad(key, message, fix):
         # "where: option-or-key" reads naturally for a command line and for a config entry.
