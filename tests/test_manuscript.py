@@ -118,6 +118,7 @@ def write_dummy_results(root: Path) -> None:
         {
             "quantity": ["theta1 start, d_g = 0.75 mm", "collapse slope"],
             "source": ["Fig. 2", "Fig. 6"],
+            "unit": ["deg", ""],
             "published": [25.4, 5.5],
             "reproduced": [25.43, 5.61],
             "ci_lo": [25.1, 5.2],

@@ -285,6 +285,9 @@ def test_validation_table_digits_follow_the_published_value():
     assert rows[0] == r"slope Delta=7 mm & Fig. 5 & 0.22 & 0.223 & [0.210, 0.240] & 0.02 & yes \\"
     assert rows[1] == r"theta\_1m, d\_g=0.75 & Fig. 2 & 25.4 & 26.31 & -- & 0.5 & \textbf{no} \\"
     assert "1 of 2 are within tolerance" in out
+    with_unit = tables.render_validation_table(df.assign(unit=["1/mm", "deg"]))
+    assert data_rows(with_unit)[0].startswith(r"slope Delta=7 mm & 1/mm & Fig. 5 & 0.22 & ")
+    assert r"quantity & unit & source" in with_unit
 
 
 def test_model_comparison_pivots_laws_and_bolds_the_lowest():

@@ -533,6 +533,8 @@ def render_validation_table(
 ) -> str:
     """Published against reproduced values, with the 95% CI, the tolerance and the verdict.
 
+    The tolerance is an absolute difference in the quantity's unit (optional column ``unit``).
+
     The reproduced value is printed with one decimal more than the published one, so the reader
     sees both the agreement and the scale of the difference.
     """
@@ -546,6 +548,7 @@ def render_validation_table(
             {
                 "quantity": str(rec["quantity"]),
                 "source": str(rec["source"]),
+                "unit": _unit(rec.get("unit")),
                 "published": _cell(rec["published"]),
                 "reproduced": fmt(rec["reproduced"], digits),
                 "ci": (
@@ -561,8 +564,17 @@ def render_validation_table(
         )
     n_pass = sum(1 for r in rows if r["verdict"] == "yes")
     return _render(
-        "validation_table.tex.j2", template_dir, rows=rows, n_pass=n_pass, n_total=len(rows)
+        "validation_table.tex.j2",
+        template_dir,
+        rows=rows,
+        n_pass=n_pass,
+        n_total=len(rows),
+        has_unit="unit" in validation.columns,
     )
+
+
+def _unit(x: Any) -> str:
+    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else str(x)
 
 
 # --------------------------------------------------------------------------------------------
