@@ -1,0 +1,525 @@
+"""Figures: each runs on small synthetic tables, returns what it draws, saves stable bytes."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import matplotlib as mpl
+import numpy as np
+import pandas as pd
+import pytest
+
+from fakirplane import figures, law
+from fakirplane.errors import InputError
+
+GEOMETRY = {
+    "plane_length_mm": 300.0,
+    "plane_width_mm": 180.0,
+    "nail_diameter_mm": 2.0,
+    "nail_spacing_mm": 7.0710678,
+    "nail_height_mm": 35.0,
+    "tilt_deg": 25.0,
+}
+
+# (grain_mm, curve) -> (theta1_deg, theta2_deg, lambda_mm), values of the paper's Fig. 2 caption.
+BOTTOM = {
+    (0.33, "start"): (27.6, 59.1, 0.31),
+    (0.33, "stop"): (23.1, 58.8, 0.31),
+    (0.75, "start"): (25.4, 46.9, 0.71),
+    (0.75, "stop"): (22.7, 46.3, 0.79),
+    (1.2, "start"): (19.1, 36.4, 1.1),
+    (1.2, "stop"): (17.3, 35.5, 1.1),
+}
+SPACINGS_MM = (14.142136, 7.0710678)
+NAIL_MM = 2.0
+
+
+def _theta1_fakir(theta1_deg: float, grain_mm: float, spacing_mm: float) -> float:
+    x = NAIL_MM * grain_mm / spacing_mm**2
+    return math.degrees(math.atan(math.tan(math.radians(theta1_deg)) + 5.5 * x))
+
+
+def make_datasets(seed: int = 1):
+    """Points tables, metadata and the fits table of 3 grain sizes on 3 planes."""
+    rng = np.random.default_rng(seed)
+    points, metadata, fits = [], {}, []
+    for grain in (0.33, 0.75, 1.2):
+        for spacing in (None, *SPACINGS_MM):
+            dataset = f"g{grain}_" + ("bottom" if spacing is None else f"s{spacing:.3g}")
+            metadata[dataset] = {
+                "grain_diameter_mm": grain,
+                "nail_diameter_mm": None if spacing is None else NAIL_MM,
+                "nail_spacing_mm": spacing,
+            }
+            for curve in ("start", "stop"):
+                t1, t2, lam = BOTTOM[(grain, curve)]
+                if spacing is not None:
+                    t1 = _theta1_fakir(t1, grain, spacing)
+                angles = np.sort(rng.uniform(t1 + 0.6, min(t2 - 1.0, 45.0), 12))
+                h = law.h_from_theta(angles, t1, t2, lam) * (1 + 0.03 * rng.standard_normal(12))
+                points.append(
+                    pd.DataFrame(
+                        {
+                            "dataset": dataset,
+                            "run": 1,
+                            "avalanche": np.arange(1, 13),
+                            "curve": curve,
+                            "angle_deg": angles,
+                            "h_mm": h,
+                            "h_sd_mm": 0.03 * h,
+                            "h_over_d": h / grain,
+                            "h_over_d_sd": 0.03 * h / grain,
+                        }
+                    )
+                )
+                fits.append(
+                    {
+                        "dataset": dataset,
+                        "curve": curve,
+                        "grain_diameter_mm": grain,
+                        "nail_diameter_mm": np.nan if spacing is None else NAIL_MM,
+                        "nail_spacing_mm": np.nan if spacing is None else spacing,
+                        "theta1_deg": t1,
+                        "theta1_lo_deg": t1 - 0.3,
+                        "theta1_hi_deg": t1 + 0.4,
+                        "theta2_deg": t2,
+                        "theta2_lo_deg": t2 - 1.5 if spacing is None else np.nan,
+                        "theta2_hi_deg": t2 + 2.0 if spacing is None else np.nan,
+                        "lambda_mm": lam,
+                        "lambda_lo_mm": 0.8 * lam if spacing is None else np.nan,
+                        "lambda_hi_mm": 1.25 * lam if spacing is None else np.nan,
+                        "fixed": "" if spacing is None else "theta2_deg;lambda_mm",
+                        "identified": True,
+                        "n_points": 12,
+                        "law": "hyperbolic",
+                    }
+                )
+    return points, metadata, pd.DataFrame(fits)
+
+
+def make_collapse():
+    rows = []
+    for grain in (0.33, 0.75, 1.2):
+        for spacing in SPACINGS_MM:
+            for curve, offset in (("start", 0.002), ("stop", -0.002)):
+                x = NAIL_MM * grain / spacing**2
+                rows.append(
+                    {
+                        "grain_diameter_mm": grain,
+                        "nail_diameter_mm": NAIL_MM,
+                        "nail_spacing_mm": spacing,
+                        "curve": curve,
+                        "tan_theta1": 0.4 + 5.5 * x,
+                        "tan_theta1_inf": 0.4,
+                        "delta_tan_theta1": 5.5 * x + offset,
+                        "delta_tan_theta1_sd": 0.004,
+                        "x_D_dg_over_spacing2": x,
+                    }
+                )
+    summary = {
+        "slope": 5.5,
+        "slope_ci95": [5.1, 5.9],
+        "n_points": len(rows),
+        "per_spacing": [
+            {
+                "nail_spacing_mm": s,
+                "nail_diameter_mm": NAIL_MM,
+                "slope_per_mm": 5.5 * NAIL_MM / s**2,
+                "slope_ci95": [5.0 * NAIL_MM / s**2, 6.0 * NAIL_MM / s**2],
+            }
+            for s in SPACINGS_MM
+        ],
+    }
+    return pd.DataFrame(rows), summary
+
+
+def make_critical():
+    rows = []
+    for grain in (0.33, 0.75, 1.2):
+        for spacing in SPACINGS_MM:
+            for curve, k in (("start", 0.12), ("stop", 0.11)):
+                x = spacing**2 / (NAIL_MM * grain)
+                rows.append(
+                    {
+                        "grain_diameter_mm": grain,
+                        "nail_spacing_mm": spacing,
+                        "nail_diameter_mm": NAIL_MM,
+                        "curve": curve,
+                        "h_c_over_d": k * x,
+                        "delta2_over_D_dg": x,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def make_benchmark():
+    rows = []
+    methods = {
+        "covariance": [("-", 0.02, -0.04)],
+        "bootstrap": [("100", 0.5, -0.03), ("1000", 5.0, -0.01), ("5000", 25.0, 0.0)],
+        "profile": [("-", 0.4, 0.005)],
+        "emcee": [("2000", 12.0, -0.002)],
+    }
+    for method, settings in methods.items():
+        for setting, seconds, shift in settings:
+            for i, parameter in enumerate(("theta1_deg", "theta2_deg", "lambda_mm", "slope")):
+                rows.append(
+                    {
+                        "method": method,
+                        "setting": setting,
+                        "parameter": parameter,
+                        "seconds_per_dataset": seconds,
+                        "coverage95": 0.95 + shift - 0.005 * i,
+                        "n_replicates": 200,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def _axes(fig):
+    return [ax for ax in fig.axes if ax.get_visible()]
+
+
+def _plotted_points(fig) -> int:
+    """How many point markers the axes hold (lines with a marker and no line style)."""
+    n = 0
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            # Error-bar caps are markers too ("_"); they are not points.
+            if line.get_marker() not in (
+                None,
+                "",
+                "None",
+                "none",
+                "_",
+                "|",
+            ) and line.get_linestyle() in (
+                "None",
+                "none",
+                "",
+            ):
+                n += len(line.get_xdata())
+    return n
+
+
+@pytest.fixture(scope="module")
+def datasets():
+    return make_datasets()
+
+
+def test_fig1_draws_the_configured_lattice():
+    fig, data = figures.fig1(GEOMETRY)
+    assert len(_axes(fig)) == 2
+    nails = data[(data["panel"] == "b") & (data["series"] == "nail")]
+    assert len(nails) == 16
+    spacings = np.diff(np.sort(nails["x"].unique()))
+    assert np.allclose(spacings, GEOMETRY["nail_spacing_mm"])
+    circles = [p for p in fig.axes[1].patches if isinstance(p, mpl.patches.Circle)]
+    assert len(circles) == 16
+    assert circles[0].get_radius() == pytest.approx(GEOMETRY["nail_diameter_mm"] / 2)
+    geometry = data[data["kind"] == "geometry"].set_index("series")
+    assert geometry.loc["tilt_deg", "x"] == pytest.approx(25.0)
+    fig14, data14 = figures.fig1({**GEOMETRY, "nail_spacing_mm": 14.142136})
+    nails14 = data14[(data14["panel"] == "b") & (data14["series"] == "nail")]
+    assert nails14["x"].max() == pytest.approx(3 * 14.142136)
+
+
+def test_fig1_rejects_a_spacing_smaller_than_the_nail():
+    with pytest.raises(InputError, match="must exceed nail_diameter_mm"):
+        figures.fig1({**GEOMETRY, "nail_spacing_mm": 1.5})
+    with pytest.raises(InputError) as caught:
+        figures.fig1({**GEOMETRY, "plane_length_mm": -1, "tilt_deg": "steep"})
+    assert len(caught.value.problems) == 2
+
+
+def test_fig2_plots_points_and_fits(datasets):
+    points, metadata, fits = datasets
+    fig, data = figures.fig2(points, metadata, fits, grain_diameters_mm=[0.33, 0.75, 1.2])
+    assert len(_axes(fig)) == 1
+    pts = data[data["kind"] == "point"]
+    # 3 grain sizes x 2 curves x 12 points, all from planes without nails.
+    assert len(pts) == 72
+    assert pts["nail_spacing_mm"].isna().all()
+    assert _plotted_points(fig) == 72
+    bottom = pd.concat(points)
+    bottom = bottom[bottom["dataset"].str.endswith("bottom")]
+    assert np.allclose(np.sort(pts["y"]), np.sort(bottom["h_over_d"]))
+    # Error bars are the 95% interval of h/d_g.
+    one = pts.iloc[0]
+    src = bottom[(bottom["dataset"] == one["dataset"]) & np.isclose(bottom["angle_deg"], one["x"])]
+    assert one["y_hi"] - one["y"] == pytest.approx(figures.Z95 * src["h_over_d_sd"].iloc[0])
+    # Fitted curve samples lie on the law with the fit table's parameters.
+    for (grain, curve), (t1, t2, lam) in BOTTOM.items():
+        curve_rows = data[
+            (data["kind"] == "fit")
+            & (data["curve"] == curve)
+            & np.isclose(data["grain_diameter_mm"], grain)
+        ]
+        assert len(curve_rows) > 50
+        expected = law.theta_from_h(curve_rows["y"].to_numpy() * grain, t1, t2, lam)
+        assert np.allclose(curve_rows["x"], expected)
+        assert curve_rows["y"].min() == 0.0
+        assert curve_rows["x"].max() == pytest.approx(t2)
+    dashed = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "--"]
+    solid = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "-"]
+    assert len(dashed) == 3 and len(solid) == 3
+
+
+def test_fig2_selects_grain_sizes_and_names_a_missing_one(datasets):
+    points, metadata, fits = datasets
+    fig, data = figures.fig2(points, metadata, fits, grain_diameters_mm=[0.75])
+    assert set(data["grain_diameter_mm"]) == {0.75}
+    with pytest.raises(InputError, match=r"grain_diameter_mm = 0\.5 .*0\.33, 0\.75, 1\.2"):
+        figures.fig2(points, metadata, fits, grain_diameters_mm=[0.5])
+
+
+def test_fig2_reports_missing_columns(datasets):
+    points, metadata, fits = datasets
+    with pytest.raises(InputError) as caught:
+        figures.fig2(points, metadata, fits.drop(columns=["theta1_deg", "lambda_mm"]))
+    assert {p.column for p in caught.value.problems} == {"theta1_deg", "lambda_mm"}
+
+
+def test_fig3_parameters_with_cis(datasets):
+    _, _, fits = datasets
+    fig, data = figures.fig3(fits)
+    assert len(_axes(fig)) == 2
+    a = data[(data["panel"] == "a") & (data["kind"] == "point")]
+    b = data[(data["panel"] == "b") & (data["kind"] == "point")]
+    assert len(a) == 12 and len(b) == 6  # bottom fits only: 3 grains x 2 curves
+    row = a[
+        (a["y_quantity"] == "tan_theta1")
+        & (a["curve"] == "stop")
+        & np.isclose(a["grain_diameter_mm"], 0.75)
+    ].iloc[0]
+    assert row["y"] == pytest.approx(math.tan(math.radians(22.7)))
+    assert row["y_lo"] == pytest.approx(math.tan(math.radians(22.4)))
+    assert row["y_hi"] == pytest.approx(math.tan(math.radians(23.1)))
+    lam = b[(b["curve"] == "start") & np.isclose(b["grain_diameter_mm"], 1.2)].iloc[0]
+    assert (lam["y"], lam["y_lo"], lam["y_hi"]) == pytest.approx((1.1, 0.88, 1.375))
+    line = data[data["series"] == "lambda = d_g"]
+    assert np.allclose(line["x"], line["y"])
+    # Start and stop are shifted apart for legibility; the true d_g is kept in its own column.
+    assert (a["x"] - a["grain_diameter_mm"]).abs().max() < 0.02
+
+
+def test_fig3_with_unidentified_fits_still_renders(datasets):
+    _, _, fits = datasets
+    fits = fits.copy()
+    bad = fits["dataset"].eq("g0.33_bottom")
+    fits.loc[bad, ["theta2_lo_deg", "theta2_hi_deg", "lambda_lo_mm", "lambda_hi_mm"]] = np.nan
+    fits.loc[bad, "identified"] = False
+    fits.loc[fits["dataset"].eq("g1.2_bottom") & fits["curve"].eq("stop"), "theta1_deg"] = np.nan
+    fig, data = figures.fig3(fits)
+    pts = data[data["kind"] == "point"]
+    flagged = pts[pts["identified"] == False]  # noqa: E712
+    assert len(flagged) == 4  # tan theta2 and lambda, start and stop, of d_g = 0.33 mm
+    assert flagged["y_lo"].isna().all()
+    assert len(pts) == 17  # the NaN theta1 is not drawn
+    png = figures.figure_bytes(fig, "png")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "CI not identified" in labels
+
+
+def test_fig4_three_planes_with_fits(datasets):
+    points, metadata, fits = datasets
+    fig, data = figures.fig4(points, metadata, fits, grain_diameter_mm=0.75)
+    assert len(_axes(fig)) == 2
+    assert set(data["grain_diameter_mm"]) == {0.75}
+    assert set(data.loc[data["panel"] == "a", "curve"]) == {"start"}
+    assert set(data.loc[data["panel"] == "b", "curve"]) == {"stop"}
+    spacings = data.loc[data["kind"] == "fit", "nail_spacing_mm"]
+    assert spacings.isna().any()
+    assert np.allclose(sorted(spacings.dropna().unique()), sorted(SPACINGS_MM))
+    assert (data["kind"] == "point").sum() == 3 * 2 * 12
+    # The Delta = 7 mm stop fit uses its own theta1 and the bottom theta2 and lambda.
+    t1 = _theta1_fakir(22.7, 0.75, SPACINGS_MM[1])
+    fit = data[
+        (data["kind"] == "fit")
+        & (data["curve"] == "stop")
+        & np.isclose(data["nail_spacing_mm"], SPACINGS_MM[1])
+    ]
+    assert np.allclose(fit["x"], law.theta_from_h(fit["y"] * 0.75, t1, 46.3, 0.79))
+    markers = {ln.get_marker() for ln in fig.axes[0].get_lines()} - {"None", "", "_"}
+    assert markers == {"o", "s", "D"}
+
+
+def test_fig4_unidentified_fit_is_grey_and_missing_fit_is_skipped(datasets):
+    points, metadata, fits = datasets
+    fits = fits.copy()
+    fits.loc[fits["dataset"].eq("g0.75_s7.07") & fits["curve"].eq("start"), "identified"] = False
+    fits = fits[~(fits["dataset"].eq("g0.75_s14.1") & fits["curve"].eq("stop"))]
+    fig, data = figures.fig4(points, metadata, fits)
+    grey = data[(data["kind"] == "fit") & (data["identified"] == False)]  # noqa: E712
+    assert set(grey["dataset"]) == {"g0.75_s7.07"} and set(grey["curve"]) == {"start"}
+    assert (
+        data[(data["kind"] == "fit") & (data["dataset"] == "g0.75_s14.1")]["curve"]
+        .eq("start")
+        .all()
+    )
+    assert len(figures.figure_bytes(fig, "pdf")) > 1000
+
+
+def test_fig5_per_spacing_lines():
+    points, summary = make_collapse()
+    fig, data = figures.fig5(points, summary)
+    assert len(_axes(fig)) == 1
+    pts = data[data["kind"] == "point"]
+    assert len(pts) == len(points)
+    assert np.allclose(np.sort(pts["y"]), np.sort(points["delta_tan_theta1"]))
+    for entry in summary["per_spacing"]:
+        line = data[
+            (data["kind"] == "fit") & np.isclose(data["nail_spacing_mm"], entry["nail_spacing_mm"])
+        ]
+        assert len(line) == 2
+        assert np.allclose(line["y"], entry["slope_per_mm"] * line["x"])
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("0.055" in lab for lab in labels)  # 5.5 * 2 / 14.14^2 per mm
+
+
+def test_fig6_collapse_line_and_band():
+    points, summary = make_collapse()
+    points.loc[0, "delta_tan_theta1_sd"] = np.nan
+    fig, data = figures.fig6(points, summary)
+    assert len(_axes(fig)) == 1
+    pts = data[data["kind"] == "point"]
+    assert np.allclose(np.sort(pts["x"]), np.sort(points["x_D_dg_over_spacing2"]))
+    assert pts["identified"].tolist().count(False) == 1
+    fit = data[data["kind"] == "fit"]
+    assert np.allclose(fit["y"], 5.5 * fit["x"])
+    assert np.allclose(fit["y_lo"], 5.1 * fit["x"]) and np.allclose(fit["y_hi"], 5.9 * fit["x"])
+    assert len(fig.axes[0].collections) >= 1  # the CI band
+
+
+def test_fig6_without_ci_draws_no_band():
+    points, summary = make_collapse()
+    fig, data = figures.fig6(points, {**summary, "slope_ci95": [None, None]})
+    fit = data[data["kind"] == "fit"]
+    assert fit["y_lo"].isna().all()
+    assert not [c for c in fig.axes[0].collections if c.get_label().startswith("95%")]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert not any(lab.startswith("95% CI") for lab in labels)
+
+
+def test_fig_hc_prediction_line():
+    table = make_critical()
+    fig, data = figures.fig_hc(table)
+    assert len(_axes(fig)) == 1
+    assert fig.axes[0].get_xscale() == "log"
+    pts = data[data["kind"] == "point"]
+    assert len(pts) == len(table)
+    fit = data[data["kind"] == "fit"]
+    k = float(np.median(table["h_c_over_d"] / table["delta2_over_D_dg"]))
+    assert np.allclose(fit["y"], k * fit["x"])
+    _, data = figures.fig_hc(table, prediction_slope=0.2, h_over_d_max=None)
+    fit = data[data["kind"] == "fit"]
+    assert np.allclose(fit["y"], 0.2 * fit["x"])
+    assert not (data["kind"] == "reference").any()
+
+
+def test_fig_speed_accuracy():
+    table = make_benchmark()
+    fig, data = figures.fig_speed_accuracy(table)
+    assert len(_axes(fig)) == 1
+    pts = data[data["kind"] == "point"]
+    assert len(pts) == len(table)
+    row = pts[
+        (pts["method"] == "bootstrap")
+        & (pts["setting"] == "1000")
+        & (pts["parameter"] == "lambda_mm")
+    ].iloc[0]
+    assert row["x"] == pytest.approx(5.0)
+    assert row["y"] == pytest.approx(100 * (0.95 - 0.01 - 0.01 - 0.95))
+    band = data[data["series"].str.startswith("Monte-Carlo")]
+    assert band["y"].max() == pytest.approx(100 * figures.Z95 * math.sqrt(0.95 * 0.05 / 200))
+
+
+def test_empty_inputs_give_an_empty_panel_not_a_crash():
+    points, summary = make_collapse()
+    fig, data = figures.fig5(points.iloc[0:0], {"per_spacing": []})
+    assert data.empty and len(_axes(fig)) == 1
+    fig, data = figures.fig6(points.iloc[0:0], {"slope": None})
+    assert data.empty
+    fig, data = figures.fig_speed_accuracy(make_benchmark().iloc[0:0])
+    assert data.empty
+    assert figures.figure_bytes(fig, "png")
+
+
+def test_figures_are_one_column_wide_with_readable_fonts(datasets):
+    points, metadata, fits = datasets
+    fig, _ = figures.fig4(points, metadata, fits)
+    assert fig.get_figwidth() == pytest.approx(8.6 / 2.54)
+    fig.canvas.draw()
+    sizes = [t.get_fontsize() for t in fig.findobj(mpl.text.Text) if t.get_text()]
+    assert sizes and min(sizes) >= 7.0
+
+
+def test_saving_twice_gives_identical_bytes_and_no_dates(tmp_path, datasets):
+    points, metadata, fits = datasets
+    fig, data = figures.fig2(points, metadata, fits)
+    paths = []
+    for i in range(2):
+        pdf, png, csv = (tmp_path / f"f{i}.{ext}" for ext in ("pdf", "png", "csv"))
+        figures.save_figure(fig, pdf, png)
+        figures.write_figure_data(data, csv)
+        paths.append((pdf, png, csv))
+    for a, b in zip(*paths, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+    # A second figure built from the same inputs gives the same bytes too.
+    fig2, _ = figures.fig2(points, metadata, fits)
+    assert figures.figure_bytes(fig2, "pdf") == paths[0][0].read_bytes()
+    pdf = paths[0][0].read_bytes()
+    assert pdf.startswith(b"%PDF")
+    for key in (b"CreationDate", b"Producer", b"Creator", b"ModDate"):
+        assert key not in pdf
+    png = paths[0][1].read_bytes()
+    assert b"Software" not in png and b"matplotlib" not in png.lower()
+    csv = paths[0][2].read_text()
+    assert "\r" not in csv and csv.splitlines()[0] == ",".join(figures.DATA_COLUMNS)
+
+
+def test_png_resolution_is_fixed(tmp_path):
+    fig, _ = figures.fig1(GEOMETRY)
+    png = figures.figure_bytes(fig, "png")
+    width = int.from_bytes(png[16:20], "big")
+    assert width == int(8.6 / 2.54 * figures.DPI)
+
+
+def test_figures_leave_global_style_alone(datasets):
+    points, metadata, fits = datasets
+    before = dict(mpl.rcParams)
+    fig, _ = figures.fig2(points, metadata, fits)
+    figures.figure_bytes(fig, "png")
+    assert dict(mpl.rcParams) == before
+    # Ticks are pinned at build time: a figure drawn under another global style looks the same.
+    with mpl.rc_context({"xtick.labelsize": 20, "xtick.direction": "out", "font.size": 20}):
+        fig_other, _ = figures.fig2(points, metadata, fits)
+    assert figures.figure_bytes(fig_other, "png") == figures.figure_bytes(fig, "png")
+
+
+def test_bytes_do_not_depend_on_the_process(tmp_path):
+    """Hash randomisation differs between processes; the PDF must not."""
+    script = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {os.path.dirname(__file__)!r})
+        from test_figures import make_collapse
+        from fakirplane import figures
+        points, summary = make_collapse()
+        fig, _ = figures.fig6(points, summary)
+        sys.stdout.buffer.write(figures.figure_bytes(fig, "pdf"))
+        """
+    )
+    outputs = []
+    for seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "MPLBACKEND": "Agg"}
+        done = subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, env=env, check=True, timeout=120
+        )
+        outputs.append(done.stdout)
+    assert outputs[0] == outputs[1] and outputs[0].startswith(b"%PDF")
