@@ -78,13 +78,61 @@ def _reference_row(row, bottoms):
     return matches[0], None
 
 
+def _finite(row, keys):
+    vals = [row.get(k) for k in keys]
+    ok = all(v is not None and np.isfinite(float(v)) for v in vals)
+    return [float(v) for v in vals] if ok else None
+
+
+def _delta_sd(fakir, ref):
+    """sd of tan(theta1_fakir) - tan(theta1_inf) with the shared reference's correlations.
+
+    The fakir theta1 depends on the reference's theta2 and lambda, which are correlated with the
+    reference's theta1: an error in lambda moves both theta1 the same way and largely cancels
+    in the difference.  Needs the fakir fit's own sd and sensitivities and the reference's
+    sds and correlations (the fit tables carry them); None when any is missing.
+    """
+    f = _finite(
+        fakir, ("theta1_deg", "theta1_fit_sd_deg", "dtheta1_dtheta2", "dtheta1_dlog_lambda")
+    )
+    b = _finite(
+        ref,
+        (
+            "theta1_deg",
+            "theta1_sd_deg",
+            "theta2_sd_deg",
+            "log_lambda_sd",
+            "corr_theta1_theta2",
+            "corr_theta1_log_lambda",
+            "corr_theta2_log_lambda",
+        ),
+    )
+    if f is None or b is None:
+        return None, None
+    th_f, sd_fit, g2, gl = f
+    th_b, s1, s2, sl, r12, r1l, r2l = b
+    rad = math.pi / 180.0
+    sec2_f = rad / math.cos(math.radians(th_f)) ** 2
+    sec2_b = rad / math.cos(math.radians(th_b)) ** 2
+    jac = np.array([-sec2_b, sec2_f * g2, sec2_f * gl])  # d delta / d(theta1_inf, theta2, log lam)
+    sds = np.array([s1, s2, sl])
+    corr = np.array([[1.0, r12, r1l], [r12, 1.0, r2l], [r1l, r2l, 1.0]])
+    cov = corr * np.outer(sds, sds)
+    var = (sec2_f * sd_fit) ** 2 + float(jac @ cov @ jac)
+    return math.sqrt(max(var, 0.0)), "correlated"
+
+
 def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
     """One row per fakir fit: Delta tan(theta1) against its bottom reference, with sd.
 
-    The sd combines both fits' theta1 uncertainties in quadrature (the fits use disjoint
-    points).  Columns: dataset, reference_dataset, grain_diameter_mm, nail_diameter_mm,
-    nail_spacing_mm, curve, tan_theta1, tan_theta1_sd, tan_theta1_inf, tan_theta1_inf_sd,
-    delta_tan_theta1, delta_tan_theta1_sd, x_D_dg_over_spacing2, identified.
+    The sd propagates the fakir fit's own theta1 uncertainty and the reference's (theta1_inf,
+    theta2, lambda) covariance through the fakir theta1's sensitivity to the fixed parameters
+    (``delta_sd_method`` = "correlated").  Where the table lacks those columns, both fits'
+    theta1 sds are added in quadrature ("independent"), which overstates the sd.
+
+    Columns: dataset, reference_dataset, grain_diameter_mm, nail_diameter_mm, nail_spacing_mm,
+    curve, tan_theta1, tan_theta1_sd, tan_theta1_inf, tan_theta1_inf_sd, delta_tan_theta1,
+    delta_tan_theta1_sd, delta_sd_method, x_D_dg_over_spacing2, identified.
     """
     bottoms = _bottom_rows(fits)
     rows, problems = [], []
@@ -97,6 +145,9 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
             continue
         t, t_sd = _tan_and_sd(r["theta1_deg"], _theta_sd_deg(r))
         t0, t0_sd = _tan_and_sd(ref["theta1_deg"], _theta_sd_deg(ref))
+        delta_sd, how = _delta_sd(r, ref)
+        if delta_sd is None:
+            delta_sd, how = math.hypot(t_sd, t0_sd), "independent"
         d, dn, sp = r["grain_diameter_mm"], r["nail_diameter_mm"], r["nail_spacing_mm"]
         rows.append(
             {
@@ -111,7 +162,8 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
                 "tan_theta1_inf": t0,
                 "tan_theta1_inf_sd": t0_sd,
                 "delta_tan_theta1": t - t0,
-                "delta_tan_theta1_sd": math.hypot(t_sd, t0_sd),
+                "delta_tan_theta1_sd": delta_sd,
+                "delta_sd_method": how,
                 "x_D_dg_over_spacing2": float(dn) * float(d) / float(sp) ** 2,
                 "identified": bool(r.get("identified", True)) and bool(ref.get("identified", True)),
             }
@@ -131,6 +183,7 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
         "tan_theta1_inf_sd",
         "delta_tan_theta1",
         "delta_tan_theta1_sd",
+        "delta_sd_method",
         "x_D_dg_over_spacing2",
         "identified",
     ]

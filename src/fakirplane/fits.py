@@ -92,6 +92,13 @@ class CurveFit:
     bic: float
     residual_sd_deg: float
     corr_theta2_log_lambda: float = math.nan
+    corr_theta1_theta2: float = math.nan
+    corr_theta1_log_lambda: float = math.nan
+    # Fakir fits: theta1's sd from its own points only, and its sensitivity to the fixed
+    # reference parameters (deg per deg, deg per unit of log lambda).
+    theta1_fit_sd_deg: float = math.nan
+    dtheta1_dtheta2: float = math.nan
+    dtheta1_dlog_lambda: float = math.nan
     reference_uncertainty_included: bool = False
     settings: dict = field(default_factory=dict)
 
@@ -116,6 +123,11 @@ class CurveFit:
             theta2_sd_deg=float(self.sd["theta2_deg"]),
             log_lambda_sd=float(self.sd["log_lambda"]),
             corr_theta2_log_lambda=float(self.corr_theta2_log_lambda),
+            corr_theta1_theta2=float(self.corr_theta1_theta2),
+            corr_theta1_log_lambda=float(self.corr_theta1_log_lambda),
+            theta1_fit_sd_deg=float(self.theta1_fit_sd_deg),
+            dtheta1_dtheta2=float(self.dtheta1_dtheta2),
+            dtheta1_dlog_lambda=float(self.dtheta1_dlog_lambda),
             reference_uncertainty_included=bool(self.reference_uncertainty_included),
             settings=dict(self.settings),
         )
@@ -483,13 +495,18 @@ def _fit(angle_deg, h_mm, run, curve, law, method, seed, start, vary_theta2, var
         reasons.append(f"least squares did not converge: {res.message}")
     # Correlation of theta2 and log(lambda) from the covariance, used to propagate a fixed
     # reference into fakir fits (theta2 and lambda are strongly anticorrelated).
-    corr = math.nan
+    corr = {}
     if vary_theta2 and vary_lambda and res.covar is not None:
         names = list(res.var_names)
-        i, j = names.index("theta2_deg"), names.index("log_lambda_mm")
         c = res.covar
-        if c[i, i] > 0 and c[j, j] > 0:
-            corr = float(c[i, j] / math.sqrt(c[i, i] * c[j, j]))
+        for a_, b_ in (
+            ("theta2_deg", "log_lambda_mm"),
+            ("theta1_deg", "theta2_deg"),
+            ("theta1_deg", "log_lambda_mm"),
+        ):
+            i, j = names.index(a_), names.index(b_)
+            if c[i, i] > 0 and c[j, j] > 0:
+                corr[(a_, b_)] = float(np.clip(c[i, j] / math.sqrt(c[i, i] * c[j, j]), -1, 1))
     ci, more = _check_identifiability(ci, values, angle, h, law, vary_theta2, vary_lambda)
     reasons += more
     sd = _sd_from_ci(ci, values)
@@ -510,7 +527,9 @@ def _fit(angle_deg, h_mm, run, curve, law, method, seed, start, vary_theta2, var
         aic=float(res.aic),
         bic=float(res.bic),
         residual_sd_deg=float(math.sqrt(np.sum(residual**2) / dof)) if dof > 0 else math.nan,
-        corr_theta2_log_lambda=corr,
+        corr_theta2_log_lambda=corr.get(("theta2_deg", "log_lambda_mm"), math.nan),
+        corr_theta1_theta2=corr.get(("theta1_deg", "theta2_deg"), math.nan),
+        corr_theta1_log_lambda=corr.get(("theta1_deg", "log_lambda_mm"), math.nan),
         settings=settings,
     )
 
@@ -616,6 +635,7 @@ def fit_fakir(
         "lambda_mm": lambda_mm,
     }
     out = _fit(angle_deg, h_mm, run, curve, law, method, seed, start, False, False, opts)
+    out.theta1_fit_sd_deg = out.sd["theta1_deg"]
     if reference is None:
         out.settings["reference_uncertainty"] = "not included"
         return out
@@ -629,10 +649,11 @@ def fit_fakir(
         out.sd.update(theta2_deg=s2, log_lambda=sl)
         return out
     rho = rho if np.isfinite(rho) else 0.0
-    # Sensitivity of the fitted theta1 to the fixed parameters, by central differences.
+    # Sensitivity of the fitted theta1 to the fixed parameters, by central differences over
+    # one reference sd (a small fixed step if that sd is zero).
     base = out.values["theta1_deg"]
-    grads = []
-    for d2, dl in ((s2, 0.0), (0.0, sl)):
+    derivs = []
+    for d2, dl in ((s2 or 1e-3, 0.0), (0.0, sl or 1e-3)):
         est = []
         for sign in (1, -1):
             p = _make_params(
@@ -640,8 +661,9 @@ def fit_fakir(
             )
             _, r = _minimize(p, h, angle, law)
             est.append(r.params["theta1_deg"].value)
-        grads.append((est[0] - est[1]) / 2.0)  # per one sd of the reference parameter
-    g2, gl = grads
+        derivs.append((est[0] - est[1]) / (2.0 * (d2 or dl)))
+    out.dtheta1_dtheta2, out.dtheta1_dlog_lambda = derivs
+    g2, gl = derivs[0] * s2, derivs[1] * sl  # theta1 shift per one sd of each
     var_ref = g2 * g2 + gl * gl + 2 * rho * g2 * gl
     z = stats.norm.ppf(0.5 + CI_LEVEL / 2)
     lo, hi = out.ci["theta1"]
@@ -762,6 +784,11 @@ def fits_table(fit_dicts: list[dict]) -> pd.DataFrame:
             "theta2_sd_deg",
             "log_lambda_sd",
             "corr_theta2_log_lambda",
+            "corr_theta1_theta2",
+            "corr_theta1_log_lambda",
+            "theta1_fit_sd_deg",
+            "dtheta1_dtheta2",
+            "dtheta1_dlog_lambda",
             "reference_uncertainty_included",
             "reference_dataset",
         ):
