@@ -997,3 +997,126 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
         "reasons": reasons,
         "groups": table,
     }
+
+
+# --------------------------------------------------------------------------- fit groups
+
+
+def _identity(metadata: dict[str, dict]) -> dict:
+    first = next(iter(metadata.values()))
+    return {
+        "grain_diameter_mm": float(first["grain_diameter_mm"]),
+        "nail_diameter_mm": first.get("nail_diameter_mm"),
+        "nail_spacing_mm": first.get("nail_spacing_mm"),
+    }
+
+
+def fit_group(
+    group: str,
+    metadata: dict[str, dict],
+    points: pd.DataFrame,
+    reference: dict | None = None,
+    curves=("start", "stop"),
+    **kwargs,
+) -> dict:
+    """Fit every curve of one fit group (one dataset, or several pooled ones).
+
+    ``reference`` is the bottom group's result (this function's output) for a fakir plane.
+    Runs of pooled datasets are kept apart (dataset, run) so the bootstrap resamples them whole.
+    """
+    points = points.copy()
+    if points["dataset"].nunique() > 1:
+        points["run"] = points["dataset"].astype(str) + ":" + points["run"].astype(str)
+    result = {
+        "dataset": group,
+        "datasets": sorted(points["dataset"].astype(str).unique().tolist()),
+        **_identity(metadata),
+        "metadata": metadata,
+        "reference_dataset": None if reference is None else reference["dataset"],
+        "curves": {},
+    }
+    for curve in curves:
+        ref_curve = None if reference is None else reference["curves"][curve]
+        fit = fit_points(points, curve, reference=ref_curve, **kwargs)
+        result["curves"][curve] = fit.to_dict()
+    return result
+
+
+def group_fits_table(results: list[dict]) -> pd.DataFrame:
+    """results/tables/fits.csv from fit_group() outputs: one row per (dataset, curve)."""
+    rows = []
+    for result in results:
+        identity = {
+            k: result[k]
+            for k in (
+                "dataset",
+                "grain_diameter_mm",
+                "nail_diameter_mm",
+                "nail_spacing_mm",
+                "reference_dataset",
+            )
+        }
+        for fit in result["curves"].values():
+            rows.append({**fit, **identity})
+    return fits_table(rows)
+
+
+def _group_points(points: pd.DataFrame, members: dict[str, dict]) -> pd.DataFrame:
+    sel = points[points["dataset"].astype(str).isin(list(members))].copy()
+    if sel["dataset"].nunique() > 1:
+        sel["run"] = sel["dataset"].astype(str) + ":" + sel["run"].astype(str)
+    return sel
+
+
+def model_comparison_table(
+    points: pd.DataFrame, metadata_by_group: dict[str, dict[str, dict]], **kwargs
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Both laws on every (group, curve) without nails: AIC/BIC table and per-point residuals.
+
+    Returns (one row per group, curve and law: aic, bic, preferred, ...; residuals in degrees of
+    every point under each law, for residual plots).
+    """
+    tables, residuals = [], []
+    for group, members in sorted(metadata_by_group.items()):
+        sel = _group_points(points, members)
+        for curve in ("start", "stop"):
+            pts = sel[sel["curve"] == curve]
+            run = pts["run"].to_numpy()
+            table = compare_laws(pts["angle_deg"], pts["h_mm"], run=run, curve=curve, **kwargs)
+            table.insert(0, "dataset", group)
+            tables.append(table)
+            for law in law_mod.LAWS:
+                fit = fit_bottom(pts["angle_deg"], pts["h_mm"], run=run, curve=curve, law=law)
+                v = fit.values
+                model = law_mod.theta_from_h(
+                    pts["h_mm"].to_numpy(float),
+                    v["theta1_deg"],
+                    v["theta2_deg"],
+                    v["lambda_mm"],
+                    law,
+                )
+                residuals.append(
+                    pd.DataFrame(
+                        {
+                            "dataset": group,
+                            "curve": curve,
+                            "law": law,
+                            "run": pts["run"].to_numpy(),
+                            "h_mm": pts["h_mm"].to_numpy(float),
+                            "angle_deg": pts["angle_deg"].to_numpy(float),
+                            "residual_deg": pts["angle_deg"].to_numpy(float) - model,
+                        }
+                    )
+                )
+    return pd.concat(tables, ignore_index=True), pd.concat(residuals, ignore_index=True)
+
+
+def joint_fit_groups(
+    points: pd.DataFrame, metadata_by_group: dict[str, dict[str, dict]], law: str = "hyperbolic"
+) -> dict:
+    """joint_fit over every fit group (pooled datasets enter as one)."""
+    pairs = []
+    for _group, members in sorted(metadata_by_group.items()):
+        first = next(iter(members.values()))
+        pairs.append((first, _group_points(points, members)))
+    return joint_fit(pairs, law=law)

@@ -764,3 +764,151 @@ def render_datasets_table(datasets: Iterable[Any], template_dir: str | Path | No
             }
         )
     return _render("datasets_table.tex.j2", template_dir, rows=rows, sha_chars=SHA_CHARS)
+
+
+# --------------------------------------------------------------------------- manuscript numbers
+
+
+def _finite(values) -> list[float]:
+    return [float(v) for v in values if v is not None and math.isfinite(float(v))]
+
+
+def _ci(pair) -> tuple[float, float]:
+    pair = pair or [None, None]
+    return tuple(float("nan") if v is None else float(v) for v in pair)
+
+
+def _spacing_entry(collapse: dict, which: str) -> dict:
+    entries = sorted(collapse.get("per_spacing", []), key=lambda e: e["nail_spacing_mm"])
+    if not entries:
+        return {"nail_spacing_mm": float("nan"), "slope_per_mm": float("nan"), "slope_ci95": None}
+    return entries[-1] if which == "wide" else entries[0]
+
+
+def _published(published: dict, quantity: str) -> float:
+    for entry in published.get("quantities", []):
+        if entry["quantity"] == quantity:
+            return float(entry["value"])
+    return float("nan")
+
+
+def manuscript_macros(
+    *,
+    fits: pd.DataFrame,
+    collapse: dict,
+    critical: pd.DataFrame,
+    validation: pd.DataFrame,
+    model_comparison: pd.DataFrame,
+    joint: dict,
+    datasets: pd.DataFrame,
+    published: dict,
+    forest_results: dict[str, dict],
+    settings: dict,
+    joint_rmse_ratio: float | None = None,
+) -> dict[str, Any]:
+    """Every number the manuscript quotes (the keys of manuscript.MACROS), from the results."""
+    bottom = fits[fits["nail_spacing_mm"].isna()]
+    tan1 = np.tan(np.radians(bottom["theta1_deg"].to_numpy(float)))
+    tan2 = np.tan(np.radians(bottom["theta2_deg"].to_numpy(float)))
+
+    def start_minus_stop(column: str) -> float:
+        wide = bottom.pivot_table(index="grain_diameter_mm", columns="curve", values=column)
+        return float((wide["start"] - wide["stop"]).mean())
+
+    wide, dense = _spacing_entry(collapse, "wide"), _spacing_entry(collapse, "dense")
+    power = collapse.get("power_law", {})
+    preferred = model_comparison[model_comparison["preferred"].astype(bool)]
+    scenario_name = sorted(forest_results)[0] if forest_results else ""
+    scenario = forest_results.get(scenario_name, {})
+    start = scenario.get("curves", {}).get("start", {})
+    delta_ci = _ci(start.get("delta_theta1_ci95_deg"))
+    reasons = scenario.get("extrapolation_reasons") or []
+    caveat = (
+        "; ".join(reasons)
+        if reasons
+        else "every ratio of this scenario lies within the ranges the experiments covered"
+    )
+    hc = critical["h_c_over_d"].to_numpy(float) if len(critical) else np.array([np.nan])
+    slope_ci = _ci(collapse.get("slope_ci95"))
+    hs_ci = _ci(collapse.get("h_s_over_d_ci95"))
+    joint_ci = _ci(joint.get("slope_ci95"))
+    beta_ci = _ci(power.get("beta_ci95"))
+    wide_ci, dense_ci = _ci(wide.get("slope_ci95")), _ci(dense.get("slope_ci95"))
+    grains = datasets["grain_diameter_mm"].to_numpy(float)
+    curve_rows = fits[fits["curve"] == "start"]
+    return {
+        "software_version": settings["software_version"],
+        "n_datasets": int(len(datasets)),
+        "n_grain_sizes": int(len(np.unique(np.round(grains, 9)))),
+        "grain_min_mm": (float(grains.min()), 2),
+        "grain_max_mm": (float(grains.max()), 2),
+        "n_runs": int(curve_rows["n_runs"].fillna(0).sum()),
+        "n_points": int(fits["n_points"].sum()),
+        "uncertainty_method": settings["uncertainty_method"],
+        "tan_theta1_min": (float(np.nanmin(tan1)), 2),
+        "tan_theta1_max": (float(np.nanmax(tan1)), 2),
+        "tan_theta2_min": (float(np.nanmin(tan2)), 2),
+        "tan_theta2_max": (float(np.nanmax(tan2)), 2),
+        "theta1_start_minus_stop_deg": (start_minus_stop("theta1_deg"), 1),
+        "theta2_start_minus_stop_deg": (start_minus_stop("theta2_deg"), 1),
+        "lambda_over_dg_mean": (
+            float((bottom["lambda_mm"] / bottom["grain_diameter_mm"]).mean()),
+            2,
+        ),
+        "collapse_slope": (float(collapse["slope"]), 2),
+        "collapse_slope_ci_lo": (slope_ci[0], 2),
+        "collapse_slope_ci_hi": (slope_ci[1], 2),
+        "published_collapse_slope": (_published(published, "collapse_slope"), 1),
+        "spacing_wide_mm": (float(wide["nail_spacing_mm"]), 2),
+        "slope_wide_per_mm": (float(wide["slope_per_mm"]), 3),
+        "slope_wide_ci_lo": (wide_ci[0], 3),
+        "slope_wide_ci_hi": (wide_ci[1], 3),
+        "published_slope_wide_per_mm": (_published(published, "slope_vs_dg_spacing14"), 2),
+        "spacing_dense_mm": (float(dense["nail_spacing_mm"]), 2),
+        "slope_dense_per_mm": (float(dense["slope_per_mm"]), 3),
+        "slope_dense_ci_lo": (dense_ci[0], 3),
+        "slope_dense_ci_hi": (dense_ci[1], 3),
+        "published_slope_dense_per_mm": (_published(published, "slope_vs_dg_spacing7"), 2),
+        "alpha": (float(settings["alpha"]), 1),
+        "alpha_sd": (float(settings["alpha_sd"]), 1),
+        "hs_over_dg": (float(collapse["h_s_over_d"]), 2),
+        "hs_over_dg_ci_lo": (hs_ci[0], 2),
+        "hs_over_dg_ci_hi": (hs_ci[1], 2),
+        "n_validated": int(len(validation)),
+        "n_validated_pass": int(validation["pass"].astype(bool).sum()),
+        "n_model_comparisons": int(len(preferred)),
+        "n_prefer_hyperbolic": int((preferred["law"] == "hyperbolic").sum()),
+        "n_prefer_exponential": int((preferred["law"] == "exponential").sum()),
+        "joint_slope": (float(joint.get("slope", float("nan"))), 2),
+        "joint_slope_ci_lo": (joint_ci[0], 2),
+        "joint_slope_ci_hi": (joint_ci[1], 2),
+        "joint_rmse_ratio": None if joint_rmse_ratio is None else (float(joint_rmse_ratio), 2),
+        "beta": (float(power.get("beta", float("nan"))), 2),
+        "beta_ci_lo": (beta_ci[0], 2),
+        "beta_ci_hi": (beta_ci[1], 2),
+        "hc_over_dg_min": (float(np.nanmin(hc)), 0),
+        "hc_over_dg_max": (float(np.nanmax(hc)), 0),
+        "forest_scenario": scenario_name.replace("_", " "),
+        "forest_obstacle_diameter_mm": (float(scenario["inputs"]["obstacle_diameter_mm"]), 0),
+        "forest_spacing_mm": (float(scenario["inputs"]["spacing_mm"]), 0),
+        "forest_grain_diameter_mm": (float(scenario["inputs"]["grain_diameter_mm"]), 0),
+        "forest_theta1_deg": (float(start.get("theta1_forest_deg", float("nan"))), 2),
+        "forest_delta_theta1_deg": (float(start.get("delta_theta1_deg", float("nan"))), 2),
+        "forest_delta_theta1_ci_lo": (delta_ci[0], 2),
+        "forest_delta_theta1_ci_hi": (delta_ci[1], 2),
+        "forest_h_c_mm": (float(start.get("h_c_eq6_mm", float("nan"))), 0),
+        "forest_caveat": caveat,
+    }
+
+
+def dataset_records(datasets: pd.DataFrame) -> list[dict]:
+    """Rows of results/tables/datasets.csv as render_datasets_table records (NaN -> None)."""
+    records = []
+    for row in datasets.to_dict("records"):
+        clean = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+        clean["sha256"] = {
+            "dataset.yaml": clean.pop("dataset_yaml_sha256"),
+            "avalanches.csv": clean.pop("avalanches_csv_sha256"),
+        }
+        records.append(clean)
+    return records

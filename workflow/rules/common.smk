@@ -18,7 +18,7 @@ for _flag in ("validate", "manuscript", "pool_duplicates"):
     config[_flag] = as_flag(config.get(_flag, _flag == "manuscript"))
 
 RAW = Path(config["raw_data"])
-FIGURES = [f"fig{n}" for n in range(1, 7)] + ["fig_hc"]
+FIGURES = [f"fig{n}" for n in range(1, 9)]
 
 
 def load_catalog():
@@ -144,3 +144,8 @@ def group_metadata_params(wildcards):
 
 def metadata_of_groups(groups):
     return {g: {d: CATALOG.entries[d].metadata for d in CATALOG.groups[g]} for g in groups}
+
+
+def existing(path):
+    """[path] if the (committed) file exists, else []: optional inputs."""
+    return [path] if Path(path).exists() else []

@@ -123,20 +123,37 @@ rule fig6:
         "../scripts/figures.py"
 
 
-rule fig_hc:
+rule fig7:
     input:
         critical="results/tables/critical_height.csv",
         summary="results/collapse.json",
     output:
-        **figure_outputs("fig_hc", "fig_hc"),
+        **figure_outputs("fig7", "fig7"),
     log:
-        "logs/figures/fig_hc.log",
+        "logs/figures/fig7.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     params:
-        figure="fig_hc",
+        figure="fig7",
         alpha=config["collapse"]["alpha"],
+    script:
+        "../scripts/figures.py"
+
+
+rule fig8:
+    input:
+        scenario=expand("results/forest/{scenario}.json", scenario=forest_scenarios()[:1]),
+    output:
+        **figure_outputs("fig8", "fig8"),
+    params:
+        figure="fig8",
+    log:
+        "logs/figures/fig8.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     script:
         "../scripts/figures.py"

@@ -19,7 +19,7 @@ def provenance_map():
         "results/figures/fig3.csv": raw_files_of(CATALOG.bottom_groups()),
         "results/figures/fig4.csv": raw_files_of(fig4_groups()),
     }
-    for name in ["fig5", "fig6", "fig_hc"]:
+    for name in ["fig5", "fig6", "fig7", "fig8"]:
         depends[f"results/figures/{name}.csv"] = everything
     for table in [
         "results/tables/fits.csv",

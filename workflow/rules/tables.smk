@@ -20,6 +20,7 @@ rule tables:
         datasets="results/tables/datasets.csv",
         forest=expand("results/forest/{scenario}.json", scenario=forest_scenarios()),
         published=config["published"],
+        joint_benchmark=existing("results/benchmarks/joint_vs_two_stage.csv"),
     output:
         expand("results/tex/{name}.tex", name=TEX_TABLES),
     log:

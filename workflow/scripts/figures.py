@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from fakirplane import figures
+from fakirplane import figures, forest
 from fakirplane.fileio import read_csv, read_json, run_script
 from fakirplane.fits import group_fits_table
 
@@ -29,10 +29,13 @@ def main(snakemake):
     elif name in ("fig5", "fig6"):
         draw = getattr(figures, name)
         fig, data = draw(read_csv(snakemake.input.points), read_json(snakemake.input.summary))
-    elif name == "fig_hc":
+    elif name == "fig7":
         fig, data = figures.fig_hc(
             read_csv(snakemake.input.critical), read_json(snakemake.input.summary)
         )
+    elif name == "fig8":
+        result = read_json(snakemake.input.scenario[0])
+        fig, data = forest.forest_figure(result), forest.figure_data(result)
     else:
         raise ValueError(f"no figure named {name!r}")
     figures.save_figure(fig, snakemake.output.pdf, snakemake.output.png)

@@ -9,7 +9,9 @@ from fakirplane.fits import fit_group
 def main(snakemake):
     metadata = snakemake.params.metadata
     points = pd.concat([read_csv(path) for path in snakemake.input.points], ignore_index=True)
-    reference = read_json(snakemake.input.reference) if "reference" in snakemake.input.keys() else None
+    reference = (
+        read_json(snakemake.input.reference) if "reference" in snakemake.input.keys() else None
+    )
     options = snakemake.params.uncertainty
     result = fit_group(
         snakemake.params.group,
