@@ -422,6 +422,25 @@ def test_fig_hc_prediction_line():
     assert not (data["kind"] == "reference").any()
 
 
+def test_fig_hc_reads_the_critical_height_table_layout():
+    """collapse.critical_height names the abscissa spacing2_over_D_dg and gives normal CIs."""
+    table = make_critical().rename(columns={"delta2_over_D_dg": "spacing2_over_D_dg"})
+    table["h_c_over_d_lo"] = table["h_c_over_d"] * 0.6
+    table["h_c_over_d_hi"] = table["h_c_over_d"] * 1.4
+    table.loc[0, "h_c_over_d_lo"] = -1.0  # a normal CI can reach below zero
+    fig, data = figures.fig_hc(table, {"slope": 5.5, "alpha": 5.0})
+    pts = data[data["kind"] == "point"]
+    assert set(pts["x_quantity"]) == {"spacing2_over_D_dg"}
+    assert np.allclose(np.sort(pts["y_hi"]), np.sort(table["h_c_over_d_hi"]))
+    assert pts["y_lo"].min() == -1.0  # recorded as given, drawn down to the axis bottom
+    bottom, top = fig.axes[0].get_ylim()
+    assert bottom == pytest.approx(table["h_c_over_d"].min() / 3)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(r"\alpha=5" in lab for lab in labels)
+    with pytest.raises(InputError, match="delta2_over_D_dg"):
+        figures.fig_hc(table.drop(columns=["spacing2_over_D_dg"]))
+
+
 def test_fig_speed_accuracy():
     table = make_benchmark()
     fig, data = figures.fig_speed_accuracy(table)

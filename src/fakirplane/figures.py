@@ -470,9 +470,9 @@ def _fit_curve(
 
 
 def _select_grain(available: Sequence[float], wanted: float, config_key: str) -> float:
-    for grain in available:
-        if _same(grain, wanted):
-            return grain
+    close = [g for g in available if _same(g, wanted)]
+    if close:
+        return min(close, key=lambda g: abs(g - wanted))
     have = ", ".join(_g(g) for g in sorted(available)) or "none"
     raise InputError(
         [
@@ -949,6 +949,7 @@ def fig2(
         ax.set_xlabel(r"$\theta$ (°)")
         ax.set_ylabel(r"$h/d_g$")
         ax.set_ylim(0, h_top)
+        ax.yaxis.set_major_locator(mpl.ticker.MaxNLocator(nbins=6, steps=[1, 2, 5, 10]))
         _legend(ax, handles, labels, loc="upper right", title="open: start, filled: stop")
     return fig, _frame(rows)
 
@@ -993,6 +994,7 @@ def fig4(
                 )
             ax.set_ylabel(r"$h/d_g$")
             ax.set_ylim(0, h_top)
+            ax.yaxis.set_major_locator(mpl.ticker.MaxNLocator(nbins=6, steps=[1, 2, 5, 10]))
             # Above the axes: the fitted curves run into the top left corner.
             ax.set_title(f"({panel}) {curve}, $d_g={_g(grain)}$ mm", loc="left", pad=3)
             handles, labels = [], []
@@ -1048,7 +1050,6 @@ def fig3(fits: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
         "b": (("lambda", "o", BLACK, r"$\lambda$"),),
     }
     rows: list[dict] = []
-    any_missing = False
     with figure_style():
         fig = _new_figure(4.0)
         axes = dict(zip("ab", fig.subplots(2, 1, sharex=True), strict=True))
@@ -1071,7 +1072,6 @@ def fig3(fits: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
                         if not (math.isfinite(grain) and math.isfinite(value)):
                             continue
                         has_ci = math.isfinite(lo) and math.isfinite(hi)
-                        any_missing |= not has_ci
                         x = grain + dodge[curve]
                         shade = color if has_ci else GREY
                         kw = _marker_kw(marker, shade, curve if has_ci else "start")
@@ -1118,14 +1118,7 @@ def fig3(fits: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
             else:
                 ax.set_ylabel(r"$\tan\theta_1$, $\tan\theta_2$")
                 ax.set_ylim(bottom=0)
-            if (
-                any_missing
-                and panel == "a"
-                or (
-                    panel == "b"
-                    and any(r["panel"] == "b" and r["identified"] is False for r in rows)
-                )
-            ):
+            if any(r["panel"] == panel and r["identified"] is False for r in rows):
                 handles.append(Line2D([], [], linestyle="none", **_marker_kw("o", GREY, "start")))
                 labels.append("CI not identified")
             if not any(r["panel"] == panel and r["kind"] == "point" for r in rows):
@@ -1354,39 +1347,45 @@ HC_COLUMNS = (
     "nail_diameter_mm",
     "curve",
     "h_c_over_d",
-    "delta2_over_D_dg",
 )
+# Delta^2 / (D d_g): either name is accepted (collapse.critical_height writes the second).
+HC_X_COLUMNS = ("delta2_over_D_dg", "spacing2_over_D_dg")
 
 
 def fig_hc(
     critical: pd.DataFrame,
+    summary: Mapping[str, Any] | None = None,
     prediction_slope: float | None = None,
     h_over_d_max: float | None = 20.0,
 ) -> tuple[Figure, pd.DataFrame]:
     """Critical thickness h_c/d_g against Delta^2/(D d_g), log-log, with eq. (6).
 
-    Eq. (6) reads h_c/d_g ~ k Delta^2/(D d_g) with k = (tan theta2 - tan theta1)/alpha.
-    prediction_slope is k; by default the median of h_c_over_d / delta2_over_D_dg (the typical
-    k of the data, eq. (6) holding k constant). Optional columns h_c_over_d_lo / _hi give bars.
-    h_over_d_max draws the largest h/d_g the measurements reach (None: not drawn).
+    Eq. (6) reads h_c/d_g ~ k Delta^2/(D d_g) with k = (tan theta2 - tan theta1)/alpha, a
+    constant in the paper's argument. prediction_slope is k; by default the median over the
+    table of h_c_over_d / (Delta^2/(D d_g)), i.e. the typical k of the data. summary (the
+    collapse summary) only adds its alpha to the legend. Optional columns h_c_over_d_lo / _hi
+    give the error bars. h_over_d_max draws the thickest layer measured (None: not drawn).
     """
-    _require_columns(
-        critical,
-        HC_COLUMNS,
-        "critical height table (results/tables/critical_height.csv)",
-        "use the table of fakirplane.collapse.critical_height",
-    )
+    what = "critical height table (results/tables/critical_height.csv)"
+    fix = "use the table of fakirplane.collapse.critical_height"
+    _require_columns(critical, HC_COLUMNS, what, fix)
+    x_column = next((c for c in HC_X_COLUMNS if c in critical.columns), None)
+    if x_column is None:
+        _require_columns(critical, HC_X_COLUMNS[:1], what, fix)
     table = critical
+    alpha = _num((summary or {}).get("alpha"))
     styles = _plane_styles(
         _plane_key(d, s)
         for d, s in zip(table["nail_diameter_mm"], table["nail_spacing_mm"], strict=True)
     )
     styles.pop((0.0, math.inf), None)
-    x_all = pd.to_numeric(table["delta2_over_D_dg"], errors="coerce").to_numpy(dtype=float)
+    x_all = pd.to_numeric(table[x_column], errors="coerce").to_numpy(dtype=float)
     y_all = pd.to_numeric(table["h_c_over_d"], errors="coerce").to_numpy(dtype=float)
     good = np.isfinite(x_all) & np.isfinite(y_all) & (x_all > 0) & (y_all > 0)
     if prediction_slope is None and good.any():
         prediction_slope = float(np.median(y_all[good] / x_all[good]))
+    y_floor = float(y_all[good].min()) / 3.0 if good.any() else 1.0
+    y_ceiling = float(y_all[good].max()) * 3.0 if good.any() else 10.0
     rows: list[dict] = []
     with figure_style():
         fig = _new_figure(2.6)
@@ -1394,18 +1393,19 @@ def fig_hc(
         _pin_ticks(ax)
         for record in table.to_dict("records"):
             plane = _plane_key(record["nail_diameter_mm"], record["nail_spacing_mm"])
-            x, y = _num(record["delta2_over_D_dg"]), _num(record["h_c_over_d"])
+            x, y = _num(record[x_column]), _num(record["h_c_over_d"])
             if not (_finite(x, y) and x > 0 and y > 0 and plane in styles):
                 continue
             lo, hi = _num(record.get("h_c_over_d_lo")), _num(record.get("h_c_over_d_hi"))
             has_ci = _finite(lo, hi)
             st = styles[plane]
             curve = record["curve"]
+            # On a log axis a lower end at or below 0 is drawn down to the bottom of the axes.
             _errorbar(
                 ax,
                 [x],
                 [y],
-                [max(lo, 1e-300) if has_ci else lo],
+                [max(lo, y_floor) if has_ci else lo],
                 [hi],
                 _marker_kw(st["marker"], st["color"], curve),
                 st["color"],
@@ -1419,7 +1419,7 @@ def fig_hc(
                     nail_diameter_mm=plane[0],
                     nail_spacing_mm=plane[1],
                     identified=has_ci,
-                    x_quantity="delta2_over_D_dg",
+                    x_quantity=x_column,
                     x=x,
                     y_quantity="h_c_over_d",
                     y=y,
@@ -1437,15 +1437,17 @@ def fig_hc(
             if prediction_slope is not None and math.isfinite(prediction_slope):
                 ax.plot(line_x, prediction_slope * line_x, color=BLACK, linewidth=0.9, zorder=1)
                 handles.append(Line2D([], [], color=BLACK, linewidth=0.9))
+                with_alpha = rf", $\alpha={_g(alpha)}$" if math.isfinite(alpha) else ""
                 labels.append(
-                    rf"eq. (6), $(\tan\theta_2-\tan\theta_1)/\alpha={prediction_slope:.3g}$"
+                    rf"eq. (6): $(\tan\theta_2-\tan\theta_1)/\alpha={prediction_slope:.3g}$"
+                    + with_alpha
                 )
                 for xi in line_x:
                     rows.append(
                         _row(
                             series="eq. (6)",
                             kind="fit",
-                            x_quantity="delta2_over_D_dg",
+                            x_quantity=x_column,
                             x=xi,
                             y_quantity="h_c_over_d",
                             y=prediction_slope * xi,
@@ -1460,7 +1462,7 @@ def fig_hc(
                         _row(
                             series="largest measured h/d_g",
                             kind="reference",
-                            x_quantity="delta2_over_D_dg",
+                            x_quantity=x_column,
                             x=xi,
                             y_quantity="h_c_over_d",
                             y=h_over_d_max,
@@ -1469,6 +1471,8 @@ def fig_hc(
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlim(x_lo, x_hi)
+            top = max(y_ceiling, 1.5 * (h_over_d_max or 0.0))
+            ax.set_ylim(y_floor, top)
             for axis in (ax.xaxis, ax.yaxis):
                 # Plain numbers at 1, 2, 5 x 10^k: the default labels every minor tick here.
                 axis.set_major_locator(mpl.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
