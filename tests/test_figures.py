@@ -273,8 +273,13 @@ def test_fig2_selects_grain_sizes_and_names_a_missing_one(datasets):
     points, metadata, fits = datasets
     fig, data = figures.fig2(points, metadata, fits, grain_diameters_mm=[0.75])
     assert set(data["grain_diameter_mm"]) == {0.75}
-    with pytest.raises(InputError, match=r"grain_diameter_mm = 0\.5 .*0\.33, 0\.75, 1\.2"):
-        figures.fig2(points, metadata, fits, grain_diameters_mm=[0.5])
+    with pytest.raises(
+        InputError, match=r"grain_diameter_mm = 0\.5 .*0\.33, 0\.75, 1\.2"
+    ) as caught:
+        figures.fig2(points, metadata, fits, grain_diameters_mm=[0.5, 0.75, 2.0])
+    assert len(caught.value.problems) == 2  # every missing grain size at once
+    with pytest.raises(InputError, match="fig4_grain_diameter_mm"):
+        figures.fig4(points, metadata, fits, grain_diameter_mm=0.6)
 
 
 def test_fig2_reports_missing_columns(datasets):

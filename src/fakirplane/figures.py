@@ -469,23 +469,29 @@ def _fit_curve(
     return theta[keep], h_over_d[keep]
 
 
-def _select_grain(available: Sequence[float], wanted: float, config_key: str) -> float:
-    close = [g for g in available if _same(g, wanted)]
-    if close:
-        return min(close, key=lambda g: abs(g - wanted))
+def _select_grains(
+    available: Sequence[float], wanted: Iterable[float], config_key: str, planes: str
+) -> list[float]:
+    """The available grain size matching each wanted one; every unmatched one is reported."""
+    chosen, problems = [], []
     have = ", ".join(_g(g) for g in sorted(available)) or "none"
-    raise InputError(
-        [
+    for grain in wanted:
+        close = [g for g in available if _same(g, _num(grain))]
+        if close:
+            chosen.append(min(close, key=lambda g: abs(g - _num(grain))))
+            continue
+        problems.append(
             Problem(
                 "config/config.yaml",
-                f"no dataset without nails has grain_diameter_mm = {_g(wanted)} "
-                f"(datasets without nails have: {have})",
+                f"no dataset {planes} has grain_diameter_mm = {_g(_num(grain))} "
+                f"(datasets {planes} have: {have})",
                 f"set {config_key} to grain sizes present in the raw data",
                 column=config_key,
             )
-        ],
-        title="cannot draw figure",
-    )
+        )
+    if problems:
+        raise InputError(problems, title="cannot draw figure")
+    return chosen
 
 
 def _h_over_d_top(points: pd.DataFrame) -> float:
@@ -900,9 +906,9 @@ def fig2(
     _check_fits(fits)
     found = [(ds, g, p) for ds, g, p in _datasets_by_key(points, metadata) if math.isinf(p[1])]
     available = sorted({g for _, g, _ in found})
-    chosen = [
-        _select_grain(available, g, "figures.fig2_grain_diameters_mm") for g in grain_diameters_mm
-    ]
+    chosen = _select_grains(
+        available, grain_diameters_mm, "figures.fig2_grain_diameters_mm", "without nails"
+    )
     chosen = sorted(set(chosen))
     selected = [(ds, g, p) for ds, g, p in found if g in chosen]
     shown = points[points["dataset"].astype(str).isin([ds for ds, _, _ in selected])]
@@ -964,8 +970,10 @@ def fig4(
     points = _points_frame(points)
     _check_fits(fits)
     found = _datasets_by_key(points, metadata)
-    available = sorted({g for _, g, p in found if math.isinf(p[1])} | {g for _, g, _ in found})
-    grain = _select_grain(available, grain_diameter_mm, "figures.fig4_grain_diameter_mm")
+    available = sorted({g for _, g, _ in found})
+    (grain,) = _select_grains(
+        available, [grain_diameter_mm], "figures.fig4_grain_diameter_mm", "on any plane"
+    )
     selected = [(ds, g, p) for ds, g, p in found if g == grain]
     shown = points[points["dataset"].astype(str).isin([ds for ds, _, _ in selected])]
     h_top = _h_over_d_top(shown)
