@@ -503,6 +503,9 @@ def test_saving_twice_gives_identical_bytes_and_no_dates(tmp_path, datasets):
         assert key not in pdf
     png = paths[0][1].read_bytes()
     assert b"Software" not in png and b"matplotlib" not in png.lower()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert paths[0][0].stat().st_mode & 0o777 == 0o666 & ~umask  # not left private by mkstemp
     csv = paths[0][2].read_text()
     assert "\r" not in csv and csv.splitlines()[0] == ",".join(figures.DATA_COLUMNS)
 
