@@ -46,6 +46,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from fakirplane.errors import InputError, Problem
 from fakirplane.law import h_from_theta, theta_from_h
@@ -807,6 +808,37 @@ def format_text(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure_data(result: dict) -> pd.DataFrame:
+    """The curves the forest figure draws: theta(h) with and without the forest, per curve.
+
+    Log-spaced h/d_g: the forest acts at large h/d_g while the bottom acts at small h/d_g.
+    """
+    curves = result["curves"]
+    grain_mm = result["inputs"]["grain_diameter_mm"]
+    h_c_max = max(curves[c]["h_c_eq5_over_d"] for c in CURVES)
+    y_max = float(np.clip(3.0 * h_c_max, 5.0 * PAPER_H_OVER_D_MAX, 1e4))
+    h_over_d = np.geomspace(0.1, y_max, 400)
+    frames = []
+    for curve in CURVES:
+        c = curves[curve]
+        h_mm = h_over_d * grain_mm
+        frames.append(
+            pd.DataFrame(
+                {
+                    "curve": curve,
+                    "h_over_d": h_over_d,
+                    "theta_without_forest_deg": theta_from_h(
+                        h_mm, c["theta1_inf_deg"], c["theta2_deg"], c["lambda_mm"]
+                    ),
+                    "theta_with_forest_deg": theta_from_h(
+                        h_mm, c["theta1_forest_deg"], c["theta2_deg"], c["lambda_mm"]
+                    ),
+                }
+            )
+        )
+    return pd.concat(frames, ignore_index=True)
+
+
 def forest_figure(result: dict):
     """h/d_g against theta with and without the forest, (a) start and (b) stop; 8.6 cm wide.
 
@@ -820,19 +852,15 @@ def forest_figure(result: dict):
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 1, sharex=True)
     curves = result["curves"]
-    grain_mm = result["inputs"]["grain_diameter_mm"]
-    # Log thickness axis: the forest acts at large h/d_g while the bottom acts at small h/d_g.
-    h_c_max = max(curves[c]["h_c_eq5_over_d"] for c in CURVES)
-    y_min = 0.1
-    y_max = float(np.clip(3.0 * h_c_max, 5.0 * PAPER_H_OVER_D_MAX, 1e4))
-    h_over_d = np.geomspace(y_min, y_max, 400)
+    data = figure_data(result)
+    y_min, y_max = float(data["h_over_d"].min()), float(data["h_over_d"].max())
     theta_lo = min(min(c["theta1_inf_deg"], c["theta1_forest_deg"]) for c in curves.values())
     theta_hi = max(max(c["theta2_deg"], c["theta1_forest_deg"]) for c in curves.values())
     for ax, curve, tag in zip(axes, CURVES, ("a", "b"), strict=True):
         c = curves[curve]
-        h_mm = h_over_d * grain_mm
-        bare = theta_from_h(h_mm, c["theta1_inf_deg"], c["theta2_deg"], c["lambda_mm"])
-        forest = theta_from_h(h_mm, c["theta1_forest_deg"], c["theta2_deg"], c["lambda_mm"])
+        sel = data[data["curve"] == curve]
+        h_over_d = sel["h_over_d"].to_numpy()
+        bare, forest = sel["theta_without_forest_deg"], sel["theta_with_forest_deg"]
         ls = "--" if curve == "start" else "-"
         ax.plot(bare, h_over_d, color="0.45", ls=ls, lw=1.0, label="without forest")
         ax.plot(forest, h_over_d, color="C0", ls=ls, lw=1.4, label="with forest")
