@@ -27,9 +27,7 @@ import contextlib
 import io
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import matplotlib as mpl
@@ -43,6 +41,7 @@ from matplotlib.lines import Line2D
 
 from . import law as law_module
 from .errors import InputError, Problem
+from .fileio import write_bytes
 
 # One EPL column (8.6 cm).
 COLUMN_WIDTH_IN = 8.6 / 2.54
@@ -181,31 +180,12 @@ def figure_bytes(fig: Figure, fmt: str, dpi: int = DPI) -> bytes:
     return buffer.getvalue()
 
 
-def _write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    # Through a temporary file and a rename, so an interrupted job never leaves half a figure.
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        # mkstemp creates the file private (0600); give it the usual permissions instead.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_figure(
     fig: Figure, pdf_path: str | os.PathLike, png_path: str | os.PathLike, dpi: int = DPI
 ) -> None:
     """Write the figure as a vector PDF and a PNG, byte-identical for identical figures."""
-    _write_bytes(pdf_path, figure_bytes(fig, "pdf", dpi))
-    _write_bytes(png_path, figure_bytes(fig, "png", dpi))
+    write_bytes(pdf_path, figure_bytes(fig, "pdf", dpi))
+    write_bytes(png_path, figure_bytes(fig, "png", dpi))
 
 
 def figure_data_csv(data: pd.DataFrame) -> str:
@@ -215,7 +195,7 @@ def figure_data_csv(data: pd.DataFrame) -> str:
 
 def write_figure_data(data: pd.DataFrame, csv_path: str | os.PathLike) -> None:
     """Write the numbers behind a figure next to it (stable bytes)."""
-    _write_bytes(csv_path, figure_data_csv(data).encode("utf-8"))
+    write_bytes(csv_path, figure_data_csv(data).encode("utf-8"))
 
 
 # ----------------------------------------------------------------------------- small helpers
