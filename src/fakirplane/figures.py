@@ -1169,6 +1169,7 @@ def _collapse_points(ax, rows, panel, table, x_column, x_quantity, styles) -> No
                 panel=panel,
                 series=f"{styles[plane]['label'].replace('$', '')} {curve}",
                 kind="point",
+                dataset=record.get("dataset"),
                 curve=curve,
                 grain_diameter_mm=_num(record["grain_diameter_mm"]),
                 nail_diameter_mm=plane[0],
