@@ -80,6 +80,9 @@ def theta_from_h(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic
         # tan(theta - theta1) = excess / (1 + tan1 * (tan1 + excess))
         shift = np.arctan2(excess, 1.0 + tan1 * (tan1 + excess))
         out = np.degrees(t1 + shift)
+        # Rounding must never step outside [theta1, theta2]: the inverse would give NaN there.
+        a1, a2 = np.asarray(theta1_deg, dtype=float), np.asarray(theta2_deg, dtype=float)
+        out = np.clip(out, np.minimum(a1, a2), np.maximum(a1, a2))
         ok = _valid_angle(np.degrees(t1)) & _valid_angle(np.degrees(t2))
         out = np.where(ok, out, np.nan)
     return _scalar_or_array(out, h_mm, theta1_deg, theta2_deg, lambda_mm)
