@@ -43,6 +43,7 @@ import argparse
 import json
 import math
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -717,6 +718,12 @@ def _fmt_cell(cell: dict, mark: str) -> str:
     return f"{prefix}{_num(cell['h_mm'])}{star}"
 
 
+def _wrap(text: str, bullet: str) -> str:
+    return textwrap.fill(
+        text, width=96, initial_indent=bullet, subsequent_indent=" " * len(bullet) or "  "
+    )
+
+
 def format_text(result: dict) -> str:
     """A human-readable report of ``scenario_result``."""
     inp, forest, curves = result["inputs"], result["forest"], result["curves"]
@@ -727,7 +734,7 @@ def format_text(result: dict) -> str:
         f"Forest: {inp['lattice']} lattice, obstacle diameter D = "
         f"{inp['obstacle_diameter_mm']:g} mm, spacing Delta = {inp['spacing_mm']:g} mm; "
         f"grains d_g = {inp['grain_diameter_mm']:g} mm",
-        f"  {_num(forest['obstacles_per_m2'], 4)} obstacles per m^2; D d_g n = "
+        f"  {_num(forest['obstacles_per_m2'])} obstacles per m^2; D d_g n = "
         f"{forest['x_D_dg_density']:.4g} (D d_g / Delta^2 on a square lattice)",
         f"Bottom: {inp['bottom_source']}",
         f"Collapse slope (alpha h_s / d_g) = {_num(inp['collapse_slope'])} "
@@ -738,7 +745,7 @@ def format_text(result: dict) -> str:
     lines += [f"  {lim['message']}" for lim in result["limits"]]
     if result["extrapolation"]:
         lines.append("  EXTRAPOLATION: yes")
-        lines += [f"  - {r}" for r in result["extrapolation_reasons"]]
+        lines += [_wrap(r, "  - ") for r in result["extrapolation_reasons"]]
     else:
         lines.append("  extrapolation: no")
     lines += [
@@ -773,7 +780,7 @@ def format_text(result: dict) -> str:
         if curves[c]["forest_dominates_at_all_thickness"]:
             lines.append(f"{c}: the forest term exceeds the bottom term even at h = 0 (h_c = 0).")
         if curves[c].get("message"):
-            lines += ["", f"{c}: {curves[c]['message']}"]
+            lines += ["", _wrap(f"{c}: {curves[c]['message']}", "")]
 
     lines += [
         "",
@@ -804,7 +811,7 @@ def format_text(result: dict) -> str:
                 f"{vals[2]:>12.2f}{vals[3]:>14.2f}{star}"
             )
     if result["notes"]:
-        lines += ["", "Notes:"] + [f"  - {n}" for n in result["notes"]]
+        lines += ["", "Notes:"] + [_wrap(n, "  - ") for n in result["notes"]]
     return "\n".join(lines) + "\n"
 
 
