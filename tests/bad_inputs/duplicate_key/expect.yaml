@@ -1,0 +1,7 @@
+about: a key given twice
+fails_at: parse
+failing: []
+fragments:
+- dataset.yaml, line 8, column 'packing_fraction'
+- appears twice (first on line 5)
+- keep one of the two lines

@@ -1,0 +1,8 @@
+about: packing_fraction left out
+fails_at: parse
+failing: []
+fragments:
+- dataset.yaml
+- column 'packing_fraction'
+- required key 'packing_fraction' is missing
+- 'add a line ''packing_fraction: ...'''

@@ -1,0 +1,6 @@
+about: a packing fraction written .nan
+fails_at: parse
+failing: []
+fragments:
+- dataset.yaml, line 5, column 'packing_fraction'
+- '''packing_fraction'' is nan, not a finite number'

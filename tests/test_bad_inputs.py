@@ -1,0 +1,304 @@
+"""Malformed raw data, end to end: the corpus in tests/bad_inputs/ run through the real workflow.
+
+Each case folder is a complete ``raw_data`` folder (one bad dataset, plus whatever the job graph
+needs to reach the check) and an ``expect.yaml``:
+
+    about:     what is wrong, in one line
+    fails_at:  "parse" (dataset discovery, before any job) or "data" (the data job)
+    failing:   dataset ids whose outputs must never appear in results/
+    fragments: text the message must contain (file, line or key, what is wrong, how to fix)
+    config:    optional extra config (e.g. include/exclude lists)
+
+Every case must make snakemake exit non-zero with those fragments, no Python traceback, no byte
+of the input changed and no file (partial or not) left in results/.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from conftest import REPO, copy_repo, snakemake_cmd
+
+from fakirplane.catalog import discover
+from fakirplane.data import load_dataset, mass_balance, mass_balance_problems
+from fakirplane.errors import InputError
+
+CORPUS = Path(__file__).resolve().parent / "bad_inputs"
+CASES = sorted(p.parent.name for p in CORPUS.glob("*/expect.yaml"))
+TARGET = "results/tables/fits.csv"
+
+
+def expectation(case: str) -> dict:
+    return yaml.safe_load((CORPUS / case / "expect.yaml").read_text(encoding="utf-8"))
+
+
+def tree_digest(root: Path) -> dict[str, str]:
+    """SHA-256 of every file under root, by relative path (new or removed files show up too)."""
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+def files_under(root: Path) -> list[str]:
+    """Every regular file under root, hidden temporaries included."""
+    if not root.exists():
+        return []
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+
+
+def run_workflow(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run snakemake in its own process group; on timeout kill the whole group (jobs included)."""
+    env = dict(os.environ)
+    env.setdefault("SOURCE_DATE_EPOCH", "0")
+    proc = subprocess.Popen(
+        [*snakemake_cmd(), *args],
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail(f"snakemake did not finish within {timeout} s: {' '.join(args)}")
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def config_args(raw: Path, extra: dict | None, workdir: Path) -> list[str]:
+    args = ["--config", f"raw_data={raw}", "validate=false", "manuscript=false"]
+    if extra:
+        path = workdir / "extra_config.yaml"
+        path.write_text(yaml.safe_dump(extra), encoding="utf-8")
+        args = ["--configfile", str(path), *args]
+    return args
+
+
+# --------------------------------------------------------------------------------------------
+# the corpus itself
+# --------------------------------------------------------------------------------------------
+
+
+def test_corpus_is_complete_and_small():
+    assert len(CASES) >= 20
+    for case in CASES:
+        exp = expectation(case)
+        assert set(exp) <= {"about", "fails_at", "failing", "fragments", "config"}, case
+        assert exp["about"] and exp["fragments"], case
+        assert exp["fails_at"] in ("parse", "data"), case
+        datasets = [p for p in (CORPUS / case).iterdir() if p.is_dir()]
+        assert datasets, case
+        for path in (CORPUS / case).rglob("*"):
+            if path.is_file():
+                assert path.stat().st_size < 2000, path
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_loader_rejects_case(case):
+    """The library alone (what the workflow runs at parse time and in the data job)."""
+    exp = expectation(case)
+    settings = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    root = CORPUS / case
+    with pytest.raises(InputError) as caught:
+        catalog = discover(root, **(exp.get("config") or {}))
+        assert exp["fails_at"] == "data", f"{case}: discovery accepted a case meant to fail there"
+        for dataset_id in catalog.entries:
+            # as the data job does: load (raises), then refuse a mass balance that does not close
+            ds = load_dataset(root / dataset_id)
+            problems = mass_balance_problems(ds, mass_balance(ds, **settings["mass_balance"]))
+            if problems:
+                raise InputError(problems, title="mass balance does not close")
+    text = caught.value.render()
+    for fragment in exp["fragments"]:
+        assert fragment in text, f"{case}: {fragment!r} not in\n{text}"
+    assert all(p.fix for p in caught.value.problems), text
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_workflow_rejects_case(case, tmp_path):
+    exp = expectation(case)
+    work = copy_repo(tmp_path / "repo", raw_data=False)
+    raw = tmp_path / "raw"
+    shutil.copytree(CORPUS / case, raw)
+    before = tree_digest(raw)
+    assert before == tree_digest(CORPUS / case)
+
+    proc = run_workflow(
+        work, "--cores", "1", *config_args(raw, exp.get("config"), tmp_path), "--", TARGET
+    )
+    output = proc.stdout + proc.stderr
+
+    assert proc.returncode != 0, output[-3000:]
+    for fragment in exp["fragments"]:
+        assert fragment in output, f"{fragment!r} not in the output:\n{output[-4000:]}"
+    assert "fix:" in output
+    assert "Traceback" not in output, output[-4000:]
+    assert tree_digest(raw) == before, "the raw data were modified"
+    assert files_under(work / "results") == [], "files left in results/"
+    if exp["fails_at"] == "parse":
+        assert "Building DAG of jobs" not in output, "the error should come before any job"
+        assert files_under(work / "logs") == []
+    for dataset_id in exp.get("failing", []):
+        log = (work / "logs" / "data" / f"{dataset_id}.log").read_text(encoding="utf-8")
+        for fragment in exp["fragments"]:
+            assert fragment in log, f"{fragment!r} not in the job log:\n{log}"
+        assert "Traceback" not in log
+
+
+# --------------------------------------------------------------------------------------------
+# valid variants of the format: column order, CRLF and a byte-order mark
+# --------------------------------------------------------------------------------------------
+
+
+def _rewrite_csv(source: Path, dest: Path, order: list[str] | None, crlf: bool, bom: bool):
+    rows = list(csv.reader(io.StringIO(source.read_text(encoding="utf-8"))))
+    header = rows[0]
+    index = [header.index(c) for c in (order or header)]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\r\n" if crlf else "\n")
+    for row in rows:
+        writer.writerow([row[i] for i in index])
+    data = buffer.getvalue().encode("utf-8")
+    dest.write_bytes(b"\xef\xbb\xbf" + data if bom else data)
+
+
+@pytest.mark.e2e
+def test_column_order_crlf_and_bom_give_identical_points(tmp_path):
+    """Columns are matched by name: any order (and CRLF, BOM) loads to the same points."""
+    work = copy_repo(tmp_path / "repo", raw_data=False)
+    source = REPO / "raw_data" / "dg0.75_bottom"
+    raw = tmp_path / "raw"
+    variants = {
+        "plain": dict(order=None, crlf=False, bom=False),
+        "swapped": dict(order=["mass_g", "angle_deg", "event", "run"], crlf=False, bom=False),
+        "crlf_bom": dict(order=None, crlf=True, bom=True),
+    }
+    for name, how in variants.items():
+        (raw / name).mkdir(parents=True)
+        shutil.copy(source / "dataset.yaml", raw / name / "dataset.yaml")
+        _rewrite_csv(source / "avalanches.csv", raw / name / "avalanches.csv", **how)
+    targets = [f"results/data/{name}/{f}" for name in variants for f in ("points.csv", "qc.csv")]
+    proc = run_workflow(
+        work,
+        "--cores",
+        "1",
+        *config_args(raw, {"pool_duplicates": True}, tmp_path),
+        "--",
+        *targets,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Traceback" not in proc.stdout + proc.stderr
+    data = work / "results" / "data"
+    plain = pd.read_csv(data / "plain" / "points.csv")
+    assert len(plain) == 2 * (pd.read_csv(source / "avalanches.csv")["event"] == "avalanche").sum()
+    for name in ("swapped", "crlf_bom"):
+        other = pd.read_csv(data / name / "points.csv")
+        assert (other["dataset"] == name).all()
+        pd.testing.assert_frame_equal(
+            other.drop(columns="dataset"), plain.drop(columns="dataset"), check_exact=True
+        )
+        assert (data / name / "qc.csv").read_bytes() == (data / "plain" / "qc.csv").read_bytes()
+
+
+# --------------------------------------------------------------------------------------------
+# a huge avalanches.csv (made at test time, never committed)
+# --------------------------------------------------------------------------------------------
+
+HUGE_BYTES = 50_000_000
+
+
+def _write_huge(folder: Path, bad_pour: bool) -> int:
+    """A ~50 MB log of many well-formed runs (or with every pour written '150,0'); n avalanches."""
+    folder.mkdir(parents=True)
+    shutil.copy(CORPUS / "negative_mass" / "neg" / "dataset.yaml", folder / "dataset.yaml")
+    pour = '"150,0"' if bad_pour else "150.0"
+    body = "".join(f"{{run}},avalanche,{24 + 0.5 * i:.1f},10.0\n" for i in range(12))
+    with open(folder / "avalanches.csv", "w", encoding="utf-8") as handle:
+        handle.write("run,event,angle_deg,mass_g\n")
+        run, size = 0, 0
+        while size < HUGE_BYTES:
+            run += 1
+            chunk = f"{run},pour,0,{pour}\n" + body.format(run=run) + f"{run},residual,,30.0\n"
+            handle.write(chunk)
+            size += len(chunk)
+    return 12 * run
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="a 50 MB avalanches.csv is neither refused nor handled: the data job runs for about "
+    "5.5 minutes at 4 GB resident (load 37 s, thickness_points 240 s, mass_balance 58 s), "
+    "far above its declared mem_mb=500",
+)
+def test_huge_log_is_refused_or_handled_quickly(tmp_path):
+    work = copy_repo(tmp_path / "repo", raw_data=False)
+    n_avalanches = _write_huge(tmp_path / "raw" / "huge", bad_pour=False)
+    started = time.monotonic()
+    # The timeout is the check: a size limit answers in seconds, a vectorised loader in tens.
+    proc = run_workflow(
+        work,
+        "--cores",
+        "1",
+        *config_args(tmp_path / "raw", None, tmp_path),
+        "--",
+        "results/data/huge/points.csv",
+        timeout=90,
+    )
+    print(f"huge log: exit {proc.returncode} after {time.monotonic() - started:.1f} s")
+    output = proc.stdout + proc.stderr
+    assert "Traceback" not in output
+    if proc.returncode == 0:
+        points = pd.read_csv(work / "results/data/huge/points.csv", usecols=["curve"])
+        assert len(points) == 2 * n_avalanches
+    else:
+        assert "avalanches.csv" in output and "fix:" in output
+        assert files_under(work / "results") == []
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="every problem is rendered: 140,000 decimal-comma pours make a 20 MB message, "
+    "written to the job log and printed twice on the terminal",
+)
+def test_huge_bad_log_gives_a_bounded_message(tmp_path):
+    work = copy_repo(tmp_path / "repo", raw_data=False)
+    _write_huge(tmp_path / "raw" / "huge", bad_pour=True)
+    proc = run_workflow(
+        work,
+        "--cores",
+        "1",
+        *config_args(tmp_path / "raw", None, tmp_path),
+        "--",
+        "results/data/huge/points.csv",
+        timeout=120,
+    )
+    output = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert "Traceback" not in output
+    assert "avalanches.csv, line 2, column 'mass_g'" in output
+    assert files_under(work / "results") == []
+    log = (work / "logs/data/huge.log").read_text(encoding="utf-8")
+    assert len(log) < 200_000, f"the job log is {len(log)} characters"
+    assert len(output) < 400_000, f"the terminal output is {len(output)} characters"
