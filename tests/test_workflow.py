@@ -63,8 +63,9 @@ def test_bad_config_key_is_one_clear_message(tmp_path):
     work = copy_repo(tmp_path / "w")
     proc = run_snakemake(work, "--dry-run", "--config", "law=parabolic")
     assert proc.returncode != 0
-    assert "parabolic" in proc.stderr
-    assert "Traceback" not in proc.stderr
+    text = proc.stdout + proc.stderr
+    assert "'parabolic' is not one of ['hyperbolic', 'exponential']" in text
+    assert "Traceback" not in text
 
 
 def test_perturbed_dataset_fails_validation(tmp_path):
@@ -77,7 +78,7 @@ def test_perturbed_dataset_fails_validation(tmp_path):
     table.to_csv(events, index=False, lineterminator="\n")
     proc = run_snakemake(work, "results/validation.csv")
     assert proc.returncode != 0
-    assert "theta1_start_dg0.75" in proc.stderr
+    assert "theta1_start_dg0.75" in proc.stdout + proc.stderr
     assert not (work / "results/validation.csv").exists()
     proc = run_snakemake(work, "results/validation.csv", "--config", "validate=false")
     assert proc.returncode == 0, proc.stderr
