@@ -1,0 +1,273 @@
+"""The speed/accuracy study: its scoring on known numbers, its truths, plan and replicates."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from scipy import stats
+
+from fakirplane import study
+from fakirplane.errors import InputError
+
+CALIBRATION = yaml.safe_load(
+    (Path(__file__).resolve().parent.parent / "config/bench/paper.yaml").read_text()
+)
+
+
+# ------------------------------------------------------------------------- scoring
+
+
+def test_score_estimates_known_errors_and_intervals():
+    truth = [1.0, 2.0, 3.0, 4.0]
+    estimate = [2.0, 1.0, 5.0, 2.0]  # errors +1, -1, +2, -2
+    lo = [0.5, 1.5, 3.5, 3.0]  # covers 1, covers 2, misses 3 (lo above), covers 4
+    hi = [1.5, 2.5, 6.5, 6.0]
+    s = study.score_estimates(truth, estimate, lo, hi)
+    assert s["bias"] == pytest.approx(0.0)
+    assert s["rmse"] == pytest.approx(math.sqrt(10 / 4))
+    assert s["coverage95"] == pytest.approx(0.75)
+    assert s["ci_width"] == pytest.approx((1 + 1 + 3 + 3) / 4)
+    assert s["rel_rmse"] == pytest.approx(math.sqrt((1 + 0.25 + (2 / 3) ** 2 + 0.25) / 4))
+    assert (s["n_estimates"], s["n_with_ci"]) == (4, 4)
+
+
+def test_score_estimates_leaves_out_missing_values_and_bounds():
+    s = study.score_estimates(
+        [0.0, 0.0, 0.0], [1.0, np.nan, -1.0], [-2.0, -1.0, np.nan], [2.0, 1.0, 0.5]
+    )
+    assert (s["n_estimates"], s["n_with_ci"]) == (2, 2)
+    assert s["rmse"] == pytest.approx(1.0)
+    assert s["coverage95"] == pytest.approx(1.0)  # the interval with a NaN bound is not counted
+    assert s["ci_width"] == pytest.approx(3.0)
+
+
+def test_interval_bounds_are_inclusive():
+    s = study.score_estimates([1.0, 2.0], [1.0, 2.0], [1.0, 0.0], [3.0, 2.0])
+    assert s["coverage95"] == 1.0
+
+
+def test_coverage_interval_is_clopper_pearson():
+    lo, hi = study.coverage_interval(19, 20)
+    ref = stats.binomtest(19, 20).proportion_ci(0.95, method="exact")
+    assert (lo, hi) == pytest.approx((ref.low, ref.high))
+    assert study.coverage_interval(20, 20)[1] == 1.0
+    assert study.coverage_interval(0, 20)[0] == 0.0
+    assert all(math.isnan(v) for v in study.coverage_interval(0, 0))
+
+
+def test_efficiency_is_bound_over_observed_variance():
+    truth = np.full(4, 5.0)
+    estimate = truth + np.array([2.0, -2.0, 2.0, -2.0])  # variance (ddof 1) 16/3
+    assert study.efficiency(np.ones(4), truth, estimate) == pytest.approx(3 / 16)
+    # A bias does not count against efficiency (the bound is for the variance).
+    assert study.efficiency(np.ones(4), truth, estimate + 10.0) == pytest.approx(3 / 16)
+    assert math.isnan(study.efficiency([1.0], [0.0], [1.0]))
+
+
+def _records(method, setting, replicate, errors, seconds, n_datasets=9, width=1.0, error=""):
+    rows = []
+    for parameter, err in errors.items():
+        truth = 5.0
+        rows.append(
+            dict.fromkeys(study.RECORD_COLUMNS, math.nan)
+            | {
+                "replicate": replicate,
+                "estimator": "two_stage",
+                "method": method,
+                "setting": setting,
+                "parameter": parameter,
+                "curve": "start" if parameter != "collapse_slope" else "",
+                "grain_diameter_mm": 0.5 if parameter != "collapse_slope" else math.nan,
+                "truth": truth,
+                "estimate": truth + err,
+                "lo": truth + err - width,
+                "hi": truth + err + width,
+                "seconds": seconds,
+                "n_datasets": n_datasets,
+                "slope_crlb_sd": 0.1,
+                "error": error,
+            }
+        )
+    return rows
+
+
+def test_score_table_marks_default_counts_failures_and_times():
+    rows = []
+    rows += _records("covariance", "none", 0, {"theta1_deg": 0.5, "collapse_slope": 0.2}, 0.9)
+    rows += _records("covariance", "none", 1, {"theta1_deg": -1.5, "collapse_slope": -0.2}, 1.8)
+    rows += _records("bootstrap", "n_boot=100", 0, {"theta1_deg": 0.5}, 9.0)
+    failed = dict.fromkeys(study.RECORD_COLUMNS, math.nan) | {
+        "replicate": 1,
+        "estimator": "two_stage",
+        "method": "bootstrap",
+        "setting": "n_boot=100",
+        "n_datasets": 9,
+        "error": "ValueError: too few points",
+    }
+    records = pd.DataFrame([*rows, failed], columns=study.RECORD_COLUMNS)
+    records["error"] = records["error"].fillna("")
+    table = study.score(records, "bootstrap", 100)
+    assert list(table.columns[:10]) == [
+        "method",
+        "setting",
+        "default",
+        "parameter",
+        "seconds_per_dataset",
+        "bias",
+        "rmse",
+        "coverage95",
+        "ci_width",
+        "n_replicates",
+    ]
+    cov = table[table["method"] == "covariance"].set_index("parameter")
+    assert not cov["default"].any()
+    assert cov.loc["theta1_deg", "seconds_per_dataset"] == pytest.approx(2.7 / 18)
+    assert cov.loc["theta1_deg", "coverage95"] == pytest.approx(0.5)  # the -1.5 error is missed
+    assert cov.loc["theta1_deg", "rmse"] == pytest.approx(math.sqrt((0.25 + 2.25) / 2))
+    assert cov.loc["theta1_deg", "bias"] == pytest.approx(-0.5)
+    assert cov.loc["collapse_slope", "efficiency_crlb"] == pytest.approx(0.01 / 0.08)
+    assert math.isnan(cov.loc["theta1_deg", "efficiency_crlb"])
+    boot = table[table["method"] == "bootstrap"].iloc[0]
+    assert bool(boot["default"])
+    assert (boot["n_replicates"], boot["n_failed"], boot["n_estimates"]) == (2, 1, 1)
+    assert boot["seconds_per_dataset"] == pytest.approx(1.0)
+
+
+def test_joint_vs_two_stage_ratio_with_slope_first():
+    rows = []
+    for replicate, err in enumerate([0.4, -0.4, 0.2]):
+        for estimator, scale in (("two_stage", 1.0), ("joint", 0.5)):
+            for r in _records(
+                "covariance",
+                "none",
+                replicate,
+                {"theta1_deg": 2 * scale * err, "collapse_slope": scale * err},
+                1.0,
+            ):
+                rows.append(r | {"estimator": estimator})
+    out = study.joint_vs_two_stage(pd.DataFrame(rows, columns=study.RECORD_COLUMNS))
+    assert out["parameter"].iloc[0] == "collapse_slope"
+    first = out.iloc[0]
+    assert first["rmse_ratio_joint_over_two_stage"] == pytest.approx(0.5)
+    assert first["rmse_two_stage"] == pytest.approx(math.sqrt((0.16 + 0.16 + 0.04) / 3))
+    assert first["n_replicates"] == 3
+    theta1 = out.set_index("parameter").loc["theta1_deg"]
+    assert theta1["rmse_ratio_joint_over_two_stage"] == pytest.approx(0.5)
+
+
+# ------------------------------------------------------------------------- truths and plan
+
+
+def test_replicate_truths_are_seeded_and_vary_around_the_calibration():
+    a = study.replicate_truth(CALIBRATION, 3, 11)
+    assert a == study.replicate_truth(CALIBRATION, 3, 11)
+    b = study.replicate_truth(CALIBRATION, 4, 11)
+    assert a["collapse_slope"] != b["collapse_slope"]
+    slopes = [study.replicate_truth(CALIBRATION, r, 11)["collapse_slope"] for r in range(20)]
+    assert min(slopes) >= study.SLOPE_RANGE[0] and max(slopes) <= study.SLOPE_RANGE[1]
+    assert np.std(slopes) > 0.5
+    for grain in a["grains"]:
+        d = grain["grain_diameter_mm"]
+        assert study.GRAIN_RANGE_MM[0] <= d <= study.GRAIN_RANGE_MM[1]
+        assert 0.5 < grain["start"]["lambda_mm"] / d < 2.5
+        assert grain["stop"]["theta1_deg"] < grain["start"]["theta1_deg"]
+        for curve in ("start", "stop"):
+            c = grain[curve]
+            x = 2.0 * d / 7.0711**2  # the denser fakir plane
+            t1 = math.degrees(
+                math.atan(math.tan(math.radians(c["theta1_deg"])) + a["collapse_slope"] * x)
+            )
+            assert t1 < c["theta2_deg"] - study.MIN_THETA_GAP_DEG
+    ids = [did for did, _, _ in study.replicate_datasets(a)]
+    assert len(ids) == 9 and sum(i.endswith("_bottom") for i in ids) == 3
+
+
+def test_plan_defaults_and_large_runs_stay_few_jobs():
+    plan = study.study_plan({})
+    by = {(e["method"], e["setting_wildcard"]): e for e in plan}
+    assert by[("covariance", "none")]["n_replicates"] == 100
+    assert by[("covariance", "none")]["joint"]
+    assert sum(e["joint"] for e in plan) == 1
+    big = study.study_plan({"n_replicates": 10000})
+    cov = next(e for e in big if e["method"] == "covariance")
+    assert len(cov["chunks"]) == 100
+    assert sorted(r for c in cov["chunks"] for r in c) == list(range(10000))
+    # Numbers given on the command line arrive as text.
+    small = study.study_plan({"n_replicates": "4", "methods": {"covariance": ["null"]}})
+    assert small[0]["n_replicates"] == 4 and small[0]["setting"] is None
+
+
+def test_plan_reports_every_problem():
+    with pytest.raises(InputError) as error:
+        study.study_plan(
+            {
+                "n_replicates": 0,
+                "methods": {"covariance": [10], "bootstrap": [-1], "jackknife": [None]},
+            }
+        )
+    text = error.value.render()
+    assert "n_replicates" in text and "covariance has no setting" in text
+    assert "n_boot" in text and "unknown method 'jackknife'" in text
+
+
+# ------------------------------------------------------------------------- replicates
+
+
+@pytest.fixture(scope="module")
+def replicate_records():
+    return study.run_chunk(CALIBRATION, [0, 1], 5, "covariance", joint=True)
+
+
+def test_replicate_records_score_the_bench_truth(replicate_records):
+    rec = replicate_records
+    assert (rec["error"] == "").all()
+    two = rec[rec["estimator"] == "two_stage"]
+    counts = two.groupby("replicate")["parameter"].value_counts().unstack()
+    assert (counts["theta1_deg"] == 6).all() and (counts["collapse_slope"] == 1).all()
+    assert (counts["theta1_fakir_deg"] == 12).all()
+    truth = study.replicate_truth(CALIBRATION, 1, 5)
+    slope = two[(two["replicate"] == 1) & (two["parameter"] == "collapse_slope")].iloc[0]
+    assert slope["truth"] == truth["collapse_slope"]
+    assert abs(slope["estimate"] - slope["truth"]) < 0.1 * slope["truth"]
+    bottom = two[two["parameter"] == "theta1_deg"]
+    assert (bottom["estimate"] - bottom["truth"]).abs().max() < 1.5
+    joint = rec[(rec["estimator"] == "joint") & (rec["parameter"] == "collapse_slope")]
+    assert len(joint) == 2 and joint["estimate"].notna().all()
+    assert (rec["slope_crlb_sd"] > 0).all()
+
+
+def test_replicates_do_not_depend_on_chunking(replicate_records):
+    alone = study.run_replicate(CALIBRATION, 1, 5, "covariance", joint=True)
+    together = replicate_records[replicate_records["replicate"] == 1].reset_index(drop=True)
+    columns = [c for c in study.RECORD_COLUMNS if c != "seconds"]
+    pd.testing.assert_frame_equal(alone[columns], together[columns])
+
+
+def test_cramer_rao_bound_scales_with_the_noise():
+    truth = study.replicate_truth(CALIBRATION, 2, 9)
+    _, bench_truths = study.simulate_replicate(truth)
+
+    def with_noise(scale, phi_sd=None):
+        out = {}
+        for did, bt in bench_truths.items():
+            p = dict(bt["parameters"])
+            p["trigger_sd_deg"] *= scale
+            p["stop_sd_deg"] *= scale
+            p["angle_resolution_deg"] = 1e-9
+            if phi_sd is not None:
+                p["packing_fraction_sd"] = phi_sd
+            out[did] = bt | {"parameters": p}
+        return out
+
+    base = study.slope_crlb_sd(truth, with_noise(1.0, 0.0))
+    # Without the packing-fraction term the information is J^T J / sigma^2: sd scales with sigma.
+    assert study.slope_crlb_sd(truth, with_noise(2.0, 0.0)) == pytest.approx(2 * base, rel=1e-6)
+    # The per-run thickness error can only lose information.
+    assert study.slope_crlb_sd(truth, with_noise(1.0, 0.02)) > base
+    fisher, names = study.slope_fisher_information(truth, bench_truths)
+    assert names[-1] == "collapse_slope" and fisher.shape == (19, 19)
+    assert np.allclose(fisher, fisher.T)
+    assert np.all(np.linalg.eigvalsh(fisher) > 0)
