@@ -945,3 +945,31 @@ def study_plan(config: dict | None, source: str = "config.yaml (study)") -> list
     if problems:
         raise InputError(problems, title="invalid study configuration")
     return plan
+
+
+# Rough cost of one replicate (9 datasets) in seconds on one core, per method; bootstrap and
+# emcee cost about this much per resample or step.
+_SECONDS_PER_REPLICATE = {"covariance": 2.0, "profile": 4.0}
+_SECONDS_PER_UNIT = 0.07
+
+
+def chunk_path(entry: dict, index: int) -> str:
+    """The workflow file of one chunk (gitignored: results/study/...)."""
+    return f"results/study/{entry['method']}/{entry['setting_wildcard']}/chunk{index:04d}.csv"
+
+
+def chunk_paths(plan: list[dict]) -> list[str]:
+    return [chunk_path(e, i) for e in plan for i in range(len(e["chunks"]))]
+
+
+def chunk_runtime_minutes(entry: dict, index: int) -> int:
+    """Runtime to ask a scheduler for: three times the expected cost, plus five minutes."""
+    per = _SECONDS_PER_REPLICATE.get(entry["method"], _SECONDS_PER_UNIT * (entry["setting"] or 1))
+    return 5 + math.ceil(3 * per * len(entry["chunks"][index]) / 60)
+
+
+def default_method(uncertainty: dict | None) -> tuple[str, int | None]:
+    """The pipeline's configured method and setting (config key uncertainty): the default row."""
+    u = uncertainty or {}
+    method = u.get("method", "covariance")
+    return method, {"bootstrap": u.get("n_boot"), "emcee": u.get("emcee_steps")}.get(method)
