@@ -271,3 +271,15 @@ def test_cramer_rao_bound_scales_with_the_noise():
     assert names[-1] == "collapse_slope" and fisher.shape == (19, 19)
     assert np.allclose(fisher, fisher.T)
     assert np.all(np.linalg.eigvalsh(fisher) > 0)
+
+
+def test_default_row_follows_the_pipeline_config_and_chunk_files_are_unique():
+    assert study.default_method({"method": "bootstrap", "n_boot": 1000}) == ("bootstrap", 1000)
+    assert study.default_method({"method": "profile", "n_boot": 1000}) == ("profile", None)
+    assert study.default_method(None) == ("covariance", None)
+    plan = study.study_plan({})
+    paths = study.chunk_paths(plan)
+    assert len(paths) == len(set(paths)) == sum(len(e["chunks"]) for e in plan)
+    assert all(p.startswith("results/study/") for p in paths)  # not the committed folder
+    slow = next(e for e in plan if e["method"] == "emcee")
+    assert study.chunk_runtime_minutes(slow, 0) > study.chunk_runtime_minutes(plan[0], 0)
