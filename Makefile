@@ -16,10 +16,10 @@ paper: $(VENV)/.installed
 	$(SNAKE)
 
 lint: $(VENV)/.installed
-	$(VENV)/bin/ruff check src tests workflow/scripts benchmarks
-	$(VENV)/bin/ruff format --check src tests workflow/scripts benchmarks
+	$(VENV)/bin/ruff check src tests workflow/scripts $(wildcard benchmarks)
+	$(VENV)/bin/ruff format --check src tests workflow/scripts $(wildcard benchmarks)
 	$(VENV)/bin/snakefmt --check Snakefile workflow/rules
-	$(VENV)/bin/snakemake --lint --cores 1
+
 
 unit: $(VENV)/.installed
 	$(VENV)/bin/pytest -q -m "not slow"

@@ -9,7 +9,6 @@ import shutil
 import pandas as pd
 import pytest
 import yaml
-
 from conftest import copy_repo, run_snakemake
 
 pytestmark = pytest.mark.e2e
@@ -98,8 +97,12 @@ def test_new_datasets_are_picked_up_without_edit(tmp_path):
         "start": {"theta1_deg": 24.0, "theta2_deg": 50.0, "lambda_mm": 0.6},
         "stop": {"theta1_deg": 22.0, "theta2_deg": 49.0, "lambda_mm": 0.6},
         "fakir": {
-            label: {"delta_tan_theta1": {"start": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2,
-                                         "stop": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2}}
+            label: {
+                "delta_tan_theta1": {
+                    "start": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2,
+                    "stop": 5.5 * 2.0 * 0.6 / g["nail_spacing_mm"] ** 2,
+                }
+            }
             for label, g in planes.items()
             if g.get("nail_spacing_mm")
         },
@@ -111,8 +114,9 @@ def test_new_datasets_are_picked_up_without_edit(tmp_path):
         bench.write_dataset(work / "raw_data" / dataset_id, metadata, events, truth)
         added.append(dataset_id)
     assert len(added) == 4
-    proc = run_snakemake(work, "results/collapse.json", "results/figures/fig6.pdf",
-                         "--config", "validate=false")
+    proc = run_snakemake(
+        work, "results/collapse.json", "results/figures/fig6.pdf", "--config", "validate=false"
+    )
     assert proc.returncode == 0, proc.stderr[-4000:]
     fits = pd.read_csv(work / "results/tables/fits.csv")
     assert set(added) <= set(fits["dataset"])

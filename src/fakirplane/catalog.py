@@ -185,7 +185,9 @@ def _group(catalog: Catalog, pool_duplicates: bool) -> None:
     for (grain, plane), ids in by_key.items():
         ids = sorted(ids)
         if len(ids) > 1 and not pool_duplicates:
-            plane_text = "no nails" if plane == ("bottom",) else f"D={plane[0]} mm, spacing={plane[1]} mm"
+            plane_text = (
+                "no nails" if plane == ("bottom",) else f"D={plane[0]} mm, spacing={plane[1]} mm"
+            )
             problems.append(
                 Problem(
                     ", ".join(str(catalog.entries[i].folder / METADATA_FILE) for i in ids),

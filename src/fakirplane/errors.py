@@ -1,4 +1,4 @@
-"""Errors meant for people: every problem of a file at once, each with where, what and how to fix."""
+"""Errors meant for people: every problem of a file at once, with where, what and the fix."""
 
 from __future__ import annotations
 

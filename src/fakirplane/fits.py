@@ -163,6 +163,7 @@ def _residual(params, h, angle, law):
 
 def _make_params(theta1, theta2, lam, vary_theta2=True, vary_lambda=True):
     import lmfit  # deferred: a 1 s import that most pipeline jobs never need
+
     p = lmfit.Parameters()
     p.add(
         "theta1_deg",
@@ -222,6 +223,7 @@ def start_values(angle_deg, h_mm, law: str = "hyperbolic") -> dict:
 
 def _minimize(params, h, angle, law):
     import lmfit  # deferred: a 1 s import that most pipeline jobs never need
+
     mini = lmfit.Minimizer(_residual, params, fcn_args=(h, angle, law))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -360,6 +362,7 @@ def _profile_1d(res, h, angle, law, key):
 
 def _ci_profile(mini, res, free, h, angle, law):
     import lmfit  # deferred: a 1 s import that most pipeline jobs never need
+
     reasons = []
     ci = {name: (math.nan, math.nan) for name in PARAMS}
     if len(free) == 1:
@@ -882,6 +885,7 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
     procedure.  Returns the slope with its 95% CI (t, residual scale) and a per-group table.
     """
     import lmfit  # deferred: a 1 s import that most pipeline jobs never need
+
     law_mod._check_law(law)
     groups = {}  # (d_key, curve) -> list of (x, angle, h)
     grains = []

@@ -9,7 +9,8 @@ Numerics.  Differences of tangents are written with the exact identity
 ``tan a - tan b = sin(a - b) / (cos a cos b)``, so no difference of two nearly equal tangents is
 ever formed: the inverse stays accurate as theta approaches theta1 (h -> infinity) or theta2
 (h -> 0), near 90 degrees, and when theta1 > theta2 (a forest dense enough to lift theta1 above
-theta2).  ``f`` is computed as ``lambda / (lambda + h)`` so that h / lambda up to 1e12, h -> infinity
+theta2).  ``f`` is computed as ``lambda / (lambda + h)`` so that h / lambda up to 1e12,
+h -> infinity
 and lambda -> 0 never overflow.  Values outside the domain give NaN silently.
 """
 

@@ -9,8 +9,17 @@ import pandas as pd
 
 from .errors import InputError, Problem
 
-COLUMNS = ["quantity", "source", "unit", "published", "reproduced", "ci_lo", "ci_hi", "tolerance",
-           "pass"]
+COLUMNS = [
+    "quantity",
+    "source",
+    "unit",
+    "published",
+    "reproduced",
+    "ci_lo",
+    "ci_hi",
+    "tolerance",
+    "pass",
+]
 SPACING_RTOL = 0.01  # published spacings are rounded (10*sqrt(2) mm is quoted as 14 mm)
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 from fakirplane.catalog import METADATA_FILE, EVENTS_FILE, discover
 from fakirplane.errors import InputError
 
+
 def as_flag(value):
     """--config key=false arrives as the string 'false'."""
     if isinstance(value, str):
@@ -143,9 +144,52 @@ def group_metadata_params(wildcards):
 
 
 def metadata_of_groups(groups):
-    return {g: {d: CATALOG.entries[d].metadata for d in CATALOG.groups[g]} for g in groups}
+    return {
+        g: {d: CATALOG.entries[d].metadata for d in CATALOG.groups[g]} for g in groups
+    }
 
 
 def existing(path):
     """[path] if the (committed) file exists, else []: optional inputs."""
     return [path] if Path(path).exists() else []
+
+
+def figure_outputs(name, caption):
+    return {
+        "pdf": report(
+            f"results/figures/{name}.pdf",
+            caption=f"../report/{caption}.rst",
+            category="Figures",
+        ),
+        "png": f"results/figures/{name}.png",
+        "csv": f"results/figures/{name}.csv",
+    }
+
+
+def raw_files_of(groups):
+    return [str(p) for g in groups for d in CATALOG.groups[g] for p in raw_files(d)]
+
+
+def raw_files(dataset):
+    return [RAW / dataset / METADATA_FILE, RAW / dataset / EVENTS_FILE]
+
+
+def provenance_map():
+    """Each result and the raw files it is computed from (fixed by the job graph)."""
+    everything = raw_files_of(GROUPS)
+    depends = {
+        "results/figures/fig1.csv": [],
+        "results/figures/fig2.csv": raw_files_of(fig2_groups()),
+        "results/figures/fig3.csv": raw_files_of(CATALOG.bottom_groups()),
+        "results/figures/fig4.csv": raw_files_of(fig4_groups()),
+    }
+    for name in ["fig5", "fig6", "fig7", "fig8"]:
+        depends[f"results/figures/{name}.csv"] = everything
+    for table in [
+        "results/tables/fits.csv",
+        "results/collapse.json",
+        "results/tables/critical_height.csv",
+        "results/validation.csv",
+    ]:
+        depends[table] = everything
+    return depends

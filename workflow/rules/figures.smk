@@ -2,18 +2,6 @@
 # `snakemake results/figures/fig4.pdf` runs just the jobs of the d_g = 0.75 mm datasets.
 
 
-def figure_outputs(name, caption):
-    return {
-        "pdf": report(
-            f"results/figures/{name}.pdf",
-            caption=f"../report/{caption}.rst",
-            category="Figures",
-        ),
-        "png": f"results/figures/{name}.png",
-        "csv": f"results/figures/{name}.csv",
-    }
-
-
 rule fig1:
     output:
         **figure_outputs("fig1", "fig1"),
@@ -144,16 +132,18 @@ rule fig7:
 
 rule fig8:
     input:
-        scenario=expand("results/forest/{scenario}.json", scenario=forest_scenarios()[:1]),
+        scenario=expand(
+            "results/forest/{scenario}.json", scenario=forest_scenarios()[:1]
+        ),
     output:
         **figure_outputs("fig8", "fig8"),
-    params:
-        figure="fig8",
     log:
         "logs/figures/fig8.log",
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
+    params:
+        figure="fig8",
     script:
         "../scripts/figures.py"
