@@ -39,6 +39,7 @@ from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
 
+from . import fits as fits_module
 from . import law as law_module
 from .errors import InputError, Problem
 from .fileio import write_bytes
@@ -380,21 +381,9 @@ def _points_frame(points: pd.DataFrame | Sequence[pd.DataFrame]) -> pd.DataFrame
     return table
 
 
-FITS_COLUMNS = (
-    "dataset",
-    "curve",
-    "grain_diameter_mm",
-    "nail_diameter_mm",
-    "nail_spacing_mm",
-    "theta1_deg",
-    "theta1_lo_deg",
-    "theta1_hi_deg",
-    "theta2_deg",
-    "theta2_lo_deg",
-    "theta2_hi_deg",
-    "lambda_mm",
-    "lambda_lo_mm",
-    "lambda_hi_mm",
+# The fits-table columns the figures read (the status columns are optional here).
+FITS_COLUMNS = tuple(
+    c for c in fits_module.FITS_COLUMNS if c not in ("fixed", "identified", "n_points")
 )
 
 
