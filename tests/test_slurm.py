@@ -1,0 +1,169 @@
+"""The workflow on a real one-node SLURM cluster through snakemake-executor-plugin-slurm.
+
+The cluster (munged, slurmctld, slurmd on 127.0.0.1) is installed and started by the scripts in
+.ci/slurm/ and stopped by PID when the module ends. The run goes through the project's profile,
+profiles/slurm; the only extra flags are the ones a cluster without slurmdbd needs.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from conftest import REPO, copy_repo, run_snakemake, snakemake_cmd
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+
+CI_SLURM = REPO / ".ci" / "slurm"
+DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"]
+TARGET = "results/tables/fits.csv"
+CONFIG = ["--config", f"include=[{','.join(DATASETS)}]", "validate=false", "manuscript=false"]
+# This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps
+# finished jobs for MinJobAge=300 s), and poll early, since these jobs last seconds.
+LOCAL_CLUSTER_FLAGS = [
+    "--slurm-status-command",
+    "squeue",
+    "--slurm-init-seconds-before-status-checks",
+    "2",
+    # The single node has 2 CPUs: a group job wider than that would pend forever.
+    "--cores",
+    "2",
+]
+RUN_LIMIT_S = 600  # a hung run is killed (SIGKILL) and fails the test instead of blocking CI
+
+
+@pytest.fixture(scope="module")
+def slurm_cluster(tmp_path_factory):
+    if os.name != "posix" or not Path("/proc").is_dir():
+        pytest.skip("a local SLURM cluster needs Linux")
+    install = subprocess.run(
+        ["bash", str(CI_SLURM / "install.sh")], capture_output=True, text=True, timeout=1200
+    )
+    if install.returncode == 3:
+        pytest.skip(f"cannot install slurm-wlm and munge here: {install.stderr.strip()}")
+    assert install.returncode == 0, install.stderr
+    env = {**os.environ, "STATE": str(tmp_path_factory.mktemp("slurm_state"))}
+    start = subprocess.run(
+        ["bash", str(CI_SLURM / "start.sh")], capture_output=True, text=True, timeout=120, env=env
+    )
+    pids = {}
+    try:
+        assert start.returncode == 0, start.stderr
+        pids = recorded_pids(Path(env["STATE"]))
+        yield pids
+    finally:
+        subprocess.run(["bash", str(CI_SLURM / "stop.sh")], env=env, timeout=120, check=False)
+    # stop.sh must really end what start.sh began (a zombie awaiting its reaper is ended too).
+    still_running = [name for name, pid in pids.items() if process_name(pid) == name]
+    assert still_running == [], f"daemons left running after stop.sh: {still_running}"
+
+
+def recorded_pids(state: Path) -> dict[str, int]:
+    """name -> PID of the daemons start.sh launched (munged is absent when one was running)."""
+    lines = (state / "pids").read_text().splitlines()
+    return {name: int(pid) for name, pid in (line.split() for line in lines)}
+
+
+def process_name(pid: int) -> str | None:
+    """The command name of a live (not zombie) process, else None."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
+    if fields.get("State", "").strip().startswith("Z"):
+        return None
+    return fields["Name"].strip()
+
+
+def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
+    """snakemake through the SLURM profile, killed outright past limit_s; (process, seconds)."""
+    command = [
+        "timeout",
+        "-s",
+        "KILL",
+        str(limit_s),
+        *snakemake_cmd(),
+        "--executor",
+        "slurm",
+        # As a workflow profile it replaces profiles/default (whose workstation settings would
+        # otherwise override it key by key).
+        "--workflow-profile",
+        "profiles/slurm",
+        *LOCAL_CLUSTER_FLAGS,
+        *args,
+    ]
+    env = {**os.environ, "SOURCE_DATE_EPOCH": "0"}
+    started = time.monotonic()
+    proc = subprocess.run(command, cwd=workdir, capture_output=True, text=True, env=env)
+    return proc, time.monotonic() - started
+
+
+def result_files(workdir: Path) -> dict[str, bytes]:
+    root = workdir / "results"
+    files = sorted(p for p in root.rglob("*") if p.is_file())
+    return {str(p.relative_to(root)): p.read_bytes() for p in files}
+
+
+def submitted_lines(log: str) -> list[str]:
+    """The plugin's line per sbatch submission (it names the job's SLURM log folder)."""
+    return [line for line in log.splitlines() if "has been submitted with SLURM jobid" in line]
+
+
+def test_daemons_run_under_their_recorded_pids(slurm_cluster):
+    assert {"slurmctld", "slurmd"} <= set(slurm_cluster)
+    for name, pid in slurm_cluster.items():
+        assert process_name(pid) == name
+    nodes = subprocess.run(
+        ["sinfo", "-h", "-N", "-o", "%N %t"], capture_output=True, text=True, timeout=30
+    )
+    assert nodes.stdout.split() == ["localhost", "idle"], nodes.stdout + nodes.stderr
+
+
+def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
+    local = copy_repo(tmp_path / "local")
+    proc = run_snakemake(local, TARGET, *CONFIG)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+
+    cluster = copy_repo(tmp_path / "cluster")
+    proc, seconds = run_on_slurm(cluster, TARGET, *CONFIG)
+    assert proc.returncode == 0, (
+        f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
+    )
+    log = proc.stdout + proc.stderr
+    # Really through SLURM: the three raw-data checks as one group job, then the fits and the
+    # table as jobs of their own.
+    assert "Group job datasets" in log
+    submitted = submitted_lines(log)
+    assert sum("/group_datasets" in line for line in submitted) == 1, log[-3000:]
+    assert sum("/rule_fit/" in line for line in submitted) == len(DATASETS), log[-3000:]
+
+    local_files, cluster_files = result_files(local), result_files(cluster)
+    assert TARGET.removeprefix("results/") in cluster_files
+    assert sorted(cluster_files) == sorted(local_files)
+    differing = [name for name in local_files if local_files[name] != cluster_files[name]]
+    assert differing == [], f"SLURM outputs differ from the local run: {differing}"
+
+
+def test_failing_job_is_reported_not_waited_on(slurm_cluster, tmp_path):
+    work = copy_repo(tmp_path / "broken")
+    events = work / "raw_data" / DATASETS[0] / "avalanches.csv"
+    lines = events.read_text().splitlines()
+    run, event, angle, _mass = lines[2].split(",")[:4]
+    lines[2] = f"{run},{event},{angle},not-a-mass"  # caught by the data job, not at parse time
+    events.write_text("\n".join(lines) + "\n")
+    target = f"results/data/{DATASETS[0]}/points.csv"
+
+    limit_s = 300
+    proc, seconds = run_on_slurm(work, target, *CONFIG, limit_s=limit_s)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode not in (0, 124, 137, -9), f"exit {proc.returncode}\n{log[-3000:]}"
+    assert seconds < limit_s - 10
+    assert len(submitted_lines(log)) == 1, log[-3000:]
+    assert "Error in group datasets" in log or "Error in rule data" in log, log[-3000:]
+    # The loader's readable message reaches the user through the failed job's log.
+    assert "not-a-mass" in log or "mass_g" in log, log[-3000:]
+    assert not (work / target).exists()
