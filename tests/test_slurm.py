@@ -20,7 +20,15 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 CI_SLURM = REPO / ".ci" / "slurm"
 DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"]
 TARGET = "results/tables/fits.csv"
-CONFIG = ["--config", f"include=[{','.join(DATASETS)}]", "validate=false", "manuscript=false"]
+# A small speed/accuracy study: 4 replicates in 2 jobs of the fast method.
+STUDY = "study={n_replicates: 4, chunk_size: 2, methods: {covariance: [null]}}"
+CONFIG = [
+    "--config",
+    f"include=[{','.join(DATASETS)}]",
+    "validate=false",
+    "manuscript=false",
+    STUDY,
+]
 # This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps
 # finished jobs for MinJobAge=300 s), and poll early, since these jobs last seconds.
 LOCAL_CLUSTER_FLAGS = [
@@ -102,10 +110,32 @@ def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     return proc, time.monotonic() - started
 
 
+def has_rule(workdir: Path, rule: str) -> bool:
+    proc = run_snakemake(workdir, "--list-rules", *CONFIG)
+    return proc.returncode == 0 and rule in proc.stdout.split()
+
+
 def result_files(workdir: Path) -> dict[str, bytes]:
     root = workdir / "results"
     files = sorted(p for p in root.rglob("*") if p.is_file())
     return {str(p.relative_to(root)): p.read_bytes() for p in files}
+
+
+def comparable(name: str, content: bytes) -> bytes | None:
+    """What must match between two runs: all bytes, except where the study records wall times.
+
+    The study's tables time each analysis (columns seconds*): every other column must still be
+    identical. Its figure and the figure's data plot those times against the coverage error (the
+    coverage itself is compared in the tables).
+    """
+    timed = name.startswith(("study/", "benchmarks/"))
+    if not timed:
+        return content
+    if not name.endswith(".csv") or "figure" in name:
+        return None
+    rows = [line.split(",") for line in content.decode().splitlines()]
+    keep = [i for i, column in enumerate(rows[0]) if "seconds" not in column]
+    return "\n".join(",".join(row[i] for i in keep) for row in rows).encode()
 
 
 def submitted_lines(log: str) -> list[str]:
@@ -125,11 +155,14 @@ def test_daemons_run_under_their_recorded_pids(slurm_cluster):
 
 def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     local = copy_repo(tmp_path / "local")
-    proc = run_snakemake(local, TARGET, *CONFIG)
+    # The study target joins the run once the workflow has it.
+    with_study = has_rule(local, "study")
+    targets = [TARGET, "study"] if with_study else [TARGET]
+    proc = run_snakemake(local, *targets, *CONFIG)
     assert proc.returncode == 0, proc.stderr[-3000:]
 
     cluster = copy_repo(tmp_path / "cluster")
-    proc, seconds = run_on_slurm(cluster, TARGET, *CONFIG)
+    proc, seconds = run_on_slurm(cluster, *targets, *CONFIG)
     assert proc.returncode == 0, (
         f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
     )
@@ -140,11 +173,19 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     submitted = submitted_lines(log)
     assert sum("/group_datasets" in line for line in submitted) == 1, log[-3000:]
     assert sum("/rule_fit/" in line for line in submitted) == len(DATASETS), log[-3000:]
+    if with_study:
+        assert sum("/rule_study_chunk/" in line for line in submitted) == 2, log[-3000:]
 
     local_files, cluster_files = result_files(local), result_files(cluster)
     assert TARGET.removeprefix("results/") in cluster_files
     assert sorted(cluster_files) == sorted(local_files)
-    differing = [name for name in local_files if local_files[name] != cluster_files[name]]
+    if with_study:
+        assert "benchmarks/speed_accuracy.csv" in cluster_files
+    differing = [
+        name
+        for name in local_files
+        if comparable(name, local_files[name]) != comparable(name, cluster_files[name])
+    ]
     assert differing == [], f"SLURM outputs differ from the local run: {differing}"
 
 
