@@ -165,6 +165,9 @@ METADATA_FILE = "dataset.yaml"
 EVENTS_FILE = "avalanches.csv"
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "dataset.schema.yaml"
 MAX_METADATA_BYTES = 1_000_000
+# A real log has tens to hundreds of rows (~20 bytes each); 5 MB is ~250,000 rows, far beyond
+# any bench session, and keeps a wrong file from tying up a job for minutes and gigabytes.
+MAX_EVENTS_BYTES = 5_000_000
 MAX_FLOW_DEPTH = 32
 MAX_METADATA_LINES = 2000
 
@@ -984,12 +987,16 @@ def _read_text(path: Path, problems: list[Problem], limit_bytes: int | None = No
         return None, None
     raw = path.read_bytes() if limit_bytes is None or path.stat().st_size <= limit_bytes else None
     if raw is None:
+        what = (
+            "a dataset.yaml is a few hundred"
+            if path.name == METADATA_FILE
+            else ("an avalanche log is a few kilobytes")
+        )
         problems.append(
             Problem(
                 str(path),
-                f"file is {path.stat().st_size} bytes; a dataset.yaml is a few "
-                f"hundred (limit {limit_bytes})",
-                "check that the right file was saved as dataset.yaml",
+                f"file is {path.stat().st_size} bytes; {what} (limit {limit_bytes})",
+                f"check that the right file was saved as {path.name}",
             )
         )
         return None, None
@@ -1041,7 +1048,7 @@ def load_dataset(folder: str | Path) -> Dataset:
         )
     problems = dataset_id_problems(folder.resolve() if folder.name in {"", "."} else folder)
     meta_text, meta_sha = _read_text(folder / METADATA_FILE, problems, MAX_METADATA_BYTES)
-    csv_text, csv_sha = _read_text(folder / EVENTS_FILE, problems)
+    csv_text, csv_sha = _read_text(folder / EVENTS_FILE, problems, MAX_EVENTS_BYTES)
     metadata = None
     if meta_text is not None:
         try:

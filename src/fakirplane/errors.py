@@ -25,8 +25,14 @@ class Problem:
         return text
 
 
+MAX_SHOWN = 50  # a file with thousands of identical mistakes gets a readable message
+
+
 class InputError(Exception):
-    """Bad input: carries every problem found, rendered as one readable block."""
+    """Bad input: carries every problem found, rendered as one readable block.
+
+    All problems are kept in ``problems``; the message shows the first MAX_SHOWN.
+    """
 
     def __init__(self, problems: list[Problem], title: str = "invalid input"):
         self.problems = list(problems)
@@ -36,4 +42,7 @@ class InputError(Exception):
     def render(self) -> str:
         n = len(self.problems)
         head = f"fakirplane: {self.title} ({n} problem{'s' if n != 1 else ''}):"
-        return "\n".join([head, *(p.render() for p in self.problems)])
+        lines = [head, *(p.render() for p in self.problems[:MAX_SHOWN])]
+        if n > MAX_SHOWN:
+            lines.append(f"  ... and {n - MAX_SHOWN} more (the first {MAX_SHOWN} are shown)")
+        return "\n".join(lines)
