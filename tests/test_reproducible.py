@@ -1,0 +1,188 @@
+"""Reproducible builds: identical inputs give identical bytes, whatever the core count, the
+checkout folder, or a build killed half-way and resumed.
+
+Three full builds of the bundled data are compared file by file over results/:
+  A. the shared ``built_repo`` build (2 cores);
+  B. a clean build in another folder with 1 core;
+  C. a build killed with SIGKILL after a few fits, then restarted with the same command.
+B and C are copied from A's own source tree, so all three build the same inputs. The list of
+differing files is printed (and is the assertion message), since it says where a
+non-deterministic writer is.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from conftest import COPIED, snakemake_cmd
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+
+EPOCH = os.environ.get("SOURCE_DATE_EPOCH", "0")  # what built_repo used
+BUILD_TIMEOUT_S = 900
+# latexmk's working files (absolute paths, mtimes): compared separately, see the xfail below.
+LATEX_WORK = "manuscript/build/"
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["SOURCE_DATE_EPOCH"] = EPOCH
+    return env
+
+
+def _popen(workdir: Path, *args: str) -> subprocess.Popen:
+    # A session of its own, so that the whole job tree can be killed at once.
+    return subprocess.Popen(
+        [*snakemake_cmd(), *args],
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=_env(),
+        start_new_session=True,
+    )
+
+
+def _finish(proc: subprocess.Popen, timeout: float = BUILD_TIMEOUT_S) -> str:
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail(f"build did not finish within {timeout} s")
+    assert proc.returncode == 0, out[-5000:]
+    return out
+
+
+def snapshot(source: Path, dest: Path) -> Path:
+    """Copy what the workflow needs from another build's folder (same inputs, no results)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        if (source / name).is_dir():
+            shutil.copytree(
+                source / name, dest / name, ignore=shutil.ignore_patterns("__pycache__")
+            )
+        elif (source / name).exists():
+            shutil.copy2(source / name, dest / name)
+    return dest
+
+
+def digests(root: Path, latex_work: bool = False) -> dict[str, str]:
+    """SHA-256 of every file under root/results, by relative path."""
+    results = root / "results"
+    found = {
+        str(p.relative_to(results)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(results.rglob("*"))
+        if p.is_file()
+    }
+    return {k: v for k, v in found.items() if latex_work or not k.startswith(LATEX_WORK)}
+
+
+def differences(a: dict[str, str], b: dict[str, str]) -> list[str]:
+    only_a = [f"{k} (only in the first build)" for k in sorted(set(a) - set(b))]
+    only_b = [f"{k} (only in the second build)" for k in sorted(set(b) - set(a))]
+    changed = [k for k in sorted(set(a) & set(b)) if a[k] != b[k]]
+    return changed + only_a + only_b
+
+
+def _report(label: str, diff: list[str], n_files: int) -> str:
+    text = f"{label}: {len(diff)} of {n_files} files differ"
+    if diff:
+        text += ":\n  " + "\n  ".join(diff)
+    print(text)
+    return text
+
+
+@pytest.fixture(scope="session")
+def single_core_build(built_repo, tmp_path_factory) -> tuple[Path, float]:
+    work = snapshot(built_repo, tmp_path_factory.mktemp("build_1core"))
+    started = time.monotonic()
+    _finish(_popen(work, "--cores", "1"))
+    return work, time.monotonic() - started
+
+
+@pytest.fixture(scope="session")
+def resumed_build(built_repo, tmp_path_factory) -> dict:
+    """A 2-core build killed (SIGKILL to the whole process group) after a few fits, then rerun.
+
+    Snakemake leaves its lock behind after a SIGKILL; the rerun then asks for ``--unlock``.
+    That is what a user is told to do, so the test does it too, and records that it had to.
+    """
+    work = snapshot(built_repo, tmp_path_factory.mktemp("build_resumed"))
+    fits = work / "results" / "fits"
+    proc = _popen(work, "--cores", "2")
+    deadline = time.monotonic() + BUILD_TIMEOUT_S
+    while len(list(fits.glob("*.json"))) < 3:
+        if proc.poll() is not None:
+            pytest.fail("the build ended before it could be interrupted:\n" + proc.stdout.read())
+        if time.monotonic() > deadline:
+            os.killpg(proc.pid, signal.SIGKILL)
+            pytest.fail("no fit appeared before the deadline")
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.communicate()
+    results = work / "results"
+    at_kill = sorted(str(p.relative_to(results)) for p in results.rglob("*") if p.is_file())
+    rerun = _popen(work, "--cores", "2")
+    out, _ = rerun.communicate(timeout=BUILD_TIMEOUT_S)
+    needed_unlock = rerun.returncode != 0 and "--unlock" in out
+    if needed_unlock:
+        _finish(_popen(work, "--unlock"))
+        out = _finish(_popen(work, "--cores", "2"))
+    else:
+        assert rerun.returncode == 0, out[-5000:]
+    return {"work": work, "files_at_kill": at_kill, "needed_unlock": needed_unlock, "output": out}
+
+
+def test_two_clean_builds_1_and_2_cores_are_byte_identical(built_repo, single_core_build):
+    work, seconds = single_core_build
+    a, b = digests(built_repo), digests(work)
+    print(f"clean 1-core build: {seconds:.1f} s, {len(b)} files under results/")
+    diff = differences(a, b)
+    assert not diff, _report("2-core build vs 1-core build in another folder", diff, len(a))
+    for kind in (".csv", ".json", ".tex", ".png", ".pdf"):
+        assert any(name.endswith(kind) for name in a), f"no {kind} file was built"
+
+
+def test_build_killed_and_resumed_is_byte_identical(built_repo, resumed_build):
+    work = resumed_build["work"]
+    at_kill = resumed_build["files_at_kill"]
+    print(
+        f"{len(at_kill)} files existed when the build was killed "
+        f"({sum(1 for f in at_kill if f.startswith('fits/'))} fits); "
+        f"rerun needed --unlock first: {resumed_build['needed_unlock']}"
+    )
+    assert at_kill, "the build was killed before writing anything"
+    diff = differences(digests(built_repo), digests(work))
+    assert not diff, _report("clean build vs killed-and-resumed build", diff, len(digests(work)))
+    # Nothing half-written survived: no temporaries from the atomic writers, no marker left.
+    leftovers = [p for p in (work / "results").rglob(".*") if p.is_file()]
+    assert not leftovers, leftovers
+    proc = subprocess.run(
+        [*snakemake_cmd(), "--cores", "1", "--dry-run"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="latexmk's working files under results/manuscript/build/ (.log, .fls, .fdb_latexmk) "
+    "hold the absolute build folder and file mtimes; the PDF itself is identical",
+)
+def test_everything_under_results_is_byte_identical(built_repo, single_core_build):
+    a = digests(built_repo, latex_work=True)
+    diff = differences(a, digests(single_core_build[0], latex_work=True))
+    assert not diff, _report("every file under results/, latexmk's included", diff, len(a))
