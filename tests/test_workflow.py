@@ -126,3 +126,19 @@ def test_new_datasets_are_picked_up_without_edit(tmp_path):
     fig6 = pd.read_csv(work / "results/figures/fig6.csv")
     assert fig6["dataset"].isin(added).any()
     shutil.rmtree(work)
+
+
+def test_report_holds_every_figure_and_table(built_repo):
+    proc = run_snakemake(built_repo, "--report", "results/report.html")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    html = (built_repo / "results/report.html").read_text(encoding="utf-8", errors="replace")
+    for name in [f"fig{n}.pdf" for n in range(1, 9)] + [
+        "fits.csv",
+        "collapse.json",
+        "validation.csv",
+        "model_comparison.csv",
+        "manuscript.pdf",
+    ]:
+        assert name in html, name
+    for category in ("Figures", "Tables", "Validation", "Model"):
+        assert category in html, category
