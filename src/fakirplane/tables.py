@@ -886,8 +886,8 @@ def manuscript_macros(
         "beta": (float(power.get("beta", float("nan"))), 2),
         "beta_ci_lo": (beta_ci[0], 2),
         "beta_ci_hi": (beta_ci[1], 2),
-        "hc_over_dg_min": (float(np.nanmin(hc)), 0),
-        "hc_over_dg_max": (float(np.nanmax(hc)), 0),
+        "hc_over_dg_min": float(np.nanmin(hc)),
+        "hc_over_dg_max": float(np.nanmax(hc)),
         "forest_scenario": scenario_name.replace("_", " "),
         "forest_obstacle_diameter_mm": (float(scenario["inputs"]["obstacle_diameter_mm"]), 0),
         "forest_spacing_mm": (float(scenario["inputs"]["spacing_mm"]), 0),
@@ -896,7 +896,7 @@ def manuscript_macros(
         "forest_delta_theta1_deg": (float(start.get("delta_theta1_deg", float("nan"))), 2),
         "forest_delta_theta1_ci_lo": (delta_ci[0], 2),
         "forest_delta_theta1_ci_hi": (delta_ci[1], 2),
-        "forest_h_c_mm": (float(start.get("h_c_eq6_mm", float("nan"))), 0),
+        "forest_h_c_mm": float(start.get("h_c_eq6_mm", float("nan"))),
         "forest_caveat": caveat,
     }
 

@@ -3,6 +3,7 @@
 
 rule collapse:
     input:
+        code=code("collapse"),
         fits="results/tables/fits.csv",
     output:
         summary=report(

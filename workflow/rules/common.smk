@@ -193,3 +193,11 @@ def provenance_map():
     ]:
         depends[table] = everything
     return depends
+
+
+PACKAGE = Path("src/fakirplane")
+
+
+def code(*modules):
+    """Library modules a rule runs: editing one reruns the jobs that depend on it."""
+    return [str(PACKAGE / f"{name}.py") for name in modules]

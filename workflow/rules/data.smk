@@ -4,6 +4,7 @@
 rule data:
     input:
         unpack(raw_inputs),
+        code=code("data", "errors"),
     output:
         points="results/data/{dataset}/points.csv",
         qc="results/data/{dataset}/qc.csv",
@@ -25,6 +26,7 @@ rule data:
 
 rule datasets_table:
     input:
+        code=code("data"),
         metadata=[RAW / d / METADATA_FILE for d in DATASETS],
         events=[RAW / d / EVENTS_FILE for d in DATASETS],
     output:

@@ -3,6 +3,8 @@
 
 
 rule fig1:
+    input:
+        code=code("figures"),
     output:
         **figure_outputs("fig1", "fig1"),
     log:
@@ -20,6 +22,7 @@ rule fig1:
 
 rule fig2:
     input:
+        code=code("figures"),
         points=points_files(fig2_groups()),
         fits=fit_files(fig2_groups()),
     output:
@@ -40,6 +43,7 @@ rule fig2:
 
 rule fig3:
     input:
+        code=code("figures"),
         fits=fit_files(CATALOG.bottom_groups()),
     output:
         **figure_outputs("fig3", "fig3"),
@@ -57,6 +61,7 @@ rule fig3:
 
 rule fig4:
     input:
+        code=code("figures"),
         points=points_files(fig4_groups()),
         fits=fit_files(fig4_groups()),
     output:
@@ -77,6 +82,7 @@ rule fig4:
 
 rule fig5:
     input:
+        code=code("figures"),
         points="results/tables/collapse_points.csv",
         summary="results/collapse.json",
     output:
@@ -95,6 +101,7 @@ rule fig5:
 
 rule fig6:
     input:
+        code=code("figures"),
         points="results/tables/collapse_points.csv",
         summary="results/collapse.json",
     output:
@@ -113,6 +120,7 @@ rule fig6:
 
 rule fig7:
     input:
+        code=code("figures"),
         critical="results/tables/critical_height.csv",
         summary="results/collapse.json",
     output:
@@ -132,6 +140,7 @@ rule fig7:
 
 rule fig8:
     input:
+        code=code("forest"),
         scenario=expand(
             "results/forest/{scenario}.json", scenario=forest_scenarios()[:1]
         ),

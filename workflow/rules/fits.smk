@@ -5,6 +5,7 @@
 rule fit:
     input:
         unpack(fit_inputs),
+        code=code("fits", "law"),
     output:
         "results/fits/{group}.json",
     log:
@@ -26,7 +27,8 @@ rule fit:
 
 rule fits_table:
     input:
-        fit_files(GROUPS),
+        fits=fit_files(GROUPS),
+        code=code("fits"),
     output:
         report(
             "results/tables/fits.csv", caption="../report/fits.rst", category="Tables"
@@ -43,6 +45,7 @@ rule fits_table:
 
 rule model_comparison:
     input:
+        code=code("fits", "law"),
         points=points_files(CATALOG.bottom_groups()),
         metadata=[m for g in CATALOG.bottom_groups() for m in group_metadata(g)],
     output:
@@ -69,6 +72,7 @@ rule model_comparison:
 
 rule joint_fit:
     input:
+        code=code("fits", "law"),
         points=points_files(GROUPS),
         metadata=[m for g in GROUPS for m in group_metadata(g)],
     output:

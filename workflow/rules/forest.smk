@@ -3,6 +3,7 @@
 
 rule forest:
     input:
+        code=code("forest", "law"),
         fits="results/tables/fits.csv",
         collapse="results/collapse.json",
     output:

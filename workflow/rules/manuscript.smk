@@ -3,6 +3,7 @@
 
 rule manuscript:
     input:
+        code=code("manuscript"),
         tex="manuscript/manuscript.tex",
         bib=list(Path("manuscript").glob("*.bib")),
         tables=expand("results/tex/{name}.tex", name=TEX_TABLES),

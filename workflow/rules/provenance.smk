@@ -4,6 +4,7 @@
 
 rule provenance:
     input:
+        code=code("provenance"),
         raw=raw_files_of(GROUPS),
         results=list(provenance_map()),
     output:

@@ -11,6 +11,7 @@ TEX_TABLES = [
 
 rule tables:
     input:
+        code=code("tables", "manuscript"),
         fits="results/tables/fits.csv",
         collapse="results/collapse.json",
         critical="results/tables/critical_height.csv",

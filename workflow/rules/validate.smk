@@ -3,6 +3,7 @@
 
 rule validate:
     input:
+        code=code("validate"),
         fits="results/tables/fits.csv",
         collapse="results/collapse.json",
         published=config["published"],
