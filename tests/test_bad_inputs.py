@@ -302,3 +302,46 @@ def test_huge_bad_log_gives_a_bounded_message(tmp_path):
     log = (work / "logs/data/huge.log").read_text(encoding="utf-8")
     assert len(log) < 200_000, f"the job log is {len(log)} characters"
     assert len(output) < 400_000, f"the terminal output is {len(output)} characters"
+
+
+# --------------------------------------------------------------------------------------------
+# valid but hostile metadata text: printed literally in the LaTeX tables and the manuscript
+# --------------------------------------------------------------------------------------------
+
+HOSTILE = r"Hostile: 50% & $5 #1 a_b {x} ~y ^z \input{/etc/hostname} \textbf{bold}"
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+def test_hostile_description_is_printed_literally(built_repo, tmp_path):
+    work = tmp_path / "build"
+    shutil.copytree(built_repo, work, symlinks=True)
+    meta = work / "raw_data" / "dg0.75_bottom" / "dataset.yaml"
+    lines = meta.read_text(encoding="utf-8").splitlines(keepends=True)
+    lines = [
+        "description: " + yaml.safe_dump(HOSTILE, default_style="'").strip() + "\n"
+        if line.startswith("description:")
+        else line
+        for line in lines
+    ]
+    meta.write_text("".join(lines), encoding="utf-8")
+    assert yaml.safe_load(meta.read_text(encoding="utf-8"))["description"] == HOSTILE
+
+    proc = run_workflow(work, "--cores", "2", timeout=900)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    assert "Traceback" not in proc.stdout + proc.stderr
+    tex = (work / "results" / "tex" / "datasets_table.tex").read_text(encoding="utf-8")
+    assert HOSTILE not in tex
+    assert r"50\% \& \$5 \#1 a\_b \{x\}" in tex
+    assert r"\textbackslash{}input\{/etc/hostname\}" in tex
+    assert r"\textbackslash{}textbf\{bold\}" in tex
+
+    pdf = work / "results" / "manuscript" / "manuscript.pdf"
+    if not (shutil.which("latexmk") and shutil.which("pdftotext")):
+        pytest.skip("no TeX or pdftotext: the LaTeX source was checked, the PDF was not built")
+    text = subprocess.run(
+        ["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
+    ).stdout
+    flat = " ".join(text.split())
+    assert "50% & $5 #1 a_b {x}" in flat
+    assert "input{/etc/hostname}" in flat and "textbf{bold}" in flat
