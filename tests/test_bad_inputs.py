@@ -225,8 +225,8 @@ def test_column_order_crlf_and_bom_give_identical_points(tmp_path):
 HUGE_BYTES = 50_000_000
 
 
-def _write_huge(folder: Path, bad_pour: bool) -> int:
-    """A ~50 MB log of many well-formed runs (or with every pour written '150,0'); n avalanches."""
+def _write_huge(folder: Path, bad_pour: bool, n_bytes: int = HUGE_BYTES) -> int:
+    """A log of many well-formed runs (or with every pour written '150,0'); n avalanches."""
     folder.mkdir(parents=True)
     shutil.copy(CORPUS / "negative_mass" / "neg" / "dataset.yaml", folder / "dataset.yaml")
     pour = '"150,0"' if bad_pour else "150.0"
@@ -234,7 +234,7 @@ def _write_huge(folder: Path, bad_pour: bool) -> int:
     with open(folder / "avalanches.csv", "w", encoding="utf-8") as handle:
         handle.write("run,event,angle_deg,mass_g\n")
         run, size = 0, 0
-        while size < HUGE_BYTES:
+        while size < n_bytes:
             run += 1
             chunk = f"{run},pour,0,{pour}\n" + body.format(run=run) + f"{run},residual,,30.0\n"
             handle.write(chunk)
@@ -244,12 +244,6 @@ def _write_huge(folder: Path, bad_pour: bool) -> int:
 
 @pytest.mark.e2e
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="a 50 MB avalanches.csv is neither refused nor handled: the data job runs for about "
-    "5.5 minutes at 4 GB resident (load 37 s, thickness_points 240 s, mass_balance 58 s), "
-    "far above its declared mem_mb=500",
-)
 def test_huge_log_is_refused_or_handled_quickly(tmp_path):
     work = copy_repo(tmp_path / "repo", raw_data=False)
     n_avalanches = _write_huge(tmp_path / "raw" / "huge", bad_pour=False)
@@ -277,14 +271,10 @@ def test_huge_log_is_refused_or_handled_quickly(tmp_path):
 
 @pytest.mark.e2e
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="every problem is rendered: 140,000 decimal-comma pours make a 20 MB message, "
-    "written to the job log and printed twice on the terminal",
-)
 def test_huge_bad_log_gives_a_bounded_message(tmp_path):
+    """Thousands of the same mistake, in a file under the size limit: a message of bounded size."""
     work = copy_repo(tmp_path / "repo", raw_data=False)
-    _write_huge(tmp_path / "raw" / "huge", bad_pour=True)
+    _write_huge(tmp_path / "raw" / "huge", bad_pour=True, n_bytes=3_000_000)
     proc = run_workflow(
         work,
         "--cores",
@@ -298,6 +288,7 @@ def test_huge_bad_log_gives_a_bounded_message(tmp_path):
     assert proc.returncode != 0
     assert "Traceback" not in output
     assert "avalanches.csv, line 2, column 'mass_g'" in output
+    assert "more (the first 50 are shown)" in output
     assert files_under(work / "results") == []
     log = (work / "logs/data/huge.log").read_text(encoding="utf-8")
     assert len(log) < 200_000, f"the job log is {len(log)} characters"

@@ -27,8 +27,6 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 EPOCH = os.environ.get("SOURCE_DATE_EPOCH", "0")  # what built_repo used
 BUILD_TIMEOUT_S = 900
-# latexmk's working files (absolute paths, mtimes): compared separately, see the xfail below.
-LATEX_WORK = "manuscript/build/"
 
 
 def _env() -> dict[str, str]:
@@ -74,15 +72,14 @@ def snapshot(source: Path, dest: Path) -> Path:
     return dest
 
 
-def digests(root: Path, latex_work: bool = False) -> dict[str, str]:
-    """SHA-256 of every file under root/results, by relative path."""
+def digests(root: Path) -> dict[str, str]:
+    """SHA-256 of every file under root/results (none left out), by relative path."""
     results = root / "results"
-    found = {
+    return {
         str(p.relative_to(results)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(results.rglob("*"))
         if p.is_file()
     }
-    return {k: v for k, v in found.items() if latex_work or not k.startswith(LATEX_WORK)}
 
 
 def differences(a: dict[str, str], b: dict[str, str]) -> list[str]:
@@ -175,14 +172,3 @@ def test_build_killed_and_resumed_is_byte_identical(built_repo, resumed_build):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Nothing to be done" in proc.stdout + proc.stderr
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="latexmk's working files under results/manuscript/build/ (.log, .fls, .fdb_latexmk) "
-    "hold the absolute build folder and file mtimes; the PDF itself is identical",
-)
-def test_everything_under_results_is_byte_identical(built_repo, single_core_build):
-    a = digests(built_repo, latex_work=True)
-    diff = differences(a, digests(single_core_build[0], latex_work=True))
-    assert not diff, _report("every file under results/, latexmk's included", diff, len(a))

@@ -24,11 +24,14 @@ def code_digest(roots: Iterable[str | Path]) -> str:
     whether or not the tree is a git checkout.
     """
     digest = hashlib.sha256()
-    for root in roots:
-        root = Path(root)
-        files = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    for root in map(Path, roots):
+        files = [root] if root.is_file() else sorted(root.rglob("*"))
         for path in files:
-            digest.update(path.as_posix().encode())
+            if not path.is_file() or "__pycache__" in path.parts:
+                continue
+            # Names relative to the root, so the digest does not depend on where the code lives.
+            name = path.name if path == root else path.relative_to(root).as_posix()
+            digest.update(f"{root.name}/{name}".encode())
             digest.update(b"\0")
             digest.update(path.read_bytes())
     return digest.hexdigest()

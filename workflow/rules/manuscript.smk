@@ -23,5 +23,8 @@ rule manuscript:
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        # latexmk's working files hold absolute paths and mtimes: kept out of results/.
+        workdir="logs/manuscript_build",
     script:
         "../scripts/manuscript.py"

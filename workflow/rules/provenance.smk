@@ -18,6 +18,6 @@ rule provenance:
     params:
         depends=provenance_map(),
         config=config,
-        code=["src/fakirplane", "workflow", "Snakefile"],
+        code=["workflow", "Snakefile"],
     script:
         "../scripts/provenance.py"

@@ -10,7 +10,7 @@ from fakirplane.manuscript import LatexError, build_pdf
 def main(snakemake):
     out_pdf = Path(snakemake.output[0])
     try:
-        build_pdf(snakemake.input.tex, out_pdf, workdir=out_pdf.parent / "build")
+        build_pdf(snakemake.input.tex, out_pdf, workdir=snakemake.params.workdir)
     except LatexError as error:
         raise InputError(
             [Problem(snakemake.input.tex, str(error), "see the TeX log quoted above")],

@@ -1,5 +1,8 @@
 """Write results/provenance.json: inputs (SHA-256), config and code version of each result."""
 
+from pathlib import Path
+
+import fakirplane
 from fakirplane.fileio import run_script, write_json
 from fakirplane.provenance import provenance_record
 
@@ -7,7 +10,12 @@ from fakirplane.provenance import provenance_record
 def main(snakemake):
     write_json(
         snakemake.output[0],
-        provenance_record(snakemake.params.depends, snakemake.params.config, snakemake.params.code),
+        provenance_record(
+            snakemake.params.depends,
+            snakemake.params.config,
+            # The package that actually ran (wherever it is installed), plus the workflow.
+            [Path(fakirplane.__file__).parent, *snakemake.params.code],
+        ),
     )
 
 
