@@ -21,6 +21,7 @@ include: "workflow/rules/validate.smk"
 include: "workflow/rules/forest.smk"
 include: "workflow/rules/provenance.smk"
 include: "workflow/rules/manuscript.smk"
+include: "workflow/rules/study.smk"
 
 
 rule all:

@@ -58,3 +58,22 @@ forest:
       spacing_mm: 4000
       grain_diameter_mm: 50
       lattice: square
+
+# Speed/accuracy study of the uncertainty methods on virtual-bench replicates of known truth.
+# Not part of the default build: `snakemake study`. Scale it up on a cluster, e.g.
+#   snakemake study --profile profiles/slurm --config study='{n_replicates: 10000}'
+study:
+  n_replicates: 100          # replicates of the fast methods
+  chunk_size: 10             # replicates per job...
+  max_chunks: 100            # ...grown so one (method, setting) makes at most this many jobs
+  seed: 20120314
+  calibration: config/bench/paper.yaml
+  joint_method: covariance   # the joint fit runs in this method's jobs (its first setting)
+  methods:                   # a setting: null, an integer (n_boot / emcee steps), or
+    covariance: [null]       # {setting, n_replicates, chunk_size} for a slow one
+    profile: [null]
+    bootstrap:
+      - {setting: 100, n_replicates: 30}
+      - {setting: 1000, n_replicates: 6, chunk_size: 2}
+    emcee:
+      - {setting: 1000, n_replicates: 6, chunk_size: 2}

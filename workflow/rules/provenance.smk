@@ -17,7 +17,8 @@ rule provenance:
         runtime=5,
     params:
         depends=provenance_map(),
-        config=config,
+        # The study's settings do not enter any result the provenance covers.
+        config={key: value for key, value in config.items() if key != "study"},
         code=["workflow", "Snakefile"],
     script:
         "../scripts/provenance.py"

@@ -98,4 +98,15 @@ properties:
             lattice: {type: string, enum: [square, triangular], default: square}
   study:
     type: object
-    description: speed/accuracy study (benchmark target)
+    description: >-
+      speed/accuracy study (target `study`); its keys are checked by fakirplane.study.study_plan,
+      which also accepts the strings that nested --config values arrive as
+    additionalProperties: false
+    properties:
+      n_replicates: {type: [integer, string]}
+      chunk_size: {type: [integer, string]}
+      max_chunks: {type: [integer, string]}
+      seed: {type: [integer, string]}
+      calibration: {type: string}
+      joint_method: {type: string}
+      methods: {type: [object, string]}
