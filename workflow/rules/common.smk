@@ -199,5 +199,5 @@ PACKAGE = Path("src/fakirplane")
 
 
 def code(*modules):
-    """Library modules a rule runs: editing one reruns the jobs that depend on it."""
+    """The library modules a job runs; editing one reruns the jobs that depend on it."""
     return [str(PACKAGE / f"{name}.py") for name in modules]
