@@ -550,3 +550,35 @@ def test_bytes_do_not_depend_on_the_process(tmp_path):
         )
         outputs.append(done.stdout)
     assert outputs[0] == outputs[1] and outputs[0].startswith(b"%PDF")
+
+
+def test_fig_residuals_plots_every_residual_per_law():
+    import numpy as np
+    import pandas as pd
+
+    from fakirplane.figures import fig_residuals
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for law in ("hyperbolic", "exponential"):
+        for dataset in ("dg0.5_bottom", "dg1_bottom"):
+            for curve in ("start", "stop"):
+                h = rng.uniform(0.3, 10.0, 5)
+                rows.append(
+                    pd.DataFrame(
+                        {
+                            "dataset": dataset,
+                            "curve": curve,
+                            "law": law,
+                            "h_mm": h,
+                            "residual_deg": rng.normal(0, 0.4, 5),
+                        }
+                    )
+                )
+    residuals = pd.concat(rows, ignore_index=True)
+    fig, data = fig_residuals(residuals)
+    assert len(fig.axes) == 2
+    assert len(data) == len(residuals)
+    for law, part in data.groupby("panel"):
+        expected = residuals[residuals["law"] == law]["residual_deg"].sort_values().to_numpy()
+        np.testing.assert_allclose(np.sort(part["y"].to_numpy()), expected)

@@ -1640,3 +1640,69 @@ def fig_speed_accuracy(
         ax.set_xlabel("time per dataset (s)")
         ax.set_ylabel("95% CI coverage − 95% (points)")
     return fig, _frame(rows)
+
+
+def fig_residuals(residuals: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
+    """Angle residuals of both stability laws against h/lambda-free thickness h/d_g.
+
+    residuals: results/tables/model_residuals.csv (dataset, curve, law, h_mm, angle_deg,
+    residual_deg) plus grain_diameter_mm, or h_over_d directly.  One panel per law; a law that
+    misdescribes the data shows a trend with h instead of scatter about zero.
+    """
+    needed = {"dataset", "curve", "law", "h_mm", "residual_deg"}
+    missing = sorted(needed - set(residuals.columns))
+    if missing:
+        raise InputError([Problem("model residuals", f"missing columns: {', '.join(missing)}", "")])
+    laws = sorted(residuals["law"].unique())
+    datasets = sorted(residuals["dataset"].astype(str).unique())
+    rows: list[dict] = []
+    with figure_style():
+        fig = _new_figure(1.6 * max(len(laws), 1) + 1.0)
+        axes = fig.subplots(max(len(laws), 1), 1, sharex=True, sharey=True, squeeze=False)[:, 0]
+        for ax, law in zip(axes, laws, strict=False):
+            _pin_ticks(ax)
+            for i, dataset in enumerate(datasets):
+                sel = residuals[(residuals["law"] == law) & (residuals["dataset"] == dataset)]
+                for curve in CURVES:
+                    part = sel[sel["curve"] == curve]
+                    if part.empty:
+                        continue
+                    x = part["h_mm"].to_numpy(float)
+                    y = part["residual_deg"].to_numpy(float)
+                    color = GRAIN_COLORS[i % len(GRAIN_COLORS)]
+                    kw = _marker_kw(GRAIN_MARKERS[i % len(GRAIN_MARKERS)], color, curve)
+                    label = (
+                        dataset.removesuffix("_bottom")
+                        if (ax is axes[0] and curve == "stop")
+                        else None
+                    )
+                    ax.plot(x, y, linestyle="none", label=label, **{**kw, "markersize": 2.0})
+                    for xi, yi in zip(x, y, strict=True):
+                        rows.append(
+                            _row(
+                                panel=law,
+                                series=f"{dataset} {curve}",
+                                kind="point",
+                                dataset=dataset,
+                                curve=curve,
+                                x_quantity="h_mm",
+                                x=xi,
+                                y_quantity="residual_deg",
+                                y=yi,
+                            )
+                        )
+            ax.axhline(0.0, color=BLACK, linewidth=0.6)
+            ax.set_xscale("log")
+            ax.set_ylabel(r"$\theta-\theta_{\rm fit}$ (°)")
+            ax.set_title(law, loc="left")
+        fig.legend(
+            loc="outside lower center",
+            ncol=4,
+            fontsize=7,
+            handletextpad=0.2,
+            columnspacing=0.8,
+            title="open: start, filled: stop",
+            title_fontsize=7,
+        )
+        axes[-1].set_xlabel(r"$h$ (mm)")
+    return fig, _frame(rows)

@@ -42,7 +42,7 @@ GROUPS = sorted(CATALOG.groups)
 wildcard_constraints:
     dataset="|".join(map(re.escape, DATASETS)),
     group="|".join(map(re.escape, GROUPS)),
-    figure="|".join(FIGURES),
+    figure="|".join(FIGURES + ["model_residuals"]),
 
 
 def tex_available():

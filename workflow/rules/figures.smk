@@ -156,3 +156,21 @@ rule fig8:
         figure="fig8",
     script:
         "../scripts/figures.py"
+
+
+rule fig_residuals:
+    input:
+        residuals="results/tables/model_residuals.csv",
+        code=code("figures"),
+    output:
+        **figure_outputs("model_residuals", "model_residuals"),
+    log:
+        "logs/figures/model_residuals.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        figure="model_residuals",
+    script:
+        "../scripts/figures.py"

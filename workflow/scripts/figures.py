@@ -33,6 +33,8 @@ def main(snakemake):
         fig, data = figures.fig_hc(
             read_csv(snakemake.input.critical), read_json(snakemake.input.summary)
         )
+    elif name == "model_residuals":
+        fig, data = figures.fig_residuals(read_csv(snakemake.input.residuals))
     elif name == "fig8":
         result = read_json(snakemake.input.scenario[0])
         fig, data = forest.forest_figure(result), forest.figure_data(result)
