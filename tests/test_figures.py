@@ -560,7 +560,7 @@ def test_fig_residuals_plots_every_residual_per_law():
 
     rng = np.random.default_rng(3)
     rows = []
-    for law in ("hyperbolic", "exponential"):
+    for law_name in ("hyperbolic", "exponential"):
         for dataset in ("dg0.5_bottom", "dg1_bottom"):
             for curve in ("start", "stop"):
                 h = rng.uniform(0.3, 10.0, 5)
@@ -569,7 +569,7 @@ def test_fig_residuals_plots_every_residual_per_law():
                         {
                             "dataset": dataset,
                             "curve": curve,
-                            "law": law,
+                            "law": law_name,
                             "h_mm": h,
                             "residual_deg": rng.normal(0, 0.4, 5),
                         }
@@ -579,6 +579,6 @@ def test_fig_residuals_plots_every_residual_per_law():
     fig, data = fig_residuals(residuals)
     assert len(fig.axes) == 2
     assert len(data) == len(residuals)
-    for law, part in data.groupby("panel"):
-        expected = residuals[residuals["law"] == law]["residual_deg"].sort_values().to_numpy()
+    for law_name, part in data.groupby("panel"):
+        expected = residuals[residuals["law"] == law_name]["residual_deg"].sort_values().to_numpy()
         np.testing.assert_allclose(np.sort(part["y"].to_numpy()), expected)
