@@ -142,3 +142,26 @@ def test_report_holds_every_figure_and_table(built_repo):
         assert name in html, name
     for category in ("Figures", "Tables", "Validation", "Model"):
         assert category in html, category
+
+
+def test_duplicates_are_pooled_only_when_asked(tmp_path):
+    work = copy_repo(tmp_path / "w")
+    shutil.copytree(work / "raw_data/dg0.75_bottom", work / "raw_data/dg0.75_bottom_repeat")
+    selection = "include=[dg0.75_bottom,dg0.75_bottom_repeat]"
+    proc = run_snakemake(work, "results/tables/fits.csv", "--config", selection)
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    assert "2 datasets share grain_diameter_mm=0.75" in text and "pool_duplicates" in text
+    proc = run_snakemake(
+        work, "results/tables/fits.csv", "--config", selection, "pool_duplicates=true"
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    fits = pd.read_csv(work / "results/tables/fits.csv")
+    assert list(fits["dataset"].unique()) == ["dg0.75_bottom+dg0.75_bottom_repeat"]
+    from fakirplane.data import load_dataset, thickness_points
+
+    single = thickness_points(load_dataset(work / "raw_data/dg0.75_bottom"))
+    for curve in ("start", "stop"):
+        row = fits[fits["curve"] == curve].iloc[0]
+        assert row["n_points"] == 2 * int((single["curve"] == curve).sum())
+        assert row["n_runs"] == 2 * single["run"].nunique()
