@@ -38,6 +38,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+import yaml
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 from conftest import copy_repo, snakemake_cmd  # noqa: E402
@@ -63,10 +65,7 @@ def parse_stamp(text: str) -> float:
 
 
 def study_config(n_replicates: int, chunk_size: int) -> str:
-    return (
-        f"study={{n_replicates: {n_replicates}, chunk_size: {chunk_size}, "
-        "methods: {covariance: [null]}}"
-    )
+    return f"study={{n_replicates: {n_replicates}, chunk_size: {chunk_size}}}"
 
 
 def prepare(dest: Path) -> Path:
@@ -77,6 +76,11 @@ def prepare(dest: Path) -> Path:
         print("note: workflow/rules/study.smk included into the copy's Snakefile", file=sys.stderr)
         with snakefile.open("a") as handle:
             handle.write('\ninclude: "workflow/rules/study.smk"\n')
+    # Only the covariance method: --config would merge into the configured list of methods.
+    config_file = work / "config" / "config.yaml"
+    config = yaml.safe_load(config_file.read_text())
+    config.setdefault("study", {})["methods"] = {"covariance": [None]}
+    config_file.write_text(yaml.safe_dump(config, sort_keys=False))
     return work
 
 

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import REPO, copy_repo, run_snakemake, snakemake_cmd
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
@@ -20,8 +21,9 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 CI_SLURM = REPO / ".ci" / "slurm"
 DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"]
 TARGET = "results/tables/fits.csv"
-# A small speed/accuracy study: 4 replicates in 2 jobs of the fast method.
-STUDY = "study={n_replicates: 4, chunk_size: 2, methods: {covariance: [null]}}"
+# A small speed/accuracy study: 4 replicates in 2 jobs of the fast method (the copies' config
+# keeps only that method: --config would merge into the configured list of methods).
+STUDY = "study={n_replicates: 4, chunk_size: 2}"
 CONFIG = [
     "--config",
     f"include=[{','.join(DATASETS)}]",
@@ -110,6 +112,16 @@ def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     return proc, time.monotonic() - started
 
 
+def copy_with_fast_study(dest: Path) -> Path:
+    work = copy_repo(dest)
+    config_file = work / "config" / "config.yaml"
+    config = yaml.safe_load(config_file.read_text())
+    if "study" in config:
+        config["study"]["methods"] = {"covariance": [None]}
+        config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    return work
+
+
 def has_rule(workdir: Path, rule: str) -> bool:
     proc = run_snakemake(workdir, "--list-rules", *CONFIG)
     return proc.returncode == 0 and rule in proc.stdout.split()
@@ -154,14 +166,14 @@ def test_daemons_run_under_their_recorded_pids(slurm_cluster):
 
 
 def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
-    local = copy_repo(tmp_path / "local")
+    local = copy_with_fast_study(tmp_path / "local")
     # The study target joins the run once the workflow has it.
     with_study = has_rule(local, "study")
     targets = [TARGET, "study"] if with_study else [TARGET]
     proc = run_snakemake(local, *targets, *CONFIG)
     assert proc.returncode == 0, proc.stderr[-3000:]
 
-    cluster = copy_repo(tmp_path / "cluster")
+    cluster = copy_with_fast_study(tmp_path / "cluster")
     proc, seconds = run_on_slurm(cluster, *targets, *CONFIG)
     assert proc.returncode == 0, (
         f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
