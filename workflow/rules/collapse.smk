@@ -1,6 +1,11 @@
 # Stage "collapse": delta tan(theta1) against D d_g / Delta^2, per-spacing slopes, h_s and h_c.
 
 
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    collapse,
+
+
 rule collapse:
     input:
         code=code("collapse"),

@@ -1,6 +1,11 @@
 # Stage "data": validate one dataset's raw logs, check the mass balance, infer the thickness.
 
 
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    datasets_table,
+
+
 rule data:
     input:
         unpack(raw_inputs),

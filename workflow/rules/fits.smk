@@ -2,6 +2,11 @@
 # lambda held at the bottom fit of the same grain size), both curves of each group.
 
 
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    fits_table,
+
+
 rule fit:
     input:
         unpack(fit_inputs),

@@ -2,6 +2,11 @@
 # the config values used and the code version.
 
 
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    provenance,
+
+
 rule provenance:
     input:
         code=code("provenance"),

@@ -21,6 +21,12 @@ except InputError as error:
 STUDY_ENTRIES = {(e["method"], e["setting_wildcard"]): e for e in STUDY_PLAN}
 
 
+# The target and the gather are light: on a cluster they run on the submitting node.
+localrules:
+    study,
+    study_gather,
+
+
 rule study:
     input:
         "results/benchmarks/speed_accuracy.csv",

@@ -1,5 +1,11 @@
 # Stage "tables": LaTeX tables and the macros file holding every number the manuscript quotes.
 
+
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    tables,
+
+
 TEX_TABLES = [
     "macros",
     "fits_table",

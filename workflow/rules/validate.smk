@@ -1,6 +1,11 @@
 # Stage "validate": the reproduced numbers against the published ones (config/published.yaml).
 
 
+# Tiny aggregation steps: on a cluster they run on the submitting node, no queue wait.
+localrules:
+    validate,
+
+
 rule validate:
     input:
         code=code("validate"),
