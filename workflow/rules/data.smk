@@ -20,7 +20,7 @@ rule data:
     threads: 1
     resources:
         mem_mb=500,
-        runtime=5,
+        runtime=2,
     params:
         dataset="{dataset}",
         warn_fraction=config["mass_balance"]["warn_fraction"],
