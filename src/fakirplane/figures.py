@@ -1154,24 +1154,39 @@ def _collapse_points(ax, rows, panel, table, x_column, x_quantity, styles) -> No
         kw = _marker_kw(styles[plane]["marker"], color, curve if has_ci else "start")
         _errorbar(ax, [x], [y], [lo], [hi], kw, color)
         rows.append(
-            _row(
-                panel=panel,
-                series=f"{styles[plane]['label'].replace('$', '')} {curve}",
-                kind="point",
-                dataset=record.get("dataset"),
-                curve=curve,
-                grain_diameter_mm=_num(record["grain_diameter_mm"]),
-                nail_diameter_mm=plane[0],
-                nail_spacing_mm=plane[1],
-                identified=has_ci,
-                x_quantity=x_quantity,
-                x=x,
-                y_quantity="delta_tan_theta1",
-                y=y,
-                y_lo=lo,
-                y_hi=hi,
+            _plane_point_row(
+                panel,
+                styles[plane],
+                record,
+                plane,
+                has_ci,
+                (x_quantity, x),
+                ("delta_tan_theta1", y, lo, hi),
             )
         )
+
+
+def _plane_point_row(panel, style, record, plane, has_ci, x_pair, y_quad) -> dict:
+    """The data row of one plotted (grain size, plane, curve) point with its 95% error bar."""
+    x_quantity, x = x_pair
+    y_quantity, y, lo, hi = y_quad
+    return _row(
+        panel=panel,
+        series=f"{style['label'].replace('$', '')} {record['curve']}",
+        kind="point",
+        dataset=record.get("dataset"),
+        curve=record["curve"],
+        grain_diameter_mm=_num(record["grain_diameter_mm"]),
+        nail_diameter_mm=plane[0],
+        nail_spacing_mm=plane[1],
+        identified=has_ci,
+        x_quantity=x_quantity,
+        x=x,
+        y_quantity=y_quantity,
+        y=y,
+        y_lo=lo,
+        y_hi=hi,
+    )
 
 
 def _ci_pair(value: Any) -> tuple[float, float]:
@@ -1393,20 +1408,8 @@ def fig_hc(
                 st["color"],
             )
             rows.append(
-                _row(
-                    series=f"{st['label'].replace('$', '')} {curve}",
-                    kind="point",
-                    curve=curve,
-                    grain_diameter_mm=_num(record["grain_diameter_mm"]),
-                    nail_diameter_mm=plane[0],
-                    nail_spacing_mm=plane[1],
-                    identified=has_ci,
-                    x_quantity=x_column,
-                    x=x,
-                    y_quantity="h_c_over_d",
-                    y=y,
-                    y_lo=lo,
-                    y_hi=hi,
+                _plane_point_row(
+                    "", st, record, plane, has_ci, (x_column, x), ("h_c_over_d", y, lo, hi)
                 )
             )
         handles, labels = [], []
