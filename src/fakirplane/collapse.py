@@ -122,6 +122,23 @@ def _delta_sd(fakir, ref):
     return math.sqrt(max(var, 0.0)), "correlated"
 
 
+def _fakir_rows_with_reference(fits: pd.DataFrame) -> list[tuple[dict, dict]]:
+    """Each fakir fit row with its bottom reference row; every missing reference at once."""
+    bottoms = _bottom_rows(fits)
+    pairs, problems = [], []
+    for r in fits.to_dict("records"):
+        if not _is_fakir(r):
+            continue
+        ref, problem = _reference_row(r, bottoms)
+        if problem is None:
+            pairs.append((r, ref))
+        else:
+            problems.append(problem)
+    if problems:
+        raise InputError(problems, title="missing bottom reference")
+    return pairs
+
+
 def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
     """One row per fakir fit: Delta tan(theta1) against its bottom reference, with sd.
 
@@ -134,15 +151,8 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
     curve, tan_theta1, tan_theta1_sd, tan_theta1_inf, tan_theta1_inf_sd, delta_tan_theta1,
     delta_tan_theta1_sd, delta_sd_method, x_D_dg_over_spacing2, identified.
     """
-    bottoms = _bottom_rows(fits)
-    rows, problems = [], []
-    for r in fits.to_dict("records"):
-        if not _is_fakir(r):
-            continue
-        ref, problem = _reference_row(r, bottoms)
-        if problem is not None:
-            problems.append(problem)
-            continue
+    rows = []
+    for r, ref in _fakir_rows_with_reference(fits):
         t, t_sd = _tan_and_sd(r["theta1_deg"], _theta_sd_deg(r))
         t0, t0_sd = _tan_and_sd(ref["theta1_deg"], _theta_sd_deg(ref))
         delta_sd, how = _delta_sd(r, ref)
@@ -168,8 +178,6 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
                 "identified": bool(r.get("identified", True)) and bool(ref.get("identified", True)),
             }
         )
-    if problems:
-        raise InputError(problems, title="missing bottom reference")
     cols = [
         "dataset",
         "reference_dataset",
@@ -388,15 +396,8 @@ def critical_height(fits: pd.DataFrame, alpha: float = 5.0, alpha_sd: float = 1.
     plane's theta1(Delta), the bottom term of eq. (4).  The sd propagates theta1, theta2 and
     alpha (delta method); the CI is normal.
     """
-    bottoms = _bottom_rows(fits)
-    rows, problems = [], []
-    for r in fits.to_dict("records"):
-        if not _is_fakir(r):
-            continue
-        ref, problem = _reference_row(r, bottoms)
-        if problem is not None:
-            problems.append(problem)
-            continue
+    rows = []
+    for r, ref in _fakir_rows_with_reference(fits):
         t1, t1_sd = _tan_and_sd(r["theta1_deg"], _theta_sd_deg(r))
         t2, t2_sd = _tan_and_sd(ref["theta2_deg"], _theta_sd_deg(ref, "theta2"))
         d, dn, sp = (
@@ -427,8 +428,6 @@ def critical_height(fits: pd.DataFrame, alpha: float = 5.0, alpha_sd: float = 1.
                 "h_c_mm": hc * d,
             }
         )
-    if problems:
-        raise InputError(problems, title="missing bottom reference")
     out = pd.DataFrame(rows)
     if out.empty:
         return out
