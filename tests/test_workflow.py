@@ -165,3 +165,27 @@ def test_duplicates_are_pooled_only_when_asked(tmp_path):
         row = fits[fits["curve"] == curve].iloc[0]
         assert row["n_points"] == 2 * int((single["curve"] == curve).sum())
         assert row["n_runs"] == 2 * single["run"].nunique()
+
+
+def test_manuscript_has_its_pages_figures_tables_and_numbers(built_repo):
+    import subprocess
+
+    pdf = built_repo / "results/manuscript/manuscript.pdf"
+    if shutil.which("pdftotext") is None or shutil.which("pdfinfo") is None:
+        pytest.skip("poppler-utils (pdftotext, pdfinfo) not installed; .ci/run installs them")
+    assert pdf.exists(), "the manuscript was not built: is TeX installed? (.ci/run installs it)"
+    info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True)
+    pages = int(re.search(r"^Pages:\s+(\d+)", info.stdout, flags=re.MULTILINE).group(1))
+    assert 8 <= pages <= 20, pages
+    text = subprocess.run(
+        ["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
+    ).stdout
+    captions = set(re.findall(r"^\s*(Figure \d+|Table \d+):", text, flags=re.MULTILINE))
+    assert {f"Figure {n}" for n in range(1, 9)} <= captions, sorted(captions)
+    assert {f"Table {n}" for n in range(1, 5)} <= captions, sorted(captions)
+    # The numbers in the text are the generated ones, not typed: the collapse slope and its CI.
+    collapse = json.loads((built_repo / "results/collapse.json").read_text())
+    lo, hi = collapse["slope_ci95"]
+    assert f"{collapse['slope']:.2f} [{lo:.2f}, {hi:.2f}]" in text
+    assert "synthetic" in text.lower()
+    assert "??" not in text, "an unresolved reference"
