@@ -23,13 +23,14 @@ DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"]
 TARGET = "results/tables/fits.csv"
 # A small speed/accuracy study: 4 replicates in 2 jobs of the fast method (the copies' config
 # keeps only that method: --config would merge into the configured list of methods).
-STUDY = "study={n_replicates: 4, chunk_size: 2}"
+# The small study is written into the copies' config.yaml (copy_with_fast_study): a nested
+# --config value would be merged into the configured study, and could not drop its methods.
+FAST_STUDY = {"n_replicates": 4, "chunk_size": 2, "methods": {"covariance": [None]}}
 CONFIG = [
     "--config",
     f"include=[{','.join(DATASETS)}]",
     "validate=false",
     "manuscript=false",
-    STUDY,
 ]
 # This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps
 # finished jobs for MinJobAge=300 s), and poll early, since these jobs last seconds.
@@ -116,9 +117,8 @@ def copy_with_fast_study(dest: Path) -> Path:
     work = copy_repo(dest)
     config_file = work / "config" / "config.yaml"
     config = yaml.safe_load(config_file.read_text())
-    if "study" in config:
-        config["study"]["methods"] = {"covariance": [None]}
-        config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    config["study"] = {**config.get("study", {}), **FAST_STUDY}
+    config_file.write_text(yaml.safe_dump(config, sort_keys=False))
     return work
 
 
