@@ -189,3 +189,25 @@ def test_manuscript_has_its_pages_figures_tables_and_numbers(built_repo):
     assert f"{collapse['slope']:.2f} [{lo:.2f}, {hi:.2f}]" in text
     assert "synthetic" in text.lower()
     assert "??" not in text, "an unresolved reference"
+
+
+def test_provenance_maps_each_result_to_its_raw_inputs(built_repo):
+    import hashlib
+
+    record = json.loads((built_repo / "results/provenance.json").read_text())
+    assert len(record["code"]["source_sha256"]) == 64
+    assert record["config"]["law"] == "hyperbolic"
+    outputs = record["outputs"]
+    for name, entry in outputs.items():
+        own = hashlib.sha256((built_repo / name).read_bytes()).hexdigest()
+        assert entry["sha256"] == own, name
+        for path, digest in entry["inputs"].items():
+            assert hashlib.sha256((built_repo / path).read_bytes()).hexdigest() == digest, path
+    fig4_inputs = set(outputs["results/figures/fig4.csv"]["inputs"])
+    assert fig4_inputs and all("/dg0.75_" in p for p in fig4_inputs)
+    every_raw = {
+        str(p.relative_to(built_repo))
+        for p in (built_repo / "raw_data").glob("*/*.*")
+        if p.name in ("dataset.yaml", "avalanches.csv")
+    }
+    assert set(outputs["results/collapse.json"]["inputs"]) == every_raw
