@@ -60,9 +60,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
-from scipy import stats
 
-from . import bench, collapse, data, fits, law
+# The analysis modules are imported inside the functions that run replicates, so that planning
+# the study (at workflow parse time) stays quick.
 from .errors import InputError, Problem
 
 # The uncertainty methods and the option each one's "setting" is.
@@ -250,6 +250,8 @@ def replicate_truth(calibration: dict, replicate: int, seed: int) -> dict:
 
 def replicate_datasets(truth: dict) -> list[tuple[str, dict, int]]:
     """[(dataset_id, bench params, seed)] of one replicate: every grain on every plane."""
+    from . import bench
+
     out = []
     for grain in truth["grains"]:
         base = {**truth["defaults"], **grain}
@@ -270,6 +272,8 @@ def simulate_replicate(truth: dict) -> tuple[dict, dict]:
     The logs go through the raw-file text format and its parser, so each ``data.Dataset`` is
     what the loader would make of the same files on disk.
     """
+    from . import bench, data
+
     datasets, truths = {}, {}
     for did, params, seed in replicate_datasets(truth):
         meta, events, btruth = bench.simulate_dataset(params, seed)
@@ -295,6 +299,8 @@ def two_stage(
 
     Returns (fits table as results/tables/fits.csv, collapse summary as results/collapse.json).
     """
+    from . import collapse, data, fits
+
     results = {}
     bottoms = {i: m for i, m in metas.items() if not data.is_fakir(m)}
     for did in sorted(bottoms):
@@ -437,6 +443,8 @@ def run_replicate(
     collapse; or the joint fit), without the simulation.  A replicate the analysis cannot
     handle is one record with the error message, counted as failed by ``score``.
     """
+    from . import data, fits
+
     truth = replicate_truth(calibration, replicate, seed)
     opts = method_options(method, setting)
     label = setting_label(method, setting)
@@ -502,6 +510,8 @@ def _fakir_x(params: dict) -> float:
 
 
 def _model_angle(h, theta1_inf_deg, theta2_deg, log_lambda, slope, x, law_name):
+    from . import law
+
     theta1 = np.degrees(np.arctan(np.tan(np.radians(theta1_inf_deg)) + slope * x))
     return law.theta_from_h(h, theta1, theta2_deg, math.exp(log_lambda), law_name)
 
@@ -518,6 +528,8 @@ def slope_fisher_information(truth: dict, bench_truths: dict) -> tuple[np.ndarra
     (grain size, curve), then collapse_slope.  Computed numerically from the true curves and
     the true thickness of every point (``bench_truths``: truth dicts of bench.simulate_dataset).
     """
+    from . import bench
+
     slope = float(truth["collapse_slope"])
     keys = sorted(
         {
@@ -608,6 +620,8 @@ def slope_crlb_sd(truth: dict, bench_truths: dict) -> float:
 
 def coverage_interval(n_covered: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """Clopper-Pearson interval of a coverage fraction (how far Monte-Carlo noise can move it)."""
+    from scipy import stats
+
     if n == 0:
         return math.nan, math.nan
     a = (1 - level) / 2
