@@ -73,7 +73,7 @@ study:
     covariance: [null]       # {setting, n_replicates, chunk_size} for a slow one
     profile: [null]
     bootstrap:
-      - {setting: 100, n_replicates: 30}
+      - {setting: 100, n_replicates: 100}
       - {setting: 1000, n_replicates: 6, chunk_size: 2}
     emcee:
       - {setting: 1000, n_replicates: 6, chunk_size: 2}
