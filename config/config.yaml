@@ -19,7 +19,7 @@ mass_balance:
   error_fraction: 0.05  # above this: the dataset is rejected
 
 uncertainty:
-  method: covariance    # covariance | bootstrap | profile | emcee
+  method: profile       # covariance | bootstrap | profile | emcee (see README: the measured trade)
   n_boot: 1000          # bootstrap resamples (whole runs)
   emcee_steps: 2000
   seed: 20121212
