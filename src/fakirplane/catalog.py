@@ -5,14 +5,12 @@ answer quickly (it reads only the small dataset.yaml files).
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .data import parse_metadata
+from .data import dataset_id_problems, parse_metadata
 from .errors import InputError, Problem
 
-DATASET_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 METADATA_FILE = "dataset.yaml"
 EVENTS_FILE = "avalanches.csv"
 GRAIN_RTOL = 1e-6
@@ -117,14 +115,9 @@ def discover(
         name = folder.name
         if include and name not in include or name in exclude:
             continue
-        if not DATASET_ID.match(name) or name in {".", ".."}:
-            problems.append(
-                Problem(
-                    str(folder),
-                    f"dataset id '{name}' has characters other than letters, digits, _ - .",
-                    "rename the folder using only letters, digits, '_', '-' and '.'",
-                )
-            )
+        id_problems = dataset_id_problems(folder)
+        if id_problems:
+            problems.extend(id_problems)
             continue
         meta_path = folder / METADATA_FILE
         if not (folder / EVENTS_FILE).is_file():

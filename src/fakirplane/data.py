@@ -1022,9 +1022,10 @@ def dataset_id_problems(folder: str | Path) -> list[Problem]:
     return [
         Problem(
             str(folder),
-            f"dataset id '{name}' (the folder name) may only contain letters, "
-            "digits, '_', '-' and '.'",
-            "rename the folder, e.g. glass_0.75mm_D2_S7.07",
+            f"dataset id '{name}' has characters other than letters, digits, '_', '-' and '.' "
+            "(the id is the folder name)",
+            "rename the folder using only letters, digits, '_', '-' and '.', "
+            "e.g. glass_0.75mm_D2_S7.07",
         )
     ]
 
