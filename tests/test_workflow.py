@@ -211,3 +211,67 @@ def test_provenance_maps_each_result_to_its_raw_inputs(built_repo):
         if p.name in ("dataset.yaml", "avalanches.csv")
     }
     assert set(outputs["results/collapse.json"]["inputs"]) == every_raw
+
+
+def fresh_clone(dest) -> object:
+    """A `git clone` of HEAD, as a new user gets it; its own src/ is imported (PYTHONPATH)."""
+    import subprocess
+
+    from conftest import REPO
+
+    subprocess.run(["git", "clone", "--quiet", str(REPO), str(dest)], check=True)
+    return dest
+
+
+def clone_env(clone) -> dict:
+    import os
+
+    return {**os.environ, "PYTHONPATH": str(clone / "src"), "SOURCE_DATE_EPOCH": "0"}
+
+
+def test_default_target_of_a_fresh_clone_never_runs_the_study(tmp_path):
+    import subprocess
+
+    from conftest import snakemake_cmd
+
+    clone = fresh_clone(tmp_path / "clone")
+    proc = subprocess.run(
+        [*snakemake_cmd(), "--cores", "2", "--dry-run", "--quiet", "rules"],
+        cwd=clone,
+        capture_output=True,
+        text=True,
+        env=clone_env(clone),
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    jobs = planned_jobs(proc.stdout)
+    assert "fits_table" in jobs or "fits" in jobs, proc.stdout
+    assert not {"study_chunk", "study_gather", "study"} & set(jobs), jobs
+
+
+@pytest.mark.slow
+def test_paper_build_of_a_fresh_clone_leaves_the_repository_untouched(tmp_path):
+    import subprocess
+
+    from conftest import snakemake_cmd
+
+    clone = fresh_clone(tmp_path / "clone")
+    # The command `make paper` runs, from the clone's root.
+    proc = subprocess.run(
+        [*snakemake_cmd(), "--profile", "profiles/default", "--cores", "2"],
+        cwd=clone,
+        capture_output=True,
+        text=True,
+        env=clone_env(clone),
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    status = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=all"],
+        cwd=clone,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert status == "", status
+    assert (clone / "results/tables/fits.csv").is_file()
+    assert "study_chunk" not in proc.stdout + proc.stderr

@@ -831,6 +831,30 @@ def joint_vs_two_stage(records: pd.DataFrame) -> pd.DataFrame:
     return out.sort_values("_o", kind="mergesort").drop(columns="_o").reset_index(drop=True)
 
 
+# ------------------------------------------------------------------------ committed results
+
+# The study's committed tables are sources of the manuscript: the default build reads them as they
+# are, and only the explicit `study` target rewrites them.
+COMMITTED_JOINT_TABLE = "results/benchmarks/joint_vs_two_stage.csv"
+
+
+def manuscript_values(joint_table: str | Path = COMMITTED_JOINT_TABLE) -> dict:
+    """The study numbers the manuscript quotes, read from the committed tables (no rule makes them
+    in a default build).  A missing table gives None values: the text then says "not measured"."""
+    import csv
+
+    path = Path(joint_table)
+    values: dict = {"joint_rmse_ratio": None}
+    if not path.is_file():
+        return values
+    with open(path, encoding="utf-8", newline="") as handle:
+        for row in csv.DictReader(handle):
+            if row.get("parameter") == "collapse_slope":
+                ratio = row.get("rmse_ratio_joint_over_two_stage", "")
+                values["joint_rmse_ratio"] = float(ratio) if ratio else None
+    return values
+
+
 # ---------------------------------------------------------------------------------- the plan
 
 # The study's configuration (config.yaml key "study"), with its defaults.

@@ -2,6 +2,7 @@
 import re
 import shutil
 import sys
+import threading
 from pathlib import Path
 
 from fakirplane.catalog import METADATA_FILE, EVENTS_FILE, discover
@@ -149,11 +150,6 @@ def metadata_of_groups(groups):
     }
 
 
-def existing(path):
-    """[path] if the (committed) file exists, else []: optional inputs."""
-    return [path] if Path(path).exists() else []
-
-
 def figure_outputs(name, caption):
     return {
         "pdf": report(
@@ -201,3 +197,24 @@ PACKAGE = Path("src/fakirplane")
 def code(*modules):
     """The library modules a job runs; editing one reruns the jobs that depend on it."""
     return [str(PACKAGE / f"{name}.py") for name in modules]
+
+
+def release_scheduler_timers(log):
+    """Let the run exit as soon as it is done.
+
+    Snakemake's job-rate limiter re-arms a one-second threading.Timer (a non-daemon thread) at
+    every scheduling step; once the scheduler has returned they wake nobody, but Python waits for
+    them at exit, which added about 1.1 s to every run that executed a job (measured). Cancelling
+    them here, after the last job, removes that wait and nothing else.
+    """
+    for thread in threading.enumerate():
+        if isinstance(thread, threading.Timer):
+            thread.cancel()
+
+
+onsuccess:
+    release_scheduler_timers(log)
+
+
+onerror:
+    release_scheduler_timers(log)

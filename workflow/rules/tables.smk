@@ -6,6 +6,8 @@ localrules:
     tables,
 
 
+from fakirplane.study import manuscript_values as study_manuscript_values
+
 TEX_TABLES = [
     "macros",
     "fits_table",
@@ -27,7 +29,6 @@ rule tables:
         datasets="results/tables/datasets.csv",
         forest=expand("results/forest/{scenario}.json", scenario=forest_scenarios()),
         published=config["published"],
-        joint_benchmark=existing("results/benchmarks/joint_vs_two_stage.csv"),
     output:
         expand("results/tex/{name}.tex", name=TEX_TABLES),
     log:
@@ -38,6 +39,8 @@ rule tables:
         runtime=5,
     params:
         names=TEX_TABLES,
+        # Read at parse time: the committed study tables are sources, never remade by this build.
+        study=study_manuscript_values(),
         config_values={
             "law": config["law"],
             "uncertainty_method": config["uncertainty"]["method"],

@@ -17,10 +17,6 @@ def main(snakemake):
     datasets = read_csv(inp.datasets)
     with open(inp.published, encoding="utf-8") as handle:
         published = yaml.safe_load(handle)
-    ratio = None
-    if inp.joint_benchmark:
-        benchmark = read_csv(inp.joint_benchmark[0])
-        ratio = float(benchmark["rmse_ratio_joint_over_two_stage"].iloc[0])
     values = tables.manuscript_macros(
         fits=fits,
         collapse=read_json(inp.collapse),
@@ -32,7 +28,7 @@ def main(snakemake):
         published=published,
         forest_results={Path(p).stem: read_json(p) for p in inp.forest},
         settings={**snakemake.params.config_values, "software_version": __version__},
-        joint_rmse_ratio=ratio,
+        joint_rmse_ratio=snakemake.params.study["joint_rmse_ratio"],
     )
     rendered = {
         "macros": tables.render_macros(values, required=MACROS),
