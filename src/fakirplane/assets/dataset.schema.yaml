@@ -50,8 +50,10 @@ properties:
     type: number
     minimum: 0
     maximum: 0.2
-    default: 0.02
-    description: uncertainty of the packing fraction (same units as packing_fraction)
+    description: >-
+      run-to-run sd of the packing fraction (same units as packing_fraction), taken as known;
+      optional: where absent it is estimated from the between-run scatter of the logs' points
+      (one value for the datasets of a grain size that do not state it), and the results say so
   # --- the plane -------------------------------------------------------------------------
   plane_length_mm:
     type: number

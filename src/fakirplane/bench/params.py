@@ -10,6 +10,7 @@ import zlib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from ..domain import CURVES
@@ -60,13 +61,30 @@ DEFAULTS: dict[str, Any] = {
     "min_h_over_d": 0.5,
     "max_angle_deg": 45.0,
     "trigger_sd_deg": 0.4,
+    # The trigger scatter's distribution: "normal", or "student_t" (heavy tails) with
+    # trigger_dof degrees of freedom, scaled to the same sd.
+    "trigger_noise": "normal",
+    "trigger_dof": 3.0,
     "stop_sd_deg": 0.3,
     "spill_fraction_min": 0.003,
     "spill_fraction_max": 0.008,
     "angle_resolution_deg": 0.1,
     "balance_resolution_g": 0.1,
     "weigh_residual": True,
+    # What dataset.yaml says of the procedure: the packing-fraction sd and the tilt limit can be
+    # left out, as logs that do not record them leave them out.
+    "state_packing_fraction_sd": True,
+    "declare_max_tilt": True,
 }
+
+# Options added after the bundled logs were written: truth.json records them only where they
+# differ from their default, so that the bundled logs' files stay as they were.
+LATER_OPTIONS = ("trigger_noise", "trigger_dof", "state_packing_fraction_sd", "declare_max_tilt")
+
+# The planes' scatter about the collapse line (eq. 3), in tan theta1: independent between the
+# start and the stop curve of a plane, one offset shared by both, or correlated.
+SCATTER_STRUCTURES = ("independent", "shared", "correlated")
+TRIGGER_NOISES = ("normal", "student_t")
 
 DEFAULT_DESCRIPTION = (
     "Synthetic avalanche log from the fakirplane virtual bench (not laboratory data): "
@@ -155,8 +173,21 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
         bad("description", "'description' must be a text", "quote it")
     if p["dataset_id"] is not None and not isinstance(p["dataset_id"], str):
         bad("dataset_id", "'dataset_id' must be a text", "e.g. dg0.75_bottom")
-    if not isinstance(p["weigh_residual"], bool):
-        bad("weigh_residual", "'weigh_residual' must be true or false", "")
+    for key in ("weigh_residual", "state_packing_fraction_sd", "declare_max_tilt"):
+        if not isinstance(p[key], bool):
+            bad(key, f"'{key}' must be true or false", "")
+    if p["trigger_noise"] not in TRIGGER_NOISES:
+        bad(
+            "trigger_noise",
+            f"unknown trigger_noise {p['trigger_noise']!r}",
+            f"use one of {', '.join(TRIGGER_NOISES)}",
+        )
+    if not (_is_number(p["trigger_dof"]) and p["trigger_dof"] > 2):
+        bad(
+            "trigger_dof",
+            f"'trigger_dof' must be a number > 2 (a finite sd), got {p['trigger_dof']!r}",
+            "e.g. 3",
+        )
     if (
         _all_numbers(p, "h0_over_d_min", "h0_over_d_max")
         and p["h0_over_d_min"] > p["h0_over_d_max"]
@@ -266,6 +297,46 @@ def _true_curves(p: dict) -> dict:
     return out
 
 
+def scatter_offsets(rng, tau: float, structure: str = "independent", correlation: float = 0.0):
+    """One plane's offsets {start, stop} from the collapse line, in tan theta1: two standard
+    normal draws (start, then stop) scaled by tau, the stop's mixed with the start's by the
+    correlation (0: independent, 1: one offset shared by both curves)."""
+    rho = {"independent": 0.0, "shared": 1.0}.get(structure, correlation)
+    z_start, z_stop = float(rng.standard_normal()), float(rng.standard_normal())
+    stop = rho * z_start + math.sqrt(max(1.0 - rho * rho, 0.0)) * z_stop
+    return {"start": tau * z_start, "stop": tau * stop}
+
+
+def check_scatter(scatter, source: str) -> list[Problem]:
+    """The problems of a scatter setting {tau, structure, correlation} (all at once)."""
+    if not isinstance(scatter, dict):
+        return [
+            Problem(source, "'scatter' must be a mapping", "e.g. {tau: 0.01, structure: shared}")
+        ]
+    problems = []
+    unknown = set(scatter) - {"tau", "structure", "correlation"}
+    for key in sorted(unknown):
+        problems.append(
+            Problem(source, f"unknown key '{key}' in 'scatter'", "use tau, structure, correlation")
+        )
+    tau = scatter.get("tau", 0.0)
+    if not (_is_number(tau) and tau >= 0):
+        problems.append(Problem(source, f"scatter tau must be a number >= 0, got {tau!r}", ""))
+    structure = scatter.get("structure", "independent")
+    if structure not in SCATTER_STRUCTURES:
+        problems.append(
+            Problem(
+                source,
+                f"unknown scatter structure {structure!r}",
+                f"use one of {', '.join(SCATTER_STRUCTURES)}",
+            )
+        )
+    rho = scatter.get("correlation", 0.0)
+    if not (_is_number(rho) and -1.0 <= rho <= 1.0):
+        problems.append(Problem(source, f"scatter correlation must be in [-1, 1], got {rho!r}", ""))
+    return problems
+
+
 def plane_label(params: dict) -> str:
     """Short id of the plane: 'bottom' or e.g. 'D2_S14.14' (nail diameter, spacing in mm)."""
     if params.get("nail_spacing_mm") is None:
@@ -287,7 +358,7 @@ def plane_text(p: dict) -> str:
     )
 
 
-_FILE_KEYS = ("seed", "defaults", "planes", "grains")
+_FILE_KEYS = ("seed", "defaults", "planes", "grains", "scatter")
 _GRAIN_EXTRA = ("fakir",)
 
 
@@ -333,6 +404,9 @@ def expand_config(
         problems.append(Problem(source, "'planes' must be a mapping label -> geometry", ""))
     if not isinstance(grains, list) or not grains:
         problems.append(Problem(source, "'grains' must be a non-empty list", ""))
+    scatter = config.get("scatter")
+    if scatter is not None:
+        problems += check_scatter(scatter, source)
     if problems:
         raise InputError(problems, title="invalid virtual-bench parameter file")
 
@@ -364,6 +438,12 @@ def expand_config(
                 break
             did = params.get("dataset_id") or dataset_id({**DEFAULTS, **params})
             params["dataset_id"] = did
+            if (
+                scatter
+                and params.get("collapse_slope") is not None
+                and "delta_tan_theta1" not in params
+            ):
+                params = _scattered(params, scatter, seed, did)
             if did in seen:
                 problems.append(Problem(where, f"duplicate dataset id '{did}'", "make ids unique"))
             seen.add(did)
@@ -375,6 +455,22 @@ def expand_config(
             out.append((did, params, dataset_seed(seed, did)))
     if problems:
         raise InputError(problems, title="invalid virtual-bench parameter file")
+    return out
+
+
+def _scattered(params: dict, scatter: dict, seed: int, did: str) -> dict:
+    """A fakir dataset given by a collapse slope, with its plane's offsets from the line (drawn
+    from a stream of its own: the file's seed and the dataset's id)."""
+    rng = np.random.default_rng([int(seed), zlib.crc32(did.encode("utf-8"))])
+    offsets = scatter_offsets(
+        rng,
+        float(scatter.get("tau", 0.0)),
+        scatter.get("structure", "independent"),
+        float(scatter.get("correlation", 0.0)),
+    )
+    x = params["nail_diameter_mm"] * params["grain_diameter_mm"] / params["nail_spacing_mm"] ** 2
+    out = {k: v for k, v in params.items() if k != "collapse_slope"}
+    out["delta_tan_theta1"] = {c: params["collapse_slope"] * x + offsets[c] for c in CURVES}
     return out
 
 

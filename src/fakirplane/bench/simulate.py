@@ -15,6 +15,7 @@ from .params import (
     DEFAULTS,
     EVENT_COLUMNS,
     GENERATOR,
+    LATER_OPTIONS,
     TRUTH_AVALANCHE_COLUMNS,
     dataset_id,
     plane_text,
@@ -52,6 +53,16 @@ def _theta_start(h_mm: float, curve: dict, law: str) -> float:
     )
 
 
+def _trigger_noise(p: dict, rng):
+    """A draw of the trigger scatter (deg): normal, or Student's t scaled to the same sd."""
+    sd = p["trigger_sd_deg"]
+    if p["trigger_noise"] == "normal":
+        return lambda: sd * rng.standard_normal()
+    dof = float(p["trigger_dof"])
+    scale = sd * math.sqrt((dof - 2.0) / dof)
+    return lambda: scale * rng.standard_t(dof)
+
+
 def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]:
     """Simulate one dataset: returns (metadata, events, truth).
 
@@ -72,6 +83,7 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
     res_a, res_m = p["angle_resolution_deg"], p["balance_resolution_g"]
     max_angle = p["max_angle_deg"]
     h_min = p["min_h_over_d"] * d_mm
+    trigger_noise = _trigger_noise(p, rng)
 
     rows: list[tuple] = []
     runs_truth: list[dict] = []
@@ -90,7 +102,7 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
         angle = 0.0
         n_avalanches = 0
         while h >= h_min:
-            trigger = _theta_start(h, start, law) + p["trigger_sd_deg"] * rng.standard_normal()
+            trigger = _theta_start(h, start, law) + trigger_noise()
             angle = max(angle, trigger)
             h_after = math.nan
             while angle <= max_angle:
@@ -156,7 +168,10 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
         "curves": p["curves"],
         "packing_fraction_nominal": p["packing_fraction"],
         "parameters": {
-            k: p[k] for k in DEFAULTS if k not in ("start", "stop", "description", "dataset_id")
+            k: p[k]
+            for k in DEFAULTS
+            if k not in ("start", "stop", "description", "dataset_id")
+            and (k not in LATER_OPTIONS or p[k] != DEFAULTS[k])
         },
         "runs": runs_truth,
         "avalanches": {"columns": list(TRUTH_AVALANCHE_COLUMNS), "rows": avalanches},
@@ -180,7 +195,7 @@ def _metadata(p: dict, seed: int) -> dict:
         ) from None
     if "synthetic" not in description.lower():
         description = "Synthetic data. " + description
-    return {
+    metadata = {
         "description": description,
         "material": p["material"],
         "grain_diameter_mm": p["grain_diameter_mm"],
@@ -200,3 +215,8 @@ def _metadata(p: dict, seed: int) -> dict:
         "generator_version": __version__,
         "seed": seed,
     }
+    if not p["state_packing_fraction_sd"]:
+        del metadata["packing_fraction_sd"]
+    if not p["declare_max_tilt"]:
+        del metadata["max_tilt_deg"]
+    return metadata

@@ -226,14 +226,13 @@ def parse_metadata(text: str, filename: str) -> dict:
         "grain_diameter_mm",
         "grain_density_kg_m3",
         "packing_fraction",
-        "packing_fraction_sd",
         "plane_length_mm",
         "plane_width_mm",
         "balance_resolution_g",
         "angle_resolution_deg",
     ):
         metadata[key] = float(metadata[key])
-    for key in ("nail_diameter_mm", "nail_spacing_mm"):
-        if metadata[key] is not None:
+    for key in ("nail_diameter_mm", "nail_spacing_mm", "packing_fraction_sd"):
+        if metadata.get(key) is not None:
             metadata[key] = float(metadata[key])
     return metadata

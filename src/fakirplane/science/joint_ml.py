@@ -1,33 +1,45 @@
-"""Maximum likelihood of the whole experiment: every point of every plane in one likelihood.
+"""Maximum likelihood of a series: every point of every plane of one grain size in one likelihood.
 
 The model of a log, as the procedure makes it (raw_data/README.md):
 
 - the thickness computed from a run's weighings is the true one times a factor shared by all
-  points of that pour, h_obs = h e^(delta_r), delta_r ~ N(0, (sd_phi/phi)^2) with sd_phi/phi from
-  dataset.yaml: a random effect per run, integrated by the Laplace approximation (its joint mode
-  with the parameters; the parameters' covariance is the Schur complement of the full Hessian,
-  so it carries the error all points of a pour share);
+  points of that pour, h_obs = h e^(delta_r), delta_r ~ N(0, s^2) with s = sd_phi/phi: a random
+  effect per run, integrated by the Laplace approximation (its joint mode with the parameters;
+  the parameters' covariance is the Schur complement of the full information, so it carries the
+  error all points of a pour share).  s is dataset.yaml's packing_fraction_sd / packing_fraction
+  where the log states it (taken as known), and is estimated otherwise, one s for the series'
+  datasets that do not state it, by restricted maximum likelihood of the runs' shared shifts
+  (``_packing_reml``);
 - a start point is the angle at which a layer of (true) thickness h starts: Gaussian about
-  theta_start(h), sd sigma_start;
+  theta_start(h), sd sigma;
 - a stop point is the thickness left at rest at the avalanche's angle: the random outcome is h,
-  h = h_stop(theta + eps), eps of sd sigma_stop, so its density in h_obs is
-  N(theta_stop(h) - theta; sigma_stop) |d theta_stop/dh| e^(-delta_r) (the Jacobian of the
-  change of variable, which a fit of angle residuals at fixed h leaves out);
-- a stop point with h = 0 (the layer drained) says only theta + eps >= theta2_stop: the term is
-  Phi((theta - theta2)/sigma_stop);
+  h = h_stop(theta + eps), eps of sd sigma, so its density in h_obs is
+  N(theta_stop(h) - theta; sigma) |d theta_stop/dh| e^(-delta_r) (the Jacobian of the change of
+  variable, which a fit of angle residuals at fixed h leaves out), and, given that the layer was
+  released, divided by the probability of that release;
+- a stop point with h = 0 (the layer drained) says only theta + eps >= theta2: the term is
+  Phi((theta - theta2)/sigma);
 - a run that ended at the plane's tilt limit with a layer h_res still at rest says that layer
-  would have started above the limit: Phi((theta_start(h_res) - theta_max)/sigma_start).
+  would have started above the limit: Phi((theta_start(h_res) - theta_max)/sigma);
+- a start at (or one reading above) the previous avalanche's angle says only that the layer's
+  own trigger lay below the angle already reached: Phi((angle - theta_start(h))/sigma).
 
-Parameters: theta1_inf, theta2, log lambda per (grain size, curve), shared by every plane of
-that grain size (eq. 4 of the paper), theta1 of each (fakir plane, curve), one sigma per curve
-(estimated from the standardised residuals, floored at the angle reading's
-angle_resolution/sqrt(12)).  The collapse then fits
-tan theta1(Delta) - tan theta1_inf = slope D d_g/Delta^2 + u, u ~ N(0, tau^2) per (fakir plane,
-curve), by generalised least squares with the full covariance of the first step, tau by REML
-(``collapse_gls``).  With tau = 0 this two-step estimate has the efficiency of the slope as a
-parameter of the one likelihood (both use the same information: the minimum-distance estimator
-with the inverse covariance as weight), and it keeps the scatter of the planes about the line
-visible as tau.
+Parameters of a series (eq. 4 of the paper): theta1_inf, theta2 and log lambda per curve, shared
+by every plane of the grain size; theta1 of each (fakir plane, curve); sigma per curve of the
+series, the trigger (start) or stop scatter, from the exact terms' residuals with the degrees of
+freedom the fit takes from them (the leverages), floored at the angle reading's
+angle_resolution/sqrt(12).  (A sigma of each plane's own was tried: a fakir plane whose stop
+curve lies close to its start curve then fits its stops as the far tail of a wide normal, the
+release-conditioned density turning into an exponential one, and its sigma runs away; shared by
+the planes of a series it cannot.)  Nothing is shared between grain sizes, so the likelihood of
+the whole
+experiment is the product of its series' and each series is fitted on its own
+(``fit_series_ml``); ``fit_joint_ml`` fits every series of a list of planes.
+
+A curve the points cannot fit (fewer exact points than its parameters plus one, the rule of
+``identifiability.too_few_points``) is left out with its reason, and so are the fakir curves of
+a bottom curve left out; every other plane and curve is fitted.  The collapse of the fakir
+planes' theta1 onto D d_g / Delta^2 is ``science.collapse_gls``.
 
 The non-Gaussian terms (Jacobian, censoring) enter the least-squares solver as residuals
 r = sqrt(2 (c - log L)) with a constant c that keeps them real: their gradient is exact.
@@ -39,52 +51,92 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import numpy as np
-from scipy import optimize, sparse, special, stats
+from scipy import optimize, sparse, special
 
 from ..domain import CURVES, forest_abscissa, same_grain
 from ..errors import InputError, Problem
+from . import identifiability as ident
 from . import law as law_mod
+from .stats import Z95
+from .thickness import packing_rel_sd
 
 # Offset that keeps the Jacobian pseudo-residuals real (log |dtheta/dh| in deg/mm stays far
 # below it for any physical curve).
 _LOG_OFFSET = 30.0
 _LOG_LAMBDA_BOUNDS = (math.log(1e-6), math.log(1e6))
-_SIGMA_ITERATIONS = 4
+# Alternations of the parameters with sigma and s, and when they have settled.
+_MAX_ITERATIONS = 12
+_SETTLED = 1e-3
+# Bounds of the estimated relative packing sd s (a log scale search between them).
+PACKING_REL_SD_BOUNDS = (1e-5, 0.5)
+# s's first guess where it is estimated (the schema's old default sd 0.02 over phi 0.6 is 0.033).
+_PACKING_REL_SD_START = 0.015
+
+
+class Term(IntEnum):
+    """The kinds of likelihood terms (module doc)."""
+
+    START = 0  # a start point: Gaussian in angle
+    STOP = 1  # a stop point with h > 0: density in h (Gaussian x Jacobian), given its release
+    DRAINED = 2  # a stop point with h = 0: P(theta + eps >= theta2)
+    TILT_LIMIT = 3  # a run that held at the tilt limit: P(start above the limit)
+    START_CLAMPED = 4  # a start at the previous avalanche's angle: left-censored
+
+
+EXACT_TERMS = (Term.START, Term.STOP)
 
 
 @dataclass
 class PlaneData:
-    """The logs of one plane (a fit group): its identity and its points and run ends."""
+    """The logs of one plane (a fit group): its identity and its points and run ends.
+
+    ``packing_rel_sd`` is the relative sd of the packing fraction, sd_phi / phi, stated by its
+    logs; None when they do not state it (it is then estimated).
+    """
 
     plane: str
     grain_diameter_mm: float
     nail_diameter_mm: float | None
     nail_spacing_mm: float | None
     angle_resolution_deg: float
-    packing_rel_sd: float  # packing_fraction_sd / packing_fraction
-    points: object  # DataFrame: run, curve, angle_deg, h_mm
+    packing_rel_sd: float | None
+    points: object  # DataFrame: run, avalanche, curve, angle_deg, h_mm
     run_ends: object = None  # DataFrame: run, h_residual_mm, run_end, max_tilt_deg (or None)
+    source: str = ""  # what the plane is, for messages ("dataset dg0.75_bottom")
     x: float = field(init=False)
 
     def __post_init__(self):
         self.x = forest_abscissa(
             self.nail_diameter_mm, self.nail_spacing_mm, self.grain_diameter_mm
         )
+        if not self.source:
+            self.source = f"dataset {self.plane}"
 
 
-def plane_data(plane: str, metadata: dict, points, run_ends=None) -> PlaneData:
-    """A PlaneData from a dataset's metadata (dataset.yaml, defaults filled) and tables."""
+def plane_data(
+    plane: str, metadata: dict, points, run_ends=None, packing_sd: str = "stated"
+) -> PlaneData:
+    """A PlaneData from a dataset's metadata (dataset.yaml, defaults filled) and tables.
+
+    ``packing_sd``: "stated" takes a stated packing-fraction sd as known (estimated where the log
+    states none), "estimate" estimates it whatever the log states.
+    """
+    if packing_sd not in ("stated", "estimate"):
+        raise ValueError(f"packing_sd must be 'stated' or 'estimate', got {packing_sd!r}")
+    stated = packing_rel_sd(metadata)
     return PlaneData(
         plane=plane,
         grain_diameter_mm=float(metadata["grain_diameter_mm"]),
         nail_diameter_mm=metadata.get("nail_diameter_mm"),
         nail_spacing_mm=metadata.get("nail_spacing_mm"),
         angle_resolution_deg=float(metadata["angle_resolution_deg"]),
-        packing_rel_sd=float(metadata["packing_fraction_sd"]) / float(metadata["packing_fraction"]),
+        packing_rel_sd=stated if packing_sd == "stated" and math.isfinite(stated) else None,
         points=points,
         run_ends=run_ends,
+        source=f"dataset {plane}",
     )
 
 
@@ -103,168 +155,234 @@ def _log_phi(z):
     return special.log_ndtr(z)
 
 
+def _curve_terms(p: PlaneData, curve: str, clamp: bool) -> dict:
+    """The likelihood terms of one curve of one plane: angle, h, the thickness that flowed
+    (stop points: the layer before the avalanche), run label and kind."""
+    pts = p.points
+    sel = pts[pts["curve"] == curve]
+    h = sel["h_mm"].to_numpy(float)
+    angle = sel["angle_deg"].to_numpy(float)
+    runs = sel["run"].astype(str).to_numpy()
+    if curve == "start":
+        # A start at (or one reading above) the previous avalanche's angle: the layer's own
+        # trigger lay below the angle already reached (left-censored).
+        prev = sel.groupby(sel["run"].astype(str), sort=False)["angle_deg"].shift(1)
+        clamped = prev.notna().to_numpy() & (
+            angle <= prev.to_numpy(float) + 1.5 * p.angle_resolution_deg
+        )
+        kind = np.where(clamped & clamp, Term.START_CLAMPED, Term.START).astype(int)
+        other = np.full(h.size, np.nan)
+        if p.run_ends is not None and len(p.run_ends):
+            ends = p.run_ends[p.run_ends["run_end"] == "tilt_limit"]
+            angle = np.concatenate([angle, ends["max_tilt_deg"].to_numpy(float)])
+            h = np.concatenate([h, ends["h_residual_mm"].to_numpy(float)])
+            runs = np.concatenate([runs, ends["run"].astype(str).to_numpy()])
+            kind = np.concatenate([kind, np.full(len(ends), Term.TILT_LIMIT, int)])
+            other = np.concatenate([other, np.full(len(ends), np.nan)])
+    else:
+        kind = np.where(h > 0, Term.STOP, Term.DRAINED).astype(int)
+        starts = pts[pts["curve"] == "start"]
+        before = starts.set_index([starts["run"].astype(str), "avalanche"])["h_mm"]
+        keys = list(zip(sel["run"].astype(str), sel["avalanche"], strict=True))
+        other = before.reindex(keys).to_numpy(float)  # the thickness that flowed
+    return {"angle": angle, "h": h, "run": runs, "kind": kind, "other": other}
+
+
+def _n_exact(terms: dict) -> int:
+    return int(np.isin(terms["kind"], EXACT_TERMS).sum())
+
+
+@dataclass(frozen=True)
+class CurveSlot:
+    """One (plane, curve) of a series: whether it is fitted, and why not."""
+
+    plane: str
+    curve: str
+    fitted: bool
+    reason: str = ""
+
+
 class _Design:
-    """Index arrays of every likelihood term, built once per fit."""
+    """The index arrays of every likelihood term of one series, built once per fit."""
 
     def __init__(self, planes: list[PlaneData], curves, law, options):
         self.law = law
         self.options = options
-        self.curves = tuple(curves)
-        grains: list[float] = []
-        for p in planes:
-            if not any(same_grain(g, p.grain_diameter_mm) for g in grains):
-                grains.append(p.grain_diameter_mm)
-        grains.sort()
-        self.grains = grains
-        self.group_keys = [(g, c) for g in grains for c in self.curves]
-        gindex = {k: i for i, k in enumerate(self.group_keys)}
-        self.fakir_keys = []  # (plane, curve, group index, x)
-        run_keys = []
-        cols = {
-            k: [] for k in ("curve", "group", "fakir", "run", "angle", "h", "other", "kind", "res")
-        }
-        self.run_rel_sd = []
-        for p in planes:
-            grain = next(g for g in grains if same_grain(g, p.grain_diameter_mm))
-            pts = p.points
-            runs = sorted(set(pts["run"].astype(str)))
-            if p.run_ends is not None and len(p.run_ends):
-                runs = sorted(set(runs) | set(p.run_ends["run"].astype(str)))
-            run_index = {}
-            for r in runs:
-                run_index[r] = len(run_keys)
-                run_keys.append((p.plane, r))
-                self.run_rel_sd.append(p.packing_rel_sd)
-            for ci, curve in enumerate(self.curves):
-                gi = gindex[(grain, curve)]
-                fi = -1
-                if p.x > 0:
-                    fi = len(self.fakir_keys)
-                    self.fakir_keys.append((p.plane, curve, gi, p.x))
-                sel = pts[pts["curve"] == curve]
-                h = sel["h_mm"].to_numpy(float)
-                angle = sel["angle_deg"].to_numpy(float)
-                if curve == "start":
-                    # A start at (or one reading above) the previous avalanche's angle: the
-                    # layer's own trigger lay below the angle already reached (left-censored).
-                    prev = sel.groupby(sel["run"].astype(str), sort=False)["angle_deg"].shift(1)
-                    clamped = prev.notna().to_numpy() & (
-                        angle <= prev.to_numpy(float) + 1.5 * p.angle_resolution_deg
-                    )
-                    kind = np.where(clamped & self.options["clamp"], 4, 0)
-                    other = np.full(h.size, np.nan)
+        self.planes = planes
+        self.grain = planes[0].grain_diameter_mm
+        bottom = next(p for p in planes if p.x == 0)
+        terms = {(p.plane, c): _curve_terms(p, c, options["clamp"]) for p in planes for c in curves}
+        # Which curves can be fitted: the bottom curve with its three parameters, then each fakir
+        # curve with its theta1 (ident.too_few_points, the rule both fits share).
+        slots = {}
+        for c in curves:
+            t = terms[(bottom.plane, c)]
+            n_drained = int((t["kind"] == Term.DRAINED).sum())
+            why = ident.too_few_points(_n_exact(t), n_drained, 3, c)
+            slots[(bottom.plane, c)] = CurveSlot(bottom.plane, c, why is None, why or "")
+            for p in planes:
+                if p is bottom:
+                    continue
+                tp = terms[(p.plane, c)]
+                if why is not None:
+                    reason = f"its bottom reference ({bottom.source}) cannot fit the {c} curve"
                 else:
-                    kind = np.where(h > 0, 1, 2)  # 1: stop in h, 2: drained (censored)
-                    before = pts[pts["curve"] == "start"].set_index(
-                        [pts.loc[pts["curve"] == "start", "run"].astype(str), "avalanche"]
-                    )["h_mm"]
-                    keys = list(zip(sel["run"].astype(str), sel["avalanche"], strict=True))
-                    other = before.reindex(keys).to_numpy(float)  # the thickness that flowed
-                n = h.size
-                cols["curve"].append(np.full(n, ci))
-                cols["group"].append(np.full(n, gi))
-                cols["fakir"].append(np.full(n, fi))
-                cols["run"].append(np.array([run_index[r] for r in sel["run"].astype(str)], int))
-                cols["angle"].append(angle)
-                cols["h"].append(h)
-                cols["other"].append(other)
-                cols["kind"].append(kind)
-                cols["res"].append(np.full(n, p.angle_resolution_deg))
-                if curve == "start" and p.run_ends is not None and len(p.run_ends):
-                    ends = p.run_ends[p.run_ends["run_end"] == "tilt_limit"]
-                    m = len(ends)
-                    cols["curve"].append(np.full(m, ci))
-                    cols["group"].append(np.full(m, gi))
-                    cols["fakir"].append(np.full(m, fi))
-                    cols["run"].append(
-                        np.array([run_index[r] for r in ends["run"].astype(str)], int)
-                    )
-                    cols["angle"].append(ends["max_tilt_deg"].to_numpy(float))
-                    cols["h"].append(ends["h_residual_mm"].to_numpy(float))
-                    cols["other"].append(np.full(m, np.nan))
-                    cols["kind"].append(np.full(m, 3, int))  # 3: start censored at the limit
-                    cols["res"].append(np.full(m, p.angle_resolution_deg))
+                    n_dr = int((tp["kind"] == Term.DRAINED).sum())
+                    reason = ident.too_few_points(_n_exact(tp), n_dr, 1, c) or ""
+                slots[(p.plane, c)] = CurveSlot(p.plane, c, not reason, reason)
+        self.slots = slots
+        self.curves = tuple(c for c in curves if slots[(bottom.plane, c)].fitted)
+        self.curve_index = {c: i for i, c in enumerate(self.curves)}
+        self.fakir_keys = [
+            (p.plane, c)
+            for p in planes
+            if p.x > 0
+            for c in self.curves
+            if slots[(p.plane, c)].fitted
+        ]
+        fakir_index = {k: i for i, k in enumerate(self.fakir_keys)}
+        self.fakir_x = np.array(
+            [next(p.x for p in planes if p.plane == k[0]) for k in self.fakir_keys]
+        )
+        # One sigma per curve of the series, shared by its planes (module doc).
+        self.sigma_keys = [("*", c) for c in self.curves]
+        self.sigma_of = {
+            (plane, c): self.curve_index[c] for (plane, c), slot in slots.items() if slot.fitted
+        }
+        # Runs, with the relative packing sd each one's logs state (NaN: estimated).
+        run_index: dict[tuple[str, str], int] = {}
+        run_rel_sd = []
+        cols = {k: [] for k in ("curve", "fakir", "run", "angle", "h", "other", "kind", "sigma")}
+        self.plane_of_term = []
+        for p in planes:
+            for c in self.curves:
+                if not slots[(p.plane, c)].fitted:
+                    continue
+                t = terms[(p.plane, c)]
+                for r in t["run"]:
+                    if (p.plane, r) not in run_index:
+                        run_index[(p.plane, r)] = len(run_index)
+                        run_rel_sd.append(
+                            math.nan if p.packing_rel_sd is None else float(p.packing_rel_sd)
+                        )
+                n = t["h"].size
+                cols["curve"].append(np.full(n, self.curve_index[c]))
+                cols["fakir"].append(np.full(n, fakir_index.get((p.plane, c), -1)))
+                cols["run"].append(np.array([run_index[(p.plane, r)] for r in t["run"]], int))
+                for k in ("angle", "h", "other", "kind"):
+                    cols[k].append(t[k])
+                cols["sigma"].append(np.full(n, self.sigma_of[(p.plane, c)]))
+                self.plane_of_term += [p.plane] * n
         for k in cols:
             cols[k] = np.concatenate(cols[k]) if cols[k] else np.zeros(0)
         self.curve = cols["curve"].astype(int)
-        self.group = cols["group"].astype(int)
         self.fakir = cols["fakir"].astype(int)
         self.run = cols["run"].astype(int)
         self.angle = cols["angle"].astype(float)
         self.h = cols["h"].astype(float)
         self.other = cols["other"].astype(float)
         self.kind = cols["kind"].astype(int)
-        self.resolution = cols["res"].astype(float)
-        self.run_keys = run_keys
-        self.run_rel_sd = np.asarray(self.run_rel_sd, float)
-        self.n_groups, self.n_fakir, self.n_runs = (
-            len(self.group_keys),
-            len(self.fakir_keys),
-            len(run_keys),
-        )
-        self.n_fixed = 3 * self.n_groups + self.n_fakir
+        self.sigma_group = cols["sigma"].astype(int)
+        self.plane_of_term = np.asarray(self.plane_of_term, dtype=object)
+        self.run_keys = list(run_index)
+        self.run_rel_sd_stated = np.asarray(run_rel_sd, float)
+        self.estimated_runs = ~np.isfinite(self.run_rel_sd_stated)
+        self.n_curves = len(self.curves)
+        self.n_fakir = len(self.fakir_keys)
+        self.n_runs = len(self.run_keys)
+        self.n_fixed = 3 * self.n_curves + self.n_fakir
         self.n_params = self.n_fixed + self.n_runs
-        self.jac_rows = self.kind == 1  # stop points also carry a Jacobian term
+        self.exact = np.isin(self.kind, EXACT_TERMS)
+        self.jac_rows = self.kind == Term.STOP  # stop points also carry a Jacobian term
         # ... and, conditioned on the layer's release, the probability of that release
-        self.trunc_rows = (self.kind == 1) | (self.kind == 2)
+        self.trunc_rows = np.isin(self.kind, (Term.STOP, Term.DRAINED))
         if not options["truncation"]:
             self.trunc_rows[:] = False
+        self.resolution_floor = np.array(
+            [
+                max(
+                    p.angle_resolution_deg
+                    for p in planes
+                    if key[0] in ("*", p.plane) and slots[(p.plane, key[1])].fitted
+                )
+                / math.sqrt(12.0)
+                for key in self.sigma_keys
+            ]
+        )
+
+    def run_rel_sd(self, packing_rel_sd: float) -> np.ndarray:
+        """The relative packing sd of every run: stated, or the estimate where not."""
+        return np.where(self.estimated_runs, packing_rel_sd, self.run_rel_sd_stated)
 
     def unpack(self, v):
-        g = v[: 3 * self.n_groups].reshape(-1, 3)
-        f = v[3 * self.n_groups : self.n_fixed]
+        g = v[: 3 * self.n_curves].reshape(-1, 3)
+        f = v[3 * self.n_curves : self.n_fixed]
         d = v[self.n_fixed :]
         return g, f, d
 
     def point_curves(self, v):
         g, f, d = self.unpack(v)
-        theta1 = g[self.group, 0].copy()
+        theta1 = g[self.curve, 0].copy()
         is_fakir = self.fakir >= 0
         theta1[is_fakir] = f[self.fakir[is_fakir]]
-        return theta1, g[self.group, 1], np.exp(g[self.group, 2]), d[self.run]
+        return theta1, g[self.curve, 1], np.exp(g[self.curve, 2]), d[self.run]
 
-    def residuals(self, v, sigma):
+    def differences(self, v):
+        """The terms' angle differences (deg) at v, each the numerator of its z = d / sigma:
+        the points' (data - model for starts, model - data for stops; the censored terms'
+        argument of Phi), the truncation terms', and the stop points' log |d theta / dh| and
+        delta (their Jacobian)."""
         theta1, theta2, lam, delta = self.point_curves(v)
         h_true = self.h * np.exp(-delta)
-        s = sigma[self.curve]
-        out = np.empty(self.angle.size)
+        kind = self.kind
         with np.errstate(all="ignore"):
             model = law_mod.theta_from_h(h_true, theta1, theta2, lam, self.law)
-            k0, k1, k2, k3, k4 = (self.kind == k for k in range(5))
-            out[k0] = (self.angle[k0] - model[k0]) / s[k0]
-            z4 = (self.angle[k4] - model[k4]) / s[k4]
-            out[k4] = np.sqrt(2.0 * np.maximum(-_log_phi(z4), 0.0))
-            out[k1] = (model[k1] - self.angle[k1]) / s[k1]
-            z2 = (self.angle[k2] - theta2[k2]) / s[k2]
-            out[k2] = np.sqrt(2.0 * np.maximum(-_log_phi(z2), 0.0))
-            z3 = (model[k3] - self.angle[k3]) / s[k3]
-            out[k3] = np.sqrt(2.0 * np.maximum(-_log_phi(z3), 0.0))
-            slope = np.abs(
-                _dtheta_dh(h_true[k1], theta1[k1], theta2[k1], lam[k1], self.law, model[k1])
-            )
-            jac = np.sqrt(2.0 * np.maximum(_LOG_OFFSET - np.log(slope) + delta[k1], 0.0))
+            d = self.angle - model
+            d = np.where(np.isin(kind, (Term.STOP, Term.TILT_LIMIT)), -d, d)
+            d = np.where(kind == Term.DRAINED, self.angle - theta2, d)
+            j = self.jac_rows
+            slope = np.abs(_dtheta_dh(h_true[j], theta1[j], theta2[j], lam[j], self.law, model[j]))
             t = self.trunc_rows
             released = law_mod.theta_from_h(
                 self.other[t] * np.exp(-delta[t]), theta1[t], theta2[t], lam[t], self.law
             )
-            zt = (self.angle[t] - released) / s[t]
+        return d, self.angle[t] - released, np.log(slope), delta[j]
+
+    def residuals(self, v, sigma, run_sd):
+        d, d_trunc, log_slope, delta_jac = self.differences(v)
+        s = sigma[self.sigma_group]
+        with np.errstate(all="ignore"):
+            out = d / s
+            censored = ~self.exact
+            out[censored] = np.sqrt(2.0 * np.maximum(-_log_phi(out[censored]), 0.0))
+            jac = np.sqrt(2.0 * np.maximum(_LOG_OFFSET - log_slope + delta_jac, 0.0))
+            zt = d_trunc / s[self.trunc_rows]
             trunc = np.sqrt(2.0 * np.maximum(_LOG_OFFSET + _log_phi(zt), 0.0))
-        penalty = self.unpack(v)[2] / self.run_rel_sd
+        penalty = self.unpack(v)[2] / run_sd
         r = np.concatenate([out, jac, trunc, penalty])
         return np.where(np.isfinite(r), r, 1e3)
 
+    @property
+    def n_points(self) -> int:
+        return self.angle.size
+
+    def pseudo_rows(self) -> slice:
+        """The rows of the Jacobian and truncation pseudo-residuals."""
+        n = self.n_points
+        return slice(n, n + int(self.jac_rows.sum()) + int(self.trunc_rows.sum()))
+
     def sparsity(self):
-        """Which parameters each residual depends on: its group's three, its fakir plane's
+        """Which parameters each residual depends on: its curve's three, its fakir plane's
         theta1 and its run's delta (points, then Jacobian and truncation terms), then the
         penalties, one per run."""
-        n_pts, n_jac, n_tr = self.angle.size, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
+        n_pts, n_jac, n_tr = self.n_points, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
         m = sparse.lil_matrix((n_pts + n_jac + n_tr + self.n_runs, self.n_params), dtype=int)
 
         def mark(rows, idx):
             for k in range(3):
-                m[rows, 3 * self.group[idx] + k] = 1
+                m[rows, 3 * self.curve[idx] + k] = 1
             fk = self.fakir[idx] >= 0
-            m[rows[fk], 3 * self.n_groups + self.fakir[idx][fk]] = 1
+            m[rows[fk], 3 * self.n_curves + self.fakir[idx][fk]] = 1
             m[rows, self.n_fixed + self.run[idx]] = 1
 
         mark(np.arange(n_pts), np.arange(n_pts))
@@ -275,138 +393,503 @@ class _Design:
         return m.tocsr()
 
 
-def _starts(design: _Design, planes, law):
-    """Starting values from separate fits of each plane (the two-stage procedure's)."""
+def _starts(design: _Design, law):
+    """Starting values from separate least-squares fits of each plane (the paper's)."""
     from .fits import fit_bottom, fit_fakir
 
     v = np.zeros(design.n_params)
-    bottoms = {}
-    for gi, (grain, curve) in enumerate(design.group_keys):
-        parts = [
-            p.points[p.points["curve"] == curve]
-            for p in planes
-            if p.x == 0 and same_grain(p.grain_diameter_mm, grain)
-        ]
-        pts = [q[q["h_mm"] > 0] for q in parts]
-        a = np.concatenate([q["angle_deg"].to_numpy(float) for q in pts])
-        h = np.concatenate([q["h_mm"].to_numpy(float) for q in pts])
-        b = fit_bottom(a, h, law=law, method="covariance")
-        bottoms[gi] = b.values
-        v[3 * gi : 3 * gi + 3] = (
-            b.values["theta1_deg"],
-            b.values["theta2_deg"],
-            math.log(b.values["lambda_mm"]),
+    bottom = next(p for p in design.planes if p.x == 0)
+    references = {}
+    for ci, curve in enumerate(design.curves):
+        q = bottom.points[(bottom.points["curve"] == curve) & (bottom.points["h_mm"] > 0)]
+        a, h = q["angle_deg"].to_numpy(float), q["h_mm"].to_numpy(float)
+        try:
+            values = fit_bottom(a, h, law=law, method="covariance").values
+        except InputError:
+            from .fits import start_values
+
+            values = start_values(a, h, law)
+        references[curve] = values
+        v[3 * ci : 3 * ci + 3] = (
+            values["theta1_deg"],
+            values["theta2_deg"],
+            math.log(values["lambda_mm"]),
         )
-    by_plane = {p.plane: p for p in planes}
-    for fi, (plane, curve, gi, _x) in enumerate(design.fakir_keys):
+    by_plane = {p.plane: p for p in design.planes}
+    for fi, (plane, curve) in enumerate(design.fakir_keys):
         q = by_plane[plane].points
         q = q[(q["curve"] == curve) & (q["h_mm"] > 0)]
-        b = bottoms[gi]
-        fk = fit_fakir(
-            q["angle_deg"].to_numpy(float),
-            q["h_mm"].to_numpy(float),
-            b["theta2_deg"],
-            b["lambda_mm"],
-            law=law,
-            method="covariance",
-        )
-        v[3 * design.n_groups + fi] = fk.values["theta1_deg"]
-    # sigma's first guess (deg); the fit replaces it by the residuals' own.
-    return v, np.full(len(design.curves), 0.4)
+        ref = references[curve]
+        try:
+            theta1 = fit_fakir(
+                q["angle_deg"].to_numpy(float),
+                q["h_mm"].to_numpy(float),
+                ref["theta2_deg"],
+                ref["lambda_mm"],
+                curve=curve,
+                law=law,
+                method="covariance",
+                source=by_plane[plane].source,
+            ).values["theta1_deg"]
+        except InputError:
+            theta1 = ref["theta1_deg"]
+        v[3 * design.n_curves + fi] = theta1
+    return v
 
 
 def _bounds(design: _Design):
     lo = np.full(design.n_params, -np.inf)
     hi = np.full(design.n_params, np.inf)
-    for gi in range(design.n_groups):
-        lo[3 * gi : 3 * gi + 3] = (0.0, 0.0, _LOG_LAMBDA_BOUNDS[0])
-        hi[3 * gi : 3 * gi + 3] = (89.9, 89.9, _LOG_LAMBDA_BOUNDS[1])
-    lo[3 * design.n_groups : design.n_fixed] = 0.0
-    hi[3 * design.n_groups : design.n_fixed] = 89.9
+    for ci in range(design.n_curves):
+        lo[3 * ci : 3 * ci + 3] = (0.0, 0.0, _LOG_LAMBDA_BOUNDS[0])
+        hi[3 * ci : 3 * ci + 3] = (89.9, 89.9, _LOG_LAMBDA_BOUNDS[1])
+    lo[3 * design.n_curves : design.n_fixed] = 0.0
+    hi[3 * design.n_curves : design.n_fixed] = 89.9
     return lo, hi
 
 
-def _update_sigma(design: _Design, v, sigma, resolution_floor):
-    """sigma per curve from the exact (Gaussian) terms' residuals, degrees of freedom counted."""
-    r = design.residuals(v, sigma)[: design.angle.size]
+def _information_rows(design: _Design, jac) -> np.ndarray:
+    """The Jacobian's rows that carry information: the points and the penalties (the pseudo-
+    residuals' Gauss-Newton square is not their curvature, which is small beside the points')."""
+    keep = np.ones(jac.shape[0], bool)
+    keep[design.pseudo_rows()] = False
+    return jac[keep]
+
+
+def _update_sigma(design: _Design, v, jac, sigma):
+    """sigma per group at fixed parameters: the maximum of the group's log-likelihood in sigma
+    (its exact terms' normal densities, the censored terms' probabilities and the truncations'
+    divisors), with each exact point's degree of freedom counted as one less its leverage in the
+    fit, and floored at the angle reading's own sd.  (Its residuals' mean square alone is the
+    maximum only without the censored and truncation terms; with them it let the stop curve of a
+    series run off to a wide sigma fitted by the far tail of the release-conditioned density.)"""
+    rows = _information_rows(design, jac)
+    info = rows.T @ rows
+    try:
+        inv = np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        inv = np.linalg.pinv(info)
+    jp = jac[: design.n_points]
+    leverage = np.einsum("ij,jk,ik->i", jp, inv, jp)
+    d, d_trunc, _, _ = design.differences(v)
+    trunc_group = design.sigma_group[design.trunc_rows]
     new = sigma.copy()
-    for ci in range(len(design.curves)):
-        exact = (design.curve == ci) & ((design.kind == 0) | (design.kind == 1))
-        n = int(exact.sum())
-        k = 3 * design.n_groups // len(design.curves) + design.n_fakir // len(design.curves)
-        dof = max(n - k, 1)
-        s2 = float(np.sum((r[exact] * sigma[ci]) ** 2)) / dof
-        new[ci] = max(math.sqrt(s2), resolution_floor)
-    return new
+    dof = np.zeros(sigma.size)
+    for gi in range(sigma.size):
+        group = design.sigma_group == gi
+        exact = design.exact & group
+        dof[gi] = max(float(exact.sum() - leverage[exact].sum()), 1.0)
+        ss = float(np.sum(d[exact] ** 2))
+        censored = d[~design.exact & group]
+        truncated = d_trunc[trunc_group == gi]
+
+        def minus_log_l(log_s, ss=ss, n=dof[gi], censored=censored, truncated=truncated):
+            s_ = math.exp(log_s)
+            return (
+                n * log_s
+                + 0.5 * ss / s_**2
+                - float(np.sum(_log_phi(censored / s_)))
+                + float(np.sum(_log_phi(truncated / s_)))
+            )
+
+        floor = math.log(design.resolution_floor[gi])
+        start = math.log(max(math.sqrt(ss / dof[gi]), design.resolution_floor[gi]))
+        opt = optimize.minimize_scalar(
+            minus_log_l, bounds=(floor, max(start + 3.0, floor + 1e-6)), method="bounded"
+        )
+        new[gi] = math.exp(float(opt.x)) if opt.fun <= minus_log_l(floor) else math.exp(floor)
+    return new, dof
+
+
+def _packing_reml(design: _Design, v, r, jac, run_sd):
+    """The relative packing sd s of the runs that do not state it, by restricted maximum
+    likelihood of the model linearised at the current fit.
+
+    With the exact and censored terms' whitened residuals r = X theta + Z delta - y (X the fixed
+    parameters' columns, Z the runs', one per row), y ~ N(X theta, V), V = I + Z S Z^T, S the
+    runs' variances: per run V_r^-1 = I - k_r z_r z_r^T with k_r = s_r^2 / (1 + s_r^2 |z_r|^2),
+    so the REML criterion log|V| + log|X^T V^-1 X| + y^T P y needs only per-run sums.  Returns
+    (s, (lo, hi) of its 95 % profile interval, whether it hit a bound).
+    """
+    n = design.n_points
+    x = jac[:n, : design.n_fixed]
+    z_all = jac[:n, design.n_fixed :]
+    run = design.run
+    z = z_all[np.arange(n), run]
+    _, _, delta = design.unpack(v)
+    # Working response: y = X theta_hat + Z delta_hat - r_hat.
+    theta = v[: design.n_fixed]
+    y = x @ theta + z * delta[run] - r[:n]
+    a = np.bincount(run, z * z, design.n_runs)
+    b = np.zeros((design.n_runs, design.n_fixed))
+    np.add.at(b, run, x * z[:, None])
+    c = np.bincount(run, z * y, design.n_runs)
+    xtx, xty, yty = x.T @ x, x.T @ y, float(y @ y)
+    est = design.estimated_runs
+
+    def criterion(log_s):
+        s2 = np.where(est, math.exp(2 * log_s), run_sd**2)
+        k = s2 / (1.0 + s2 * a)
+        m = xtx - (b * k[:, None]).T @ b
+        mv = xty - b.T @ (k * c)
+        q = yty - float(np.sum(k * c * c))
+        sign, logdet = np.linalg.slogdet(m)
+        if sign <= 0:
+            return np.inf
+        return float(np.sum(np.log1p(s2 * a)) + logdet + q - mv @ np.linalg.solve(m, mv))
+
+    lo_b, hi_b = (math.log(v) for v in PACKING_REL_SD_BOUNDS)
+    grid = np.linspace(lo_b, hi_b, 41)
+    values = np.array([criterion(t) for t in grid])
+    best = int(np.argmin(values))
+    a_, b_ = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+    opt = optimize.minimize_scalar(criterion, bounds=(a_, b_), method="bounded")
+    log_s, f_min = float(opt.x), float(opt.fun)
+    if values[best] < f_min:
+        log_s, f_min = float(grid[best]), float(values[best])
+    level = f_min + 3.841458820694124  # the criterion is -2 log L_R: a rise of chi2(1, 95 %)
+
+    def excess(t):
+        return criterion(t) - level
+
+    lo = math.exp(lo_b)
+    if excess(lo_b) > 0:
+        lo = math.exp(optimize.brentq(excess, lo_b, log_s, xtol=1e-8))
+    hi = math.inf
+    if excess(hi_b) > 0:
+        hi = math.exp(optimize.brentq(excess, log_s, hi_b, xtol=1e-8))
+    at_bound = log_s <= lo_b + 1e-6 or log_s >= hi_b - 1e-6
+    return math.exp(log_s), (lo, hi), at_bound
 
 
 @dataclass
-class JointML:
-    """The fitted likelihood: values, covariance of the fixed parameters, and bookkeeping."""
+class SeriesML:
+    """The fitted likelihood of one series: values, covariance of the fixed parameters (theta1_inf,
+    theta2, log lambda per curve; theta1 of each fakir curve) and bookkeeping."""
 
     law: str
     design: _Design
     values: np.ndarray
-    covariance: np.ndarray  # of the fixed parameters (theta1_inf, theta2, log lambda, theta1_p)
-    sigma_deg: dict
+    covariance: np.ndarray
+    sigma_deg: dict  # (plane, curve) -> sigma
+    packing: dict  # the relative packing sd: estimated or stated, value and interval
     success: bool
     message: str
     n_censored: dict
 
+    @property
+    def grain_diameter_mm(self) -> float:
+        return self.design.grain
+
+    def fixed_sd(self) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            return np.sqrt(np.diag(self.covariance))
+
     def group_table(self) -> list[dict]:
+        """theta1_inf, theta2 and lambda of every fitted curve of the series, with sds."""
         g, _, _ = self.design.unpack(self.values)
-        rows = []
-        for gi, (grain, curve) in enumerate(self.design.group_keys):
-            sd = np.sqrt(np.diag(self.covariance)[3 * gi : 3 * gi + 3])
-            rows.append(
-                {
-                    "grain_diameter_mm": grain,
-                    "curve": curve,
-                    "theta1_inf_deg": float(g[gi, 0]),
-                    "theta1_inf_sd_deg": float(sd[0]),
-                    "theta2_deg": float(g[gi, 1]),
-                    "theta2_sd_deg": float(sd[1]),
-                    "lambda_mm": float(math.exp(g[gi, 2])),
-                    "log_lambda_sd": float(sd[2]),
-                }
+        sd = self.fixed_sd()
+        return [
+            {
+                "grain_diameter_mm": self.design.grain,
+                "curve": curve,
+                "theta1_inf_deg": float(g[ci, 0]),
+                "theta1_inf_sd_deg": float(sd[3 * ci]),
+                "theta2_deg": float(g[ci, 1]),
+                "theta2_sd_deg": float(sd[3 * ci + 1]),
+                "lambda_mm": float(math.exp(g[ci, 2])),
+                "log_lambda_sd": float(sd[3 * ci + 2]),
+            }
+            for ci, curve in enumerate(self.design.curves)
+        ]
+
+    def plane_results(self) -> dict[str, dict]:
+        """Every plane's curves as fit results (``fits.CurveFit.to_dict``'s keys): the table
+        rows the reader sees (results/tables/fits.csv), module doc."""
+        d = self.design
+        out = {}
+        for p in d.planes:
+            out[p.plane] = {c: self._curve_result(p, c) for c in self.requested_curves}
+        return out
+
+    @property
+    def requested_curves(self) -> tuple:
+        return tuple(dict.fromkeys(c for _, c in self.design.slots))
+
+    def _curve_result(self, p: PlaneData, curve: str) -> dict:
+        d = self.design
+        slot = d.slots[(p.plane, curve)]
+        result = _empty_curve(curve, self.law, p.x > 0)
+        terms = (d.plane_of_term == p.plane) & (d.curve == d.curve_index.get(curve, -1))
+        exact = terms & d.exact
+        result["n_drained"] = int((terms & (d.kind == Term.DRAINED)).sum())
+        result["n_points"] = int(exact.sum())
+        result["n_runs"] = int(np.unique(d.run[terms]).size)
+        if not slot.fitted:
+            result["reasons"] = [slot.reason]
+            return result
+        ci_ = d.curve_index[curve]
+        g, f, _ = d.unpack(self.values)
+        cov = self.covariance
+        sd = self.fixed_sd()
+        bottom = slice(3 * ci_, 3 * ci_ + 3)
+        theta1_inf, theta2, log_lam = (float(v) for v in g[ci_])
+        sigma, dof = self.sigma_deg[(p.plane, curve)]
+        reasons = []
+        if not self.success:
+            reasons.append(f"the likelihood did not converge: {self.message}")
+        n_curve = int((d.exact & (d.curve == ci_)).sum())
+        why = ident.too_few_dof(dof, n_curve, n_curve - dof)
+        if why:
+            reasons.append(why)
+        own = 3 * ci_
+        if p.x > 0:
+            own = 3 * d.n_curves + d.fakir_keys.index((p.plane, curve))
+        theta1 = float(self.values[own])
+        values = {"theta1_deg": theta1, "theta2_deg": theta2, "lambda_mm": math.exp(log_lam)}
+        sds = {"theta1_deg": sd[own], "theta2_deg": sd[3 * ci_ + 1], "log_lambda": sd[3 * ci_ + 2]}
+        if not all(math.isfinite(v) and v > 0 for v in sds.values()):
+            reasons.append("the likelihood's information matrix is singular: no interval")
+        unknown = set()
+        if p.x == 0:
+            why = ident.lambda_imprecise(sds["log_lambda"])
+            if why:
+                reasons.append(why)
+                unknown.add("lambda")
+            pts_h, pts_a = d.h[exact], d.angle[exact]
+            if pts_h.size:
+                why = ident.theta2_extrapolated(
+                    float(pts_h.min()), float(pts_a.max()), theta2, values["lambda_mm"], self.law
+                )
+                if why:
+                    reasons.append(why)
+                    unknown.add("theta2")
+            c3 = cov[bottom, bottom]
+            corr = c3 / np.sqrt(np.outer(np.diag(c3), np.diag(c3)))
+            result.update(
+                corr_theta1_theta2=float(corr[0, 1]),
+                corr_theta1_log_lambda=float(corr[0, 2]),
+                corr_theta2_log_lambda=float(corr[1, 2]),
             )
-        return rows
+        else:
+            # theta1(Delta) given the shared theta2 and log lambda: its own error and its
+            # sensitivity to them (exact: the plane and the bottom meet only through them).
+            shared = [3 * ci_ + 1, 3 * ci_ + 2]
+            c_ss = cov[np.ix_(shared, shared)]
+            c_fs = cov[own, shared]
+            beta = np.linalg.solve(c_ss, c_fs)
+            own_var = float(cov[own, own] - c_fs @ beta)
+            result.update(
+                theta1_fit_sd_deg=math.sqrt(max(own_var, 0.0)),
+                dtheta1_dtheta2=float(beta[0]),
+                dtheta1_dlog_lambda=float(beta[1]),
+                reference_uncertainty_included=True,
+                fixed=["theta2", "lambda"],
+            )
+        ci = {
+            "theta1": normal_interval(theta1, sds["theta1_deg"]),
+            "theta2": normal_interval(theta2, sds["theta2_deg"]),
+            "lambda": tuple(math.exp(v) for v in normal_interval(log_lam, sds["log_lambda"])),
+        }
+        if any("singular" in r or "converge" in r or "freedom" in r for r in reasons):
+            unknown |= {"theta1", "theta2", "lambda"}
+        for name in unknown:
+            ci[name] = (math.nan, math.nan)
+        residual = self._angle_residuals(exact)
+        result.update(
+            {
+                "theta1_deg": theta1,
+                "theta2_deg": theta2,
+                "lambda_mm": values["lambda_mm"],
+                "identified": not reasons,
+                "reasons": reasons,
+                "residual_sd_deg": sigma,
+                "chisqr": float(np.sum(residual**2)),
+                "theta1_sd_deg": float(sds["theta1_deg"]),
+                "theta2_sd_deg": float(sds["theta2_deg"]),
+                "log_lambda_sd": float(sds["log_lambda"]),
+                "settings": {"packing_fraction": dict(self.packing)},
+            }
+        )
+        for name, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
+            result[f"{name}_lo_{unit}"], result[f"{name}_hi_{unit}"] = (float(v) for v in ci[name])
+        return result
+
+    def _angle_residuals(self, rows) -> np.ndarray:
+        """Angle residuals (deg, data - model) of the given terms at the fit."""
+        d = self.design
+        theta1, theta2, lam, delta = d.point_curves(self.values)
+        model = law_mod.theta_from_h(
+            d.h[rows] * np.exp(-delta[rows]), theta1[rows], theta2[rows], lam[rows], d.law
+        )
+        return d.angle[rows] - model
 
     def collapse_inputs(self):
-        """y = tan theta1(Delta) - tan theta1_inf per (fakir plane, curve), x, and cov(y)."""
+        """Per fitted fakir curve: its (plane, curve) key, x = D d_g / Delta^2, y = tan
+        theta1(Delta) - tan theta1_inf, and cov(y) (start and stop of a plane correlated through
+        the runs they share, fakir planes through the bottom they share)."""
         d = self.design
         g, f, _ = d.unpack(self.values)
         n = d.n_fakir
-        y, x = np.zeros(n), np.zeros(n)
+        y = np.zeros(n)
         grad = np.zeros((n, d.n_fixed))
-        for fi, (_plane, _curve, gi, xv) in enumerate(d.fakir_keys):
-            t_p, t_b = math.radians(f[fi]), math.radians(g[gi, 0])
+        for fi, (_plane, curve) in enumerate(d.fakir_keys):
+            ci = d.curve_index[curve]
+            t_p, t_b = math.radians(f[fi]), math.radians(g[ci, 0])
             y[fi] = math.tan(t_p) - math.tan(t_b)
-            x[fi] = xv
-            grad[fi, 3 * d.n_groups + fi] = math.radians(1.0) / math.cos(t_p) ** 2
-            grad[fi, 3 * gi] = -math.radians(1.0) / math.cos(t_b) ** 2
-        return x, y, grad @ self.covariance @ grad.T
+            grad[fi, 3 * d.n_curves + fi] = math.radians(1.0) / math.cos(t_p) ** 2
+            grad[fi, 3 * ci] = -math.radians(1.0) / math.cos(t_b) ** 2
+        return list(d.fakir_keys), d.fakir_x.copy(), y, grad @ self.covariance @ grad.T
 
 
-def fit_joint_ml(
-    planes: list[PlaneData],
-    law: str = "hyperbolic",
-    curves=CURVES,
-    truncation: bool = True,
-    clamp: bool = True,
-) -> JointML:
-    """The maximum-likelihood fit of every plane's points at once (module doc)."""
-    law_mod._check_law(law)
+def _check_series(planes: list[PlaneData]) -> None:
     if not planes or all(len(p.points) == 0 for p in planes):
         raise InputError(
             [Problem("datasets", "no points to fit", "give at least one dataset with avalanches")],
             title="nothing to fit",
         )
+    grain = planes[0].grain_diameter_mm
+    if not all(same_grain(p.grain_diameter_mm, grain) for p in planes):
+        raise ValueError("a series holds the planes of one grain size")
+    bottoms = [p for p in planes if p.x == 0]
+    if len(bottoms) != 1:
+        what = "no plane" if not bottoms else f"{len(bottoms)} planes"
+        raise InputError(
+            [
+                Problem(
+                    "datasets",
+                    f"{what} without nails for d_g = {grain:g} mm",
+                    "give exactly one bottom dataset (or one pooled group) of each grain size",
+                )
+            ],
+            title="missing bottom reference",
+        )
+
+
+def fit_series_ml(
+    planes: list[PlaneData],
+    law: str = "hyperbolic",
+    curves=CURVES,
+    truncation: bool = True,
+    clamp: bool = True,
+) -> SeriesML:
+    """The maximum-likelihood fit of one series' planes (module doc)."""
+    law_mod._check_law(law)
+    _check_series(planes)
     design = _Design(planes, curves, law, {"truncation": truncation, "clamp": clamp})
+    if not design.curves:
+        return _unfitted(design, law)
+    v = _starts(design, law)
+    lo, hi = _bounds(design)
+    v = np.clip(v, lo + 1e-9, hi - 1e-9)
+    pattern = design.sparsity()
+    sigma = np.full(len(design.sigma_keys), 0.4)  # deg; the fit replaces it by its residuals'
+    estimate_s = bool(design.estimated_runs.any())
+    s_est, s_ci, s_at_bound = (_PACKING_REL_SD_START, (math.nan, math.nan), False)
+
+    def solve(start, sigma, run_sd):
+        return optimize.least_squares(
+            design.residuals,
+            start,
+            args=(sigma, run_sd),
+            jac_sparsity=pattern,
+            bounds=(lo, hi),
+            x_scale="jac",
+            method="trf",
+        )
+
+    # Alternate the parameters at fixed noise levels with the noise levels at fixed parameters.
+    for _ in range(_MAX_ITERATIONS):
+        run_sd = design.run_rel_sd(s_est)
+        res = solve(v, sigma, run_sd)
+        v = res.x
+        jac = res.jac.toarray() if sparse.issparse(res.jac) else np.asarray(res.jac)
+        new_sigma, _ = _update_sigma(design, v, jac, sigma)
+        new_s = s_est
+        if estimate_s:
+            new_s, s_ci, s_at_bound = _packing_reml(design, v, res.fun, jac, run_sd)
+        change = max(
+            float(np.max(np.abs(np.log(new_sigma / sigma)))),
+            abs(math.log(new_s / s_est)) if estimate_s else 0.0,
+        )
+        sigma, s_est = new_sigma, new_s
+        if change < _SETTLED:
+            break
+    run_sd = design.run_rel_sd(s_est)
+    res = solve(v, sigma, run_sd)
+    v = res.x
+    jac = res.jac.toarray() if sparse.issparse(res.jac) else np.asarray(res.jac)
+    rows = _information_rows(design, jac)
+    try:
+        cov = np.linalg.inv(rows.T @ rows)[: design.n_fixed, : design.n_fixed]
+    except np.linalg.LinAlgError:
+        cov = np.full((design.n_fixed, design.n_fixed), np.nan)
+    _, dof = _update_sigma(design, v, jac, sigma)
+    packing = {
+        "estimated": estimate_s,
+        "rel_sd": float(s_est) if estimate_s else math.nan,
+        "rel_sd_ci95": [float(s_ci[0]), float(s_ci[1])] if estimate_s else [math.nan, math.nan],
+        "at_bound": bool(s_at_bound),
+        "stated_rel_sd": sorted(
+            {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
+        ),
+    }
+    return SeriesML(
+        law=law,
+        design=design,
+        values=v,
+        covariance=cov,
+        sigma_deg={key: (float(sigma[gi]), float(dof[gi])) for key, gi in design.sigma_of.items()},
+        packing=packing,
+        success=bool(res.success),
+        message=str(res.message),
+        n_censored={
+            "drained_stop_points": int((design.kind == Term.DRAINED).sum()),
+            "runs_at_tilt_limit": int((design.kind == Term.TILT_LIMIT).sum()),
+        },
+    )
+
+
+def _unfitted(design: _Design, law: str) -> SeriesML:
+    """A series none of whose curves can be fitted: every slot carries its reason."""
+    return SeriesML(
+        law=law,
+        design=design,
+        values=np.zeros(0),
+        covariance=np.zeros((0, 0)),
+        sigma_deg={},
+        packing={"estimated": False, "rel_sd": math.nan, "rel_sd_ci95": [math.nan, math.nan]},
+        success=False,
+        message="no curve of the series can be fitted",
+        n_censored={"drained_stop_points": 0, "runs_at_tilt_limit": 0},
+    )
+
+
+def series_planes(planes: list[PlaneData]) -> list[list[PlaneData]]:
+    """The planes grouped by grain size (each a series), in the order of their grain sizes."""
+    grains: list[float] = []
+    for p in planes:
+        if not any(same_grain(g, p.grain_diameter_mm) for g in grains):
+            grains.append(p.grain_diameter_mm)
+    return [[p for p in planes if same_grain(p.grain_diameter_mm, g)] for g in sorted(grains)]
+
+
+def fit_joint_ml(planes: list[PlaneData], law: str = "hyperbolic", **options) -> list[SeriesML]:
+    """Every series of a list of planes fitted by its likelihood: one SeriesML per grain size."""
+    _check_series_list(planes)
+    return [fit_series_ml(group, law=law, **options) for group in series_planes(planes)]
+
+
+def _check_series_list(planes: list[PlaneData]) -> None:
+    if not planes or all(len(p.points) == 0 for p in planes):
+        raise InputError(
+            [Problem("datasets", "no points to fit", "give at least one dataset with avalanches")],
+            title="nothing to fit",
+        )
     missing = [
-        f"d_g = {grain:g} mm"
-        for grain in design.grains
-        if not any(p.x == 0 and same_grain(p.grain_diameter_mm, grain) for p in planes)
+        f"d_g = {group[0].grain_diameter_mm:g} mm"
+        for group in series_planes(planes)
+        if not any(p.x == 0 for p in group)
     ]
     if missing:
         raise InputError(
@@ -419,142 +902,63 @@ def fit_joint_ml(
             ],
             title="missing bottom reference",
         )
-    v, sigma = _starts(design, planes, law)
-    floor = float(np.max(design.resolution)) / math.sqrt(12.0) if design.resolution.size else 0.0
-    lo, hi = _bounds(design)
-    v = np.clip(v, lo + 1e-9, hi - 1e-9)
-    pattern = design.sparsity()
-
-    def solve(start, sigma):
-        return optimize.least_squares(
-            design.residuals,
-            start,
-            args=(sigma,),
-            jac_sparsity=pattern,
-            bounds=(lo, hi),
-            x_scale="jac",
-            method="trf",
-        )
-
-    # Alternate the parameters at fixed sigma with sigma from their residuals; then a last solve.
-    for _ in range(_SIGMA_ITERATIONS):
-        v = solve(v, sigma).x
-        sigma = _update_sigma(design, v, sigma, floor)
-    res = solve(v, sigma)
-    v = res.x
-    jac = res.jac.toarray() if sparse.issparse(res.jac) else np.asarray(res.jac)
-    # Information from every term but the Jacobian pseudo-residuals (their Gauss-Newton square is
-    # not their curvature, which is small beside the points').
-    n_pts = design.angle.size
-    keep = np.ones(jac.shape[0], bool)
-    keep[n_pts : n_pts + int(design.jac_rows.sum()) + int(design.trunc_rows.sum())] = False
-    info = jac[keep].T @ jac[keep]
-    try:
-        cov_all = np.linalg.inv(info)
-        cov = cov_all[: design.n_fixed, : design.n_fixed]
-    except np.linalg.LinAlgError:
-        cov = np.full((design.n_fixed, design.n_fixed), np.nan)
-    return JointML(
-        law=law,
-        design=design,
-        values=v,
-        covariance=cov,
-        sigma_deg={c: float(sigma[i]) for i, c in enumerate(design.curves)},
-        success=bool(res.success),
-        message=str(res.message),
-        n_censored={
-            "drained_stop_points": int((design.kind == 2).sum()),
-            "runs_at_tilt_limit": int((design.kind == 3).sum()),
-        },
-    )
 
 
-def _reml_objective(log_tau2, x, y, cov):
-    tau2 = math.exp(log_tau2)
-    m = cov + tau2 * np.eye(y.size)
-    sign, logdet = np.linalg.slogdet(m)
-    if sign <= 0:
-        return np.inf
-    w = np.linalg.solve(m, np.column_stack([x, y]))
-    xwx = float(x @ w[:, 0])
-    slope = float(x @ w[:, 1]) / xwx
-    r = y - slope * x
-    return 0.5 * (logdet + math.log(xwx) + float(r @ np.linalg.solve(m, r)))
+def collapse_inputs(fits: list[SeriesML]):
+    """The collapse's inputs of several series: keys, x, y and the block-diagonal cov(y) (the
+    series are independent)."""
+    keys, xs, ys, blocks = [], [], [], []
+    for fit in fits:
+        if not fit.design.n_fakir:
+            continue
+        k, x, y, c = fit.collapse_inputs()
+        keys += k
+        xs.append(x)
+        ys.append(y)
+        blocks.append(c)
+    if not keys:
+        return [], np.zeros(0), np.zeros(0), np.zeros((0, 0))
+    from scipy.linalg import block_diag
+
+    return keys, np.concatenate(xs), np.concatenate(ys), block_diag(*blocks)
 
 
-def collapse_gls(x, y, cov) -> dict:
-    """Slope of y = slope x + u, u ~ N(0, tau^2), by GLS with cov(y) + tau^2 I; tau by REML.
-
-    The slope's interval is normal, its variance the GLS one at tau-hat.  tau's 95% interval is
-    the REML profile's (a drop of 1.92), 0 as its lower end when tau = 0 lies within it.
-    """
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    scale = float(np.median(np.diag(cov))) if y.size else 1.0
-    grid = np.log(scale) + np.linspace(-12.0, 8.0, 81)
-    values = np.array([_reml_objective(t, x, y, cov) for t in grid])
-    at_zero = _reml_objective(np.log(scale) - 40.0, x, y, cov)
-    best = int(np.argmin(values))
-    if values[best] < at_zero:
-        lo_b, hi_b = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
-        opt = optimize.minimize_scalar(
-            _reml_objective, bounds=(lo_b, hi_b), args=(x, y, cov), method="bounded"
-        )
-        tau2, best_value = math.exp(opt.x), float(opt.fun)
-    else:
-        tau2, best_value = 0.0, at_zero
-    if best_value > at_zero:
-        tau2, best_value = 0.0, at_zero
-    m = cov + tau2 * np.eye(y.size)
-    w = np.linalg.solve(m, x)
-    var = 1.0 / float(x @ w)
-    slope = float(w @ y) * var
-    sd = math.sqrt(var)
-    z = stats.norm.ppf(0.975)
-    # tau's profile interval: where the REML objective (-log L up to a constant) rises by
-    # half the chi-square(1) 95% quantile above its minimum, solved on either side.
-    level = best_value + 0.5 * 3.841458820694124
-
-    def excess(log_tau2):
-        return _reml_objective(log_tau2, x, y, cov) - level
-
-    centre = math.log(tau2) if tau2 > 0 else grid[0]
-    tau_lo = 0.0
-    if at_zero > level and tau2 > 0:
-        below = grid[(grid < centre) & (values > level)]
-        if below.size:
-            tau_lo = math.exp(optimize.brentq(excess, below[-1], centre, xtol=1e-10) / 2)
-    above = grid[(grid > centre) & (values > level)]
-    tau_hi = (
-        math.exp(optimize.brentq(excess, centre, above[0], xtol=1e-10) / 2)
-        if above.size
-        else math.nan
-    )
-    r = y - slope * x
-    chi2 = float(r @ np.linalg.solve(cov, r)) if y.size else math.nan
-    return {
-        "slope": slope,
-        "slope_sd": sd,
-        "slope_ci95": [slope - z * sd, slope + z * sd],
-        "tau": math.sqrt(tau2),
-        "tau_ci95": [tau_lo, tau_hi],
-        "chi2_reduced": chi2 / (y.size - 1) if y.size > 1 else math.nan,
-        "n_points": int(y.size),
-    }
+def normal_interval(value: float, sd: float) -> tuple[float, float]:
+    return value - Z95 * sd, value + Z95 * sd
 
 
-def joint_ml_collapse(planes: list[PlaneData], law: str = "hyperbolic", **options) -> dict:
-    """The fit and the collapse slope with its interval, tau and the grain-level parameters."""
-    fit = fit_joint_ml(planes, law=law, **options)
-    x, y, cov = fit.collapse_inputs()
-    out = collapse_gls(x, y, cov)
+METHOD = "likelihood"
+
+
+def _empty_curve(curve: str, law: str, fakir: bool) -> dict:
+    """A curve result with nothing known yet (the keys of ``fits.CurveFit.to_dict``)."""
+    nan = math.nan
+    out = {"curve": curve, "law": law, "method": METHOD}
+    for name, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
+        out[f"{name}_{unit}"] = nan
+        out[f"{name}_lo_{unit}"] = nan
+        out[f"{name}_hi_{unit}"] = nan
     out.update(
-        {
-            "law": law,
-            "sigma_deg": fit.sigma_deg,
-            "groups": fit.group_table(),
-            "success": fit.success,
-            "message": fit.message,
-            **fit.n_censored,
-        }
+        fixed=["theta2", "lambda"] if fakir else [],
+        identified=False,
+        reasons=[],
+        n_points=0,
+        n_drained=0,
+        n_runs=0,
+        chisqr=nan,
+        aic=nan,
+        bic=nan,
+        residual_sd_deg=nan,
+        theta1_sd_deg=nan,
+        theta2_sd_deg=nan,
+        log_lambda_sd=nan,
+        corr_theta2_log_lambda=nan,
+        corr_theta1_theta2=nan,
+        corr_theta1_log_lambda=nan,
+        theta1_fit_sd_deg=nan,
+        dtheta1_dtheta2=nan,
+        dtheta1_dlog_lambda=nan,
+        reference_uncertainty_included=False,
+        settings={},
     )
     return out

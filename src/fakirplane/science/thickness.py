@@ -177,16 +177,27 @@ def mm_per_g(metadata: dict) -> float:
     return 1.0 / (metadata["grain_density_kg_m3"] * metadata["packing_fraction"] * area_m2)
 
 
-def thickness_points(ds: Dataset) -> pd.DataFrame:
+def packing_rel_sd(metadata) -> float:
+    """The relative sd of the packing fraction a dataset.yaml states, sd_phi / phi; NaN where it
+    states none (the likelihood then estimates it)."""
+    sd = metadata.get("packing_fraction_sd")
+    return math.nan if sd is None else float(sd) / float(metadata["packing_fraction"])
+
+
+def thickness_points(ds: Dataset, rel_sd_run: float | None = None) -> pd.DataFrame:
     """The points table: for each avalanche a ``start`` and a ``stop`` point (see module doc).
 
     Columns of ``contracts.POINTS``, then the extra columns of avalanches.csv, one start and one
     stop row per avalanche, ordered by run (file order), avalanche, start before stop.
+    ``rel_sd_run``: the relative packing sd to use (an estimate), where the log states none;
+    without either, ``h_rel_sd_run`` is NaN and ``h_sd_mm`` holds the balance's part alone.
     """
     m = ds.metadata
     per_g = mm_per_g(m)
     quantum_g = m["balance_resolution_g"] / math.sqrt(12.0)
-    rel_phi = m["packing_fraction_sd"] / m["packing_fraction"]
+    rel_phi = packing_rel_sd(m)
+    if not math.isfinite(rel_phi) and rel_sd_run is not None:
+        rel_phi = float(rel_sd_run)
     d_g = m["grain_diameter_mm"]
     extras = [c for c in ds.events.columns if c not in RAW_EVENTS.columns]
     parts = []
@@ -203,7 +214,9 @@ def thickness_points(ds: Dataset) -> pd.DataFrame:
         k = np.arange(1, len(masses) + 1)
         for curve, mass, var_w in (("start", before, var_before), ("stop", after, var_after)):
             h = mass * per_g
-            h_sd = np.hypot(quantum_g * np.sqrt(var_w) * per_g, rel_phi * h)
+            h_sd = quantum_g * np.sqrt(var_w) * per_g
+            if math.isfinite(rel_phi):
+                h_sd = np.hypot(h_sd, rel_phi * h)
             part = pd.DataFrame(
                 {
                     "dataset": ds.id,

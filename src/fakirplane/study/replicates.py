@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..bench.params import scatter_offsets
 from ..contracts import STUDY_RECORDS
 from ..domain import forest_abscissa
 from ..errors import InputError
 from ..science.joint import joint_fit
 from .crlb import slope_crlb_sd
+from .designs import CALIBRATION, DEFAULT_DESIGN
 from .plan import method_options, setting_label
 
 SCORED_PARAMETERS = ("theta1_deg", "theta2_deg", "lambda_mm", "collapse_slope")
@@ -67,30 +69,66 @@ def _fakir_theta1_deg(theta1_deg: float, slope: float, x: float) -> float:
     return math.degrees(math.atan(math.tan(math.radians(theta1_deg)) + slope * x))
 
 
-def replicate_truth(calibration: dict, replicate: int, seed: int, tau: float = 0.0) -> dict:
+def _grain_ranges(design: dict, calibration: dict):
+    """Per grain of a replicate: (lo, hi) to draw d_g from log-uniformly (lo == hi: fixed)."""
+    grains = design["grains"]
+    if grains == CALIBRATION:
+        fixed = sorted(float(g["grain_diameter_mm"]) for g in calibration["grains"])
+        return [(d, d) for d in fixed]
+    if isinstance(grains, list):
+        return [(float(d), float(d)) for d in sorted(grains)]
+    edges = np.geomspace(grains["range_mm"][0], grains["range_mm"][1], grains["n"] + 1)
+    return list(zip(edges[:-1], edges[1:], strict=True))
+
+
+def _design_planes(design: dict, calibration: dict) -> dict:
+    if design["planes"] == CALIBRATION:
+        return {
+            label: dict(geometry or {})
+            for label, geometry in calibration["planes"].items()
+            if (geometry or {}).get("nail_spacing_mm") is not None
+        }
+    return {
+        f"D{p['nail_diameter_mm']:g}_S{p['nail_spacing_mm']:.2f}": {
+            "nail_diameter_mm": float(p["nail_diameter_mm"]),
+            "nail_spacing_mm": float(p["nail_spacing_mm"]),
+        }
+        for p in design["planes"]
+    }
+
+
+def _calibration_runs(calibration: dict, d: float) -> int:
+    """The runs the calibration gives the grain size nearest d (its defaults' otherwise)."""
+    default = int((calibration.get("defaults") or {}).get("n_runs", N_RUNS))
+    grain = min(calibration["grains"], key=lambda g: abs(g["grain_diameter_mm"] - d))
+    return int(grain.get("n_runs", default))
+
+
+def replicate_truth(
+    calibration: dict, replicate: int, seed: int, tau: float = 0.0, design: dict | None = None
+) -> dict:
     """The true curves of one replicate, drawn around the calibration (see module doc).
 
-    ``calibration`` is a bench parameter file as a dict (config/bench/paper.yaml).  Returns
-    {replicate, seed, collapse_slope, planes, defaults, grains: [{grain_diameter_mm, start,
-    stop}]}; ``seed`` is this replicate's own seed (simulation and resampling derive from it).
+    ``calibration`` is a bench parameter file as a dict (config/bench/paper.yaml); ``design`` a
+    resolved study design (``designs.resolve_design``; None: the default design with scatter
+    ``tau``).  Returns {replicate, seed, collapse_slope, planes, defaults, grains:
+    [{grain_diameter_mm, start, stop, n_runs, scatter}]}; ``seed`` is this replicate's own seed
+    (simulation and resampling derive from it).
     """
+    if design is None:
+        design = {**DEFAULT_DESIGN, "tau": float(tau)}
     rseed = replicate_seed(seed, replicate)
     rng = np.random.default_rng(rseed)
     trend = _trend(calibration)
-    planes = {
-        label: dict(geometry or {})
-        for label, geometry in calibration["planes"].items()
-        if (geometry or {}).get("nail_spacing_mm") is not None
-    }
+    planes = _design_planes(design, calibration)
     x_max = max(
         p["nail_diameter_mm"] / p["nail_spacing_mm"] ** 2 for p in planes.values()
     )  # per mm of d_g
-    slope = float(rng.uniform(*SLOPE_RANGE))
-    edges = np.geomspace(GRAIN_RANGE_MM[0], GRAIN_RANGE_MM[1], N_GRAINS + 1)
+    slope = float(rng.uniform(*design["slope"]))
     grains = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+    for lo, hi in _grain_ranges(design, calibration):
         for _ in range(MAX_DRAWS):
-            d = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+            d = float(math.exp(rng.uniform(math.log(lo), math.log(hi)))) if lo < hi else lo
             t1s = trend["theta1_start"](d) + rng.uniform(-THETA1_SHIFT_DEG, THETA1_SHIFT_DEG)
             t1p = t1s - trend["theta1_gap"](d) * rng.uniform(*GAP_FACTOR)
             tan2 = trend["tan_theta2_start"](d) * rng.uniform(*TAN_THETA2_FACTOR)
@@ -106,29 +144,32 @@ def replicate_truth(calibration: dict, replicate: int, seed: int, tau: float = 0
                 break
         else:  # pragma: no cover - the ranges above always leave room
             raise RuntimeError(f"no admissible truth for replicate {replicate} near d_g = {d:g}")
-        grains.append(
-            {
-                "grain_diameter_mm": round(d, 4),
-                "start": {"theta1_deg": t1s, "theta2_deg": t2s, "lambda_mm": lam_s},
-                "stop": {"theta1_deg": t1p, "theta2_deg": t2p, "lambda_mm": lam_p},
-            }
-        )
+        grain = {
+            "grain_diameter_mm": round(d, 4),
+            "start": {"theta1_deg": t1s, "theta2_deg": t2s, "lambda_mm": lam_s},
+            "stop": {"theta1_deg": t1p, "theta2_deg": t2p, "lambda_mm": lam_p},
+        }
+        if design["runs"] == CALIBRATION:
+            grain["n_runs"] = _calibration_runs(calibration, d)
+        grains.append(grain)
     # Scatter of the planes about the collapse line (tan theta1 per fakir plane and curve), from
     # a stream of its own, so that tau = 0 and tau > 0 share every other part of the truth.
     scatter_rng = np.random.default_rng([rseed, 1])
     for grain in grains:
         grain["scatter"] = {
-            label: {
-                curve: float(tau * scatter_rng.standard_normal()) for curve in ("start", "stop")
-            }
+            label: scatter_offsets(
+                scatter_rng, design["tau"], design["scatter"], design["scatter_correlation"]
+            )
             for label in sorted(planes)
         }
     defaults = {k: v for k, v in (calibration.get("defaults") or {}).items() if k != "description"}
-    defaults["n_runs"] = N_RUNS
+    defaults["n_runs"] = N_RUNS if design["runs"] == CALIBRATION else int(design["runs"])
+    defaults.update(design["bench"])
     return {
         "replicate": int(replicate),
         "seed": rseed,
-        "tau": float(tau),
+        "tau": float(design["tau"]),
+        "design": design.get("name", ""),
         "collapse_slope": slope,
         "planes": planes,
         "defaults": defaults,

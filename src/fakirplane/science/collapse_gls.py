@@ -1,0 +1,389 @@
+"""The collapse of the fakir planes' theta1 onto D d_g / Delta^2 (Fig. 6), by generalised least
+squares with the planes' scatter about the line.
+
+Model (eq. 3 of the paper, with the planes scattered about it): for plane p and curve c,
+
+    y_pc = tan theta1_pc(Delta) - tan theta1_inf,c = slope x_p + u_pc + e_pc,
+
+x_p = D d_g / Delta^2, e the first stage's error (covariance ``cov`` from the likelihood of each
+series: start and stop of a plane correlated through the runs they share, the planes of a grain
+size through their shared bottom), and u_p = (u_p,start, u_p,stop) the plane's offset from the
+line, u_p ~ N(0, tau^2 [[1, rho], [rho, 1]]) independently between planes.  ``structure`` says
+what is estimated:
+
+- "independent": rho = 0, tau by REML (every curve its own offset);
+- "shared": rho = 1, tau by REML (one offset per plane, shared by its curves: a forest lifts both
+  curves of its plane together);
+- "correlated": tau and rho by REML (rho on [-1, 1]).
+
+The slope is the GLS estimate at the REML (tau, rho).  Its interval (``interval``):
+
+- "wald": slope +- 1.96 sd, sd^2 = 1 / (x' M^-1 x), M = cov + Sigma_tau;
+- "hksj": the Hartung-Knapp-Sidik-Jonkman adjustment of random-effects meta-regression, sd^2
+  scaled by q = r' M^-1 r / (n - 1) and a t quantile with k - 1 degrees of freedom, k the number
+  of planes (the independent units when curves share offsets);
+- "profile": the slopes whose maximum-likelihood profile (tau and rho re-maximised) lies within
+  half the 95 % chi-square(1) quantile of its maximum.
+
+Which structure and interval the pipeline reports, and why, is measured by the estimator study
+(results/benchmarks/collapse_estimators.csv) on several designs.
+
+Pure functions: data in, a dict out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import optimize
+
+from .stats import Z95, t_quantile
+
+STRUCTURES = ("independent", "shared", "correlated")
+INTERVALS = ("wald", "hksj", "profile")
+CHI2_1_95 = 3.841458820694124
+# The grid of log tau^2 (about the median first-stage variance) on which REML is bracketed.
+_LOG_TAU2_GRID = np.linspace(-12.0, 8.0, 41)
+_RHO_GRID = np.linspace(-1.0, 1.0, 9)
+
+
+def _same_plane(planes) -> np.ndarray:
+    """B[i, j] = 1 where points i != j belong to one plane."""
+    labels = np.asarray(planes, dtype=object)
+    b = (labels[:, None] == labels[None, :]).astype(float)
+    np.fill_diagonal(b, 0.0)
+    return b
+
+
+class _Model:
+    """The GLS pieces at given (tau^2, rho), computed once per evaluation."""
+
+    def __init__(self, x, y, cov, same):
+        self.x, self.y, self.cov, self.same = x, y, cov, same
+        self.n = y.size
+
+    def m(self, tau2, rho):
+        return self.cov + tau2 * (np.eye(self.n) + rho * self.same)
+
+    def gls(self, tau2, rho):
+        """(slope, x' M^-1 x, r' M^-1 r, log|M|) or None when M is not positive definite."""
+        try:
+            chol = np.linalg.cholesky(self.m(tau2, rho))
+        except np.linalg.LinAlgError:
+            return None
+        xw = np.linalg.solve(chol, self.x)
+        yw = np.linalg.solve(chol, self.y)
+        xmx = float(xw @ xw)
+        slope = float(xw @ yw) / xmx
+        rw = yw - slope * xw
+        return slope, xmx, float(rw @ rw), 2.0 * float(np.sum(np.log(np.diag(chol))))
+
+    def reml(self, tau2, rho) -> float:
+        """-log L_REML up to a constant (inf where M is not positive definite)."""
+        g = self.gls(tau2, rho)
+        if g is None:
+            return math.inf
+        _, xmx, rmr, logdet = g
+        return 0.5 * (logdet + math.log(xmx) + rmr)
+
+    def ml_at(self, slope, tau2, rho) -> float:
+        """-log L_ML at a given slope, up to a constant."""
+        try:
+            chol = np.linalg.cholesky(self.m(tau2, rho))
+        except np.linalg.LinAlgError:
+            return math.inf
+        rw = np.linalg.solve(chol, self.y - slope * self.x)
+        return 0.5 * (2.0 * float(np.sum(np.log(np.diag(chol)))) + float(rw @ rw))
+
+
+def _minimise_tau(objective, scale: float):
+    """(tau^2, value) minimising objective(tau^2) over tau^2 >= 0, tau = 0 included."""
+    grid = math.log(scale) + _LOG_TAU2_GRID
+    values = np.array([objective(math.exp(t)) for t in grid])
+    at_zero = objective(0.0)
+    best = int(np.argmin(values))
+    if not values[best] < at_zero:
+        return 0.0, at_zero
+    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+    opt = optimize.minimize_scalar(
+        lambda t: objective(math.exp(t)), bounds=(lo, hi), method="bounded"
+    )
+    if opt.fun < at_zero:
+        return math.exp(float(opt.x)), float(opt.fun)
+    return 0.0, at_zero
+
+
+def _rho_values(structure: str):
+    return {"independent": [0.0], "shared": [1.0]}.get(structure, _RHO_GRID)
+
+
+def _fit_variance(objective2, structure: str, scale: float):
+    """(tau^2, rho, value) minimising objective2(tau^2, rho) for the structure."""
+    best = None
+    for rho in _rho_values(structure):
+        tau2, value = _minimise_tau(lambda t2, r=rho: objective2(t2, r), scale)
+        if best is None or value < best[2]:
+            best = (tau2, float(rho), value)
+    if structure == "correlated" and best[0] > 0:
+        step = _RHO_GRID[1] - _RHO_GRID[0]
+        lo, hi = max(best[1] - step, -1.0), min(best[1] + step, 1.0)
+
+        def profile(rho):
+            return _minimise_tau(lambda t2: objective2(t2, rho), scale)[1]
+
+        opt = optimize.minimize_scalar(profile, bounds=(lo, hi), method="bounded")
+        if opt.fun < best[2]:
+            rho = float(opt.x)
+            tau2, value = _minimise_tau(lambda t2: objective2(t2, rho), scale)
+            best = (tau2, rho, value)
+    return best
+
+
+def _profile_interval(model: _Model, slope: float, sd: float, structure: str, scale: float):
+    """The slopes whose ML profile lies within CHI2_1_95 / 2 of its minimum."""
+
+    def profile(b):
+        return _fit_variance(lambda t2, r: model.ml_at(b, t2, r), structure, scale)[2]
+
+    best = profile(slope)
+    ml_best = min(best, _fit_variance(lambda t2, r: model.ml_at(slope, t2, r), structure, scale)[2])
+
+    def excess(b):
+        return profile(b) - ml_best - 0.5 * CHI2_1_95
+
+    ends = []
+    for sign in (-1.0, 1.0):
+        step, b = 2.0 * sd, slope
+        for _ in range(40):
+            if excess(b + sign * step) > 0:
+                break
+            b += sign * step
+            step *= 1.5
+        else:
+            ends.append(sign * math.inf)
+            continue
+        lo, hi = sorted((b, b + sign * step))
+        ends.append(optimize.brentq(excess, lo, hi, xtol=1e-9 * max(1.0, abs(slope))))
+    return ends[0], ends[1]
+
+
+def collapse_gls(
+    x, y, cov, planes=None, structure: str = "correlated", interval: str = "hksj"
+) -> dict:
+    """The collapse slope of y = slope x + u + e with the planes' scatter u (module doc).
+
+    ``planes``: the plane of each point (its start and stop points share it); None: every point
+    its own plane.  Returns the slope, its sd and 95 % interval, tau and rho with tau's REML
+    profile interval, the reduced chi-square against the first stage's errors alone, and the
+    counts.
+    """
+    if structure not in STRUCTURES:
+        raise ValueError(f"unknown structure {structure!r}; expected one of {STRUCTURES}")
+    if interval not in INTERVALS:
+        raise ValueError(f"unknown interval {interval!r}; expected one of {INTERVALS}")
+    x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+    planes = list(range(y.size)) if planes is None else list(planes)
+    n, k = y.size, len(set(planes))
+    if n == 0:
+        return _empty(structure, interval)
+    model = _Model(x, y, cov, _same_plane(planes))
+    scale = float(np.median(np.diag(cov))) if np.all(np.isfinite(np.diag(cov))) else 1.0
+    scale = scale if scale > 0 else 1.0
+    tau2, rho, best = _fit_variance(model.reml, structure, scale)
+    slope, xmx, rmr, _ = model.gls(tau2, rho)
+    sd = math.sqrt(1.0 / xmx)
+    q = rmr / (n - 1) if n > 1 else math.nan
+    if interval == "wald":
+        half = Z95 * sd
+        ci = [slope - half, slope + half]
+        reported_sd = sd
+    elif interval == "hksj":
+        reported_sd = sd * math.sqrt(q) if n > 1 else math.nan
+        half = t_quantile(k - 1) * reported_sd if k > 1 else math.nan
+        ci = [slope - half, slope + half]
+    else:
+        ci = list(_profile_interval(model, slope, sd, structure, scale))
+        reported_sd = (ci[1] - ci[0]) / (2 * Z95) if all(map(math.isfinite, ci)) else math.nan
+    tau_ci = _tau_interval(model, tau2, rho, best, scale)
+    chi2 = model.gls(0.0, 0.0)
+    return {
+        "slope": slope,
+        "slope_sd": reported_sd,
+        "slope_ci95": ci,
+        "slope_sd_gls": sd,
+        "hksj_scale": q,
+        "tau": math.sqrt(tau2),
+        "tau_ci95": tau_ci,
+        "rho": rho,
+        "chi2_reduced": chi2[2] / (n - 1) if chi2 is not None and n > 1 else math.nan,
+        "n_points": int(n),
+        "n_planes": int(k),
+        "structure": structure,
+        "interval": interval,
+    }
+
+
+def _tau_interval(model: _Model, tau2: float, rho: float, best: float, scale: float):
+    """tau's 95 % REML profile interval at the fitted rho (0 as its lower end when tau = 0 lies
+    within it)."""
+    level = best + 0.5 * CHI2_1_95
+
+    def excess(log_tau2):
+        return model.reml(math.exp(log_tau2), rho) - level
+
+    grid = math.log(scale) + _LOG_TAU2_GRID
+    centre = math.log(tau2) if tau2 > 0 else grid[0]
+    values = np.array([excess(t) for t in grid])
+    lo = 0.0
+    if tau2 > 0 and model.reml(0.0, rho) > level:
+        below = grid[(grid < centre) & (values > 0)]
+        if below.size:
+            lo = math.exp(optimize.brentq(excess, below[-1], centre, xtol=1e-10) / 2)
+    above = grid[(grid > centre) & (values > 0)]
+    hi = (
+        math.exp(optimize.brentq(excess, centre, above[0], xtol=1e-10) / 2)
+        if above.size
+        else math.nan
+    )
+    return [lo, hi]
+
+
+def _empty(structure: str, interval: str) -> dict:
+    nan = math.nan
+    return {
+        "slope": nan,
+        "slope_sd": nan,
+        "slope_ci95": [nan, nan],
+        "slope_sd_gls": nan,
+        "hksj_scale": nan,
+        "tau": nan,
+        "tau_ci95": [nan, nan],
+        "rho": nan,
+        "chi2_reduced": nan,
+        "n_points": 0,
+        "n_planes": 0,
+        "structure": structure,
+        "interval": interval,
+    }
+
+
+# The structure and interval the pipeline reports (chosen by the estimator study; README).
+REPORTED_STRUCTURE = "correlated"
+REPORTED_INTERVAL = "hksj"
+
+
+def collapse_summary_gls(
+    keys,
+    x,
+    y,
+    cov,
+    points,
+    alpha: float = 5.0,
+    alpha_sd: float = 1.0,
+    structure: str = REPORTED_STRUCTURE,
+    interval: str = REPORTED_INTERVAL,
+) -> dict:
+    """The reported collapse (results/collapse.json): the slope of the likelihood's fakir planes
+    against D d_g / Delta^2 by GLS with their scatter (``collapse_gls``), the per-spacing slopes
+    against d_g and the per-curve slopes by the same model, and h_s / d_g = slope / alpha.
+
+    ``keys``, ``x``, ``y``, ``cov``: the likelihood's collapse inputs (every fitted fakir curve);
+    ``points``: the collapse points table (``contracts.COLLAPSE_POINTS``), whose ``identified``
+    rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them.
+    """
+    from .collapse import power_law_fit
+
+    index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
+    use = points[points["identified"].astype(bool)] if "identified" in points else points
+    rows = [
+        (index[(str(r["dataset"]), str(r["curve"]))], r)
+        for r in use.to_dict("records")
+        if (str(r["dataset"]), str(r["curve"])) in index
+    ]
+    sel = np.array([i for i, _ in rows], dtype=int)
+    x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+
+    def fit(members, abscissa):
+        m = np.array([i for i, _ in members], dtype=int)
+        planes = [str(r["dataset"]) for _, r in members]
+        return collapse_gls(
+            abscissa,
+            y[m],
+            cov[np.ix_(m, m)],
+            planes=planes,
+            structure=structure,
+            interval=interval,
+        )
+
+    main = fit(rows, x[sel])
+    per_spacing = []
+    geometry = sorted(
+        {(float(r["nail_spacing_mm"]), float(r["nail_diameter_mm"])) for _, r in rows}
+    )
+    for spacing, diameter in geometry:
+        members = [
+            (i, r)
+            for i, r in rows
+            if float(r["nail_spacing_mm"]) == spacing and float(r["nail_diameter_mm"]) == diameter
+        ]
+        f = fit(members, np.array([float(r["grain_diameter_mm"]) for _, r in members]))
+        per_spacing.append(
+            {
+                "nail_spacing_mm": spacing,
+                "nail_diameter_mm": diameter,
+                "slope_per_mm": f["slope"],
+                "slope_ci95": f["slope_ci95"],
+                "slope_sd_per_mm": f["slope_sd"],
+                "n_points": f["n_points"],
+                "tau": f["tau"],
+                # What the collapse slope predicts for this lattice: slope * D / Delta^2.
+                "slope_from_collapse_per_mm": main["slope"] * diameter / spacing**2,
+            }
+        )
+    by_curve = {}
+    for curve in sorted({str(r["curve"]) for _, r in rows}):
+        members = [(i, r) for i, r in rows if str(r["curve"]) == curve]
+        f = fit(members, x[[i for i, _ in members]])
+        by_curve[curve] = {
+            "slope": f["slope"],
+            "slope_ci95": f["slope_ci95"],
+            "n_points": f["n_points"],
+        }
+    s, s_sd = main["slope"], main["slope_sd"]
+    hs = s / alpha
+    hs_sd = abs(hs) * math.sqrt((s_sd / s) ** 2 + (alpha_sd / alpha) ** 2) if s else math.nan
+    sd_points = np.sqrt(np.diag(cov))[sel] if sel.size else np.zeros(0)
+    return {
+        **main,
+        "estimator": "likelihood",
+        "n_excluded": int(len(points) - len(rows)),
+        "ci_method": _ci_note(main),
+        "per_spacing": per_spacing,
+        "by_curve": by_curve,
+        "alpha": alpha,
+        "alpha_sd": alpha_sd,
+        "alpha_h_s_over_d": s,
+        "alpha_h_s_over_d_ci95": main["slope_ci95"],
+        "h_s_over_d": hs,
+        "h_s_over_d_sd": hs_sd,
+        "h_s_over_d_ci95": [hs - Z95 * hs_sd, hs + Z95 * hs_sd],
+        "power_law": power_law_fit(x[sel], y[sel], sd_points),
+    }
+
+
+def _ci_note(fit: dict) -> str:
+    what = {
+        "independent": "each curve its own offset",
+        "shared": "one offset per plane, shared by its curves",
+        "correlated": f"offsets of a plane's curves correlated, rho = {fit['rho']:.3g}",
+    }[fit["structure"]]
+    if fit["interval"] == "hksj":
+        return (
+            f"GLS with the planes' scatter (tau = {fit['tau']:.3g}, {what}; REML); "
+            f"Hartung-Knapp-Sidik-Jonkman: t({fit['n_planes'] - 1}) quantile, sd scaled by "
+            f"sqrt(q) = {math.sqrt(fit['hksj_scale']):.3g}"
+        )
+    if fit["interval"] == "wald":
+        return f"GLS with the planes' scatter (tau = {fit['tau']:.3g}, {what}; REML); normal"
+    return f"GLS with the planes' scatter (tau = {fit['tau']:.3g}, {what}); ML profile"
