@@ -7,6 +7,9 @@
 #   kind: collapse    -> results/collapse.json, key
 #   kind: per_spacing -> results/collapse.json per_spacing entry of that spacing, key
 #   kind: mean_difference -> mean over bottom grain sizes of start minus stop of a parameter
+# (the reported fits and collapse, the likelihood's); the validation table gives each number by
+# the paper's own procedure beside it (results/tables/fits_two_stage.csv and
+# results/collapse_two_stage.json, read the same way).
 #
 # Tolerances: angles measured far below theta2 (the small grains' theta2 lies beyond the 45
 # degree tilt limit) carry wider ones, since the fit extrapolates there.
@@ -66,9 +69,6 @@ quantities:
   # Fig. 6 caption: the collapse
   - {quantity: collapse_slope, source: "Fig. 6", value: 5.5, tolerance: 0.6, unit: "1",
      from: {kind: collapse, key: slope}}
-  # The same slope from the likelihood of the whole experiment (the reported estimator)
-  - {quantity: collapse_slope_joint_ml, source: "Fig. 6", value: 5.5, tolerance: 0.6, unit: "1",
-     from: {kind: joint, key: slope}}
   # Text: alpha h_s = 5.5 d_g with alpha = 5 +- 1 gives h_s ~ d_g
   - {quantity: h_s_over_d, source: "Section Modelling", value: 1.1, tolerance: 0.2, unit: "1",
      from: {kind: collapse, key: h_s_over_d}}

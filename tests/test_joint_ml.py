@@ -1,5 +1,7 @@
-"""The likelihood of the whole experiment, the run ends it reads, and its collapse with tau."""
+"""The likelihood of each series, the run ends it reads, the packing sd it estimates, the planes it
+cannot fit, and its collapse with the planes' scatter."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -8,13 +10,14 @@ import pandas as pd
 import pytest
 import yaml
 
-from fakirplane import bench
+from fakirplane import analysis, bench
 from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
 from fakirplane.science.censoring import DRAINED, TILT_LIMIT, UNKNOWN, run_ends, with_run_ends
-from fakirplane.science.joint_ml import collapse_gls, fit_joint_ml, joint_ml_collapse, plane_data
+from fakirplane.science.collapse_gls import collapse_gls
+from fakirplane.science.joint_ml import collapse_inputs, fit_joint_ml, fit_series_ml, plane_data
 from fakirplane.science.thickness import mass_balance, thickness_points
 from fakirplane.study import replicates
 from fakirplane.study.crlb import slope_crlb_sd
@@ -85,7 +88,7 @@ def test_the_censoring_term_removes_the_bias_of_theta2_at_a_low_tilt_limit():
         ds = bench_dataset(CENSORED_PLANE, seed)
         pts = thickness_points(ds)
         for label, ends in (("with", run_ends(ds)), ("without", None)):
-            fit = fit_joint_ml([plane_data("x", ds.metadata, pts, ends)])
+            (fit,) = fit_joint_ml([plane_data("x", ds.metadata, pts, ends)])
             start = fit.group_table()[0]
             assert start["curve"] == "start"
             errors[label].append(start["theta2_deg"] - 39.0)
@@ -106,26 +109,91 @@ def replicate():
     return truth, truths, planes
 
 
-def test_the_joint_likelihood_recovers_the_slope_at_the_cramer_rao_bound(replicate):
+def test_the_series_likelihood_recovers_the_slope_at_the_cramer_rao_bound(replicate):
     truth, truths, planes = replicate
-    result = joint_ml_collapse(planes)
+    fits = fit_joint_ml(planes)
+    assert len(fits) == 3 and all(f.success for f in fits)
+    keys, x, y, cov = collapse_inputs(fits)
+    assert len(keys) == 12  # 3 grain sizes x 2 fakir planes x 2 curves
+    # The planes of this truth lie on the line: GLS without scatter, normal interval.
+    result = collapse_gls(x, y, cov, [k[0] for k in keys], "independent", "wald")
     crlb = slope_crlb_sd(truth, truths)
-    assert result["success"]
     assert abs(result["slope"] - truth["collapse_slope"]) < 4 * result["slope_sd"]
     # The reported sd carries the run-level packing error: close to the bound, not below it.
     assert 0.9 < result["slope_sd"] / crlb < 1.2
-    assert result["tau"] < 0.01  # this truth lies on the line
-    assert result["slope_ci95"][0] < result["slope"] < result["slope_ci95"][1]
-    for g in result["groups"]:
-        grain = min(
-            truth["grains"], key=lambda t: abs(t["grain_diameter_mm"] - g["grain_diameter_mm"])
+    assert result["tau"] < 0.01
+    for fit in fits:
+        for g in fit.group_table():
+            grain = min(
+                truth["grains"],
+                key=lambda t: abs(t["grain_diameter_mm"] - g["grain_diameter_mm"]),
+            )
+            true = grain[g["curve"]]
+            assert abs(g["theta1_inf_deg"] - true["theta1_deg"]) < 5 * g["theta1_inf_sd_deg"]
+        # The bench's trigger and stop scatter (0.4 and 0.3 deg) with the 0.1 deg reading.
+        sigma = {c: v for (_, c), (v, _) in fit.sigma_deg.items()}
+        assert sigma["start"] == pytest.approx(math.hypot(0.4, 0.1 / math.sqrt(12)), rel=0.15)
+        assert sigma["stop"] == pytest.approx(math.hypot(0.3, 0.1 / math.sqrt(12)), rel=0.15)
+
+
+def test_the_per_plane_results_carry_intervals_and_the_reference_decomposition(replicate):
+    _, truths, planes = replicate
+    fit = fit_joint_ml(planes)[0]
+    results = fit.plane_results()
+    bottom = next(p.plane for p in fit.design.planes if p.x == 0)
+    for plane, curves in results.items():
+        for curve, r in curves.items():
+            assert r["identified"], r["reasons"]
+            assert r["method"] == "likelihood"
+            assert r["theta1_lo_deg"] < r["theta1_deg"] < r["theta1_hi_deg"]
+            true = truths[plane]["curves"][curve]["theta1_deg"]
+            assert abs(r["theta1_deg"] - true) < 5 * r["theta1_sd_deg"]
+            # theta2 and lambda of every plane are the series' (shared, eq. 4).
+            assert r["theta2_deg"] == results[bottom][curve]["theta2_deg"]
+            if plane != bottom:
+                # Own error and sensitivities rebuild the likelihood's theta1 variance.
+                ref = results[bottom][curve]
+                s2, sl = ref["theta2_sd_deg"], ref["log_lambda_sd"]
+                g2, gl = r["dtheta1_dtheta2"] * s2, r["dtheta1_dlog_lambda"] * sl
+                var = r["theta1_fit_sd_deg"] ** 2 + g2 * g2 + gl * gl
+                var += 2 * ref["corr_theta2_log_lambda"] * g2 * gl
+                assert math.sqrt(var) == pytest.approx(r["theta1_sd_deg"], rel=1e-6)
+                assert r["fixed"] == ["theta2", "lambda"]
+
+
+def test_the_packing_sd_a_log_does_not_state_is_estimated_within_30_percent():
+    """One series (a bottom and two fakir planes, 80 runs each) whose dataset.yaml states no
+    packing-fraction sd (the bench's true one is 0.006 over phi = 0.6)."""
+    planes = []
+    for label, geometry in (
+        ("bottom", {}),
+        ("S14", {"nail_diameter_mm": 2.0, "nail_spacing_mm": 14.1421, "collapse_slope": 5.5}),
+        ("S7", {"nail_diameter_mm": 2.0, "nail_spacing_mm": 7.0711, "collapse_slope": 5.5}),
+    ):
+        params = dict(
+            grain_diameter_mm=0.75,
+            n_runs=80,
+            packing_fraction_sd=0.006,
+            state_packing_fraction_sd=False,
+            start=dict(theta1_deg=25.4, theta2_deg=46.9, lambda_mm=0.71),
+            stop=dict(theta1_deg=22.7, theta2_deg=46.3, lambda_mm=0.79),
+            **geometry,
         )
-        true = grain[g["curve"]]
-        assert abs(g["theta1_inf_deg"] - true["theta1_deg"]) < 5 * g["theta1_inf_sd_deg"]
-    sigma = result["sigma_deg"]
-    # The bench's trigger and stop scatter (0.4 and 0.3 deg) with the 0.1 deg reading.
-    assert sigma["start"] == pytest.approx(math.hypot(0.4, 0.1 / math.sqrt(12)), rel=0.15)
-    assert sigma["stop"] == pytest.approx(math.hypot(0.3, 0.1 / math.sqrt(12)), rel=0.15)
+        ds = bench_dataset(params, 17 + len(planes))
+        assert (
+            "packing_fraction_sd" not in ds.metadata or ds.metadata["packing_fraction_sd"] is None
+        )
+        pts = thickness_points(ds)
+        assert pts["h_rel_sd_run"].isna().all()  # not stated: unknown until estimated
+        planes.append(plane_data(label, ds.metadata, pts, run_ends(ds)))
+    fit = fit_series_ml(planes)
+    packing = fit.packing
+    assert packing["estimated"]
+    assert packing["rel_sd"] == pytest.approx(0.01, rel=0.3)
+    assert packing["rel_sd_ci95"][0] < 0.01 < packing["rel_sd_ci95"][1]
+    # Stated, the same value is taken as known and not estimated.
+    stated = [dataclasses.replace(p, packing_rel_sd=0.01) for p in planes]
+    assert not fit_series_ml(stated).packing["estimated"]
 
 
 def test_nothing_to_fit_is_a_clear_error():
@@ -149,6 +217,72 @@ def test_a_fakir_plane_without_its_bottom_is_a_clear_error(replicate):
         fit_joint_ml(fakir_only)
 
 
+# A fakir plane whose forest lifts the start curve above the stop curve's theta2: nearly every
+# layer that starts drains at its first avalanche.
+DRAINING = dict(
+    grain_diameter_mm=1.0,
+    n_runs=16,
+    start=dict(theta1_deg=21.4, theta2_deg=44.0, lambda_mm=1.04),
+    stop=dict(theta1_deg=19.2, theta2_deg=40.0, lambda_mm=0.97),
+)
+
+
+def draining_series():
+    datasets = {}
+    for did, geometry, dtt in (
+        ("dg1_bottom", {}, None),
+        ("dg1_S14", {"nail_diameter_mm": 2.0, "nail_spacing_mm": 14.1421}, 0.07),
+        # tan(42 deg) - tan(21.4 deg) = 0.508 for the start, the stop's 39.5 deg just below
+        # its theta2: every layer starts above 42 deg, where the stop curve has no thickness.
+        (
+            "dg1_S3",
+            {"nail_diameter_mm": 2.0, "nail_spacing_mm": 3.0},
+            {"start": 0.508, "stop": 0.477},
+        ),
+    ):
+        params = {**DRAINING, **geometry}
+        if dtt is not None:
+            params["delta_tan_theta1"] = dtt
+        meta, events, _ = bench.simulate_dataset(params, 5)
+        md = parse_metadata(bench.format_metadata(meta), f"{did}/dataset.yaml")
+        ev = parse_avalanches(bench.format_events(events, meta), f"{did}/avalanches.csv", md)
+        datasets[did] = Dataset(id=did, folder=Path(did), metadata=md, events=ev)
+    groups = {
+        "dg1_bottom": {"datasets": ["dg1_bottom"], "reference": None},
+        "dg1_S14": {"datasets": ["dg1_S14"], "reference": "dg1_bottom"},
+        "dg1_S3": {"datasets": ["dg1_S3"], "reference": "dg1_bottom"},
+    }
+    return groups, datasets
+
+
+def test_a_plane_that_drains_at_the_first_avalanche_is_reported_not_fatal():
+    groups, datasets = draining_series()
+    points, _, result = analysis.fit_series(groups, datasets, 0.01, 0.05, method="covariance")
+    drained = points[(points["dataset"] == "dg1_S3") & (points["curve"] == "stop")]
+    assert (drained["h_mm"] == 0).mean() > 0.9
+    for fits in (result["groups"], result["two_stage"]):
+        stop = fits["dg1_S3"]["curves"]["stop"]
+        assert not stop["identified"] and math.isnan(stop["theta1_deg"])
+        (reason,) = stop["reasons"]
+        assert reason.startswith("dataset dg1_S3: ") and "stop curve" in reason
+        # Every other plane and curve is fitted.
+        for plane, curve in (("dg1_bottom", "start"), ("dg1_bottom", "stop"), ("dg1_S14", "stop")):
+            assert fits[plane]["curves"][curve]["identified"], (plane, curve)
+    # Both fits say it in the same words.
+    assert (
+        result["groups"]["dg1_S3"]["curves"]["stop"]["reasons"]
+        == result["two_stage"]["dg1_S3"]["curves"]["stop"]["reasons"]
+    )
+    # The collapse goes on without that curve.
+    keys = result["likelihood"]["collapse_inputs"]["keys"]
+    assert ["dg1_S3", "stop"] not in keys and ["dg1_S14", "stop"] in keys
+    table = analysis.fits_table(result["groups"].values())
+    _, summary, _ = analysis.collapse(
+        table, 5.0, 1.0, inputs=analysis.collapse_inputs([{"series": "dg1", **result}])
+    )
+    assert math.isfinite(summary["slope"]) and summary["n_points"] == len(keys)
+
+
 # ------------------------------------------------------------------ the collapse with tau
 
 
@@ -157,11 +291,12 @@ def test_collapse_gls_is_weighted_least_squares_when_the_points_lie_on_the_line(
     x = np.linspace(0.01, 0.05, 12)
     sd = np.full(12, 0.004)
     y = 5.5 * x + sd * rng.standard_normal(12)
-    out = collapse_gls(x, y, np.diag(sd**2))
     w = 1 / sd**2
-    assert out["slope"] == pytest.approx(np.sum(w * x * y) / np.sum(w * x * x), rel=1e-9)
-    assert out["slope_sd"] == pytest.approx(1 / math.sqrt(np.sum(w * x * x)), rel=1e-9)
-    assert out["tau"] < 0.002 and out["tau_ci95"][0] == 0.0
+    for structure in ("independent", "shared", "correlated"):
+        out = collapse_gls(x, y, np.diag(sd**2), structure=structure, interval="wald")
+        assert out["slope"] == pytest.approx(np.sum(w * x * y) / np.sum(w * x * x), rel=1e-9)
+        assert out["slope_sd"] == pytest.approx(1 / math.sqrt(np.sum(w * x * x)), rel=1e-9)
+        assert out["tau"] == 0.0 and out["tau_ci95"][0] == 0.0
 
 
 def test_collapse_gls_recovers_the_scatter_about_the_line():
@@ -170,8 +305,38 @@ def test_collapse_gls_recovers_the_scatter_about_the_line():
     x = rng.uniform(0.01, 0.05, n)
     sd = np.full(n, 0.005)
     y = 5.5 * x + tau * rng.standard_normal(n) + sd * rng.standard_normal(n)
-    out = collapse_gls(x, y, np.diag(sd**2))
+    out = collapse_gls(x, y, np.diag(sd**2), structure="independent", interval="wald")
     assert out["tau"] == pytest.approx(tau, rel=0.15)
     assert out["tau_ci95"][0] < tau < out["tau_ci95"][1]
     # The slope's sd now includes tau: wider than the measurement errors alone would give.
     assert out["slope_sd"] > 1.5 / math.sqrt(np.sum(x * x / sd**2))
+
+
+def test_collapse_gls_tells_offsets_shared_by_a_planes_curves_from_independent_ones():
+    rng = np.random.default_rng(3)
+    k, tau = 200, 0.02
+    x = np.repeat(rng.uniform(0.01, 0.05, k), 2)
+    planes = np.repeat(np.arange(k), 2)
+    sd = np.full(2 * k, 0.004)
+    shared = np.repeat(tau * rng.standard_normal(k), 2)
+    own = tau * rng.standard_normal(2 * k)
+    for offsets, rho in ((shared, 1.0), (own, 0.0)):
+        y = 5.5 * x + offsets + sd * rng.standard_normal(2 * k)
+        out = collapse_gls(x, y, np.diag(sd**2), planes=planes, structure="correlated")
+        assert out["rho"] == pytest.approx(rho, abs=0.2)
+        assert out["tau"] == pytest.approx(tau, rel=0.15)
+        assert out["n_planes"] == k
+
+
+def test_hksj_scales_the_gls_sd_and_uses_t_with_planes_minus_one_dof():
+    rng = np.random.default_rng(4)
+    x = np.repeat(np.linspace(0.01, 0.05, 6), 2)
+    planes = np.repeat(np.arange(6), 2)
+    sd = np.full(12, 0.004)
+    y = 5.5 * x + np.repeat(0.01 * rng.standard_normal(6), 2) + sd * rng.standard_normal(12)
+    out = collapse_gls(x, y, np.diag(sd**2), planes=planes, structure="shared", interval="hksj")
+    assert out["slope_sd"] == pytest.approx(out["slope_sd_gls"] * math.sqrt(out["hksj_scale"]))
+    half = (out["slope_ci95"][1] - out["slope_ci95"][0]) / 2
+    from scipy import stats
+
+    assert half == pytest.approx(stats.t.ppf(0.975, 5) * out["slope_sd"], rel=1e-9)

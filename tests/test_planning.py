@@ -21,7 +21,6 @@ import yaml
 from fakirplane import bench
 from fakirplane.contracts import PLANNING_PRECISION
 from fakirplane.errors import InputError
-from fakirplane.science.joint_ml import joint_ml_collapse, plane_data
 from fakirplane.study import crlb, design_check, information, planning
 from fakirplane.study.design import check_design, joint_fit_of_calibration, priors_from_joint_fit
 
@@ -129,21 +128,20 @@ def test_bundled_design_predicts_the_fitted_slope_sd_of_the_bundled_logs():
 
 
 def test_checked_replicate_is_the_reported_estimator():
-    """A replicate's slope is joint_ml_collapse's on the same simulated logs."""
-    from fakirplane.science.censoring import run_ends
-    from fakirplane.science.thickness import thickness_points
+    """A replicate's slope is the one the workflow reports on the same simulated logs
+    (analysis.reported: every series' likelihood, then the collapse GLS)."""
+    from fakirplane import analysis
+    from fakirplane.domain import Entry, build_catalog
     from fakirplane.study.replicates import simulate_replicate
 
     d = design(runs_per_dataset=4)
     records = design_check.check_replicate(d, 0, 11)
     truth = next(iter(design_check.replicate_truth_of(d, 0, 11).values()))
     datasets = simulate_replicate(truth)[0]
-    planes = [
-        plane_data(k, v.metadata, thickness_points(v), run_ends(v))
-        for k, v in sorted(datasets.items())
-    ]
+    catalog = build_catalog(Entry(v.id, v.folder, v.metadata) for v in datasets.values())
+    _, summary, _ = analysis.reported(catalog, datasets, method="covariance", seed=1)
     slope = records.loc[records["quantity"] == "collapse_slope", "estimate"].iloc[0]
-    assert slope == pytest.approx(joint_ml_collapse(planes)["slope"], rel=1e-12)
+    assert slope == pytest.approx(summary["slope"], rel=1e-12)
     assert set(records["quantity"]) == {"collapse_slope", "theta1_deg", "theta2_deg", "lambda_mm"}
 
 

@@ -10,6 +10,7 @@ joint fit works on the same groups.  Pure: data in, tables out.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import pandas as pd
@@ -18,7 +19,12 @@ from .domain import CURVES, Catalog
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
 from .science.censoring import run_ends, with_run_ends
-from .science.thickness import mass_balance, mass_balance_problems, thickness_points
+from .science.thickness import (
+    mass_balance,
+    mass_balance_problems,
+    packing_rel_sd,
+    thickness_points,
+)
 
 # The fitting modules (scipy) are imported by the functions that fit, so that the light
 # stages using this module (the forest scenario, the figures) never pay for them.
@@ -57,17 +63,29 @@ def fit_group(
     curves=CURVES,
     **kwargs,
 ) -> dict:
-    """Fit every curve of one fit group (one dataset, or several pooled ones).
+    """The paper's least-squares fit of every curve of one fit group (one dataset, or several
+    pooled ones).
 
     ``reference`` is the bottom group's result (this function's output) for a fakir plane.
-    The angle resolution of the datasets' metadata floors the fits' residual sd.
+    The angle resolution of the datasets' metadata floors the fits' residual sd.  A curve its
+    points cannot fit is reported with its reason (``fits.fit_points_or_reason``).
     """
-    from .science.fits import fit_points
+    from .science.fits import fit_points_or_reason
 
     points = group_points(points, metadata)
     kwargs.setdefault("angle_resolution_deg", angle_resolution_deg(metadata))
     kwargs.setdefault("source", f"dataset {group}")
-    result = {
+    result = _group_identity(group, metadata, points, reference)
+    for curve in curves:
+        ref_curve = None if reference is None else reference["curves"][curve]
+        if reference is not None:
+            kwargs["reference_source"] = f"dataset {reference['dataset']}"
+        result["curves"][curve] = fit_points_or_reason(points, curve, reference=ref_curve, **kwargs)
+    return result
+
+
+def _group_identity(group, metadata, points, reference) -> dict:
+    return {
         "dataset": group,
         "datasets": sorted(points["dataset"].astype(str).unique().tolist()),
         **_identity(metadata),
@@ -75,11 +93,68 @@ def fit_group(
         "reference_dataset": None if reference is None else reference["dataset"],
         "curves": {},
     }
-    for curve in curves:
-        ref_curve = None if reference is None else reference["curves"][curve]
-        fit = fit_points(points, curve, reference=ref_curve, **kwargs)
-        result["curves"][curve] = fit.to_dict()
-    return result
+
+
+def group_packing_rel_sd(metadata: Mapping[str, dict]) -> float | None:
+    """The relative packing sd a fit group's logs state: the largest, where every dataset of the
+    group states one; None (estimated) where any does not."""
+    from .science.thickness import packing_rel_sd
+
+    values = [packing_rel_sd(m) for m in metadata.values()]
+    return max(values) if all(math.isfinite(v) for v in values) else None
+
+
+def series_planes(
+    series_groups: Mapping[str, Mapping],
+    metadata: Mapping[str, dict],
+    points: pd.DataFrame,
+    qc: pd.DataFrame | None,
+    packing_sd: str = "stated",
+) -> list:
+    """The likelihood's planes of one series: one per fit group (pooled datasets as one plane,
+    their runs named apart), with its run ends and the packing sd its logs state."""
+    from .science.joint_ml import PlaneData
+
+    planes = []
+    for group, members in series_groups.items():
+        md = {d: metadata[d] for d in members["datasets"]}
+        first = md[members["datasets"][0]]
+        ends = None if qc is None else group_run_ends(qc, md)
+        stated = group_packing_rel_sd(md)
+        planes.append(
+            PlaneData(
+                plane=group,
+                grain_diameter_mm=float(first["grain_diameter_mm"]),
+                nail_diameter_mm=first.get("nail_diameter_mm"),
+                nail_spacing_mm=first.get("nail_spacing_mm"),
+                angle_resolution_deg=angle_resolution_deg(md),
+                packing_rel_sd=stated if packing_sd == "stated" else None,
+                points=group_points(points, md),
+                run_ends=ends,
+                source=f"dataset {group}",
+            )
+        )
+    return planes
+
+
+def likelihood_summary(fit) -> dict:
+    """What fits.json keeps of a series' likelihood beside its per-plane results: the noise
+    levels, convergence, censored terms, and the collapse's inputs (every fitted fakir curve:
+    x, y = Delta tan theta1, cov(y))."""
+    keys, x, y, cov = fit.collapse_inputs()
+    return {
+        "sigma_deg": {c: v for (_, c), (v, _) in sorted(fit.sigma_deg.items())},
+        "packing_fraction_rel_sd": dict(fit.packing),
+        "success": fit.success,
+        "message": fit.message,
+        **fit.n_censored,
+        "collapse_inputs": {
+            "keys": [list(k) for k in keys],
+            "x": [float(v) for v in x],
+            "y": [float(v) for v in y],
+            "cov": [[float(v) for v in row] for row in cov],
+        },
+    }
 
 
 def compare_group_laws(
@@ -110,15 +185,23 @@ def fit_series(
     datasets: Mapping,
     warn_fraction: float,
     error_fraction: float,
+    law: str = "hyperbolic",
+    packing_sd: str = "stated",
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
-    """One series (a grain size): the points and mass-balance tables of its datasets, and the
-    fits of its groups, bottom first, with the comparison of both laws on the bottom group.
+    """One series (a grain size): the points and mass-balance tables of its datasets, the
+    likelihood of all its planes (the reported fits), and the paper's least-squares fits beside
+    it, with the comparison of both laws on the bottom group.
 
     ``series_groups``: {group: {"datasets": [ids], "reference": bottom group or None}} in the
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
-    ``kwargs``: the law and the fit options.  Returns (points, qc, the series' fit results).
+    ``packing_sd``: "stated" or "estimate" (``science.joint_ml.plane_data``); ``kwargs``: the
+    least-squares fits' options.  Where the likelihood estimated the packing sd, the points of
+    the datasets that state none carry the estimate (``h_rel_sd_run``), and the least-squares
+    fits use it.  Returns (points, qc, the series' results).
     """
+    from .science.joint_ml import fit_series_ml
+
     problems, qc_tables, point_tables = [], [], {}
     for members in series_groups.values():
         for dataset_id in members["datasets"]:
@@ -129,20 +212,43 @@ def fit_series(
             point_tables[dataset_id] = thickness_points(dataset)
     if problems:
         raise InputError(problems, title="mass balance does not close")
-    results, comparison = {}, {}
+    metadata = {d: datasets[d].metadata for d in point_tables}
+    qc_all = pd.concat(qc_tables, ignore_index=True)
+    points_all = pd.concat(list(point_tables.values()), ignore_index=True)
+    planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
+    fit = fit_series_ml(planes, law=law)
+    estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
+    if estimate is not None:
+        for dataset_id in point_tables:
+            if packing_sd == "estimate" or not math.isfinite(
+                packing_rel_sd(datasets[dataset_id].metadata)
+            ):
+                point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
+    per_plane = fit.plane_results()
+    results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
-        metadata = {d: datasets[d].metadata for d in members["datasets"]}
+        md = {d: metadata[d] for d in members["datasets"]}
         points = pd.concat([point_tables[d] for d in members["datasets"]], ignore_index=True)
         reference = results[members["reference"]] if members["reference"] else None
-        results[group] = fit_group(group, metadata, points, reference=reference, **kwargs)
+        results[group] = {
+            **_group_identity(group, md, group_points(points, md), reference),
+            "curves": per_plane[group],
+        }
+        ref_two_stage = two_stage[members["reference"]] if members["reference"] else None
+        two_stage[group] = fit_group(group, md, points, reference=ref_two_stage, law=law, **kwargs)
         if reference is None:
             comparison[group] = compare_group_laws(
-                group, group_points(points, metadata), angle_resolution_deg(metadata)
+                group, group_points(points, md), angle_resolution_deg(md)
             )
     return (
         pd.concat(list(point_tables.values()), ignore_index=True),
-        pd.concat(qc_tables, ignore_index=True),
-        {"groups": results, "model_comparison": comparison},
+        qc_all,
+        {
+            "groups": results,
+            "two_stage": two_stage,
+            "likelihood": likelihood_summary(fit),
+            "model_comparison": comparison,
+        },
     )
 
 
@@ -164,15 +270,88 @@ def two_stage_fits(
 
 
 def collapse(
-    fits: pd.DataFrame, alpha: float, alpha_sd: float
+    fits: pd.DataFrame, alpha: float, alpha_sd: float, inputs=None, **gls
 ) -> tuple[pd.DataFrame, dict, pd.DataFrame]:
-    """The collapse stage: (collapse points, collapse summary, critical height table)."""
+    """The collapse stage: (collapse points, collapse summary, critical height table).
+
+    With ``inputs``, the likelihood's collapse inputs (``collapse_inputs``), the summary is the
+    reported GLS with the planes' scatter (``science.collapse_gls``); without, the paper's
+    weighted line through the fits' points (``science.collapse``).  ``gls``: its structure
+    and interval (``collapse_gls.collapse_summary_gls``)."""
     from .science.collapse import collapse_points, collapse_summary
     from .science.critical import critical_height
 
     points = collapse_points(fits)
-    summary = collapse_summary(points, alpha=alpha, alpha_sd=alpha_sd)
+    if inputs is None:
+        summary = collapse_summary(points, alpha=alpha, alpha_sd=alpha_sd)
+    else:
+        from .science.collapse_gls import collapse_summary_gls
+
+        summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
+        summary["groups"] = bottom_groups(fits)
     return points, summary, critical_height(fits, alpha=alpha)
+
+
+def collapse_inputs(bundles) -> tuple:
+    """The likelihood's collapse inputs of every series (their fits.json): keys (fakir group,
+    curve), x, y and the block-diagonal cov(y) (the series are independent)."""
+    from .science.collapse_gls import stack_inputs
+
+    return stack_inputs(
+        tuple(b["likelihood"]["collapse_inputs"][k] for k in ("keys", "x", "y", "cov"))
+        for b in bundles
+    )
+
+
+def bottom_groups(fits: pd.DataFrame) -> list[dict]:
+    """theta1_inf, theta2 and lambda of every bottom curve, with their sds (the planner's priors
+    and the text's per-grain numbers), from the fits table."""
+    rows = []
+    for r in fits.to_dict("records"):
+        if bool(r.get("is_fakir")):
+            continue
+        rows.append(
+            {
+                "grain_diameter_mm": float(r["grain_diameter_mm"]),
+                "curve": str(r["curve"]),
+                "theta1_inf_deg": float(r["theta1_deg"]),
+                "theta1_inf_sd_deg": float(r.get("theta1_sd_deg", math.nan)),
+                "theta2_deg": float(r["theta2_deg"]),
+                "theta2_sd_deg": float(r.get("theta2_sd_deg", math.nan)),
+                "lambda_mm": float(r["lambda_mm"]),
+                "log_lambda_sd": float(r.get("log_lambda_sd", math.nan)),
+            }
+        )
+    return sorted(rows, key=lambda g: (g["grain_diameter_mm"], g["curve"]))
+
+
+def reported(
+    catalog: Catalog,
+    datasets: Mapping,
+    alpha: float = 5.0,
+    alpha_sd: float = 1.0,
+    warn_fraction: float = 0.01,
+    error_fraction: float = 0.05,
+    gls: Mapping | None = None,
+    **kwargs,
+) -> tuple[pd.DataFrame, dict, list[dict]]:
+    """The analysis the workflow reports, in one process: every series' likelihood (and the
+    paper's fits beside it), then the collapse GLS: (fits table, collapse summary, the series'
+    bundles).  ``gls``: the collapse's structure and interval; ``kwargs``: fit_series' law,
+    packing_sd and least-squares options."""
+    bundles = []
+    for series in catalog.series:
+        groups = catalog.series_groups(series)
+        ids = [d for g in groups.values() for d in g["datasets"]]
+        _, _, result = fit_series(
+            groups, {d: datasets[d] for d in ids}, warn_fraction, error_fraction, **kwargs
+        )
+        bundles.append({"series": series, **result})
+    table = fits_table(result for b in bundles for result in b["groups"].values())
+    _, summary, _ = collapse(
+        table, alpha, alpha_sd, inputs=collapse_inputs(bundles), **dict(gls or {})
+    )
+    return table, summary, bundles
 
 
 def two_stage(
@@ -206,22 +385,3 @@ def forest_scenario(
     bottom = bottom_from_fits(fits, reference, where=f"series of {reference_grain_mm:g} mm")
     inputs = {**scenario, "alpha": alpha, "alpha_sd": alpha_sd}
     return scenario_result(inputs, bottom, collapse_summary_, where=where)
-
-
-def joint_fit_groups(
-    points: pd.DataFrame,
-    metadata_by_group: Mapping[str, dict[str, dict]],
-    qc: pd.DataFrame | None = None,
-    law: str = "hyperbolic",
-) -> dict:
-    """The maximum-likelihood fit of every fit group at once, and its collapse
-    (``science.joint_ml``); pooled datasets enter as one plane.  ``qc``: the QC tables, whose
-    run ends carry the censoring at the tilt limit."""
-    from .science.joint_ml import joint_ml_collapse, plane_data
-
-    planes = []
-    for group, members in sorted(metadata_by_group.items()):
-        first = next(iter(members.values()))
-        ends = None if qc is None else group_run_ends(qc, members)
-        planes.append(plane_data(group, first, group_points(points, members), ends))
-    return joint_ml_collapse(planes, law=law)

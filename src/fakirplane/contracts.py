@@ -118,6 +118,10 @@ FITS = Table(
     text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method"),
     open_ended=True,
 )
+# The paper's least-squares fits, beside the reported ones: the same columns.
+FITS_TWO_STAGE = Table(
+    "fits_two_stage", FITS.columns, FITS.text_columns, FITS.float_format, open_ended=True
+)
 FITS_DIAGNOSTICS = (
     "law",
     "method",
@@ -261,6 +265,9 @@ VALIDATION = Table(
         "ci_hi",
         "tolerance",
         "pass",
+        # The same number by the paper's procedure (least-squares fits, weighted collapse).
+        "paper_method",
+        "paper_method_pass",
     ),
     text_columns=("quantity", "source", "unit"),
 )
@@ -336,8 +343,18 @@ STUDY_RECORDS = Table(
         "error",
         "tau",
         "sd",
+        "design",
     ),
-    text_columns=("estimator", "method", "setting", "parameter", "dataset", "curve", "error"),
+    text_columns=(
+        "estimator",
+        "method",
+        "setting",
+        "parameter",
+        "dataset",
+        "curve",
+        "error",
+        "design",
+    ),
 )
 
 SPEED_ACCURACY = Table(
@@ -366,27 +383,32 @@ SPEED_ACCURACY = Table(
     float_format=PLOTTED_FLOAT_FORMAT,
 )
 
-# The estimators of the collapse slope (and theta2) scored on bench replicates, per scatter case.
+# The estimators of every reported number scored on bench replicates, per design (study.designs).
 COLLAPSE_ESTIMATORS = Table(
     "collapse_estimators",
     (
+        "design",
         "estimator",
+        "setting",
         "parameter",
-        "tau",
+        "curve",
         "reported",
+        "tau",
+        "n_failed",
         "n_replicates",
         "n_estimates",
         "bias",
         "bias_se",
         "rmse",
-        "efficiency_crlb_mse",
         "coverage95",
         "coverage95_lo",
         "coverage95_hi",
-        "mean_sd_over_crlb",
+        # root mean square of the reported sds over the sd of the errors
+        "sd_over_spread",
+        "efficiency_crlb_mse",
         "seconds_per_replicate",
     ),
-    text_columns=("estimator", "parameter"),
+    text_columns=("design", "estimator", "setting", "parameter", "curve"),
     float_format=PLOTTED_FLOAT_FORMAT,
 )
 

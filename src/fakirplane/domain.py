@@ -181,6 +181,14 @@ class Catalog:
         """Every dataset of a series, group by group."""
         return [d for g in self.series[series] for d in self.groups[g]]
 
+    def series_groups(self, series: str) -> dict[str, dict]:
+        """The fit groups of one series, bottom first: {group: {"datasets": [ids],
+        "reference": its bottom group, or None}} (what a series job fits)."""
+        return {
+            group: {"datasets": list(self.groups[group]), "reference": self.reference.get(group)}
+            for group in self.series[series]
+        }
+
     def group_metadata(self, group: str) -> dict[str, dict]:
         """{dataset id: metadata} of one group's datasets."""
         return {d: self.entries[d].metadata for d in self.groups[group]}

@@ -52,8 +52,14 @@ def fits_table(results: Iterable[dict]) -> pd.DataFrame:
 
 
 def group_results(bundles: Iterable[Mapping]) -> list[dict]:
-    """Every fit group's result of the given series bundles (their ``fits.json``)."""
+    """Every fit group's reported result (the likelihood's) of the given series bundles (their
+    ``fits.json``)."""
     return [result for bundle in bundles for result in bundle["groups"].values()]
+
+
+def two_stage_results(bundles: Iterable[Mapping]) -> list[dict]:
+    """Every fit group's least-squares result (the paper's procedure) of the series bundles."""
+    return [result for bundle in bundles for result in bundle["two_stage"].values()]
 
 
 def group_points(points: pd.DataFrame, dataset_ids) -> pd.DataFrame:

@@ -38,9 +38,7 @@ def _fit_row(fits: pd.DataFrame, sel: dict) -> pd.Series | None:
     return None
 
 
-def _reproduce(
-    entry: dict, fits: pd.DataFrame, collapse: dict, joint: dict | None = None
-) -> tuple[float, float, float]:
+def _reproduce(entry: dict, fits: pd.DataFrame, collapse: dict) -> tuple[float, float, float]:
     sel = entry["from"]
     kind = sel["kind"]
     nan = float("nan")
@@ -56,11 +54,10 @@ def _reproduce(
             float(row.get(f"{stem}_hi_{unit}", nan)),
         )
     if kind in ("collapse", "joint"):
-        # "joint": the likelihood of the whole experiment (results/joint_fit.json).
-        source = collapse if kind == "collapse" else (joint or {})
+        # "joint" (the likelihood of the whole experiment): the reported collapse, which it is.
         key = sel["key"]
-        ci = source.get(f"{key}_ci95") or [None, None]
-        return _num(source.get(key)), _num(ci[0]), _num(ci[1])
+        ci = collapse.get(f"{key}_ci95") or [None, None]
+        return _num(collapse.get(key)), _num(ci[0]), _num(ci[1])
     if kind == "per_spacing":
         for item in collapse.get("per_spacing", []):
             if _close(float(item["nail_spacing_mm"]), float(sel["nail_spacing_mm"]), SPACING_RTOL):
@@ -197,15 +194,20 @@ def validation_table(
     published: dict,
     fits: pd.DataFrame,
     collapse: dict,
-    joint: dict | None = None,
+    two_stage_fits: pd.DataFrame | None = None,
+    two_stage_collapse: dict | None = None,
     source: str = "config/published.yaml",
 ) -> pd.DataFrame:
     """One row per quantity of the validation file (``source``): its value, the reproduced one
-    (with its CI), the tolerance and whether they agree."""
+    (the reported fits and collapse, with the CI), the tolerance and whether they agree; and the
+    same number by the paper's own procedure (its least-squares fits and weighted collapse),
+    where given, with whether it agrees."""
     rows = []
     for entry in check_published(published, source):
-        value, lo, hi = _reproduce(entry, fits, collapse, joint)
-        ok = bool(np.isfinite(value) and abs(value - float(entry["value"])) <= entry["tolerance"])
+        value, lo, hi = _reproduce(entry, fits, collapse)
+        paper = math.nan
+        if two_stage_fits is not None and two_stage_collapse is not None:
+            paper = _reproduce(entry, two_stage_fits, two_stage_collapse)[0]
         rows.append(
             {
                 "quantity": entry["quantity"],
@@ -216,10 +218,16 @@ def validation_table(
                 "ci_lo": lo,
                 "ci_hi": hi,
                 "tolerance": float(entry["tolerance"]),
-                "pass": ok,
+                "pass": _agrees(value, entry),
+                "paper_method": paper,
+                "paper_method_pass": _agrees(paper, entry),
             }
         )
     return pd.DataFrame(rows, columns=list(VALIDATION.columns))
+
+
+def _agrees(value: float, entry: dict) -> bool:
+    return bool(np.isfinite(value) and abs(value - float(entry["value"])) <= entry["tolerance"])
 
 
 def failures_message(table: pd.DataFrame, source: str = "config/published.yaml") -> str:

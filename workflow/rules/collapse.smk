@@ -1,5 +1,7 @@
 # Stage "collapse": every series gathered into the tables (fits, model comparison, datasets),
-# then delta tan(theta1) against D d_g / Delta^2, the per-spacing slopes, h_s and h_c.
+# then delta tan(theta1) against D d_g / Delta^2, the per-spacing slopes, h_s and h_c: the
+# reported collapse (the likelihood's planes, GLS with their scatter) and the paper's
+# (its least-squares fits, a weighted line).
 #
 # A checkpoint, so that Snakemake re-evaluates the jobs after it once it has run: a table it
 # rewrites with the same content (the collapse, when a dataset without nails is added) then
@@ -16,6 +18,7 @@ checkpoint collapse:
         fits=report(
             "results/tables/fits.csv", caption="../report/fits.rst", category="Tables"
         ),
+        fits_two_stage="results/tables/fits_two_stage.csv",
         model_comparison=report(
             "results/tables/model_comparison.csv",
             caption="../report/model_comparison.rst",
@@ -30,6 +33,7 @@ checkpoint collapse:
         summary=report(
             "results/collapse.json", caption="../report/collapse.rst", category="Model"
         ),
+        summary_two_stage="results/collapse_two_stage.json",
         points="results/tables/collapse_points.csv",
         critical=report(
             "results/tables/critical_height.csv",
@@ -47,5 +51,7 @@ checkpoint collapse:
     params:
         alpha=config["collapse"]["alpha"],
         alpha_sd=config["collapse"]["alpha_sd"],
+        scatter=config["collapse"]["scatter"],
+        interval=config["collapse"]["interval"],
     script:
         "../scripts/collapse.py"

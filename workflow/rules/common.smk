@@ -71,13 +71,7 @@ def series_raw_inputs(wildcards):
 
 def series_groups(wildcards):
     """The fit groups of one series, bottom first, as the catalog resolved them."""
-    return {
-        group: {
-            "datasets": CATALOG.groups[group],
-            "reference": CATALOG.reference.get(group),
-        }
-        for group in CATALOG.series[wildcards.series]
-    }
+    return CATALOG.series_groups(wildcards.series)
 
 
 def series_files(series, name):
@@ -270,7 +264,8 @@ def all_targets():
         "results/tables/critical_height.csv",
         "results/tables/model_comparison.csv",
         "results/collapse.json",
-        "results/joint_fit.json",
+        "results/tables/fits_two_stage.csv",
+        "results/collapse_two_stage.json",
         "results/validation.csv",
         "results/provenance.json",
     ]
@@ -315,7 +310,9 @@ def provenance_map():
         depends[f"results/figures/{name}.csv"] = everything
     for table in [
         "results/tables/fits.csv",
+        "results/tables/fits_two_stage.csv",
         "results/collapse.json",
+        "results/collapse_two_stage.json",
         "results/tables/critical_height.csv",
         "results/validation.csv",
     ]:

@@ -1,6 +1,7 @@
 # Stage "fits": one job per series (a grain size): the thickness and mass balance of its
-# datasets, the bottom fit (theta1, theta2, lambda free) with both laws compared, and the fakir
-# fits (theta1 free, theta2 and lambda held at the bottom fit); and the joint fit of everything.
+# datasets, the likelihood of all its planes (theta1 per plane, theta2 and lambda shared: the
+# reported fits), and beside it the paper's least-squares fits (the bottom fit with both laws
+# compared, then the fakir fits with theta2 and lambda held at it).
 
 
 rule fits:
@@ -25,30 +26,9 @@ rule fits:
         series="{series}",
         groups=series_groups,
         law=config["law"],
+        packing_sd=config["likelihood"]["packing_fraction_sd"],
         uncertainty=config["uncertainty"],
         warn_fraction=config["mass_balance"]["warn_fraction"],
         error_fraction=config["mass_balance"]["error_fraction"],
     script:
         "../scripts/fits.py"
-
-
-rule joint_fit:
-    input:
-        code=code("joint_fit"),
-        points=series_files(SERIES, "points.csv"),
-        qc=series_files(SERIES, "qc.csv"),
-        fits=series_files(SERIES, "fits.json"),
-    output:
-        "results/joint_fit.json",
-    log:
-        "logs/joint_fit.log",
-    benchmark:
-        "logs/benchmarks/joint_fit.tsv"
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=30,
-    params:
-        law=config["law"],
-    script:
-        "../scripts/joint_fit.py"

@@ -96,25 +96,25 @@ rule study_gather:
         "../scripts/study.py"
 
 
-# The estimators of the collapse slope on the same replicates, per scatter case tau.
+# The estimators of every reported number on replicates of each design (study.designs).
 rule estimators_chunk:
     input:
         calibration=STUDY["calibration"],
         code=code("study"),
     output:
-        "results/study/estimators/tau{tau}/chunk{chunk}.csv",
+        "results/study/estimators/{design}/chunk{chunk}.csv",
     log:
-        "logs/study/estimators/tau{tau}/chunk{chunk}.log",
+        "logs/study/estimators/{design}/chunk{chunk}.log",
     wildcard_constraints:
-        tau="|".join(map(re.escape, ESTIMATOR_CASES)),
+        design="|".join(map(re.escape, ESTIMATOR_CASES)),
         chunk=r"\d+",
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=lambda w: 2 + len(ESTIMATOR_CASES[w.tau]["chunks"][int(w.chunk)]) // 4,
+        runtime=lambda w: 2 + len(ESTIMATOR_CASES[w.design]["chunks"][int(w.chunk)]) // 4,
     params:
-        replicates=lambda w: list(ESTIMATOR_CASES[w.tau]["chunks"][int(w.chunk)]),
-        tau=lambda w: ESTIMATOR_CASES[w.tau]["tau"],
+        replicates=lambda w: list(ESTIMATOR_CASES[w.design]["chunks"][int(w.chunk)]),
+        design=lambda w: ESTIMATOR_CASES[w.design]["design"],
         seed=STUDY["seed"],
         method=ESTIMATOR_PLAN["method"],
     script:
@@ -124,8 +124,8 @@ rule estimators_chunk:
 rule estimators_gather:
     input:
         chunks=[
-            f"results/study/estimators/tau{tau}/chunk{i}.csv"
-            for tau, case in ESTIMATOR_CASES.items()
+            f"results/study/estimators/{name}/chunk{i}.csv"
+            for name, case in ESTIMATOR_CASES.items()
             for i in range(len(case["chunks"]))
         ],
         code=code("study"),

@@ -7,7 +7,8 @@ rule validate:
         code=code("validate"),
         fits="results/tables/fits.csv",
         collapse="results/collapse.json",
-        joint="results/joint_fit.json",
+        fits_two_stage="results/tables/fits_two_stage.csv",
+        collapse_two_stage="results/collapse_two_stage.json",
         published=PUBLISHED,
     output:
         report(

@@ -49,10 +49,24 @@ properties:
     properties:
       warn_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01}
       error_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05}
+  likelihood:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: the likelihood of each series, which makes the reported fits
+    properties:
+      packing_fraction_sd:
+        type: string
+        enum: [stated, estimate]
+        default: stated
+        description: >-
+          stated: a packing_fraction_sd written in dataset.yaml is taken as known, and estimated
+          from the logs where none is written; estimate: estimated from the logs always
   uncertainty:
     type: object
     additionalProperties: false
     default: {}
+    description: the intervals of the paper's least-squares fits (fits_two_stage.csv)
     properties:
       method: {type: string, enum: [covariance, bootstrap, profile, emcee], default: profile}
       n_boot: {type: integer, minimum: 10, default: 1000}
@@ -66,6 +80,20 @@ properties:
       alpha:
         {type: number, exclusiveMinimum: 0, default: 5.0, description: dimensionless drag coefficient}
       alpha_sd: {type: number, minimum: 0, default: 1.0}
+      scatter:
+        type: string
+        enum: [independent, shared, correlated]
+        default: correlated
+        description: >-
+          the planes' offsets from the collapse line: each curve its own, one per plane shared by
+          its curves, or correlated between a plane's curves (rho estimated)
+      interval:
+        type: string
+        enum: [hksj, wald, profile]
+        default: hksj
+        description: >-
+          the collapse slope's 95 % interval: Hartung-Knapp-Sidik-Jonkman (t with planes - 1
+          degrees of freedom), normal, or the likelihood profile
   figures:
     type: object
     additionalProperties: false
@@ -209,6 +237,11 @@ properties:
       estimators:
         type: [object, string]
         description: >-
-          the comparison of the collapse-slope estimators: n_replicates and chunk_size per
-          scatter case, taus (sd of the planes about the collapse line, in tan theta1) and the
-          two-stage fits' method
+          the estimator study: chunk_size (replicates per job) and method (the interval method
+          of the paper's least-squares fits)
+      designs:
+        type: [object, string]
+        description: >-
+          the designs the estimators are scored on, by name: each a bench design plus noise
+          options (fakirplane.study.designs: grains, planes, runs, slope, tau, scatter,
+          scatter_correlation, bench, n_replicates, description)

@@ -1,5 +1,6 @@
-"""Every series gathered into the tables (fits, model comparison, datasets), then the collapse
-of the fakir fits onto D d_g / Delta^2, the per-spacing slopes, h_s and the critical height."""
+"""Every series gathered into the tables (fits, the paper's fits, model comparison, datasets),
+then the collapse of the fakir planes onto D d_g / Delta^2, the per-spacing slopes, h_s and the
+critical height: the reported collapse (the likelihood's planes) and the paper's."""
 
 from fakirplane import analysis, gather
 from fakirplane.contracts import (
@@ -7,6 +8,7 @@ from fakirplane.contracts import (
     CRITICAL_HEIGHT,
     DATASETS,
     FITS,
+    FITS_TWO_STAGE,
     MODEL_COMPARISON,
     MODEL_RESIDUALS,
     POINTS,
@@ -20,19 +22,28 @@ def main(snakemake):
     bundles = [read_json(p) for p in snakemake.input.fits]
     paths = zip(bundles, snakemake.input.points, strict=True)
     points = {b["series"]: read_table(p, POINTS) for b, p in paths}
-    out = snakemake.output
+    out, p = snakemake.output, snakemake.params
     fits = gather.fits_table(gather.group_results(bundles))
+    two_stage = gather.fits_table(gather.two_stage_results(bundles))
     comparison, residuals = gather.model_comparison_tables(bundles, points)
     rows = sorted((r for b in bundles for r in b["datasets"]), key=lambda r: r["dataset"])
     write_table(out.fits, fits, FITS)
+    write_table(out.fits_two_stage, two_stage, FITS_TWO_STAGE)
     write_table(out.model_comparison, comparison, MODEL_COMPARISON)
     write_table(out.residuals, residuals, MODEL_RESIDUALS)
     write_table(out.datasets, datasets_frame(rows), DATASETS)
     collapse_points, summary, critical = analysis.collapse(
-        fits, alpha=snakemake.params.alpha, alpha_sd=snakemake.params.alpha_sd
+        fits,
+        alpha=p.alpha,
+        alpha_sd=p.alpha_sd,
+        inputs=analysis.collapse_inputs(bundles),
+        structure=p.scatter,
+        interval=p.interval,
     )
+    _, summary_two_stage, _ = analysis.collapse(two_stage, alpha=p.alpha, alpha_sd=p.alpha_sd)
     write_table(out.points, collapse_points, COLLAPSE_POINTS)
     write_json(out.summary, summary)
+    write_json(out.summary_two_stage, summary_two_stage)
     write_table(out.critical, critical, CRITICAL_HEIGHT)
 
 

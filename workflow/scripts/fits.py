@@ -1,5 +1,5 @@
-"""One series (a grain size): thickness and mass balance of its datasets, then the fits of its
-bottom group (both laws compared) and of its fakir groups (theta2 and lambda held)."""
+"""One series (a grain size): thickness and mass balance of its datasets, the likelihood of all
+its planes (the reported fits), and the paper's least-squares fits beside it."""
 
 from pathlib import Path
 
@@ -29,6 +29,7 @@ def main(snakemake):
         p.warn_fraction,
         p.error_fraction,
         law=p.law,
+        packing_sd=p.packing_sd,
         **fit_options(p.uncertainty),
     )
     fits = {

@@ -67,8 +67,8 @@ def gather(snakemake):
 def estimators_chunk(snakemake):
     calibration = read_calibration(snakemake.input.calibration)
     p = snakemake.params
-    log.info("tau %s: replicates %s", p.tau, p.replicates)
-    records = run_estimator_chunk(calibration, p.replicates, p.seed, p.tau, p.method)
+    log.info("design %s: replicates %s", p.design["name"], p.replicates)
+    records = run_estimator_chunk(calibration, p.design, p.replicates, p.seed, p.method)
     write_records(snakemake.output[0], records)
 
 

@@ -24,7 +24,7 @@ def main(snakemake):
         critical=read_table(inp.critical, CRITICAL_HEIGHT),
         validation=validation,
         model_comparison=model_comparison,
-        joint=read_json(inp.joint),
+        joint=read_json(inp.collapse),
         datasets=datasets,
         published=published,
         forest_results={Path(p).stem: read_json(p) for p in inp.forest},

@@ -3,7 +3,7 @@ one's own); fail on any out of tolerance."""
 
 import sys
 
-from fakirplane.contracts import FITS, VALIDATION
+from fakirplane.contracts import FITS, FITS_TWO_STAGE, VALIDATION
 from fakirplane.io.files import read_json, read_table, write_table
 from fakirplane.io.script import run_script
 from fakirplane.validate import failures_message, load_validation_file, validation_table
@@ -15,7 +15,8 @@ def main(snakemake):
         load_validation_file(snakemake.input.published),
         read_table(snakemake.input.fits, FITS),
         read_json(snakemake.input.collapse),
-        joint=read_json(snakemake.input.joint),
+        two_stage_fits=read_table(snakemake.input.fits_two_stage, FITS_TWO_STAGE),
+        two_stage_collapse=read_json(snakemake.input.collapse_two_stage),
         source=source,
     )
     if snakemake.params.enforce and not table["pass"].all():

@@ -22,8 +22,8 @@ The slope is the GLS estimate at the REML (tau, rho).  Its interval (``interval`
 - "hksj": the Hartung-Knapp-Sidik-Jonkman adjustment of random-effects meta-regression, sd^2
   scaled by q = r' M^-1 r / (n - 1) and a t quantile with k - 1 degrees of freedom, k the number
   of planes (the independent units when curves share offsets);
-- "profile": the slopes whose maximum-likelihood profile (tau and rho re-maximised) lies within
-  half the 95 % chi-square(1) quantile of its maximum.
+- "profile": the slopes whose maximum-likelihood profile over (slope, tau), rho held at its REML
+  value, lies within half the 95 % chi-square(1) quantile of its maximum.
 
 Which structure and interval the pipeline reports, and why, is measured by the estimator study
 (results/benchmarks/collapse_estimators.csv) on several designs.
@@ -45,7 +45,22 @@ INTERVALS = ("wald", "hksj", "profile")
 CHI2_1_95 = 3.841458820694124
 # The grid of log tau^2 (about the median first-stage variance) on which REML is bracketed.
 _LOG_TAU2_GRID = np.linspace(-12.0, 8.0, 41)
-_RHO_GRID = np.linspace(-1.0, 1.0, 9)
+_RHO_GRID = np.linspace(-1.0, 1.0, 11)
+
+
+def stack_inputs(parts) -> tuple:
+    """The collapse's inputs of several independent series, (keys, x, y, cov) each, as one:
+    the keys and values in order, cov block-diagonal."""
+    parts = [p for p in parts if len(p[0])]
+    if not parts:
+        return [], np.zeros(0), np.zeros(0), np.zeros((0, 0))
+    from scipy.linalg import block_diag
+
+    keys = [tuple(k) for p in parts for k in p[0]]
+    x = np.concatenate([np.asarray(p[1], float) for p in parts])
+    y = np.concatenate([np.asarray(p[2], float) for p in parts])
+    cov = block_diag(*[np.asarray(p[3], float).reshape(len(p[0]), len(p[0])) for p in parts])
+    return keys, x, y, cov
 
 
 def _same_plane(planes) -> np.ndarray:
@@ -57,104 +72,150 @@ def _same_plane(planes) -> np.ndarray:
 
 
 class _Model:
-    """The GLS pieces at given (tau^2, rho), computed once per evaluation."""
+    """The GLS pieces as functions of (tau^2, rho), vectorised over tau^2.
+
+    With cov = L L^T and, for each rho, L^-1 (I + rho B) L^-T = U diag(k) U^T, the matrix
+    M = cov + tau^2 (I + rho B) is L U diag(1 + tau^2 k) U^T L^T: every quadratic form and
+    log-determinant at any tau^2 is a sum over the n eigenvalues."""
 
     def __init__(self, x, y, cov, same):
-        self.x, self.y, self.cov, self.same = x, y, cov, same
-        self.n = y.size
+        self.n, self.same = y.size, same
+        jitter = 0.0
+        for _ in range(6):
+            try:
+                chol = np.linalg.cholesky(cov + jitter * np.eye(self.n))
+                break
+            except np.linalg.LinAlgError:
+                jitter = max(jitter * 100.0, 1e-12 * float(np.trace(cov)) / max(self.n, 1))
+        else:
+            raise np.linalg.LinAlgError("the first stage's covariance is not positive definite")
+        self.chol = chol
+        self.xw = np.linalg.solve(chol, x)
+        self.yw = np.linalg.solve(chol, y)
+        self.logdet_cov = 2.0 * float(np.sum(np.log(np.diag(chol))))
+        self._basis: dict[float, tuple] = {}
 
-    def m(self, tau2, rho):
-        return self.cov + tau2 * (np.eye(self.n) + rho * self.same)
+    def basis(self, rho: float):
+        rho = float(rho)
+        if rho not in self._basis:
+            a = np.eye(self.n) + rho * self.same
+            li = np.linalg.solve(self.chol, a)
+            k, u = np.linalg.eigh(np.linalg.solve(self.chol, li.T).T)
+            self._basis[rho] = (np.clip(k, 0.0, None), u.T @ self.xw, u.T @ self.yw)
+        return self._basis[rho]
+
+    def sums(self, tau2, rho):
+        """(x' M^-1 x, x' M^-1 y, y' M^-1 y, log|M|) at each tau^2."""
+        k, xt, yt = self.basis(rho)
+        t = np.asarray(tau2, float)[..., None]
+        w = 1.0 / (1.0 + t * k)
+        logdet = self.logdet_cov + np.sum(np.log1p(t * k), axis=-1)
+        return (
+            np.sum(w * xt * xt, axis=-1),
+            np.sum(w * xt * yt, axis=-1),
+            np.sum(w * yt * yt, axis=-1),
+            logdet,
+        )
 
     def gls(self, tau2, rho):
-        """(slope, x' M^-1 x, r' M^-1 r, log|M|) or None when M is not positive definite."""
-        try:
-            chol = np.linalg.cholesky(self.m(tau2, rho))
-        except np.linalg.LinAlgError:
-            return None
-        xw = np.linalg.solve(chol, self.x)
-        yw = np.linalg.solve(chol, self.y)
-        xmx = float(xw @ xw)
-        slope = float(xw @ yw) / xmx
-        rw = yw - slope * xw
-        return slope, xmx, float(rw @ rw), 2.0 * float(np.sum(np.log(np.diag(chol))))
+        """(slope, x' M^-1 x, r' M^-1 r, log|M|) at one tau^2."""
+        xmx, xmy, ymy, logdet = (float(v) for v in self.sums(tau2, rho))
+        slope = xmy / xmx
+        return slope, xmx, ymy - xmy * slope, logdet
 
-    def reml(self, tau2, rho) -> float:
-        """-log L_REML up to a constant (inf where M is not positive definite)."""
-        g = self.gls(tau2, rho)
-        if g is None:
-            return math.inf
-        _, xmx, rmr, logdet = g
-        return 0.5 * (logdet + math.log(xmx) + rmr)
+    def reml(self, tau2, rho):
+        """-log L_REML up to a constant, at each tau^2."""
+        xmx, xmy, ymy, logdet = self.sums(tau2, rho)
+        return 0.5 * (logdet + np.log(xmx) + ymy - xmy * xmy / xmx)
 
-    def ml_at(self, slope, tau2, rho) -> float:
-        """-log L_ML at a given slope, up to a constant."""
-        try:
-            chol = np.linalg.cholesky(self.m(tau2, rho))
-        except np.linalg.LinAlgError:
-            return math.inf
-        rw = np.linalg.solve(chol, self.y - slope * self.x)
-        return 0.5 * (2.0 * float(np.sum(np.log(np.diag(chol)))) + float(rw @ rw))
+    def ml_at(self, slope, tau2, rho):
+        """-log L_ML at a given slope, up to a constant, at each tau^2."""
+        xmx, xmy, ymy, logdet = self.sums(tau2, rho)
+        return 0.5 * (logdet + ymy - 2.0 * slope * xmy + slope * slope * xmx)
+
+
+def _refine(objective, grid: np.ndarray, levels: int = 3) -> tuple[float, float]:
+    """(argument, value) of the minimum of a vectorised objective: its grid, then finer grids
+    about the best point (each 20 times finer), the last step a parabola through three points."""
+    values = np.asarray(objective(grid), float)
+    for _ in range(levels):
+        best = int(np.argmin(values))
+        lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+        grid = np.linspace(lo, hi, 41)
+        values = np.asarray(objective(grid), float)
+    best = int(np.argmin(values))
+    if 0 < best < grid.size - 1:
+        (x0, x1, _), (f0, f1, f2) = grid[best - 1 : best + 2], values[best - 1 : best + 2]
+        den = f0 - 2.0 * f1 + f2
+        if den > 0:
+            x = x1 + 0.5 * (x1 - x0) * (f0 - f2) / den
+            fx = float(np.asarray(objective(np.array([x])), float)[0])
+            if fx < values[best]:
+                return float(x), fx
+    return float(grid[best]), float(values[best])
 
 
 def _minimise_tau(objective, scale: float):
-    """(tau^2, value) minimising objective(tau^2) over tau^2 >= 0, tau = 0 included."""
-    grid = math.log(scale) + _LOG_TAU2_GRID
-    values = np.array([objective(math.exp(t)) for t in grid])
-    at_zero = objective(0.0)
-    best = int(np.argmin(values))
-    if not values[best] < at_zero:
-        return 0.0, at_zero
-    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
-    opt = optimize.minimize_scalar(
-        lambda t: objective(math.exp(t)), bounds=(lo, hi), method="bounded"
-    )
-    if opt.fun < at_zero:
-        return math.exp(float(opt.x)), float(opt.fun)
+    """(tau^2, value) minimising objective(tau^2) over tau^2 >= 0, tau = 0 included; the
+    objective takes an array of tau^2."""
+    at_zero = float(objective(np.zeros(1))[0])
+    log_t, value = _refine(lambda t: objective(np.exp(t)), math.log(scale) + _LOG_TAU2_GRID)
+    if value < at_zero:
+        return math.exp(log_t), value
     return 0.0, at_zero
 
 
-def _rho_values(structure: str):
-    return {"independent": [0.0], "shared": [1.0]}.get(structure, _RHO_GRID)
-
-
 def _fit_variance(objective2, structure: str, scale: float):
-    """(tau^2, rho, value) minimising objective2(tau^2, rho) for the structure."""
-    best = None
-    for rho in _rho_values(structure):
-        tau2, value = _minimise_tau(lambda t2, r=rho: objective2(t2, r), scale)
-        if best is None or value < best[2]:
-            best = (tau2, float(rho), value)
-    if structure == "correlated" and best[0] > 0:
-        step = _RHO_GRID[1] - _RHO_GRID[0]
-        lo, hi = max(best[1] - step, -1.0), min(best[1] + step, 1.0)
+    """(tau^2, rho, value) minimising objective2(tau^2, rho) for the structure: rho fixed, or
+    from the best point of a grid over rho in [-1, 1], refined jointly in (log tau^2, rho)."""
+    if structure != "correlated":
+        rho = 0.0 if structure == "independent" else 1.0
+        tau2, value = _minimise_tau(lambda t2: objective2(t2, rho), scale)
+        return tau2, rho, value
+    at_zero = float(objective2(np.zeros(1), 0.0)[0])
+    grid = math.log(scale) + _LOG_TAU2_GRID
+    best = (math.inf, 0.0, 0.0)
+    for rho in _RHO_GRID:
+        values = np.asarray(objective2(np.exp(grid), float(rho)), float)
+        i = int(np.argmin(values))
+        if values[i] < best[0]:
+            best = (float(values[i]), float(grid[i]), float(rho))
+    if not best[0] < at_zero:
+        return 0.0, 0.0, at_zero  # rho means nothing without scatter
 
-        def profile(rho):
-            return _minimise_tau(lambda t2: objective2(t2, rho), scale)[1]
+    def f(v):
+        return float(np.asarray(objective2(np.array([math.exp(v[0])]), float(v[1])), float)[0])
 
-        opt = optimize.minimize_scalar(profile, bounds=(lo, hi), method="bounded")
-        if opt.fun < best[2]:
-            rho = float(opt.x)
-            tau2, value = _minimise_tau(lambda t2: objective2(t2, rho), scale)
-            best = (tau2, rho, value)
-    return best
+    opt = optimize.minimize(
+        f,
+        np.array(best[1:]),
+        method="L-BFGS-B",
+        bounds=[(grid[0], grid[-1]), (-1.0, 1.0)],
+    )
+    log_t, rho, value = float(opt.x[0]), float(opt.x[1]), float(opt.fun)
+    if not value < best[0]:
+        value, log_t, rho = best
+    if not value < at_zero:
+        return 0.0, 0.0, at_zero
+    return math.exp(log_t), rho, value
 
 
-def _profile_interval(model: _Model, slope: float, sd: float, structure: str, scale: float):
-    """The slopes whose ML profile lies within CHI2_1_95 / 2 of its minimum."""
+def _profile_interval(model: _Model, slope: float, sd: float, rho: float, scale: float):
+    """The slopes whose ML profile over (slope, tau), rho held at its REML value, lies within
+    CHI2_1_95 / 2 of its minimum."""
 
     def profile(b):
-        return _fit_variance(lambda t2, r: model.ml_at(b, t2, r), structure, scale)[2]
+        return _minimise_tau(lambda t2: model.ml_at(b, t2, rho), scale)[1]
 
-    best = profile(slope)
-    ml_best = min(best, _fit_variance(lambda t2, r: model.ml_at(slope, t2, r), structure, scale)[2])
+    opt = optimize.minimize_scalar(profile, bracket=(slope - sd, slope + sd))
+    ml_slope, ml_best = float(opt.x), float(opt.fun)
 
     def excess(b):
         return profile(b) - ml_best - 0.5 * CHI2_1_95
 
     ends = []
     for sign in (-1.0, 1.0):
-        step, b = 2.0 * sd, slope
+        step, b = 2.0 * sd, ml_slope
         for _ in range(40):
             if excess(b + sign * step) > 0:
                 break
@@ -203,10 +264,10 @@ def collapse_gls(
         half = t_quantile(k - 1) * reported_sd if k > 1 else math.nan
         ci = [slope - half, slope + half]
     else:
-        ci = list(_profile_interval(model, slope, sd, structure, scale))
+        ci = list(_profile_interval(model, slope, sd, rho, scale))
         reported_sd = (ci[1] - ci[0]) / (2 * Z95) if all(map(math.isfinite, ci)) else math.nan
     tau_ci = _tau_interval(model, tau2, rho, best, scale)
-    chi2 = model.gls(0.0, 0.0)
+    chi2 = model.gls(0.0, 0.0)[2]
     return {
         "slope": slope,
         "slope_sd": reported_sd,
@@ -216,7 +277,7 @@ def collapse_gls(
         "tau": math.sqrt(tau2),
         "tau_ci95": tau_ci,
         "rho": rho,
-        "chi2_reduced": chi2[2] / (n - 1) if chi2 is not None and n > 1 else math.nan,
+        "chi2_reduced": chi2 / (n - 1) if n > 1 else math.nan,
         "n_points": int(n),
         "n_planes": int(k),
         "structure": structure,
@@ -230,13 +291,13 @@ def _tau_interval(model: _Model, tau2: float, rho: float, best: float, scale: fl
     level = best + 0.5 * CHI2_1_95
 
     def excess(log_tau2):
-        return model.reml(math.exp(log_tau2), rho) - level
+        return float(model.reml(np.array([math.exp(log_tau2)]), rho)[0]) - level
 
     grid = math.log(scale) + _LOG_TAU2_GRID
     centre = math.log(tau2) if tau2 > 0 else grid[0]
-    values = np.array([excess(t) for t in grid])
+    values = np.asarray(model.reml(np.exp(grid), rho), float) - level
     lo = 0.0
-    if tau2 > 0 and model.reml(0.0, rho) > level:
+    if tau2 > 0 and float(model.reml(np.zeros(1), rho)[0]) > level:
         below = grid[(grid < centre) & (values > 0)]
         if below.size:
             lo = math.exp(optimize.brentq(excess, below[-1], centre, xtol=1e-10) / 2)

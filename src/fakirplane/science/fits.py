@@ -22,8 +22,8 @@ What each fit does with the extremes of the data:
 - sigma, the residual sd that scales every interval, is floored at angle_resolution / sqrt(12),
   the sd of the angle reading alone: data that happen to show no scatter (a noise-free log,
   angles on a coarse grid) still carry the reading's error.
-- Fewer than ``MIN_DOF`` degrees of freedom leave the residual variance, and so every interval,
-  unknown: the fit is not identified.
+- Fewer than ``identifiability.MIN_DOF`` degrees of freedom leave the residual variance, and so
+  every interval, unknown: the fit is not identified.
 - Layers that never reach the thick-layer regime (all h << lambda) only measure the thin-layer
   limit of the law, tan theta = tan theta2 - b h, a straight line: theta2 and the initial slope
   b = (tan theta2 - tan theta1) / lambda, not theta1 and lambda apart.  The test is on the
@@ -56,6 +56,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 from ..errors import InputError, Problem
+from . import identifiability as ident
 from . import intervals
 from . import law as law_mod
 from .leastsq import (
@@ -72,14 +73,6 @@ from .leastsq import (
 from .stats import CI_LEVEL, Z95, f_quantile
 
 METHODS = ("covariance", "bootstrap", "profile", "emcee")
-# A theta2 is an extrapolation when even the thinnest point has a bottom weight f below this:
-# tan(theta2) - tan(theta1) is then the measured excess magnified by more than 1/F_MIN.
-F_MIN_THETA2 = 0.1
-# Relative error of lambda above which it is reported as not identified.
-LAMBDA_REL_ERROR_MAX = 1.0
-# Degrees of freedom (exact points minus free parameters) below which the residual variance is
-# unknown: with one, its estimate is a single squared residual (t quantile 12.7).
-MIN_DOF = 2
 # Relative step of log h for the angle's sensitivity to a run-level thickness error.
 _LOG_H_STEP = 1e-6
 
@@ -226,10 +219,9 @@ def fit_input(
     rel = more[0] if more else None
     kept = h > 0
     if not kept.any():
-        what = "no points" if h.size == 0 else f"only {h.size} drained point(s) (h = 0)"
         problem = Problem(
             source,
-            f"the {curve} curve has {what} to fit: no layer thickness with an angle",
+            ident.too_few_points(0, int(h.size), 1, curve),
             "check that the avalanches of this dataset were logged (a run without avalanche "
             "gives no point), or exclude the dataset",
             column="h_mm",
@@ -292,10 +284,6 @@ def run_level_error(res, pts: FitInput, law: str) -> RunLevelError | None:
     np.add.at(s2, inverse, shift**2)
     share = float(np.sum(s2) - np.einsum("ri,ij,rj->", u, bread, u))
     return RunLevelError(bread @ (u.T @ u) @ bread, max(share, 0.0))
-
-
-def _residual_sd(res, dof: int) -> float:
-    return float(math.sqrt(res.chisqr / dof)) if dof > 0 else math.nan
 
 
 def _fit_with_sigma(params, pts: FitInput, law: str, dof: int, with_run_level: bool):
@@ -371,12 +359,11 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         + (["log_lambda_mm"] if vary_lambda else [])
     )
     fixed = [name for name, v in (("theta2", vary_theta2), ("lambda", vary_lambda)) if not v]
-    if n < len(free) + 1:
+    too_few = ident.too_few_points(n, pts.n_drained, len(free), curve)
+    if too_few:
         problem = Problem(
             pts.source,
-            f"{n} {curve} point(s) cannot fit {len(free)} parameter(s) with any "
-            f"uncertainty: at least {len(free) + 1} are needed, {len(free) + MIN_DOF} for an "
-            "identified fit",
+            too_few,
             "log more avalanches for this curve, or exclude the dataset",
             column="h_mm",
         )
@@ -516,11 +503,9 @@ def _check_identifiability(ci, values, data: CurveData, res, free, dof, vary_the
     if not res.success:
         reasons.append(f"least squares did not converge: {res.message}")
         unknown |= every
-    if dof < MIN_DOF:
-        reasons.append(
-            f"only {dof} degree of freedom ({h.size} points, {len(free)} parameters): the "
-            f"residual scatter, and so every interval, is unknown (at least {MIN_DOF} needed)"
-        )
+    too_few = ident.too_few_dof(dof, h.size, len(free))
+    if too_few:
+        reasons.append(too_few)
         unknown |= every
     # A bound beyond [0, 90) deg is not a measurement: it becomes unknown (NaN), and says so.
     lo, hi = ci["theta1"]
@@ -542,13 +527,11 @@ def _check_identifiability(ci, values, data: CurveData, res, free, dof, vary_the
             reasons.append("theta2 has no finite confidence interval")
         ci["theta2"] = (lo, hi)
         # The thinnest point's bottom weight says how far theta2 is extrapolated.
-        f_max = float(np.nanmax(law_mod.bottom_fraction(h.min(), values["lambda_mm"], data.law)))
-        if f_max < F_MIN_THETA2 and values["theta2_deg"] > angle.max():
-            reasons.append(
-                f"theta2 = {values['theta2_deg']:.1f} deg is far beyond the largest measured "
-                f"angle ({angle.max():.1f} deg): the thinnest point has h/lambda = "
-                f"{h.min() / values['lambda_mm']:.3g}, so theta2 is an extrapolation"
-            )
+        extrapolated = ident.theta2_extrapolated(
+            float(h.min()), float(angle.max()), values["theta2_deg"], values["lambda_mm"], data.law
+        )
+        if extrapolated:
+            reasons.append(extrapolated)
             unknown.add("theta2")
     if vary_lambda:
         lo, hi = ci["lambda"]
@@ -556,9 +539,9 @@ def _check_identifiability(ci, values, data: CurveData, res, free, dof, vary_the
             reasons.append("lambda has no finite confidence interval")
         else:
             # sd of log(lambda) is the relative error of lambda, whatever the CI's asymmetry.
-            rel = (math.log(hi) - math.log(lo)) / (2 * Z95)
-            if rel > LAMBDA_REL_ERROR_MAX:
-                reasons.append(f"lambda relative error {rel:.2f} exceeds {LAMBDA_REL_ERROR_MAX}")
+            imprecise = ident.lambda_imprecise((math.log(hi) - math.log(lo)) / (2 * Z95))
+            if imprecise:
+                reasons.append(imprecise)
                 unknown.add("lambda")
     if vary_theta2 and vary_lambda and dof >= 1:
         thick, text = _reaches_thick_layers(data, res, dof)
@@ -671,6 +654,67 @@ def fit_fakir(
     return out
 
 
+def unfitted_curve(curve: str, law: str, method: str, reason: str, fakir: bool) -> dict:
+    """The result (``CurveFit.to_dict``'s keys) of a curve that cannot be fitted: every value
+    unknown, not identified, with the reason."""
+    nan = math.nan
+    out = {"curve": curve, "law": law, "method": method}
+    for name, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
+        out[f"{name}_{unit}"] = out[f"{name}_lo_{unit}"] = out[f"{name}_hi_{unit}"] = nan
+    out.update(
+        fixed=["theta2", "lambda"] if fakir else [],
+        identified=False,
+        reasons=[reason],
+        n_points=0,
+        n_drained=0,
+        n_runs=None,
+        **dict.fromkeys(
+            (
+                "chisqr",
+                "aic",
+                "bic",
+                "residual_sd_deg",
+                "theta1_sd_deg",
+                "theta2_sd_deg",
+                "log_lambda_sd",
+                "corr_theta2_log_lambda",
+                "corr_theta1_theta2",
+                "corr_theta1_log_lambda",
+                "theta1_fit_sd_deg",
+                "dtheta1_dtheta2",
+                "dtheta1_dlog_lambda",
+            ),
+            nan,
+        ),
+        reference_uncertainty_included=False,
+        settings={},
+    )
+    return out
+
+
+def fit_points_or_reason(
+    points: pd.DataFrame, curve: str, reference: dict | None = None, **kwargs
+) -> dict:
+    """``fit_points(...).to_dict()``, or, for a curve its points cannot fit (or whose bottom
+    reference could not be fitted), ``unfitted_curve`` with the reason: one plane that cannot
+    be fitted is reported, never fatal to the others."""
+    law = kwargs.get("law", "hyperbolic")
+    method = kwargs.get("method", "covariance")
+    fakir = reference is not None
+    source = kwargs.get("source", "points")
+    reference_source = kwargs.pop("reference_source", "its bottom")
+    if fakir and not all(
+        np.isfinite(float(reference.get(k, math.nan))) for k in ("theta2_deg", "lambda_mm")
+    ):
+        why = ident.reference_unfitted(reference_source, curve)
+        return unfitted_curve(curve, law, method, f"{source}: {why}", fakir)
+    try:
+        return fit_points(points, curve, reference=reference, **kwargs).to_dict()
+    except InputError as error:
+        reason = "; ".join(f"{p.file}: {p.message}" for p in error.problems)
+        return unfitted_curve(curve, law, method, reason, fakir)
+
+
 def fit_points(
     points: pd.DataFrame, curve: str, reference: dict | None = None, **kwargs
 ) -> CurveFit:
@@ -682,7 +726,9 @@ def fit_points(
     sel = points[points["curve"] == curve]
     run = sel["run"].to_numpy() if "run" in sel else None
     if "h_rel_sd_run" in sel:
-        kwargs.setdefault("h_rel_sd_run", sel["h_rel_sd_run"].to_numpy(float))
+        rel = sel["h_rel_sd_run"].to_numpy(float)
+        # Unknown (a log that states no packing sd, and no estimate given): no run-level term.
+        kwargs.setdefault("h_rel_sd_run", rel if np.all(np.isfinite(rel)) else None)
     if reference is None:
         return fit_bottom(sel["angle_deg"], sel["h_mm"], run=run, curve=curve, **kwargs)
     return fit_fakir(

@@ -36,6 +36,11 @@ def too_few_points(n_points: int, n_drained: int, n_free: int, curve: str) -> st
     )
 
 
+def reference_unfitted(reference: str, curve: str) -> str:
+    """Why a fakir curve is not fitted: its bottom reference's curve could not be."""
+    return f"its bottom reference ({reference}) cannot fit the {curve} curve"
+
+
 def too_few_dof(dof: float, n_points: int, n_free: float) -> str | None:
     """Why the residual scatter of a curve is unknown (None when it is known)."""
     if dof >= MIN_DOF:

@@ -219,16 +219,19 @@ class _Design:
             t = terms[(bottom.plane, c)]
             n_drained = int((t["kind"] == Term.DRAINED).sum())
             why = ident.too_few_points(_n_exact(t), n_drained, 3, c)
+            if why:
+                why = f"{bottom.source}: {why}"
             slots[(bottom.plane, c)] = CurveSlot(bottom.plane, c, why is None, why or "")
             for p in planes:
                 if p is bottom:
                     continue
                 tp = terms[(p.plane, c)]
                 if why is not None:
-                    reason = f"its bottom reference ({bottom.source}) cannot fit the {c} curve"
+                    reason = f"{p.source}: " + ident.reference_unfitted(bottom.source, c)
                 else:
                     n_dr = int((tp["kind"] == Term.DRAINED).sum())
                     reason = ident.too_few_points(_n_exact(tp), n_dr, 1, c) or ""
+                    reason = f"{p.source}: {reason}" if reason else ""
                 slots[(p.plane, c)] = CurveSlot(p.plane, c, not reason, reason)
         self.slots = slots
         self.curves = tuple(c for c in curves if slots[(bottom.plane, c)].fitted)
@@ -907,20 +910,9 @@ def _check_series_list(planes: list[PlaneData]) -> None:
 def collapse_inputs(fits: list[SeriesML]):
     """The collapse's inputs of several series: keys, x, y and the block-diagonal cov(y) (the
     series are independent)."""
-    keys, xs, ys, blocks = [], [], [], []
-    for fit in fits:
-        if not fit.design.n_fakir:
-            continue
-        k, x, y, c = fit.collapse_inputs()
-        keys += k
-        xs.append(x)
-        ys.append(y)
-        blocks.append(c)
-    if not keys:
-        return [], np.zeros(0), np.zeros(0), np.zeros((0, 0))
-    from scipy.linalg import block_diag
+    from .collapse_gls import stack_inputs
 
-    return keys, np.concatenate(xs), np.concatenate(ys), block_diag(*blocks)
+    return stack_inputs(fit.collapse_inputs() for fit in fits if fit.design.n_fakir)
 
 
 def normal_interval(value: float, sd: float) -> tuple[float, float]:

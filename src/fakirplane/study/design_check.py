@@ -6,10 +6,9 @@ A replicate is the design's datasets simulated with the priors as the truth, eac
 reported estimator models it); each replicate has its own seed (``replicates.replicate_seed``),
 so a replicate is the same whichever chunk of the study runs it.  Its logs go through the raw
 file format (``replicates.simulate_replicate``), the thickness inference, the run ends that carry
-the censoring at the tilt limit, then ``science.joint_ml``: the fit of every log
-(``fit_joint_ml``) and the collapse by generalised least squares with the REML tau
-(``collapse_gls``), the two steps of ``joint_ml_collapse``, so that theta1(Delta) of every
-plane is scored too.
+the censoring at the tilt limit, then ``science.joint_ml``: the likelihood of every series
+(``fit_joint_ml``), and the collapse of ``science.collapse_gls`` with the structure and interval
+the pipeline reports, so that theta1(Delta) of every plane is scored too.
 
 ``score_check`` compares the replicates' errors with the fast answer: the RMSE with its 95 %
 interval (chi-square, for normal errors), the coverage of the reported 95 % intervals with its
@@ -105,7 +104,8 @@ def _truth_theta1(design: Design, grain, plane, curve, scatter) -> float:
 def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
     """Simulate and analyse one replicate: its records (``contracts.PLANNING_RECORDS``)."""
     from ..science.censoring import run_ends
-    from ..science.joint_ml import collapse_gls, fit_joint_ml, plane_data
+    from ..science.collapse_gls import REPORTED_INTERVAL, REPORTED_STRUCTURE, collapse_gls
+    from ..science.joint_ml import collapse_inputs, fit_joint_ml, plane_data
     from ..science.thickness import thickness_points
     from .replicates import simulate_replicate
 
@@ -123,8 +123,16 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
             )
             for d in ids
         ]
-        fit = fit_joint_ml(planes, law=design.law)
-        collapse = collapse_gls(*fit.collapse_inputs())
+        fits = fit_joint_ml(planes, law=design.law)
+        keys, x, y, cov = collapse_inputs(fits)
+        collapse = collapse_gls(
+            x,
+            y,
+            cov,
+            planes=[k[0] for k in keys],
+            structure=REPORTED_STRUCTURE,
+            interval=REPORTED_INTERVAL,
+        )
         seconds = time.perf_counter() - started
     except _FAILURES as exc:
         text = exc.render() if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
@@ -139,7 +147,7 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
             "seconds": seconds,
         }
     ]
-    for g in fit.group_table():
+    for g in (g for fit in fits for g in fit.group_table()):
         grain = next(d for d in design.grains_mm if same_grain(d, g["grain_diameter_mm"]))
         truth = design.priors.curves_at(grain)[g["curve"]]
         for quantity, key, sd_key in GROUP_QUANTITIES:
@@ -156,8 +164,8 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
                     "seconds": seconds,
                 }
             )
-    d = fit.design
-    for fi, (plane_id, curve, _gi, _x) in enumerate(d.fakir_keys):
+    fakir = [(fit, fi, key) for fit in fits for fi, key in enumerate(fit.design.fakir_keys)]
+    for fit, fi, (plane_id, curve) in fakir:
         meta = datasets[plane_id].metadata
         grain = next(v for v in design.grains_mm if same_grain(v, meta["grain_diameter_mm"]))
         plane = (float(meta["nail_diameter_mm"]), float(meta["nail_spacing_mm"]))
@@ -168,7 +176,7 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
             if np.allclose((v["nail_diameter_mm"], v["nail_spacing_mm"]), plane)
         )
         u = truths[grain]["grains"][0]["scatter"][label][curve]
-        k = 3 * d.n_groups + fi
+        k = 3 * fit.design.n_curves + fi
         rows.append(
             {
                 **base,

@@ -122,14 +122,14 @@ DEFAULT_CONFIG = {
         ],
         "emcee": [{"setting": 1000, "n_replicates": 6, "chunk_size": 2}],
     },
-    # The estimators of the collapse slope (study.estimators): replicates per scatter case tau
-    # (sd of the planes about the collapse line, in tan theta1), and the two-stage fits' method.
+    # The estimators of every reported number (study.estimators): replicates per chunk job and
+    # the least-squares fits' interval method; scored on each design of study.designs
+    # (study.designs: a bench design plus noise options, with its replicate count).
     "estimators": {
-        "n_replicates": 400,
         "chunk_size": 20,
-        "taus": [0.0, 0.013],
         "method": "covariance",
     },
+    "designs": {"default": {}},
 }
 
 
@@ -157,39 +157,55 @@ def study_config(config: dict | None) -> dict:
     return out
 
 
-def estimator_plan(config: dict | None, source: str = "config.yaml (study.estimators)") -> dict:
-    """{tau wildcard: {"tau": float, "chunks": [range]}} of the estimator comparison, and its
-    method, under the key "method"; every problem reported at once."""
-    cfg = {**DEFAULT_CONFIG["estimators"], **(study_config(config).get("estimators") or {})}
+def estimator_plan(config: dict | None, source: str = "config.yaml (study)") -> dict:
+    """{"method": the least-squares fits' method, "cases": {design name: {"design": resolved
+    design, "chunks": [range]}}} of the estimator study; every problem reported at once."""
+    from .designs import resolve_designs
+
+    study = study_config(config)
+    cfg = {**DEFAULT_CONFIG["estimators"], **(study.get("estimators") or {})}
     problems = []
-    for key in ("n_replicates", "chunk_size"):
-        if not _positive_int(cfg[key]):
-            problems.append(
-                Problem(source, f"'{key}' must be an integer >= 1, got {cfg[key]!r}", column=key)
-            )
-    taus = cfg["taus"]
-    if (
-        not isinstance(taus, list)
-        or not taus
-        or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and t >= 0 for t in taus)
-    ):
+    unknown = sorted(set(cfg) - set(DEFAULT_CONFIG["estimators"]))
+    for key in unknown:
         problems.append(
             Problem(
-                source, f"'taus' must be a list of numbers >= 0, got {taus!r}", "e.g. [0, 0.013]"
+                f"{source}.estimators",
+                f"unknown key '{key}'",
+                "use chunk_size and method (replicates are set per design, study.designs)",
+                column=key,
             )
         )
-        taus = []
+    if not _positive_int(cfg["chunk_size"]):
+        problems.append(
+            Problem(
+                f"{source}.estimators",
+                f"'chunk_size' must be an integer >= 1, got {cfg['chunk_size']!r}",
+                column="chunk_size",
+            )
+        )
     if cfg["method"] not in SETTING_OPTION:
         problems.append(
             Problem(
-                source, f"unknown method {cfg['method']!r}", f"one of {', '.join(SETTING_OPTION)}"
+                f"{source}.estimators",
+                f"unknown method {cfg['method']!r}",
+                f"one of {', '.join(SETTING_OPTION)}",
             )
+        )
+    try:
+        designs = resolve_designs(study.get("designs"), f"{source}.designs")
+    except InputError as error:
+        problems += error.problems
+        designs = {}
+    if not designs and not problems:
+        problems.append(
+            Problem(f"{source}.designs", "no design to score", "list at least one design")
         )
     if problems:
         raise InputError(problems, title="bad estimator study configuration")
+    size = cfg["chunk_size"]
     cases = {
-        f"{float(t):g}": {"tau": float(t), "chunks": chunks(cfg["n_replicates"], cfg["chunk_size"])}
-        for t in taus
+        name: {"design": design, "chunks": chunks(design["n_replicates"], size)}
+        for name, design in designs.items()
     }
     return {"method": cfg["method"], "cases": cases}
 
