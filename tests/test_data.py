@@ -115,7 +115,8 @@ def test_metadata_defaults_filled_and_types():
         GOOD_YAML.replace("nail_diameter_mm: 2.0\n", "").replace("nail_spacing_mm: 7.07\n", ""),
         "dataset.yaml",
     )
-    assert meta["packing_fraction_sd"] == 0.02
+    # Not stated: no default stands in for it (the likelihood estimates it from the logs).
+    assert meta["packing_fraction_sd"] is None
     assert meta["balance_resolution_g"] == 0.1
     assert meta["angle_resolution_deg"] == 0.1
     assert meta["nail_diameter_mm"] is None and meta["nail_spacing_mm"] is None
@@ -674,7 +675,7 @@ def test_mass_balance_rejects_bad_limits():
 
 
 def test_thickness_formula_by_hand():
-    ds = events_dataset(GOOD_ROWS)
+    ds = events_dataset(GOOD_ROWS, packing_fraction_sd=0.02)
     pts = thickness_points(ds)
     assert list(pts.columns) == list(POINTS.columns)
     assert pts.curve.tolist() == ["start", "stop"] * 3
@@ -707,6 +708,13 @@ def test_thickness_formula_by_hand():
     var = (1 - w) ** 2 + w**2 + c**2 * ((1 - w) ** 2 + w**2)
     middle = run1.iloc[1]
     assert middle.h_sd_mm == pytest.approx(math.hypot(q * math.sqrt(var), rel * middle.h_mm))
+    # Not stated and not estimated: the run's shared part is unknown, h_sd the balance's alone;
+    # with an estimate given it enters as a stated value would.
+    unstated = events_dataset(GOOD_ROWS)
+    bare = thickness_points(unstated)
+    assert bare.h_rel_sd_run.isna().all()
+    assert bare.iloc[-1].h_sd_mm == pytest.approx(q * math.sqrt(2))
+    assert thickness_points(unstated, rel).h_sd_mm.tolist() == pytest.approx(pts.h_sd_mm.tolist())
     stop_run2 = run2.iloc[1]  # pour and one avalanche: two weighings
     assert stop_run2.h_sd_mm == pytest.approx(math.hypot(q * math.sqrt(2), rel * 80 / 81))
     assert pts.h_over_d_sd.to_numpy() == pytest.approx(pts.h_sd_mm.to_numpy() / 0.75)

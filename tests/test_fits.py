@@ -248,10 +248,15 @@ def test_empty_fit_input_says_what_is_empty_and_what_to_do():
         fits.fit_points(table, "stop")
     with pytest.raises(InputError, match="only 3 drained point"):
         fits.fit_bottom([40.0, 41.0, 42.0], [0.0, 0.0, 0.0])
-    # Through the analysis, the message names the fit group.
+    # Through the analysis, the curve is reported, not fatal, with the reason naming the group.
     metadata = {"lonely": {"grain_diameter_mm": 0.5, "angle_resolution_deg": 0.1}}
-    with pytest.raises(InputError, match="dataset lonely"):
-        analysis.fit_group("lonely", metadata, table.assign(dataset="lonely"))
+    result = analysis.fit_group("lonely", metadata, table.assign(dataset="lonely"))
+    stop = result["curves"]["stop"]
+    assert not stop["identified"] and math.isnan(stop["theta1_deg"])
+    assert stop["reasons"] == [
+        "dataset lonely: the stop curve has no points to fit: no layer thickness with an angle"
+    ]
+    assert result["curves"]["start"]["identified"]
 
 
 # Drained layers: tilting goes on to 60 deg, so each of the 10 runs ends with an avalanche that

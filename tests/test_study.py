@@ -290,7 +290,7 @@ def test_default_row_follows_the_pipeline_config_and_chunk_files_are_unique():
 
 
 def _estimator_records():
-    from fakirplane.study.estimators import ESTIMATORS
+    from fakirplane.study.estimators import ESTIMATORS, REPORTED_SETTING
 
     rows = []
     for rep, (err, half) in enumerate([(0.01, 0.05), (-0.03, 0.02), (0.02, 0.04), (0.02, 0.01)]):
@@ -299,15 +299,18 @@ def _estimator_records():
             row.update(
                 replicate=rep, estimator=est, parameter="collapse_slope", truth=5.0,
                 estimate=5.0 + err, lo=5.0 + err - half, hi=5.0 + err + half, sd=half / 1.96,
-                slope_crlb_sd=0.02, seconds=0.5 + rep, tau=0.0, error="",
+                slope_crlb_sd=0.02, seconds=0.5 + rep, tau=0.0, error="", design="small",
+                setting=REPORTED_SETTING if est == "likelihood" else "none", curve="",
             )  # fmt: skip
             rows.append(row)
     failed = dict.fromkeys(STUDY_RECORDS.columns, math.nan)
-    failed.update(replicate=9, estimator="joint_ml", tau=0.0, error="ValueError: no points")
+    failed.update(
+        replicate=9, estimator="likelihood", tau=0.0, error="ValueError: no points", design="small"
+    )
     return pd.DataFrame([*rows, failed], columns=list(STUDY_RECORDS.columns))
 
 
-def test_the_estimator_comparison_is_scored_by_mse_with_exact_coverage_intervals():
+def test_the_estimators_are_scored_by_mse_with_exact_coverage_intervals():
     from fakirplane.contracts import COLLAPSE_ESTIMATORS
     from fakirplane.study.estimators import REPORTED, score_estimators
 
@@ -316,19 +319,19 @@ def test_the_estimator_comparison_is_scored_by_mse_with_exact_coverage_intervals
     row = table[table["estimator"] == REPORTED].iloc[0]
     errors = np.array([0.01, -0.03, 0.02, 0.02])
     assert row["reported"] and row["n_replicates"] == 4  # the failed replicate is left out
+    assert row["n_failed"] == 1 and row["design"] == "small"
     assert row["bias"] == pytest.approx(errors.mean())
     assert row["bias_se"] == pytest.approx(errors.std(ddof=1) / 2)
     assert row["rmse"] == pytest.approx(math.sqrt(np.mean(errors**2)))
     # MSE-based: a bias lowers the efficiency as the variance does.
     assert row["efficiency_crlb_mse"] == pytest.approx(0.02**2 / np.mean(errors**2))
-    assert row["coverage95"] == pytest.approx(
-        0.5
-    )  # replicates 1 (-0.03 +- 0.02) and 3 (0.02 +- 0.01) miss
+    # replicates 1 (-0.03 +- 0.02) and 3 (0.02 +- 0.01) miss
+    assert row["coverage95"] == pytest.approx(0.5)
     lo, hi = coverage_interval(2, 4)
     assert (row["coverage95_lo"], row["coverage95_hi"]) == pytest.approx((lo, hi))
-    assert row["mean_sd_over_crlb"] == pytest.approx(
-        np.mean([0.05, 0.02, 0.04, 0.01]) / 1.96 / 0.02
-    )
+    # The reported sds' root mean square over the spread of the errors.
+    sds = np.array([0.05, 0.02, 0.04, 0.01]) / 1.96
+    assert row["sd_over_spread"] == pytest.approx(math.sqrt(np.mean(sds**2)) / errors.std(ddof=1))
     assert row["seconds_per_replicate"] == pytest.approx(2.0)
     assert table["reported"].sum() == 1
 
@@ -337,14 +340,21 @@ def test_a_bad_estimator_study_configuration_is_reported_whole():
     from fakirplane.study.plan import estimator_plan
 
     with pytest.raises(InputError) as caught:
-        estimator_plan({"estimators": {"n_replicates": 0, "taus": [-1], "method": "guess"}})
+        estimator_plan(
+            {
+                "estimators": {"chunk_size": 0, "method": "guess", "taus": [0]},
+                "designs": {"odd": {"runs": 1, "scatter": "sideways", "bench": {"n_runs": 3}}},
+            }
+        )
     text = caught.value.render()
-    assert "n_replicates" in text and "taus" in text and "guess" in text
+    for word in ("chunk_size", "guess", "taus", "runs", "sideways", "n_runs"):
+        assert word in text
     plan = estimator_plan(
-        {"estimators": {"n_replicates": 45, "chunk_size": 20, "taus": [0, 0.013]}}
+        {"estimators": {"chunk_size": 20}, "designs": {"a": {"n_replicates": 45}, "b": {}}}
     )
-    assert sorted(plan["cases"]) == ["0", "0.013"]
-    assert [len(c) for c in plan["cases"]["0.013"]["chunks"]] == [20, 20, 5]
+    assert sorted(plan["cases"]) == ["a", "b"]
+    assert [len(c) for c in plan["cases"]["a"]["chunks"]] == [20, 20, 5]
+    assert plan["cases"]["b"]["design"]["n_replicates"] == 200
 
 
 def test_committed_trade_figure_is_drawn_from_the_committed_table(tmp_path):

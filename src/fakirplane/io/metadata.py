@@ -222,6 +222,8 @@ def parse_metadata(text: str, filename: str) -> dict:
     metadata = dict(data)
     for key, value in schema_defaults().items():
         metadata.setdefault(key, value)
+    # Optional without a default: None says the log does not state it (it is then estimated).
+    metadata.setdefault("packing_fraction_sd", None)
     for key in (
         "grain_diameter_mm",
         "grain_density_kg_m3",

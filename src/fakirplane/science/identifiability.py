@@ -46,7 +46,8 @@ def too_few_dof(dof: float, n_points: int, n_free: float) -> str | None:
     if dof >= MIN_DOF:
         return None
     return (
-        f"only {dof:.3g} degree(s) of freedom ({n_points} points, {n_free:.3g} parameters): the "
+        f"only {dof:.3g} degree{'' if dof == 1 else 's'} of freedom ({n_points} points, "
+        f"{n_free:.3g} parameters): the "
         f"residual scatter, and so every interval, is unknown (at least {MIN_DOF} needed)"
     )
 
