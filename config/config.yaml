@@ -120,11 +120,20 @@ study:
   # names the designs it holds on. Each replicate draws its truth around the calibration.
   designs:
     bundled:
-      description: "the bundled design: 7 grain sizes, no nails and D = 2 mm at 14.1 and 7.07 mm, 16-24 runs"
+      description: "the bundled design: 7 grain sizes, no nails and D = 2 mm at 14.1 and 7.07 mm, 16-24 runs; planes off the line by tau 0.013, a plane's curves correlated 0.5"
       grains: calibration
       planes: calibration
       runs: calibration
-      tau: 0.013             # the bundled bench's scatter about the line, each curve its own
+      tau: 0.013             # the bundled logs' scatter about the line (their fit: rho = 0.47)
+      scatter: correlated
+      scatter_correlation: 0.5
+      n_replicates: 200
+    bundled_independent:
+      description: "the bundled design with each curve of a plane off the line on its own (tau 0.013)"
+      grains: calibration
+      planes: calibration
+      runs: calibration
+      tau: 0.013
       n_replicates: 200
     small:
       description: "3 grain sizes, no nails and D = 3 mm at 12 and 24 mm, 7 runs, planes on the line"

@@ -786,7 +786,17 @@ def fit_series_ml(
     lo, hi = _bounds(design)
     v = np.clip(v, lo + 1e-9, hi - 1e-9)
     pattern = design.sparsity()
-    sigma = np.full(len(design.sigma_keys), 0.4)  # deg; the fit replaces it by its residuals'
+    # sigma's first guess: the exact terms' rms difference at the starting values.
+    d0 = design.differences(v)[0]
+    sigma = np.array(
+        [
+            max(
+                float(np.sqrt(np.mean(d0[design.exact & (design.sigma_group == gi)] ** 2))),
+                design.resolution_floor[gi],
+            )
+            for gi in range(len(design.sigma_keys))
+        ]
+    )
     estimate_s = bool(design.estimated_runs.any())
     s_est, s_ci, s_at_bound = (_PACKING_REL_SD_START, (math.nan, math.nan), False)
 
