@@ -248,8 +248,9 @@ def stand_in_results() -> dict:
     """The keyword arguments of macros.manuscript_values, small enough to check by hand."""
     fits = pd.DataFrame(
         [
-            fit_row(dataset="g_0.75", n_runs=10),
-            fit_row(dataset="g_0.75", curve="stop", theta1_deg=23.0, n_runs=9, n_points=100),
+            fit_row(dataset="g_0.75", n_runs=10, residual_sd_deg=0.38),
+            fit_row(dataset="g_0.75", curve="stop", theta1_deg=23.0, n_runs=9, n_points=100,
+                    residual_sd_deg=0.29),
             fit_row(dataset="g_0.75_D2", nail_diameter_mm=2.0, nail_spacing_mm=7.07,
                     theta1_deg=30.0, n_runs=np.nan),
         ]
@@ -268,7 +269,8 @@ def stand_in_results() -> dict:
     return {
         "fits": fits,
         "collapse": {"slope": 5.5, "slope_ci95": [5.1, 5.9], "h_s_over_d": 1.1,
-                     "h_s_over_d_ci95": None, "per_spacing": per_spacing},
+                     "h_s_over_d_ci95": None, "per_spacing": per_spacing, "tau": 0.0133,
+                     "tau_ci95": [0.011, 0.016], "rho": 0.47, "n_planes": 14},
         # one (d_g, Delta) without crossover, for both curves
         "critical": pd.DataFrame(
             {
@@ -284,8 +286,7 @@ def stand_in_results() -> dict:
         "model_comparison": pd.DataFrame(
             {"law": ["hyperbolic", "exponential"], "preferred": [True, False]}
         ),
-        "joint": {"slope": 5.37, "slope_ci95": [5.31, 5.42], "tau": 0.0133,
-                  "tau_ci95": [0.011, 0.016], "sigma_deg": {"start": 0.38, "stop": 0.29}},
+        "two_stage": {"slope": 5.37, "slope_ci95": [5.31, 5.42]},
         # 0.75 written twice, once with a rounding error: one grain size
         "datasets": pd.DataFrame({"grain_diameter_mm": [0.75, 0.75 * (1 + 1e-9), 1.2]}),
         "published": {"quantities": [{"quantity": "collapse_slope", "value": 5.5}]},
@@ -293,8 +294,11 @@ def stand_in_results() -> dict:
         "settings": {"software_version": "0.1.0", "uncertainty_method": "profile",
                      "alpha": 5.0, "alpha_sd": 1.0},
         "study": {
-            **dict.fromkeys(study_plan.manuscript_values(Path("no/such/table.csv")), None),
-            "joint_ml_collapse_slope_coverage95_nil": 0.9475,
+            "values": {
+                **study_plan.manuscript_values(Path("no/such/table.csv"))["values"],
+                "likelihood_collapse_slope_coverage95_small_shared": 0.9475,
+            },
+            "rows": [],
         },
     }  # fmt: skip
 
@@ -313,9 +317,11 @@ def test_manuscript_values_compute_every_registered_macro_from_the_results():
     assert values["forest_caveat"] == "D/d_g beyond the experiments"
     out = macros.render_macros(values)
     # A study number not measured prints "--"; one measured, its value in the macro's format.
-    assert r"\newcommand{\EstimatorsTau}{--}% estimators\_tau" in out
-    assert r"\newcommand{\JointMlCollapseSlopeCoverageNineFiveNil}{0.95}%" in out
-    assert r"\newcommand{\JointTau}{0.0133}%" in out
+    assert r"\newcommand{\EstimatorsNDesigns}{--}% estimators\_n\_designs" in out
+    assert r"\newcommand{\LikelihoodCollapseSlopeCoverageNineFiveSmallShared}{0.95}%" in out
+    assert r"\newcommand{\CollapseTau}{0.0133}%" in out
+    assert r"\newcommand{\TwoStageSlope}{5.37}%" in out
+    assert values["sigma_start_max"] == pytest.approx(0.38)  # planes without nails only
     assert r"\newcommand{\HsOverDgCiLo}{n.i.}% hs\_over\_dg\_ci\_lo" in out  # not identified
     assert r"\newcommand{\PublishedSlopeWidePerMm}{n.i.}" in out  # absent from published.yaml
     assert r"\newcommand{\HcOverDgMin}{0.432}" in out and r"\newcommand{\ForestHCMm}{7910}" in out
@@ -401,13 +407,20 @@ def test_validation_table_digits_follow_the_published_value():
             "ci_hi": [0.24, np.nan],
             "tolerance": [0.02, 0.5],
             "pass": [True, "False"],
+            "paper_method": [0.2151, 25.62],
+            "paper_method_pass": [True, True],
         }
     )
     out = tex_tables.render_validation_table(df)
     rows = data_rows(out)
-    assert rows[0] == r"slope Delta=7 mm & Fig. 5 & 0.22 & 0.223 & [0.210, 0.240] & 0.02 & yes \\"
-    assert rows[1] == r"theta\_1m, d\_g=0.75 & Fig. 2 & 25.4 & 26.31 & -- & 0.5 & \textbf{no} \\"
+    assert rows[0] == (
+        r"slope Delta=7 mm & Fig. 5 & 0.22 & 0.223 & [0.210, 0.240] & 0.02 & yes & 0.215 \\"
+    )
+    assert rows[1] == (
+        r"theta\_1m, d\_g=0.75 & Fig. 2 & 25.4 & 26.31 & -- & 0.5 & \textbf{no} & 25.62 \\"
+    )
     assert "1 of 2 are within tolerance" in out
+    assert "paper's own procedure" in out and "(2 within\ntolerance)" in out
     with_unit = tex_tables.render_validation_table(df.assign(unit=["1/mm", "deg"]))
     assert data_rows(with_unit)[0].startswith(r"slope Delta=7 mm & 1/mm & Fig. 5 & 0.22 & ")
     assert r"quantity & unit & source" in with_unit
@@ -478,3 +491,47 @@ def test_all_tables_compile_together(tmp_path):
     text = compile_and_read(tmp_path, body)
     assert "Slope 5.50 and a_b & c." in text
     assert "25.4 [25.1, 25.7]" in text
+
+
+def study_row(**over) -> dict:
+    """A row of results/benchmarks/collapse_estimators.csv, as csv.DictReader reads it."""
+    row = {
+        "design": "small_shared", "estimator": "likelihood", "setting": "correlated/hksj",
+        "parameter": "collapse_slope", "curve": "", "reported": "True", "bias": "0.0123",
+        "bias_se": "0.0261", "rmse": "0.3689", "coverage95": "0.93", "coverage95_lo": "0.885",
+        "coverage95_hi": "0.961", "sd_over_spread": "1.013", "seconds_per_replicate": "2.41",
+    }  # fmt: skip
+    row.update(over)
+    return row
+
+
+def test_estimators_table_shows_each_design_and_estimator_with_exact_coverage():
+    rows = [
+        study_row(),
+        study_row(setting="independent/wald", reported="False", coverage95="0.75",
+                  coverage95_lo="0.684", coverage95_hi="0.808"),
+        study_row(estimator="two_stage", setting="none", reported="False"),
+        study_row(parameter="theta2_deg", curve="stop"),  # not a slope row: not in this table
+    ]  # fmt: skip
+    body = data_rows(tex_tables.render_estimators_table(rows))
+    assert body[0] == (
+        r"small shared & reported & 0.012 $\pm$ 0.03 & 0.369 & 0.930 [0.885, 0.961] & 1.01 & "
+        r"2.4 \\"
+    )
+    # An exact interval that excludes 0.95 is starred.
+    assert body[1].startswith(r"small shared & independent, normal & ")
+    assert "0.750 [0.684, 0.808]$^*$" in body[1]
+    assert body[2].startswith(r"small shared & two-stage & ") and len(body) == 3
+
+
+def test_plane_coverage_table_has_a_row_per_design_and_curve():
+    rows = [
+        study_row(parameter=p, curve=c, coverage95=v, coverage95_lo="0.9", coverage95_hi="0.97")
+        for p, v in (("theta1_deg", "0.94"), ("theta2_deg", "0.9"), ("lambda_mm", "0.95"),
+                     ("theta1_fakir_deg", "0.96"))
+        for c in ("start", "stop")
+    ] + [study_row(estimator="two_stage", setting="none", parameter="theta2_deg", curve="stop",
+                   coverage95="0.8", coverage95_lo="0.75", coverage95_hi="0.85")]  # fmt: skip
+    body = data_rows(tex_tables.render_plane_coverage_table(rows))
+    assert body[0] == r"small shared & start & 0.940 & 0.900 & 0.950 & 0.960 & -- \\"
+    assert body[1] == r"small shared & stop & 0.940 & 0.900 & 0.950 & 0.960 & 0.800$^*$ \\"

@@ -9,6 +9,8 @@ TEX_TABLES = [
     "validation_table",
     "model_comparison_table",
     "datasets_table",
+    "estimators_table",
+    "plane_coverage_table",
 ]
 
 
@@ -21,7 +23,6 @@ rule tables:
         validation="results/validation.csv",
         model_comparison="results/tables/model_comparison.csv",
         two_stage="results/collapse_two_stage.json",
-        fits_two_stage="results/tables/fits_two_stage.csv",
         datasets="results/tables/datasets.csv",
         forest=expand("results/forest/{scenario}.json", scenario=forest_scenarios()),
         published=PUBLISHED,

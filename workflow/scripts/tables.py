@@ -24,7 +24,7 @@ def main(snakemake):
         critical=read_table(inp.critical, CRITICAL_HEIGHT),
         validation=validation,
         model_comparison=model_comparison,
-        joint=read_json(inp.collapse),
+        two_stage=read_json(inp.two_stage),
         datasets=datasets,
         published=published,
         forest_results={Path(p).stem: read_json(p) for p in inp.forest},
@@ -37,6 +37,10 @@ def main(snakemake):
         "validation_table": tex_tables.render_validation_table(validation),
         "model_comparison_table": tex_tables.render_model_comparison_table(model_comparison),
         "datasets_table": tex_tables.render_datasets_table(tex_tables.dataset_records(datasets)),
+        "estimators_table": tex_tables.render_estimators_table(snakemake.params.study["rows"]),
+        "plane_coverage_table": tex_tables.render_plane_coverage_table(
+            snakemake.params.study["rows"]
+        ),
     }
     for name, path in zip(snakemake.params.names, snakemake.output, strict=True):
         write_text(path, rendered[name])

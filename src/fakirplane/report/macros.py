@@ -102,12 +102,12 @@ class Results:
     critical: pd.DataFrame
     validation: pd.DataFrame
     model_comparison: pd.DataFrame
-    joint: Mapping
+    two_stage: Mapping  # the paper's collapse (results/collapse_two_stage.json)
     datasets: pd.DataFrame
     published: Mapping  # config/published.yaml
     forest_results: Mapping[str, Mapping]  # scenario name -> results/forest/<name>.json
     settings: Mapping  # config values and the software version
-    study: Mapping  # the committed study numbers (fakirplane.study.manuscript_values)
+    study: Mapping  # the committed study numbers (fakirplane.study.plan.manuscript_values)
 
     @cached_property
     def bottom(self) -> pd.DataFrame:
@@ -137,6 +137,11 @@ class Results:
     def preferred(self) -> pd.DataFrame:
         """The rows of the model comparison whose law is preferred."""
         return self.model_comparison[self.model_comparison["preferred"].astype(bool)]
+
+    def sigma(self, curve: str) -> np.ndarray:
+        """The likelihood's angle scatter of each series for one curve (deg)."""
+        rows = self.bottom[self.bottom["curve"] == curve]
+        return rows["residual_sd_deg"].to_numpy(float)
 
     @cached_property
     def grains(self) -> np.ndarray:
@@ -337,35 +342,44 @@ _ENTRIES = [
           lambda r: (r.preferred["law"] == "hyperbolic").sum()),
     Macro("n_prefer_exponential", "pairs where the exp(-h/lambda) law is preferred", INTEGER,
           lambda r: (r.preferred["law"] == "exponential").sum()),
-    Macro("joint_slope", "collapse slope from the likelihood of the whole experiment (reported)",
-          fixed(2), lambda r: float(r.joint.get("slope", math.nan))),
-    Macro("joint_slope_ci_lo", "lower 95% bound of joint_slope", fixed(2),
-          lambda r: _lo(r.joint.get("slope_ci95"))),
-    Macro("joint_slope_ci_hi", "upper 95% bound of joint_slope", fixed(2),
-          lambda r: _hi(r.joint.get("slope_ci95"))),
-    Macro("joint_tau", "scatter tau of the fakir planes about the collapse line (tan theta1)",
-          fixed(4), lambda r: float(r.joint.get("tau", math.nan))),
-    Macro("joint_tau_ci_lo", "lower 95% bound of joint_tau (REML profile)", fixed(4),
-          lambda r: _lo(r.joint.get("tau_ci95"))),
-    Macro("joint_tau_ci_hi", "upper 95% bound of joint_tau (REML profile)", fixed(4),
-          lambda r: _hi(r.joint.get("tau_ci95"))),
-    Macro("joint_sigma_start", "sd of the start angles about their curves, deg", fixed(2),
-          lambda r: float(r.joint.get("sigma_deg", {}).get("start", math.nan))),
-    Macro("joint_sigma_stop", "sd of the stop angles about their curves, deg", fixed(2),
-          lambda r: float(r.joint.get("sigma_deg", {}).get("stop", math.nan))),
-    Macro("estimators_n_replicates", "bench replicates per scatter case of the estimator study",
-          fixed(0), lambda r: r.study["estimators_n_replicates"]),
-    Macro("estimators_tau", "scatter tau of the planes about the line in the study's second case",
-          fixed(3), lambda r: r.study["estimators_tau"]),
+    Macro("collapse_tau", "scatter tau of the fakir planes about the collapse line (tan theta1)",
+          fixed(4), lambda r: nan_if_none(r.collapse.get("tau"))),
+    Macro("collapse_tau_ci_lo", "lower 95% bound of collapse_tau (REML profile)", fixed(4),
+          lambda r: _lo(r.collapse.get("tau_ci95"))),
+    Macro("collapse_tau_ci_hi", "upper 95% bound of collapse_tau (REML profile)", fixed(4),
+          lambda r: _hi(r.collapse.get("tau_ci95"))),
+    Macro("collapse_rho", "correlation of a plane's start and stop offsets from the line (REML)",
+          fixed(2), lambda r: nan_if_none(r.collapse.get("rho"))),
+    Macro("collapse_n_planes", "fakir planes in the collapse", INTEGER,
+          lambda r: r.collapse.get("n_planes", 0)),
+    Macro("collapse_hksj_dof", "degrees of freedom of the collapse slope's t quantile (planes - 1)",
+          INTEGER, lambda r: max(int(r.collapse.get("n_planes", 0)) - 1, 0)),
+    Macro("two_stage_slope", "collapse slope by the paper's two-stage procedure", fixed(2),
+          lambda r: nan_if_none(r.two_stage.get("slope"))),
+    Macro("two_stage_slope_ci_lo", "lower 95% bound of two_stage_slope", fixed(2),
+          lambda r: _lo(r.two_stage.get("slope_ci95"))),
+    Macro("two_stage_slope_ci_hi", "upper 95% bound of two_stage_slope", fixed(2),
+          lambda r: _hi(r.two_stage.get("slope_ci95"))),
+    Macro("sigma_start_min", "smallest start-angle scatter of a series (likelihood), deg",
+          fixed(2), lambda r: np.nanmin(r.sigma("start"))),
+    Macro("sigma_start_max", "largest start-angle scatter of a series, deg", fixed(2),
+          lambda r: np.nanmax(r.sigma("start"))),
+    Macro("sigma_stop_min", "smallest stop-angle scatter of a series, deg", fixed(2),
+          lambda r: np.nanmin(r.sigma("stop"))),
+    Macro("sigma_stop_max", "largest stop-angle scatter of a series, deg", fixed(2),
+          lambda r: np.nanmax(r.sigma("stop"))),
+    Macro("estimators_n_designs", "designs of the estimator study", fixed(0),
+          lambda r: r.study["values"]["estimators_n_designs"]),
+    Macro("estimators_n_replicates", "bench replicates per design of the estimator study",
+          fixed(0), lambda r: r.study["values"]["estimators_n_replicates"]),
     *(
         Macro(
-            estimator_key(est, par, measure, case),
-            f"{measure} of {par} by {est}, estimator study, "
-            f"{'planes on the line' if case == 'nil' else 'planes scattered by tau'}",
-            fixed(3) if measure == "bias" else fixed(2),
-            (lambda key: lambda r: r.study[key])(estimator_key(est, par, measure, case)),
+            estimator_key(*m),
+            f"{m[5]} of {m[3]} {m[4]} by {m[1]} ({m[2]}), estimator study, design {m[0]}",
+            fixed(3) if m[5] == "bias" or m[3] == "packing_rel_sd" else fixed(2),
+            (lambda key: lambda r: r.study["values"][key])(estimator_key(*m)),
         )
-        for est, par, measure, case in ESTIMATOR_MEASURES
+        for m in ESTIMATOR_MEASURES
     ),
     Macro("beta", "exponent of Delta tan theta1 = k (D d_g/Delta^2)^beta", fixed(2),
           lambda r: nan_if_none(r.power_law.get("beta"))),
@@ -431,7 +445,7 @@ def manuscript_values(
     critical: pd.DataFrame,
     validation: pd.DataFrame,
     model_comparison: pd.DataFrame,
-    joint: Mapping,
+    two_stage: Mapping,
     datasets: pd.DataFrame,
     published: Mapping,
     forest_results: Mapping[str, Mapping],
@@ -446,7 +460,7 @@ def manuscript_values(
         critical=critical,
         validation=validation,
         model_comparison=model_comparison,
-        joint=joint,
+        two_stage=two_stage,
         datasets=datasets,
         published=published,
         forest_results=forest_results,

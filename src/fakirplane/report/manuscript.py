@@ -62,6 +62,8 @@ TEX_INPUTS = {
     "validation_table.tex": "report.tex_tables.render_validation_table(results/validation.csv)",
     "model_comparison_table.tex": "report.tex_tables.render_model_comparison_table(...)",
     "datasets_table.tex": "report.tex_tables.render_datasets_table(datasets)",
+    "estimators_table.tex": "report.tex_tables.render_estimators_table(study rows)",
+    "plane_coverage_table.tex": "report.tex_tables.render_plane_coverage_table(study rows)",
 }
 
 # The figures the report includes from results/figures/ (the paper's numbering).

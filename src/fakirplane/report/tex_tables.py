@@ -25,6 +25,7 @@ from .latex import (
     fmt,
     fmt_ci,
     fmt_general,
+    fmt_sig,
     render_template,
     tex_escape,
 )
@@ -35,6 +36,8 @@ __all__ = [
     "render_model_comparison_table",
     "render_datasets_table",
     "dataset_records",
+    "render_estimators_table",
+    "render_plane_coverage_table",
 ]
 
 
@@ -170,12 +173,15 @@ def render_validation_table(validation: pd.DataFrame) -> str:
                 "verdict": TexSafe(
                     "yes" if verdict else (r"\textbf{no}" if verdict is False else MISSING)
                 ),
+                "paper": fmt(rec.get("paper_method"), digits),
+                "paper_pass": as_bool(rec.get("paper_method_pass")),
             }
         )
     return render_template(
         "validation_table.tex.j2",
         rows=rows,
         n_pass=sum(1 for r in rows if r["verdict"] == "yes"),
+        n_paper_pass=sum(1 for r in rows if r["paper_pass"]),
         n_total=len(rows),
         has_unit="unit" in validation.columns,
     )
@@ -323,3 +329,113 @@ def dataset_records(datasets: pd.DataFrame) -> list[dict]:
         clean["sha256"] = {name: clean.pop(column) for name, column in _SHA_COLUMNS.items()}
         records.append(clean)
     return records
+
+
+# --------------------------------------------------------------------------------------------
+# (e) the estimator study (results/benchmarks/collapse_estimators.csv, its rows as dicts)
+# --------------------------------------------------------------------------------------------
+
+# The collapse slope's estimators the table shows, in order: (estimator, setting or None for
+# the reported one, label).
+_SLOPE_ESTIMATORS = (
+    ("likelihood", None, "reported"),
+    ("likelihood", "independent/wald", "independent, normal"),
+    ("two_stage", "none", "two-stage"),
+)
+# The per-plane parameters' columns: (parameter, TeX header).
+_PLANE_COLUMNS = (
+    ("theta1_deg", r"$\tone$"),
+    ("theta2_deg", r"$\ttwo$"),
+    ("lambda_mm", r"$\lambda$"),
+    ("theta1_fakir_deg", r"$\tone(\Delta)$"),
+)
+
+
+def _design_label(name: str) -> str:
+    return name.replace("_", " ")
+
+
+def _coverage_cell(rec: Mapping, with_interval: bool = True) -> TexSafe:
+    cov, lo, hi = (as_float(rec.get(k)) for k in ("coverage95", "coverage95_lo", "coverage95_hi"))
+    if cov is None:
+        return TexSafe(MISSING)
+    star = "" if lo is None or hi is None or lo <= 0.95 <= hi else "$^*$"
+    if with_interval and lo is not None and hi is not None:
+        return TexSafe(f"{fmt(cov, 3)} [{fmt(lo, 3)}, {fmt(hi, 3)}]{star}")
+    return TexSafe(f"{fmt(cov, 3)}{star}")
+
+
+def _designs(rows: list[Mapping]) -> list[str]:
+    return list(dict.fromkeys(str(r["design"]) for r in rows))
+
+
+def render_estimators_table(rows: list[Mapping]) -> str:
+    """The collapse slope per design and estimator: bias +- se, RMSE, coverage [exact],
+    reported sd over spread, seconds per replicate."""
+    out = []
+    for design in _designs(rows):
+        for estimator, setting, label in _SLOPE_ESTIMATORS:
+            rec = next(
+                (
+                    r
+                    for r in rows
+                    if r["design"] == design
+                    and r["estimator"] == estimator
+                    and r["parameter"] == "collapse_slope"
+                    and (as_bool(r["reported"]) if setting is None else r["setting"] == setting)
+                ),
+                None,
+            )
+            if rec is None:
+                continue
+            out.append(
+                {
+                    "design": _design_label(design),
+                    "estimator": label,
+                    "bias": TexSafe(f"{fmt_sig(rec['bias'], 2)} $\\pm$ "
+                                    f"{fmt_sig(rec['bias_se'], 1)}"),
+                    "rmse": fmt_sig(rec["rmse"], 3),
+                    "coverage": _coverage_cell(rec),
+                    "sd_ratio": fmt(rec["sd_over_spread"], 2),
+                    "seconds": fmt(rec["seconds_per_replicate"], 1),
+                }
+            )  # fmt: skip
+    return render_template("estimators_table.tex.j2", rows=out)
+
+
+def _study_row(rows, design, estimator, parameter, curve) -> Mapping | None:
+    return next(
+        (
+            r
+            for r in rows
+            if (r["design"], r["estimator"], r["parameter"], r["curve"])
+            == (design, estimator, parameter, curve)
+        ),
+        None,
+    )
+
+
+def render_plane_coverage_table(rows: list[Mapping]) -> str:
+    """Coverage of the reported per-plane parameters per design and curve, and of the
+    two-stage theta2."""
+    out = []
+    for design in _designs(rows):
+        for curve in ("start", "stop"):
+            cells = []
+            for parameter, _ in _PLANE_COLUMNS:
+                rec = _study_row(rows, design, "likelihood", parameter, curve)
+                cells.append(_coverage_cell(rec, False) if rec else TexSafe(MISSING))
+            two = _study_row(rows, design, "two_stage", "theta2_deg", curve)
+            out.append(
+                {
+                    "design": _design_label(design),
+                    "curve": curve,
+                    "cells": cells,
+                    "two_stage": _coverage_cell(two, False) if two else TexSafe(MISSING),
+                }
+            )
+    return render_template(
+        "plane_coverage_table.tex.j2",
+        rows=out,
+        parameters=[TexSafe(h) for _, h in _PLANE_COLUMNS],
+    )

@@ -43,30 +43,30 @@ def chunks(n_replicates: int, chunk_size: int) -> list[range]:
 # The study's committed tables are sources of the manuscript: the default build reads them as they
 # are, and only the explicit `study` target rewrites them.
 COMMITTED_ESTIMATORS_TABLE = "results/benchmarks/collapse_estimators.csv"
-# The estimator comparison's numbers the manuscript quotes: (estimator, parameter, measure, case),
-# the case without scatter about the line ("nil") or with it ("scatter").
+# The estimator study's numbers the text quotes, each (design, estimator, setting, parameter,
+# curve, measure): "reported" stands for the reported setting of the likelihood's collapse.
 ESTIMATOR_MEASURES = (
-    ("joint_ml", "collapse_slope", "efficiency_crlb_mse", "nil"),
-    ("joint_ml", "collapse_slope", "coverage95", "nil"),
-    ("joint_ml", "collapse_slope", "bias", "nil"),
-    ("joint_ml", "collapse_slope", "mean_sd_over_crlb", "nil"),
-    ("joint_ml", "collapse_slope", "coverage95", "scatter"),
-    ("joint_ml", "theta2_deg", "bias", "nil"),
-    ("joint_ml", "theta2_deg", "coverage95", "nil"),
-    ("joint_ml", "tau", "coverage95", "nil"),
-    ("joint_ml", "tau", "coverage95", "scatter"),
-    ("two_stage", "collapse_slope", "efficiency_crlb_mse", "nil"),
-    ("two_stage", "collapse_slope", "coverage95", "nil"),
-    ("two_stage", "collapse_slope", "coverage95", "scatter"),
-    ("two_stage", "theta2_deg", "bias", "nil"),
-    ("joint_ls", "collapse_slope", "efficiency_crlb_mse", "nil"),
-    ("joint_ls", "collapse_slope", "coverage95", "nil"),
-    ("joint_ls", "collapse_slope", "mean_sd_over_crlb", "nil"),
+    ("small_shared", "likelihood", "reported", "collapse_slope", "", "coverage95"),
+    ("small_shared", "likelihood", "independent/wald", "collapse_slope", "", "coverage95"),
+    ("small_shared", "likelihood", "correlated/wald", "collapse_slope", "", "coverage95"),
+    ("small_shared", "two_stage", "none", "collapse_slope", "", "coverage95"),
+    ("small", "likelihood", "reported", "collapse_slope", "", "efficiency_crlb_mse"),
+    ("small", "two_stage", "none", "collapse_slope", "", "efficiency_crlb_mse"),
+    ("small_unstated_sd", "likelihood", "reported", "packing_rel_sd", "", "bias"),
+    ("small_unstated_sd", "likelihood", "reported", "packing_rel_sd", "", "coverage95"),
+    ("tilt_limit", "likelihood", "reported", "theta2_deg", "start", "bias"),
+    ("tilt_limit", "likelihood", "reported", "theta2_deg", "stop", "bias"),
+    ("bundled", "two_stage", "none", "theta2_deg", "stop", "coverage95"),
+    ("bundled", "likelihood", "reported", "theta2_deg", "stop", "coverage95"),
+    ("bundled_independent", "likelihood", "reported", "theta1_deg", "start", "coverage95"),
 )
+# The per-plane parameters whose pooled coverage the text's second table gives.
+PLANE_PARAMETERS = ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_fakir_deg")
 
 
-def estimator_key(estimator: str, parameter: str, measure: str, case: str) -> str:
-    return f"{estimator}_{parameter}_{measure}_{case}"
+def estimator_key(design, estimator, setting, parameter, curve, measure) -> str:
+    what = "_".join(p for p in (estimator, parameter, curve, measure, design) if p)
+    return what if setting in ("reported", "none") else f"{what}_{setting.replace('/', '_')}"
 
 
 def _rows(path: Path) -> list[dict]:
@@ -83,24 +83,30 @@ def _number(text) -> float | None:
 
 
 def manuscript_values(estimators_table: str | Path = COMMITTED_ESTIMATORS_TABLE) -> dict:
-    """The study numbers the manuscript quotes, read from the committed tables (no rule makes them
-    in a default build).  A missing table gives None values: the text then says "not measured"."""
-    values: dict = {"estimators_n_replicates": None, "estimators_tau": None}
-    for measure in ESTIMATOR_MEASURES:
-        values[estimator_key(*measure)] = None
-    for row in _rows(Path(estimators_table)):
-        tau = _number(row.get("tau")) or 0.0
-        case = "scatter" if tau > 0 else "nil"
-        if tau > 0:
-            values["estimators_tau"] = tau
-        if row.get("estimator") == "joint_ml" and row.get("parameter") == "collapse_slope":
-            values["estimators_n_replicates"] = _number(row.get("n_replicates"))
-        for estimator, parameter, measure, wanted in ESTIMATOR_MEASURES:
-            if (row.get("estimator"), row.get("parameter"), case) == (estimator, parameter, wanted):
-                values[estimator_key(estimator, parameter, measure, case)] = _number(
-                    row.get(measure)
+    """The study numbers the text quotes and the rows of its two tables, read from the
+    committed table (no rule makes it in a default build): {"values": {key: number or None},
+    "rows": [the table's rows as dicts]}.  A missing table gives None values and no rows: the
+    text then says "not measured"."""
+    rows = _rows(Path(estimators_table))
+    reported = {r["setting"] for r in rows if r.get("reported") == "True"}
+    values: dict = {estimator_key(*m): None for m in ESTIMATOR_MEASURES}
+    values["estimators_n_designs"] = len({r["design"] for r in rows}) or None
+    values["estimators_n_replicates"] = None
+    for design, estimator, setting, parameter, curve, measure in ESTIMATOR_MEASURES:
+        for r in rows:
+            wanted = reported if setting == "reported" else {setting}
+            if (r["design"], r["estimator"], r["parameter"], r["curve"]) == (
+                design,
+                estimator,
+                parameter,
+                curve,
+            ) and r["setting"] in wanted:
+                values[estimator_key(design, estimator, setting, parameter, curve, measure)] = (
+                    _number(r.get(measure))
                 )
-    return values
+    counts = [_number(r["n_replicates"]) for r in rows if r["parameter"] == "collapse_slope"]
+    values["estimators_n_replicates"] = min(counts) if counts else None
+    return {"values": values, "rows": rows}
 
 
 # ---------------------------------------------------------------------------------- the plan
