@@ -90,7 +90,7 @@ planning:
       angle_resolution_deg: 0.1
       balance_resolution_g: 0.1
       packing_fraction_sd: 0.01
-      priors: results            # theta1, theta2, lambda/d_g, slope and tau of results/joint_fit.json
+      priors: results            # theta1, theta2, lambda/d_g, slope and tau of results/collapse.json
       target_slope_sd: 0.0636    # half the fitted slope's sd: what halving its interval takes
       target_theta1_sd_deg: 0.1
       check_replicates: 200
@@ -135,6 +135,14 @@ study:
       runs: calibration
       tau: 0.013
       n_replicates: 200
+    bundled_independent_conditioned:
+      description: "the same, the bench drawing each stop given the layer's release (a control: no tilting on after a failed release)"
+      grains: calibration
+      planes: calibration
+      runs: calibration
+      tau: 0.013
+      bench: {release: conditioned}
+      n_replicates: 100
     small:
       description: "3 grain sizes, no nails and D = 3 mm at 12 and 24 mm, 7 runs, planes on the line"
       grains: {n: 3, range_mm: [0.3, 1.2]}

@@ -364,3 +364,90 @@ def test_cli_reports_a_bad_file_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "unknown key 'grain'" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Options of the designs the estimators are scored on
+
+
+def test_heavy_tailed_triggers_keep_the_sd_with_fatter_tails():
+    """Student-t triggers (3 dof) scaled to the same sd: the start points' residuals about the
+    true curve have the sd of normal ones and a much larger kurtosis."""
+    residuals = {}
+    for noise in ("normal", "student_t"):
+        params = {**BOTTOM_075, "n_runs": 400, "trigger_noise": noise, "trigger_dof": 3.0}
+        _, _, truth = bench.simulate_dataset(params, 4)
+        av = _truth_table(truth)
+        first = av[av["avalanche"] == 1]  # never clamped by an earlier avalanche
+        c = truth["curves"]["start"]
+        model = theta_from_h(
+            first["h_before_mm"].to_numpy(), c["theta1_deg"], c["theta2_deg"], c["lambda_mm"]
+        )
+        residuals[noise] = first["angle_deg"].to_numpy() - model
+    normal, heavy = residuals["normal"], residuals["student_t"]
+    assert np.std(heavy) == pytest.approx(np.std(normal), rel=0.15)
+
+    def kurtosis(r):
+        return float(np.mean((r - r.mean()) ** 4) / np.var(r) ** 2 - 3.0)
+
+    assert abs(kurtosis(normal)) < 0.6 < kurtosis(heavy)
+
+
+def test_logs_can_leave_out_the_packing_sd_and_the_tilt_limit():
+    meta, _, truth = bench.simulate_dataset(
+        {**BOTTOM_075, "state_packing_fraction_sd": False, "declare_max_tilt": False}, 3
+    )
+    assert "packing_fraction_sd" not in meta and "max_tilt_deg" not in meta
+    # The truth records the options set away from their defaults, and only those.
+    assert truth["parameters"]["state_packing_fraction_sd"] is False
+    assert "trigger_noise" not in truth["parameters"]
+
+
+def test_a_conditioned_release_never_tilts_on_and_keeps_the_default_draws():
+    """The default draws are those of the bundled logs; 'conditioned' draws each stop given the
+    release, so no avalanche needs a further tilt."""
+    same = bench.simulate_dataset({**BOTTOM_075, "release": "tilt_on"}, 8)
+    assert same[1].equals(bench.simulate_dataset(BOTTOM_075, 8)[1])
+    _, events, truth = bench.simulate_dataset({**BOTTOM_075, "release": "conditioned"}, 8)
+    av = _truth_table(truth)
+    assert (av["h_after_mm"] < av["h_before_mm"]).all()
+    assert truth["parameters"]["release"] == "conditioned"
+    with pytest.raises(InputError, match="unknown release"):
+        bench.resolve_params({**BOTTOM_075, "release": "sometimes"})
+
+
+def test_scatter_offsets_are_independent_shared_or_correlated():
+    rng = np.random.default_rng(0)
+    draws = {
+        s: np.array(
+            [list(bench.params.scatter_offsets(rng, 0.01, s, 0.5).values()) for _ in range(4000)]
+        )
+        for s in ("independent", "shared", "correlated")
+    }
+    for structure, rho in (("independent", 0.0), ("shared", 1.0), ("correlated", 0.5)):
+        d = draws[structure]
+        assert d.std(axis=0) == pytest.approx([0.01, 0.01], rel=0.05)
+        assert np.corrcoef(d.T)[0, 1] == pytest.approx(rho, abs=0.05)
+
+
+def test_a_parameter_file_scatters_its_planes_about_the_collapse_line():
+    config = yaml.safe_load(PAPER.read_text())
+    for grain in config["grains"]:
+        grain.pop("fakir")
+    for geometry in config["planes"].values():
+        if geometry.get("nail_spacing_mm"):
+            geometry["collapse_slope"] = 5.5
+    config["scatter"] = {"tau": 0.01, "structure": "shared"}
+    expanded = bench.expand_config(config)
+    fakir = [p for _, p, _ in expanded if p.get("nail_spacing_mm")]
+    assert fakir and all("collapse_slope" not in p for p in fakir)
+    for p in fakir:
+        x = p["nail_diameter_mm"] * p["grain_diameter_mm"] / p["nail_spacing_mm"] ** 2
+        u = {c: p["delta_tan_theta1"][c] - 5.5 * x for c in ("start", "stop")}
+        assert u["start"] == pytest.approx(u["stop"])  # shared by the two curves
+    offsets = [p["delta_tan_theta1"]["start"] for p in fakir]
+    assert len(set(offsets)) == len(offsets)  # one draw per plane
+    config["scatter"] = {"tau": -1, "structure": "sideways"}
+    with pytest.raises(InputError) as caught:
+        bench.expand_config(config)
+    assert "tau" in caught.value.render() and "sideways" in caught.value.render()

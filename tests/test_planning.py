@@ -22,7 +22,7 @@ from fakirplane import bench
 from fakirplane.contracts import PLANNING_PRECISION
 from fakirplane.errors import InputError
 from fakirplane.study import crlb, design_check, information, planning
-from fakirplane.study.design import check_design, joint_fit_of_calibration, priors_from_joint_fit
+from fakirplane.study.design import check_design, fitted_of_calibration, priors_from_fitted
 
 CALIBRATION = yaml.safe_load(
     (Path(__file__).resolve().parent.parent / "config/bench/paper.yaml").read_text()
@@ -113,7 +113,7 @@ def test_with_scatter_about_the_line_more_runs_approach_the_floor_tau_over_x():
 def test_bundled_design_predicts_the_fitted_slope_sd_of_the_bundled_logs():
     """The bundled design with the bench calibration's curves and the bundled logs' tau: the
     predicted slope sd is that the likelihood reports on the bundled logs (0.127)."""
-    joint = joint_fit_of_calibration(CALIBRATION, 5.61, 0.0133)
+    joint = fitted_of_calibration(CALIBRATION, 5.61, 0.0133)
     raw = {
         "grain_diameters_mm": [0.13, 0.2, 0.33, 0.5, 0.75, 1.0, 1.2],
         "planes": [{"nail_diameter_mm": 2.0, "nail_spacing_mm": s} for s in (14.1421, 7.0711)],
@@ -293,7 +293,7 @@ def test_priors_are_interpolated_in_log_grain_size():
         ],
         "slope": 5.5,
     }
-    priors = priors_from_joint_fit(joint)
+    priors = priors_from_fitted(joint)
     assert priors.curves_at(1.0)["start"]["theta1_deg"] == pytest.approx(25.0)
     assert priors.curves_at(1.0)["stop"]["lambda_mm"] == pytest.approx(1.0)
 
@@ -444,7 +444,7 @@ def test_workflow_writes_a_scenarios_plan_with_its_checked_replicates(tmp_path):
     out = work / ".test/results/planning"
     result = json.loads((out / "quick.json").read_text())
     assert result["checked"]["n_replicates"] == 2
-    assert result["priors"]["source"].startswith("results/joint_fit.json")
+    assert result["priors"]["source"].startswith("results/collapse.json")
     assert result["targets"]["slope"]["reachable"]
     header = (out / "quick.csv").read_text().splitlines()[0].split(",")
     assert header == list(PLANNING_PRECISION.columns)

@@ -190,9 +190,9 @@ def test_manuscript_has_its_pages_figures_tables_and_numbers(built_repo):
     collapse = json.loads((built_repo / "results/collapse.json").read_text())
     lo, hi = collapse["slope_ci95"]
     assert f"{collapse['slope']:.2f} [{lo:.2f}, {hi:.2f}]" in text
-    joint = json.loads((built_repo / "results/joint_fit.json").read_text())
-    lo, hi = joint["slope_ci95"]
-    assert f"{joint['slope']:.2f} [{lo:.2f}, {hi:.2f}]" in text  # the reported slope
+    paper = json.loads((built_repo / "results/collapse_two_stage.json").read_text())
+    lo, hi = paper["slope_ci95"]
+    assert f"{paper['slope']:.2f} [{lo:.2f}, {hi:.2f}]" in text  # the paper's procedure
     assert "synthetic" in text.lower()
     assert "??" not in text, "an unresolved reference"
 
@@ -201,14 +201,21 @@ def test_the_manuscript_quotes_the_committed_estimator_study(built_repo):
     """The study's numbers come from the committed table, read as it is (never "--")."""
     table = pd.read_csv(REPO / "results/benchmarks/collapse_estimators.csv")
     row = table[
-        (table["estimator"] == "joint_ml")
+        (table["design"] == "small_shared")
         & (table["parameter"] == "collapse_slope")
-        & (table["tau"] == 0)
+        & table["reported"]
     ].iloc[0]
     macros = (built_repo / "results/tex/macros.tex").read_text()
     coverage, n = f"{row['coverage95']:.2f}", f"{row['n_replicates']:.0f}"
-    assert "\\newcommand{\\JointMlCollapseSlopeCoverageNineFiveNil}{" + coverage + "}" in macros
+    assert (
+        "\\newcommand{\\LikelihoodCollapseSlopeCoverageNineFiveSmallShared}{" + coverage + "}"
+        in macros
+    )
     assert "\\newcommand{\\EstimatorsNReplicates}{" + n + "}" in macros
+    # The generated tables of the study, from the same committed rows.
+    assert (
+        "small shared & reported &" in (built_repo / "results/tex/estimators_table.tex").read_text()
+    )
 
 
 def test_provenance_maps_each_result_to_its_raw_inputs(built_repo):

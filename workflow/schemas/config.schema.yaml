@@ -204,7 +204,7 @@ properties:
             balance_resolution_g: {type: number, exclusiveMinimum: 0}
             packing_fraction_sd: {type: number, minimum: 0}
             priors:
-              description: "'results' (results/joint_fit.json), or values that override it"
+              description: "'results' (results/collapse.json), or values that override it"
               anyOf:
                 - {type: string, enum: [results]}
                 - type: object

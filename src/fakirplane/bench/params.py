@@ -66,6 +66,10 @@ DEFAULTS: dict[str, Any] = {
     "trigger_noise": "normal",
     "trigger_dof": 3.0,
     "stop_sd_deg": 0.3,
+    # A perturbation that would leave the layer as thick as before: "tilt_on" (it did not
+    # release the layer: the tilt goes on by one reading and the stop is drawn again), or
+    # "conditioned" (the stop is drawn given the release, at the avalanche's angle).
+    "release": "tilt_on",
     "spill_fraction_min": 0.003,
     "spill_fraction_max": 0.008,
     "angle_resolution_deg": 0.1,
@@ -79,12 +83,19 @@ DEFAULTS: dict[str, Any] = {
 
 # Options added after the bundled logs were written: truth.json records them only where they
 # differ from their default, so that the bundled logs' files stay as they were.
-LATER_OPTIONS = ("trigger_noise", "trigger_dof", "state_packing_fraction_sd", "declare_max_tilt")
+LATER_OPTIONS = (
+    "trigger_noise",
+    "trigger_dof",
+    "release",
+    "state_packing_fraction_sd",
+    "declare_max_tilt",
+)
 
 # The planes' scatter about the collapse line (eq. 3), in tan theta1: independent between the
 # start and the stop curve of a plane, one offset shared by both, or correlated.
 SCATTER_STRUCTURES = ("independent", "shared", "correlated")
 TRIGGER_NOISES = ("normal", "student_t")
+RELEASES = ("tilt_on", "conditioned")
 
 DEFAULT_DESCRIPTION = (
     "Synthetic avalanche log from the fakirplane virtual bench (not laboratory data): "
@@ -182,6 +193,8 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
             f"unknown trigger_noise {p['trigger_noise']!r}",
             f"use one of {', '.join(TRIGGER_NOISES)}",
         )
+    if p["release"] not in RELEASES:
+        bad("release", f"unknown release {p['release']!r}", f"use one of {', '.join(RELEASES)}")
     if not (_is_number(p["trigger_dof"]) and p["trigger_dof"] > 2):
         bad(
             "trigger_dof",
@@ -456,6 +469,10 @@ def expand_config(
     if problems:
         raise InputError(problems, title="invalid virtual-bench parameter file")
     return out
+
+
+def fakir_plane(params: dict) -> bool:
+    return params.get("nail_spacing_mm") is not None
 
 
 def _scattered(params: dict, scatter: dict, seed: int, did: str) -> dict:

@@ -63,6 +63,26 @@ def _trigger_noise(p: dict, rng):
     return lambda: scale * rng.standard_t(dof)
 
 
+def _stop_noise(p: dict, rng, stop: dict, law: str):
+    """A draw of the stop scatter (deg) at an angle, for a layer of thickness h: normal, or
+    ("conditioned" release) normal given that the layer is released, theta + eps above the stop
+    curve at h (by the inverse normal CDF; impossible releases, beyond 8 sd, stay unreleased)."""
+    sd = p["stop_sd_deg"]
+    if p["release"] == "tilt_on":
+        return lambda angle, h: sd * rng.standard_normal()
+    from scipy import special
+
+    def draw(angle, h):
+        lo = (_theta_start(h, stop, law) - angle) / sd
+        if lo > 8.0:
+            return sd * lo  # exactly on the stop curve at h: not released
+        u = float(rng.random())
+        low = special.ndtr(lo)
+        return sd * float(special.ndtri(low + u * (1.0 - low)))
+
+    return draw
+
+
 def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]:
     """Simulate one dataset: returns (metadata, events, truth).
 
@@ -84,6 +104,7 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
     max_angle = p["max_angle_deg"]
     h_min = p["min_h_over_d"] * d_mm
     trigger_noise = _trigger_noise(p, rng)
+    stop_noise = _stop_noise(p, rng, stop, law)
 
     rows: list[tuple] = []
     runs_truth: list[dict] = []
@@ -106,7 +127,7 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
             angle = max(angle, trigger)
             h_after = math.nan
             while angle <= max_angle:
-                h_after = _h_stop(angle + p["stop_sd_deg"] * rng.standard_normal(), stop, law)
+                h_after = _h_stop(angle + stop_noise(angle, h), stop, law)
                 if h_after < h:
                     break
                 angle += res_a  # not released by this perturbation: tilt on

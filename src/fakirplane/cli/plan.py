@@ -1,7 +1,7 @@
 """``python -m fakirplane plan``: the experiment planner on the command line.
 
 Reads a design from options (or a YAML file with the keys of a config scenario, the options
-overriding it), the priors from results/joint_fit.json where it exists (any prior given as an
+overriding it), the priors from results/collapse.json where it exists (any prior given as an
 option overrides the fitted one), prints the plan of ``study.planning.plan`` as text or JSON,
 and writes the figure and the precision table if asked.
 Exit codes: 0 success, 2 bad input (one message, no traceback).
@@ -35,7 +35,7 @@ LABELS = {
     "target_theta1_sd_deg": "--target-theta1-sd-deg",
     "check_replicates": "--check",
     "check_runs": "--check-runs",
-    "priors": "--joint-fit (or the prior options)",
+    "priors": "--fitted (or the prior options)",
     "priors.collapse_slope": "--collapse-slope",
     "priors.tau": "--tau",
     **{
@@ -51,7 +51,7 @@ EPILOG = """\
 Lengths in millimetres, angles in degrees.  The design is a scenario of the config (--scenario),
 a YAML file of the same keys (--design, see config/README.md, planning.scenarios), or options;
 options override the file.  Every grain size is measured on the plane without nails and on each
---plane.  The priors (the truth assumed) come from --joint-fit (default results/joint_fit.json,
+--plane.  The priors (the truth assumed) come from --fitted (default results/collapse.json,
 the likelihood of the whole experiment), interpolated in log d_g, unless given:
 --theta1-start-deg, --theta2-start-deg, --lambda-start-over-d (and the same for stop),
 --collapse-slope, --tau.
@@ -130,9 +130,9 @@ def add_parser(subparsers) -> None:
     d.add_argument("--packing-fraction-sd", type=float, metavar="SD")
     r = p.add_argument_group("priors (default: the fitted results)")
     r.add_argument(
-        "--joint-fit",
+        "--fitted",
         type=Path,
-        default=Path("results/joint_fit.json"),
+        default=Path("results/collapse.json"),
         metavar="JSON",
         help="likelihood of the whole experiment (default: %(default)s)",
     )
@@ -286,7 +286,7 @@ def _scenario(args: argparse.Namespace) -> dict:
 
 
 def _joint(path: Path):
-    """results/joint_fit.json as a dict, or None when it does not exist."""
+    """results/collapse.json as a dict, or None when it does not exist."""
     import json
 
     from ..errors import InputError, Problem
@@ -314,7 +314,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         scenario = _scenario(args)
         design = check_design(
-            scenario, bench.DEFAULTS, _joint(args.joint_fit), where="command line", labels=LABELS
+            scenario, bench.DEFAULTS, _joint(args.fitted), where="command line", labels=LABELS
         )
         if args.figure and args.figure.suffix.lower() not in (".pdf", ".png"):
             raise InputError(

@@ -10,8 +10,8 @@ the scatter tau of the planes about the collapse line (in tan theta1).
 
 ``check_design`` turns a scenario (the config's ``planning.scenarios.<name>`` or the command
 line's options, as one mapping) into a ``Design``, listing every problem at once under the name
-the user typed it as; ``priors_from_joint_fit`` reads the priors from the likelihood of the
-whole experiment (results/joint_fit.json, as a dict).  ``design_datasets`` gives each dataset's
+the user typed it as; ``priors_from_fitted`` reads the priors from the likelihood of the
+whole experiment (results/collapse.json, as a dict).  ``design_datasets`` gives each dataset's
 virtual-bench parameters.
 
 Pure functions: no file I/O.
@@ -246,8 +246,8 @@ def unmeasurable_planes(design: Design) -> list[str]:
 # ------------------------------------------------------------------------------------ priors
 
 
-def priors_from_joint_fit(joint: Mapping, where: str = "joint fit") -> Priors:
-    """The priors of the likelihood of the whole experiment (results/joint_fit.json): its
+def priors_from_fitted(joint: Mapping, where: str = "joint fit") -> Priors:
+    """The priors of the likelihood of the whole experiment (results/collapse.json): its
     bottom curves per grain size, its collapse slope and tau."""
     problems = []
     groups = joint.get("groups") if isinstance(joint, Mapping) else None
@@ -299,9 +299,9 @@ def priors_from_joint_fit(joint: Mapping, where: str = "joint fit") -> Priors:
     )
 
 
-def joint_fit_of_calibration(calibration: Mapping, slope: float, tau: float) -> dict:
+def fitted_of_calibration(calibration: Mapping, slope: float, tau: float) -> dict:
     """A bench calibration's true curves (config/bench/paper.yaml, as a dict) in the layout of
-    results/joint_fit.json, for ``priors_from_joint_fit`` where nothing was fitted yet."""
+    results/collapse.json, for ``priors_from_fitted`` where nothing was fitted yet."""
     groups = [
         {
             "grain_diameter_mm": g["grain_diameter_mm"],
@@ -332,7 +332,7 @@ def _direct_priors(raw: Mapping, base: Priors | None, bad) -> Priors | None:
                     bad(
                         f"priors.{curve}.{key}",
                         f"the {curve} prior {key} is missing and there are no fitted results",
-                        "give it, or build results/joint_fit.json first (make paper)",
+                        "give it, or build results/collapse.json first (make paper)",
                     )
                     continue
                 curves[curve][key] = base.curves[curve][key]
@@ -422,7 +422,7 @@ def check_design(
 
     raw: the scenario (see ``SCENARIO_KEYS``; config/README.md documents each key); setup: the
     virtual bench's parameters the design starts from (bench.DEFAULTS or a calibration's
-    defaults); joint: results/joint_fit.json as a dict (None when absent), the source of the
+    defaults); joint: results/collapse.json as a dict (None when absent), the source of the
     priors when ``priors`` is ``results`` or leaves a value out.
     """
     labels = labels or {}
@@ -492,14 +492,14 @@ def check_design(
     ):
         bad("check_runs", f"check_runs must be a list of integers >= 1, got {check_runs!r}", "")
 
-    base = None if joint is None else priors_from_joint_fit(joint, where="results/joint_fit.json")
+    base = None if joint is None else priors_from_fitted(joint, where="results/collapse.json")
     given = raw.get("priors", "results")
     if given == "results":
         if base is None:
             bad(
                 "priors",
                 "the priors are to come from the fitted results, and there are none",
-                "build results/joint_fit.json first (make paper), or give the priors directly",
+                "build results/collapse.json first (make paper), or give the priors directly",
             )
         priors = base
     elif isinstance(given, Mapping):
