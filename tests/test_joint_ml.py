@@ -340,3 +340,32 @@ def test_hksj_scales_the_gls_sd_and_uses_t_with_planes_minus_one_dof():
     from scipy import stats
 
     assert half == pytest.approx(stats.t.ppf(0.975, 5) * out["slope_sd"], rel=1e-9)
+
+
+def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
+    """The design the bench once never simulated: three grain sizes, two sparse fakir planes,
+    7 runs a dataset, each plane off the collapse line by one offset shared by its start and
+    stop curves (tau = 0.01), 100 replicates, each truth drawn anew. The reported collapse (the
+    series' likelihood, then GLS with correlated offsets and the HKSJ interval) covers the true
+    slope at least 90 % of the time (the committed study's 200 replicates give the exact
+    interval, results/benchmarks/collapse_estimators.csv)."""
+    from fakirplane.science.collapse_gls import REPORTED_INTERVAL, REPORTED_STRUCTURE
+    from fakirplane.study.designs import resolve_design
+
+    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
+    design = resolve_design("small_shared", config["study"]["designs"]["small_shared"])
+    assert design["scatter"] == "shared" and design["tau"] == 0.01 and design["runs"] == 7
+    covered, n = 0, 100
+    for r in range(n):
+        truth = replicates.replicate_truth(calibration, r, 20261217, design=design)
+        datasets, _ = replicates.simulate_replicate(truth)
+        planes = [
+            plane_data(d, ds.metadata, thickness_points(ds), run_ends(ds))
+            for d, ds in sorted(datasets.items())
+        ]
+        keys, x, y, cov = collapse_inputs(fit_joint_ml(planes))
+        out = collapse_gls(x, y, cov, [k[0] for k in keys], REPORTED_STRUCTURE, REPORTED_INTERVAL)
+        lo, hi = out["slope_ci95"]
+        covered += lo <= truth["collapse_slope"] <= hi
+    assert covered / n >= 0.90

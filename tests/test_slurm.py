@@ -31,8 +31,16 @@ FAST_STUDY = {
     "n_replicates": 4,
     "chunk_size": 2,
     "methods": {"covariance": [None]},
-    # ...and the estimator comparison: 2 replicates of one scatter case, one job each.
-    "estimators": {"n_replicates": 2, "chunk_size": 1, "taus": [0.0], "method": "covariance"},
+    # ...and the estimator study: 2 replicates of one small design, one job each.
+    "estimators": {"chunk_size": 1, "method": "covariance"},
+    "designs": {
+        "tiny": {
+            "grains": [0.75],
+            "planes": [{"nail_diameter_mm": 2.0, "nail_spacing_mm": 7.0711}],
+            "runs": 4,
+            "n_replicates": 2,
+        }
+    },
 }
 CONFIG = SMALL_RUN
 # This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps

@@ -21,6 +21,11 @@ mass_balance:
   warn_fraction: 0.01   # closure |outflow + residual - pour| / pour above this: warning in qc.csv
   error_fraction: 0.05  # above this: the dataset is rejected
 
+# The likelihood of each series makes the reported fits (fits.csv, the figures, the collapse).
+likelihood:
+  packing_fraction_sd: stated   # stated: dataset.yaml's value as known, estimated where absent; estimate: always
+
+# Intervals of the paper's least-squares fits (results/tables/fits_two_stage.csv).
 uncertainty:
   method: profile       # covariance | bootstrap | profile | emcee (see README: the measured trade)
   n_boot: 1000          # bootstrap resamples (whole runs)
@@ -30,6 +35,8 @@ uncertainty:
 collapse:
   alpha: 5.0            # drag coefficient of one cylinder (Albert et al. 1999)
   alpha_sd: 1.0
+  scatter: correlated   # the planes' offsets from the line: independent | shared | correlated
+  interval: hksj        # the slope's 95% interval: hksj | wald | profile (README: the measured choice)
 
 figures:
   fig2_grain_diameters_mm: [0.75]
@@ -107,8 +114,78 @@ study:
       - {setting: 1000, n_replicates: 6, chunk_size: 2}
     emcee:
       - {setting: 1000, n_replicates: 6, chunk_size: 2}
-  estimators:                # the collapse-slope estimators compared (collapse_estimators.csv)
-    n_replicates: 400        # per scatter case
+  estimators:                # every reported number's estimator, scored per design below
     chunk_size: 20
-    taus: [0.0, 0.013]       # scatter of the planes about the line (0.013: the bundled bench's)
-    method: covariance       # uncertainty method of the two-stage fits (its point estimates are profile's)
+    method: covariance       # interval method of the paper's least-squares fits in the study
+  # The designs the estimators are scored on (fakirplane.study.designs): a claim of coverage
+  # names the designs it holds on. Each replicate draws its truth around the calibration.
+  designs:
+    bundled:
+      description: "the bundled design: 7 grain sizes, no nails and D = 2 mm at 14.1 and 7.07 mm, 16-24 runs; planes off the line by tau 0.013, a plane's curves correlated 0.5"
+      grains: calibration
+      planes: calibration
+      runs: calibration
+      tau: 0.013             # the bundled logs' scatter about the line (their fit: rho = 0.47)
+      scatter: correlated
+      scatter_correlation: 0.5
+      n_replicates: 200
+    bundled_independent:
+      description: "the bundled design with each curve of a plane off the line on its own (tau 0.013)"
+      grains: calibration
+      planes: calibration
+      runs: calibration
+      tau: 0.013
+      n_replicates: 200
+    bundled_independent_conditioned:
+      description: "the same, the bench drawing each stop given the layer's release (a control: no tilting on after a failed release)"
+      grains: calibration
+      planes: calibration
+      runs: calibration
+      tau: 0.013
+      bench: {release: conditioned}
+      n_replicates: 100
+    small:
+      description: "3 grain sizes, no nails and D = 3 mm at 12 and 24 mm, 7 runs, planes on the line"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      n_replicates: 200
+    small_shared:
+      description: "the small design, each plane off the line by one offset shared by its curves (tau 0.01)"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      tau: 0.01
+      scatter: shared
+      n_replicates: 200
+    small_4runs:
+      description: "the small design with 4 runs a dataset"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 4
+      slope: [3.0, 5.0]
+      n_replicates: 200
+    small_heavy_tails:
+      description: "the small design with Student-t trigger noise (3 dof, the same sd)"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {trigger_noise: student_t, trigger_dof: 3}
+      n_replicates: 200
+    small_unstated_sd:
+      description: "the small design, packing-fraction sd 0.003 and not written in dataset.yaml"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {packing_fraction_sd: 0.003, state_packing_fraction_sd: false}
+      n_replicates: 200
+    tilt_limit:
+      description: "3 grain sizes in 0.13-0.5 mm, theta2 above the 45 deg tilt limit (declared), 16 runs"
+      grains: {n: 3, range_mm: [0.13, 0.5]}
+      planes: calibration
+      runs: 16
+      n_replicates: 200

@@ -111,7 +111,8 @@ rule estimators_chunk:
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=lambda w: 2 + len(ESTIMATOR_CASES[w.design]["chunks"][int(w.chunk)]) // 4,
+        runtime=lambda w: 2
+        + len(ESTIMATOR_CASES[w.design]["chunks"][int(w.chunk)]) // 4,
     params:
         replicates=lambda w: list(ESTIMATOR_CASES[w.design]["chunks"][int(w.chunk)]),
         design=lambda w: ESTIMATOR_CASES[w.design]["design"],

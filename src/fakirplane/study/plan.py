@@ -87,7 +87,8 @@ def manuscript_values(estimators_table: str | Path = COMMITTED_ESTIMATORS_TABLE)
     committed table (no rule makes it in a default build): {"values": {key: number or None},
     "rows": [the table's rows as dicts]}.  A missing table gives None values and no rows: the
     text then says "not measured"."""
-    rows = _rows(Path(estimators_table))
+    # A table of another layout (an older release's) gives nothing rather than wrong numbers.
+    rows = [r for r in _rows(Path(estimators_table)) if {"design", "setting"} <= set(r)]
     reported = {r["setting"] for r in rows if r.get("reported") == "True"}
     values: dict = {estimator_key(*m): None for m in ESTIMATOR_MEASURES}
     values["estimators_n_designs"] = len({r["design"] for r in rows}) or None
