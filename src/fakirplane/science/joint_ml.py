@@ -76,6 +76,9 @@ PACKING_REL_SD_BOUNDS = (1e-5, 0.5)
 _PACKING_REL_SD_START = 0.015
 
 
+ANALYTIC_JACOBIAN = True
+
+
 class Term(IntEnum):
     """The kinds of likelihood terms (module doc)."""
 
@@ -153,6 +156,11 @@ def _dtheta_dh(h, theta1, theta2, lam, law, theta_deg):
 
 def _log_phi(z):
     return special.log_ndtr(z)
+
+
+def _mills(z):
+    """phi(z) / Phi(z), without overflow for z far below 0."""
+    return np.exp(-0.5 * z * z - 0.5 * math.log(2.0 * math.pi) - special.log_ndtr(z))
 
 
 def _curve_terms(p: PlaneData, curve: str, clamp: bool) -> dict:
@@ -351,8 +359,8 @@ class _Design:
             )
         return d, self.angle[t] - released, np.log(slope), delta[j]
 
-    def residuals(self, v, sigma, run_sd):
-        d, d_trunc, log_slope, delta_jac = self.differences(v)
+    def residuals(self, v, sigma, run_sd, differences=None):
+        d, d_trunc, log_slope, delta_jac = differences or self.differences(v)
         s = sigma[self.sigma_group]
         with np.errstate(all="ignore"):
             out = d / s
@@ -364,6 +372,90 @@ class _Design:
         penalty = self.unpack(v)[2] / run_sd
         r = np.concatenate([out, jac, trunc, penalty])
         return np.where(np.isfinite(r), r, 1e3)
+
+    def columns(self, rows):
+        """The parameter columns of the given terms: theta1 (the curve's, or the fakir
+        plane's), theta2, log lambda and the run's delta."""
+        c1 = np.where(
+            self.fakir[rows] >= 0, 3 * self.n_curves + self.fakir[rows], 3 * self.curve[rows]
+        )
+        return c1, 3 * self.curve[rows] + 1, 3 * self.curve[rows] + 2, self.n_fixed + self.run[rows]
+
+    def jacobian(self, v, sigma, run_sd):
+        """The exact Jacobian of ``residuals`` (sparse, rows as there): every term's derivative
+        in the law's parameters (``law.theta_gradient``, ``law.log_slope_gradient``) and its run's
+        delta, through its normal or Phi form (module doc).  A residual replaced by its
+        stand-in for a non-finite value has no derivative (0)."""
+        theta1, theta2, lam, delta = self.point_curves(v)
+        h_true = self.h * np.exp(-delta)
+        s = sigma[self.sigma_group]
+        kind = self.kind
+        diffs = self.differences(v)
+        r = self.residuals(v, sigma, run_sd, diffs)
+        n, n_jac, n_tr = self.n_points, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
+        rows, cols, vals = [], [], []
+
+        def add(row_index, columns, values):
+            for c, g in zip(columns, values, strict=True):
+                rows.append(row_index)
+                cols.append(c)
+                vals.append(g)
+
+        every = np.arange(n)
+        c1, c2, cl, cd = self.columns(every)
+        with np.errstate(all="ignore"):
+            _, m1, m2, ml = law_mod.theta_gradient(h_true, theta1, theta2, lam, self.law)
+            # d model / d delta = d model / d log lambda: the law sees h / lambda only.
+            sign = np.where(np.isin(kind, (Term.STOP, Term.TILT_LIMIT)), 1.0, -1.0) / s
+            # The censored terms, r = sqrt(-2 log Phi(z)), z = d / sigma: dr/dz = -(phi/Phi)(z)/r.
+            point_r = r[:n]
+            z = diffs[0] / s
+            chain = np.where(self.exact, 1.0, -_mills(z) / np.where(point_r > 0, point_r, np.inf))
+            drained = kind == Term.DRAINED
+            g = sign * chain
+            add(every, (c1, c2, cl, cd), (
+                np.where(drained, 0.0, g * m1),
+                np.where(drained, -chain / s, g * m2),
+                np.where(drained, 0.0, g * ml),
+                np.where(drained, 0.0, g * ml),
+            ))  # fmt: skip
+            j = self.jac_rows
+            if n_jac:
+                ls, g1, g2, gl, gh = law_mod.log_slope_gradient(
+                    h_true[j], theta1[j], theta2[j], lam[j], self.law
+                )
+                rj = r[n : n + n_jac]
+                inv = np.where(rj > 0, 1.0 / rj, 0.0)
+                jc1, jc2, jcl, jcd = self.columns(np.flatnonzero(j))
+                # r = sqrt(2 (C - log|slope| + delta)); d delta: 1 - d log|slope|/d log h (-1)
+                add(n + np.arange(n_jac), (jc1, jc2, jcl, jcd), (
+                    -g1 * inv, -g2 * inv, -gl * inv, (1.0 + gh) * inv,
+                ))  # fmt: skip
+            t = self.trunc_rows
+            if n_tr:
+                other = self.other[t] * np.exp(-delta[t])
+                _, t1g, t2g, tlg = law_mod.theta_gradient(
+                    other, theta1[t], theta2[t], lam[t], self.law
+                )
+                st = s[t]
+                d_tr = diffs[1]
+                zt = d_tr / st
+                rt = r[n + n_jac : n + n_jac + n_tr]
+                # r = sqrt(2 (C + log Phi(zt))), zt = (angle - released) / sigma
+                k = _mills(zt) * (-1.0 / st) / np.where(rt > 0, rt, np.inf)
+                tc1, tc2, tcl, tcd = self.columns(np.flatnonzero(t))
+                add(n + n_jac + np.arange(n_tr), (tc1, tc2, tcl, tcd), (
+                    k * t1g, k * t2g, k * tlg, k * tlg,
+                ))  # fmt: skip
+        pr = n + n_jac + n_tr + np.arange(self.n_runs)
+        add(pr, (self.n_fixed + np.arange(self.n_runs),), (1.0 / run_sd,))
+        rows = np.concatenate(rows)
+        cols = np.concatenate(cols)
+        vals = np.concatenate(vals)
+        bad = ~np.isfinite(vals) | ~np.isfinite(r[rows]) | (r[rows] >= 1e3)
+        vals = np.where(bad, 0.0, vals)
+        shape = (n + n_jac + n_tr + self.n_runs, self.n_params)
+        return sparse.csr_matrix((vals, (rows, cols)), shape=shape)
 
     @property
     def n_points(self) -> int:
@@ -473,7 +565,7 @@ def _update_sigma(design: _Design, v, jac, sigma):
     except np.linalg.LinAlgError:
         inv = np.linalg.pinv(info)
     jp = jac[: design.n_points]
-    leverage = np.einsum("ij,jk,ik->i", jp, inv, jp)
+    leverage = np.sum((jp @ inv) * jp, axis=1)
     d, d_trunc, _, _ = design.differences(v)
     trunc_group = design.sigma_group[design.trunc_rows]
     new = sigma.copy()
@@ -801,6 +893,17 @@ def fit_series_ml(
     s_est, s_ci, s_at_bound = (_PACKING_REL_SD_START, (math.nan, math.nan), False)
 
     def solve(start, sigma, run_sd):
+        if ANALYTIC_JACOBIAN:
+            return optimize.least_squares(
+                design.residuals,
+                start,
+                jac=design.jacobian,
+                args=(sigma, run_sd),
+                bounds=(lo, hi),
+                x_scale="jac",
+                method="trf",
+                tr_solver="lsmr",
+            )
         return optimize.least_squares(
             design.residuals,
             start,

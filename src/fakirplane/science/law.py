@@ -135,3 +135,70 @@ def h_from_theta(theta_deg, theta1_deg, theta2_deg, lambda_mm, law: str = "hyper
         h = np.where((lam == 0) & np.isposinf(x), np.inf, h)
         h = np.where(lam >= 0, h, np.nan)
     return _scalar_or_array(h, theta_deg, theta1_deg, theta2_deg, lambda_mm)
+
+
+def theta_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """The angle of the stability curve (degrees) at thickness h and its derivatives:
+    (theta, d theta/d theta1, d theta/d theta2, d theta/d log lambda), angles in degrees.
+
+    theta depends on h and lambda through h / lambda only, so d theta / d log h is minus the
+    derivative in log lambda.  With tan theta = T1 + (T2 - T1) f: d theta = cos^2 theta dT,
+    dT/d theta1 = sec^2 theta1 (1 - f), dT/d theta2 = sec^2 theta2 f, dT/d log lambda =
+    (T2 - T1) df/d log lambda, with df/d log lambda = f (1 - f) (hyperbolic) or f h/lambda
+    (exponential).
+    """
+    _check_law(law)
+    h = np.asarray(h_mm, dtype=float)
+    lam = np.asarray(lambda_mm, dtype=float)
+    t1 = np.radians(np.asarray(theta1_deg, dtype=float))
+    t2 = np.radians(np.asarray(theta2_deg, dtype=float))
+    theta = np.asarray(theta_from_h(h, theta1_deg, theta2_deg, lambda_mm, law), dtype=float)
+    f = bottom_fraction(h, lam, law)
+    with np.errstate(all="ignore"):
+        c2 = np.cos(np.radians(theta)) ** 2
+        span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))
+        dlog = f * (1.0 - f) if law == "hyperbolic" else f * (h / lam)
+        d1 = c2 * (1.0 - f) / np.cos(t1) ** 2
+        d2 = c2 * f / np.cos(t2) ** 2
+        dl = np.degrees(c2 * span * dlog)
+    return theta, d1, d2, dl
+
+
+def log_slope_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """log |d theta / dh| (theta in degrees, h in mm) of the stability curve at h, and its
+    derivatives in theta1 and theta2 (per degree), log lambda and log h.
+
+    d theta/dh = cos^2 theta (T2 - T1) df/dh (radians per mm), so its log is the sum of
+    log cos^2 theta, log |T2 - T1| and log |df/dh|, each differentiated on its own.
+    """
+    _check_law(law)
+    h = np.asarray(h_mm, dtype=float)
+    lam = np.asarray(lambda_mm, dtype=float)
+    t1 = np.radians(np.asarray(theta1_deg, dtype=float))
+    t2 = np.radians(np.asarray(theta2_deg, dtype=float))
+    theta = np.asarray(theta_from_h(h, theta1_deg, theta2_deg, lambda_mm, law), dtype=float)
+    f = bottom_fraction(h, lam, law)
+    rad = np.pi / 180.0
+    with np.errstate(all="ignore"):
+        tan_m = np.tan(np.radians(theta))
+        c2 = np.cos(np.radians(theta)) ** 2
+        span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))
+        if law == "hyperbolic":
+            dfdh = -lam / (lam + h) ** 2
+            dlog = f * (1.0 - f)
+            dlogdf_dloglam = 1.0 - 2.0 * f
+            dlogdf_dlogh = -2.0 * (1.0 - f)
+        else:
+            dfdh = -np.exp(-h / lam) / lam
+            dlog = f * (h / lam)
+            dlogdf_dloglam = h / lam - 1.0
+            dlogdf_dlogh = -h / lam
+        log_slope = np.log(np.degrees(c2 * np.abs(span * dfdh)))
+        # d log cos^2 theta = -2 tan theta cos^2 theta dT (theta in radians)
+        k = -2.0 * tan_m * c2
+        sec1, sec2 = 1.0 / np.cos(t1) ** 2, 1.0 / np.cos(t2) ** 2
+        g1 = rad * (k * sec1 * (1.0 - f) - sec1 / span)
+        g2 = rad * (k * sec2 * f + sec2 / span)
+        gl = k * span * dlog + dlogdf_dloglam
+        gh = -k * span * dlog + dlogdf_dlogh
+    return log_slope, g1, g2, gl, gh
