@@ -124,6 +124,8 @@ def write_dummy_results(root: Path) -> None:
             "ci_hi": [25.8, 6.0],
             "tolerance": [0.5, 0.3],
             "pass": [True, True],
+            "paper_method": [25.47, 5.51],
+            "paper_method_pass": [True, True],
         }
     )
     comparison = pd.DataFrame(
@@ -152,12 +154,31 @@ def write_dummy_results(root: Path) -> None:
         "validation_table.tex": tex_tables.render_validation_table(validation),
         "model_comparison_table.tex": tex_tables.render_model_comparison_table(comparison),
         "datasets_table.tex": tex_tables.render_datasets_table(datasets),
+        "estimators_table.tex": tex_tables.render_estimators_table(study_rows()),
+        "plane_coverage_table.tex": tex_tables.render_plane_coverage_table(study_rows()),
     }
     assert set(files) == set(manuscript.TEX_INPUTS)
     for name, text in files.items():
         (tex_dir / name).write_text(text, encoding="utf-8")
     for name in manuscript.FIGURE_FILES:
         (fig_dir / name).write_bytes(placeholder_pdf(f"placeholder {Path(name).stem}"))
+
+
+def study_rows() -> list[dict]:
+    """Stand-in rows of the committed estimator study (results/benchmarks/...)."""
+    base = {
+        "design": "small_shared", "estimator": "likelihood", "setting": "correlated/hksj",
+        "curve": "", "reported": "True", "bias": "0.01", "bias_se": "0.02", "rmse": "0.37",
+        "coverage95": "0.93", "coverage95_lo": "0.885", "coverage95_hi": "0.961",
+        "sd_over_spread": "1.01", "seconds_per_replicate": "2.4",
+    }  # fmt: skip
+    rows = [{**base, "parameter": "collapse_slope"}]
+    rows += [
+        {**base, "parameter": p, "curve": c}
+        for p in ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_fakir_deg")
+        for c in ("start", "stop")
+    ]
+    return rows
 
 
 def repo_copy(tmp_path: Path) -> Path:

@@ -352,8 +352,6 @@ _ENTRIES = [
           fixed(2), lambda r: nan_if_none(r.collapse.get("rho"))),
     Macro("collapse_n_planes", "fakir planes in the collapse", INTEGER,
           lambda r: r.collapse.get("n_planes", 0)),
-    Macro("collapse_hksj_dof", "degrees of freedom of the collapse slope's t quantile (planes - 1)",
-          INTEGER, lambda r: max(int(r.collapse.get("n_planes", 0)) - 1, 0)),
     Macro("two_stage_slope", "collapse slope by the paper's two-stage procedure", fixed(2),
           lambda r: nan_if_none(r.two_stage.get("slope"))),
     Macro("two_stage_slope_ci_lo", "lower 95% bound of two_stage_slope", fixed(2),

@@ -16,7 +16,9 @@ what is estimated:
   curves of its plane together);
 - "correlated": tau and rho by REML (rho on [-1, 1]).
 
-The slope is the GLS estimate at the REML (tau, rho).  Its interval (``interval``):
+The slope is the GLS estimate at the REML (tau, rho).  With fewer than MIN_PLANES_FOR_SCATTER
+planes the scatter cannot be told from the line: tau is taken as 0 and the interval is normal,
+and the result says so (``scatter_estimated``).  Its interval (``interval``):
 
 - "wald": slope +- 1.96 sd, sd^2 = 1 / (x' M^-1 x), M = cov + Sigma_tau;
 - "hksj": the Hartung-Knapp-Sidik-Jonkman adjustment of random-effects meta-regression, sd^2
@@ -41,6 +43,9 @@ from scipy import optimize
 from .stats import Z95, t_quantile
 
 STRUCTURES = ("independent", "shared", "correlated")
+# Below this many planes their scatter about the line is not estimated: tau is taken as 0 and the
+# interval is normal (the results say so).
+MIN_PLANES_FOR_SCATTER = 3
 INTERVALS = ("wald", "hksj", "profile")
 CHI2_1_95 = 3.841458820694124
 # The grid of log tau^2 (about the median first-stage variance) on which REML is bracketed.
@@ -251,7 +256,13 @@ def collapse_gls(
     model = _Model(x, y, cov, _same_plane(planes))
     scale = float(np.median(np.diag(cov))) if np.all(np.isfinite(np.diag(cov))) else 1.0
     scale = scale if scale > 0 else 1.0
-    tau2, rho, best = _fit_variance(model.reml, structure, scale)
+    scatter_estimated = k >= MIN_PLANES_FOR_SCATTER
+    if scatter_estimated:
+        tau2, rho, best = _fit_variance(model.reml, structure, scale)
+    else:
+        # Too few planes to tell their scatter from the line: none is assumed, and said.
+        tau2, rho, interval = 0.0, 0.0, "wald"
+        best = float(model.reml(np.zeros(1), 0.0)[0])
     slope, xmx, rmr, _ = model.gls(tau2, rho)
     sd = math.sqrt(1.0 / xmx)
     q = rmr / (n - 1) if n > 1 else math.nan
@@ -266,7 +277,7 @@ def collapse_gls(
     else:
         ci = list(_profile_interval(model, slope, sd, rho, scale))
         reported_sd = (ci[1] - ci[0]) / (2 * Z95) if all(map(math.isfinite, ci)) else math.nan
-    tau_ci = _tau_interval(model, tau2, rho, best, scale)
+    tau_ci = _tau_interval(model, tau2, rho, best, scale) if scatter_estimated else [0.0, math.nan]
     chi2 = model.gls(0.0, 0.0)[2]
     return {
         "slope": slope,
@@ -282,6 +293,7 @@ def collapse_gls(
         "n_planes": int(k),
         "structure": structure,
         "interval": interval,
+        "scatter_estimated": bool(scatter_estimated),
     }
 
 
@@ -326,6 +338,7 @@ def _empty(structure: str, interval: str) -> dict:
         "n_planes": 0,
         "structure": structure,
         "interval": interval,
+        "scatter_estimated": False,
     }
 
 
@@ -434,6 +447,12 @@ def collapse_summary_gls(
 
 
 def _ci_note(fit: dict) -> str:
+    if not fit.get("scatter_estimated", True):
+        return (
+            f"GLS with the first stage's covariance alone: {fit['n_planes']} plane(s), fewer than "
+            f"{MIN_PLANES_FOR_SCATTER}, cannot tell their scatter about the line, which is taken "
+            "as 0 (the interval holds only if the planes lie on the line); normal"
+        )
     what = {
         "independent": "each curve its own offset",
         "shared": "one offset per plane, shared by its curves",

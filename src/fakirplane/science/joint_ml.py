@@ -626,7 +626,9 @@ class SeriesML:
         terms = (d.plane_of_term == p.plane) & (d.curve == d.curve_index.get(curve, -1))
         exact = terms & d.exact
         result["n_drained"] = int((terms & (d.kind == Term.DRAINED)).sum())
-        result["n_points"] = int(exact.sum())
+        # The curve's points: its exact ones and the starts censored at the previous angle (the
+        # run ends at the tilt limit and the drained layers are not points of the curve).
+        result["n_points"] = int((terms & (d.exact | (d.kind == Term.START_CLAMPED))).sum())
         result["n_runs"] = int(np.unique(d.run[terms]).size)
         if not slot.fitted:
             result["reasons"] = [slot.reason]
@@ -779,6 +781,7 @@ def fit_series_ml(
     """The maximum-likelihood fit of one series' planes (module doc)."""
     law_mod._check_law(law)
     _check_series(planes)
+    planes = canonical_order(planes)
     design = _Design(planes, curves, law, {"truncation": truncation, "clamp": clamp})
     if not design.curves:
         return _unfitted(design, law)
@@ -879,12 +882,22 @@ def _unfitted(design: _Design, law: str) -> SeriesML:
 
 
 def series_planes(planes: list[PlaneData]) -> list[list[PlaneData]]:
-    """The planes grouped by grain size (each a series), in the order of their grain sizes."""
+    """The planes grouped by grain size (each a series), in the order of their grain sizes, each
+    series in the order ``fit_series_ml`` fits it."""
     grains: list[float] = []
     for p in planes:
         if not any(same_grain(g, p.grain_diameter_mm) for g in grains):
             grains.append(p.grain_diameter_mm)
-    return [[p for p in planes if same_grain(p.grain_diameter_mm, g)] for g in sorted(grains)]
+    return [
+        canonical_order([p for p in planes if same_grain(p.grain_diameter_mm, g)])
+        for g in sorted(grains)
+    ]
+
+
+def canonical_order(planes: list[PlaneData]) -> list[PlaneData]:
+    """A series' planes as it is fitted: the plane without nails first, then the fakir planes by
+    name, so that the same logs give the same fit whichever order they come in."""
+    return sorted(planes, key=lambda p: (p.x > 0, p.plane))
 
 
 def fit_joint_ml(planes: list[PlaneData], law: str = "hyperbolic", **options) -> list[SeriesML]:
