@@ -158,18 +158,24 @@ def start_values(angle_deg, h_mm, law: str = "hyperbolic") -> dict:
     hpos = h[h > 0]
     lo = max(hpos.min() if hpos.size else 1e-3, 1e-6) / 30.0
     hi = max(h.max(), lo * 10) * 3.0
-    best = None
     tmax = math.tan(math.radians(ANGLE_MAX_DEG - 0.5))
-    for lam in np.geomspace(lo, hi, 80):
-        f = law_mod.bottom_fraction(h, lam, law)
-        a = np.column_stack([1.0 - f, f])
-        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
-        t1, t2 = np.clip(coef, 0.0, tmax)
-        pred = np.degrees(np.arctan(t1 * (1 - f) + t2 * f))
-        sse = float(np.sum((angle - pred) ** 2))
-        if best is None or sse < best[0]:
-            best = (sse, t1, t2, lam)
-    _, t1, t2, lam = best
+    # Every lambda of the grid at once: f is (grid, points); the 2x2 normal equations of
+    # y = t1 (1 - f) + t2 f are solved in closed form (Cramer), the solution clipped as a
+    # least-squares solution of a singular system would not be.
+    grid = np.geomspace(lo, hi, 80)
+    f = law_mod.bottom_fraction(h[None, :], grid[:, None], law)
+    g = 1.0 - f
+    s11, s12, s22 = np.sum(g * g, axis=1), np.sum(g * f, axis=1), np.sum(f * f, axis=1)
+    b1, b2 = np.sum(g * y, axis=1), np.sum(f * y, axis=1)
+    det = s11 * s22 - s12 * s12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = np.where(det > 0, (b1 * s22 - b2 * s12) / det, np.nan)
+        t2 = np.where(det > 0, (b2 * s11 - b1 * s12) / det, np.nan)
+    t1, t2 = np.clip(t1, 0.0, tmax), np.clip(t2, 0.0, tmax)
+    pred = np.degrees(np.arctan(t1[:, None] * g + t2[:, None] * f))
+    sse = np.where(np.isfinite(t1) & np.isfinite(t2), np.sum((angle - pred) ** 2, axis=1), np.inf)
+    k = int(np.argmin(sse))
+    t1, t2, lam = float(t1[k]), float(t2[k]), float(grid[k])
     return {
         "theta1_deg": float(np.degrees(np.arctan(t1))),
         "theta2_deg": float(np.degrees(np.arctan(t2))),
@@ -581,6 +587,17 @@ def fit_bottom(
     return _fit(pts, curve, law, method, seed, start, True, True, opts)
 
 
+def fakir_start(angle_deg, h_mm, theta2_deg: float, lambda_mm: float, law: str) -> float:
+    """theta1 of a fakir plane with theta2 and lambda held: least squares in tan theta, where
+    the law is linear in tan theta1 (a starting value)."""
+    f = law_mod.bottom_fraction(np.asarray(h_mm, float), lambda_mm, law)
+    y = np.tan(np.radians(np.asarray(angle_deg, float)))
+    t2 = math.tan(math.radians(theta2_deg))
+    w = 1.0 - f
+    a = float(np.sum(w * (y - t2 * f)) / max(np.sum(w * w), 1e-300))
+    return math.degrees(math.atan(max(a, 0.0)))
+
+
 def fit_fakir(
     angle_deg,
     h_mm,
@@ -605,13 +622,8 @@ def fit_fakir(
     other keywords are those of ``fit_bottom``.
     """
     pts = fit_input(angle_deg, h_mm, run, h_rel_sd_run, angle_resolution_deg, curve, source)
-    f = law_mod.bottom_fraction(pts.h, lambda_mm, law)
-    y = np.tan(np.radians(pts.angle))
-    t2 = math.tan(math.radians(theta2_deg))
-    w = 1.0 - f
-    a = float(np.sum(w * (y - t2 * f)) / max(np.sum(w * w), 1e-300))
     start = {
-        "theta1_deg": math.degrees(math.atan(max(a, 0.0))),
+        "theta1_deg": fakir_start(pts.angle, pts.h, theta2_deg, lambda_mm, law),
         "theta2_deg": theta2_deg,
         "lambda_mm": lambda_mm,
     }

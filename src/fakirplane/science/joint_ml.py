@@ -381,11 +381,13 @@ class _Design:
         )
         return c1, 3 * self.curve[rows] + 1, 3 * self.curve[rows] + 2, self.n_fixed + self.run[rows]
 
-    def jacobian(self, v, sigma, run_sd):
-        """The exact Jacobian of ``residuals`` (sparse, rows as there): every term's derivative
-        in the law's parameters (``law.theta_gradient``, ``law.log_slope_gradient``) and its run's
-        delta, through its normal or Phi form (module doc).  A residual replaced by its
-        stand-in for a non-finite value has no derivative (0)."""
+    def structured(self, v, sigma, run_sd):
+        """The residuals and their exact Jacobian in the layout of the problem: every row
+        depends on at most four parameters (its theta1, theta2, log lambda and run delta), so
+        the Jacobian is (cols, vals), each of shape (rows, 4).  Each term's derivative comes
+        from the law's (``law.theta_gradient``, ``law.log_slope_gradient``) through its normal
+        or Phi form (module doc); a residual replaced by its stand-in for a non-finite value has
+        no derivative (0)."""
         theta1, theta2, lam, delta = self.point_curves(v)
         h_true = self.h * np.exp(-delta)
         s = sigma[self.sigma_group]
@@ -393,16 +395,9 @@ class _Design:
         diffs = self.differences(v)
         r = self.residuals(v, sigma, run_sd, diffs)
         n, n_jac, n_tr = self.n_points, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
-        rows, cols, vals = [], [], []
-
-        def add(row_index, columns, values):
-            for c, g in zip(columns, values, strict=True):
-                rows.append(row_index)
-                cols.append(c)
-                vals.append(g)
-
-        every = np.arange(n)
-        c1, c2, cl, cd = self.columns(every)
+        cols = np.zeros((r.size, 4), dtype=int)
+        vals = np.zeros((r.size, 4))
+        cols[:n] = np.column_stack(self.columns(np.arange(n)))
         with np.errstate(all="ignore"):
             _, m1, m2, ml = law_mod.theta_gradient(h_true, theta1, theta2, lam, self.law)
             # d model / d delta = d model / d log lambda: the law sees h / lambda only.
@@ -413,24 +408,21 @@ class _Design:
             chain = np.where(self.exact, 1.0, -_mills(z) / np.where(point_r > 0, point_r, np.inf))
             drained = kind == Term.DRAINED
             g = sign * chain
-            add(every, (c1, c2, cl, cd), (
-                np.where(drained, 0.0, g * m1),
-                np.where(drained, -chain / s, g * m2),
-                np.where(drained, 0.0, g * ml),
-                np.where(drained, 0.0, g * ml),
-            ))  # fmt: skip
+            vals[:n, 0] = np.where(drained, 0.0, g * m1)
+            vals[:n, 1] = np.where(drained, -chain / s, g * m2)
+            vals[:n, 2] = np.where(drained, 0.0, g * ml)
+            vals[:n, 3] = vals[:n, 2]
             j = self.jac_rows
             if n_jac:
-                ls, g1, g2, gl, gh = law_mod.log_slope_gradient(
+                _, g1, g2, gl, gh = law_mod.log_slope_gradient(
                     h_true[j], theta1[j], theta2[j], lam[j], self.law
                 )
                 rj = r[n : n + n_jac]
                 inv = np.where(rj > 0, 1.0 / rj, 0.0)
-                jc1, jc2, jcl, jcd = self.columns(np.flatnonzero(j))
+                rows = slice(n, n + n_jac)
+                cols[rows] = np.column_stack(self.columns(np.flatnonzero(j)))
                 # r = sqrt(2 (C - log|slope| + delta)); d delta: 1 - d log|slope|/d log h (-1)
-                add(n + np.arange(n_jac), (jc1, jc2, jcl, jcd), (
-                    -g1 * inv, -g2 * inv, -gl * inv, (1.0 + gh) * inv,
-                ))  # fmt: skip
+                vals[rows] = np.column_stack([-g1 * inv, -g2 * inv, -gl * inv, (1.0 + gh) * inv])
             t = self.trunc_rows
             if n_tr:
                 other = self.other[t] * np.exp(-delta[t])
@@ -438,24 +430,37 @@ class _Design:
                     other, theta1[t], theta2[t], lam[t], self.law
                 )
                 st = s[t]
-                d_tr = diffs[1]
-                zt = d_tr / st
-                rt = r[n + n_jac : n + n_jac + n_tr]
+                zt = diffs[1] / st
+                rows = slice(n + n_jac, n + n_jac + n_tr)
+                rt = r[rows]
                 # r = sqrt(2 (C + log Phi(zt))), zt = (angle - released) / sigma
                 k = _mills(zt) * (-1.0 / st) / np.where(rt > 0, rt, np.inf)
-                tc1, tc2, tcl, tcd = self.columns(np.flatnonzero(t))
-                add(n + n_jac + np.arange(n_tr), (tc1, tc2, tcl, tcd), (
-                    k * t1g, k * t2g, k * tlg, k * tlg,
-                ))  # fmt: skip
-        pr = n + n_jac + n_tr + np.arange(self.n_runs)
-        add(pr, (self.n_fixed + np.arange(self.n_runs),), (1.0 / run_sd,))
-        rows = np.concatenate(rows)
-        cols = np.concatenate(cols)
-        vals = np.concatenate(vals)
-        bad = ~np.isfinite(vals) | ~np.isfinite(r[rows]) | (r[rows] >= 1e3)
-        vals = np.where(bad, 0.0, vals)
-        shape = (n + n_jac + n_tr + self.n_runs, self.n_params)
-        return sparse.csr_matrix((vals, (rows, cols)), shape=shape)
+                cols[rows] = np.column_stack(self.columns(np.flatnonzero(t)))
+                vals[rows] = np.column_stack([k * t1g, k * t2g, k * tlg, k * tlg])
+        penalty = slice(n + n_jac + n_tr, r.size)
+        cols[penalty] = (self.n_fixed + np.arange(self.n_runs))[:, None]
+        vals[penalty, 0] = 1.0 / run_sd
+        bad = ~np.isfinite(vals) | ~np.isfinite(r)[:, None] | (r >= 1e3)[:, None]
+        vals[bad] = 0.0
+        return r, cols, vals
+
+    def jacobian(self, v, sigma, run_sd):
+        """``structured``'s Jacobian as a sparse matrix (rows as ``residuals``)."""
+        r, cols, vals = self.structured(v, sigma, run_sd)
+        rows = np.repeat(np.arange(r.size), 4)
+        shape = (r.size, self.n_params)
+        return sparse.csr_matrix((vals.ravel(), (rows, cols.ravel())), shape=shape)
+
+    def normal_equations(self, cols, vals, r, rows=None):
+        """J^T J and J^T r of a structured Jacobian (``rows``: a mask of the rows to use)."""
+        p = self.n_params
+        if rows is not None:
+            cols, vals, r = cols[rows], vals[rows], r[rows]
+        index = (cols[:, :, None] * p + cols[:, None, :]).ravel()
+        weight = (vals[:, :, None] * vals[:, None, :]).ravel()
+        jtj = np.bincount(index, weight, p * p).reshape(p, p)
+        jtr = np.bincount(cols.ravel(), (vals * r[:, None]).ravel(), p)
+        return jtj, jtr
 
     @property
     def n_points(self) -> int:
@@ -489,21 +494,17 @@ class _Design:
 
 
 def _starts(design: _Design, law):
-    """Starting values from separate least-squares fits of each plane (the paper's)."""
-    from .fits import fit_bottom, fit_fakir
+    """Starting values: the bottom curves from ``fits.start_values`` (a grid over lambda with
+    tan theta1 and tan theta2 linear at each), each fakir theta1 by least squares in tan theta
+    with the bottom's theta2 and lambda held (linear too), every delta 0."""
+    from .fits import fakir_start, start_values
 
     v = np.zeros(design.n_params)
     bottom = next(p for p in design.planes if p.x == 0)
     references = {}
     for ci, curve in enumerate(design.curves):
         q = bottom.points[(bottom.points["curve"] == curve) & (bottom.points["h_mm"] > 0)]
-        a, h = q["angle_deg"].to_numpy(float), q["h_mm"].to_numpy(float)
-        try:
-            values = fit_bottom(a, h, law=law, method="covariance").values
-        except InputError:
-            from .fits import start_values
-
-            values = start_values(a, h, law)
+        values = start_values(q["angle_deg"].to_numpy(float), q["h_mm"].to_numpy(float), law)
         references[curve] = values
         v[3 * ci : 3 * ci + 3] = (
             values["theta1_deg"],
@@ -515,21 +516,85 @@ def _starts(design: _Design, law):
         q = by_plane[plane].points
         q = q[(q["curve"] == curve) & (q["h_mm"] > 0)]
         ref = references[curve]
-        try:
-            theta1 = fit_fakir(
-                q["angle_deg"].to_numpy(float),
-                q["h_mm"].to_numpy(float),
-                ref["theta2_deg"],
-                ref["lambda_mm"],
-                curve=curve,
-                law=law,
-                method="covariance",
-                source=by_plane[plane].source,
-            ).values["theta1_deg"]
-        except InputError:
-            theta1 = ref["theta1_deg"]
-        v[3 * design.n_curves + fi] = theta1
+        v[3 * design.n_curves + fi] = fakir_start(
+            q["angle_deg"].to_numpy(float),
+            q["h_mm"].to_numpy(float),
+            ref["theta2_deg"],
+            ref["lambda_mm"],
+            law,
+        )
     return v
+
+
+@dataclass
+class _Optimum:
+    """Where ``_minimise`` stopped: the parameters, residuals and structured Jacobian there."""
+
+    x: np.ndarray
+    fun: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    success: bool
+    message: str
+    nfev: int
+
+
+# Levenberg-Marquardt: relative decrease of the cost, and step, below which it has converged.
+_FTOL, _XTOL, _MAX_STEPS = 1e-10, 1e-9, 200
+# Parameter steps between two updates of the noise levels.
+_STEPS_BETWEEN_NOISE = 2
+
+
+def _minimise(design: _Design, v, sigma, run_sd, lo, hi, max_steps=_MAX_STEPS) -> _Optimum:
+    """The minimum of the sum of squared residuals at fixed noise levels, by Levenberg-Marquardt
+    on the normal equations of the structured Jacobian (a dense system of the few fixed
+    parameters and one delta per run), steps clipped to the bounds."""
+    x = np.clip(v, lo, hi)
+    r, cols, vals = design.structured(x, sigma, run_sd)
+    cost = 0.5 * float(r @ r)
+    mu, nfev = 1e-3, 1
+    for _ in range(max_steps):
+        jtj, jtr = design.normal_equations(cols, vals, r)
+        diag = np.maximum(np.diag(jtj), 1e-12)
+        while True:
+            try:
+                step = -np.linalg.solve(jtj + mu * np.diag(diag), jtr)
+            except np.linalg.LinAlgError:
+                step = np.full(x.size, np.nan)
+            trial = np.clip(x + step, lo, hi)
+            if not np.all(np.isfinite(trial)):
+                mu *= 10.0
+                if mu > 1e12:
+                    return _Optimum(x, r, cols, vals, False, "singular normal equations", nfev)
+                continue
+            r_new = design.residuals(trial, sigma, run_sd)
+            nfev += 1
+            cost_new = 0.5 * float(r_new @ r_new)
+            if cost_new <= cost:
+                break
+            mu *= 4.0
+            if mu > 1e12:
+                return _Optimum(x, r, cols, vals, True, "no step lowers the cost", nfev)
+        moved = float(np.max(np.abs(trial - x) / (np.abs(x) + 1.0)))
+        decrease = cost - cost_new
+        x = trial
+        r, cols, vals = design.structured(x, sigma, run_sd)
+        cost = 0.5 * float(r @ r)
+        mu = max(mu / 3.0, 1e-12)
+        if decrease <= _FTOL * max(cost, 1.0) or moved <= _XTOL:
+            return _Optimum(x, r, cols, vals, True, "converged", nfev)
+    return _Optimum(x, r, cols, vals, False, "too many steps", nfev)
+
+
+def _aitken(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The limit of a geometrically converging sequence a, b, c, componentwise (Aitken's
+    delta-squared), where its steps shrink by a factor in (0, 0.95); the last term elsewhere."""
+    d1, d2 = b - a, c - b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = d2 / d1
+        jump = c + d2 * ratio / (1.0 - ratio)
+    ok = np.isfinite(jump) & (ratio > 0.0) & (ratio < 0.95)
+    return np.where(ok, jump, c)
 
 
 def _bounds(design: _Design):
@@ -543,30 +608,32 @@ def _bounds(design: _Design):
     return lo, hi
 
 
-def _information_rows(design: _Design, jac) -> np.ndarray:
-    """The Jacobian's rows that carry information: the points and the penalties (the pseudo-
-    residuals' Gauss-Newton square is not their curvature, which is small beside the points')."""
-    keep = np.ones(jac.shape[0], bool)
+def _information(design: _Design, opt: _Optimum) -> np.ndarray:
+    """The information matrix of every parameter: J^T J over the points and the penalties (the
+    pseudo-residuals' Gauss-Newton square is not their curvature, which is small beside the
+    points')."""
+    keep = np.ones(opt.fun.size, bool)
     keep[design.pseudo_rows()] = False
-    return jac[keep]
+    return design.normal_equations(opt.cols, opt.vals, opt.fun, keep)[0]
 
 
-def _update_sigma(design: _Design, v, jac, sigma):
+def _update_sigma(design: _Design, opt: _Optimum, sigma):
     """sigma per group at fixed parameters: the maximum of the group's log-likelihood in sigma
     (its exact terms' normal densities, the censored terms' probabilities and the truncations'
     divisors), with each exact point's degree of freedom counted as one less its leverage in the
     fit, and floored at the angle reading's own sd.  (Its residuals' mean square alone is the
     maximum only without the censored and truncation terms; with them it let the stop curve of a
     series run off to a wide sigma fitted by the far tail of the release-conditioned density.)"""
-    rows = _information_rows(design, jac)
-    info = rows.T @ rows
+    info = _information(design, opt)
     try:
         inv = np.linalg.inv(info)
     except np.linalg.LinAlgError:
         inv = np.linalg.pinv(info)
-    jp = jac[: design.n_points]
-    leverage = np.sum((jp @ inv) * jp, axis=1)
-    d, d_trunc, _, _ = design.differences(v)
+    n = design.n_points
+    c, w = opt.cols[:n], opt.vals[:n]
+    # leverage_i = J_i inv J_i^T over the (at most four) parameters of row i
+    leverage = np.einsum("ia,iab,ib->i", w, inv[c[:, :, None], c[:, None, :]], w)
+    d, d_trunc, _, _ = design.differences(opt.x)
     trunc_group = design.sigma_group[design.trunc_rows]
     new = sigma.copy()
     dof = np.zeros(sigma.size)
@@ -596,7 +663,7 @@ def _update_sigma(design: _Design, v, jac, sigma):
     return new, dof
 
 
-def _packing_reml(design: _Design, v, r, jac, run_sd):
+def _packing_reml(design: _Design, opt: _Optimum, run_sd):
     """The relative packing sd s of the runs that do not state it, by restricted maximum
     likelihood of the model linearised at the current fit.
 
@@ -607,10 +674,12 @@ def _packing_reml(design: _Design, v, r, jac, run_sd):
     (s, (lo, hi) of its 95 % profile interval, whether it hit a bound).
     """
     n = design.n_points
-    x = jac[:n, : design.n_fixed]
-    z_all = jac[:n, design.n_fixed :]
+    v, r = opt.x, opt.fun
+    x = np.zeros((n, design.n_fixed))
+    for a in range(3):
+        np.add.at(x, (np.arange(n), opt.cols[:n, a]), opt.vals[:n, a])
     run = design.run
-    z = z_all[np.arange(n), run]
+    z = opt.vals[:n, 3]
     _, _, delta = design.unpack(v)
     # Working response: y = X theta_hat + Z delta_hat - r_hat.
     theta = v[: design.n_fixed]
@@ -880,7 +949,6 @@ def fit_series_ml(
     v = _starts(design, law)
     lo, hi = _bounds(design)
     v = np.clip(v, lo + 1e-9, hi - 1e-9)
-    pattern = design.sparsity()
     # sigma's first guess: the exact terms' rms difference at the starting values.
     d0 = design.differences(v)[0]
     sigma = np.array(
@@ -894,56 +962,41 @@ def fit_series_ml(
     )
     estimate_s = bool(design.estimated_runs.any())
     s_est, s_ci, s_at_bound = (_PACKING_REL_SD_START, (math.nan, math.nan), False)
-
-    def solve(start, sigma, run_sd):
-        if ANALYTIC_JACOBIAN:
-            return optimize.least_squares(
-                design.residuals,
-                start,
-                jac=design.jacobian,
-                args=(sigma, run_sd),
-                bounds=(lo, hi),
-                x_scale="jac",
-                method="trf",
-                tr_solver="lsmr",
-            )
-        return optimize.least_squares(
-            design.residuals,
-            start,
-            args=(sigma, run_sd),
-            jac_sparsity=pattern,
-            bounds=(lo, hi),
-            x_scale="jac",
-            method="trf",
-        )
-
-    # Alternate the parameters at fixed noise levels with the noise levels at fixed parameters.
-    for _ in range(_MAX_ITERATIONS):
+    # Alternate a few steps of the parameters at fixed noise levels with the noise levels at
+    # fixed parameters, until the noise levels settle; then the parameters to their optimum.
+    # The noise levels move towards their fixed point geometrically: every third update is
+    # extrapolated to its limit (Aitken's delta-squared, on log sigma and log s).
+    history: list[np.ndarray] = []
+    for _ in range(_MAX_ITERATIONS * 3):
         run_sd = design.run_rel_sd(s_est)
-        res = solve(v, sigma, run_sd)
+        res = _minimise(design, v, sigma, run_sd, lo, hi, max_steps=_STEPS_BETWEEN_NOISE)
         v = res.x
-        jac = res.jac.toarray() if sparse.issparse(res.jac) else np.asarray(res.jac)
-        new_sigma, _ = _update_sigma(design, v, jac, sigma)
+        new_sigma, _ = _update_sigma(design, res, sigma)
         new_s = s_est
         if estimate_s:
-            new_s, s_ci, s_at_bound = _packing_reml(design, v, res.fun, jac, run_sd)
+            new_s, s_ci, s_at_bound = _packing_reml(design, res, run_sd)
         change = max(
             float(np.max(np.abs(np.log(new_sigma / sigma)))),
             abs(math.log(new_s / s_est)) if estimate_s else 0.0,
         )
+        history.append(np.log(np.append(new_sigma, new_s)))
+        if len(history) == 3:
+            jump = _aitken(*history)
+            new_sigma = np.maximum(np.exp(jump[:-1]), design.resolution_floor)
+            if estimate_s:
+                new_s = float(np.clip(np.exp(jump[-1]), *PACKING_REL_SD_BOUNDS))
+            history = []
         sigma, s_est = new_sigma, new_s
         if change < _SETTLED:
             break
     run_sd = design.run_rel_sd(s_est)
-    res = solve(v, sigma, run_sd)
+    res = _minimise(design, v, sigma, run_sd, lo, hi)
     v = res.x
-    jac = res.jac.toarray() if sparse.issparse(res.jac) else np.asarray(res.jac)
-    rows = _information_rows(design, jac)
     try:
-        cov = np.linalg.inv(rows.T @ rows)[: design.n_fixed, : design.n_fixed]
+        cov = np.linalg.inv(_information(design, res))[: design.n_fixed, : design.n_fixed]
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
-    _, dof = _update_sigma(design, v, jac, sigma)
+    _, dof = _update_sigma(design, res, sigma)
     packing = {
         "estimated": estimate_s,
         "rel_sd": float(s_est) if estimate_s else math.nan,
