@@ -34,5 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the subcommand; its exit status (argparse: 2 on bad use)."""
+    from ..parallel import limit_blas_threads
+
+    limit_blas_threads()  # before any subcommand imports numpy
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     return int(args.run(args) or 0)

@@ -169,6 +169,16 @@ def add_parser(subparsers) -> None:
         type=int,
         help=f"seed (default: the --scenario config's planning.seed, else {DEFAULT_SEED})",
     )
+    a.add_argument(
+        "--jobs",
+        type=int,
+        default=0,
+        metavar="N",
+        help="processes for the checked replicates (default 0: every available core)",
+    )
+    a.add_argument(
+        "--quiet", action="store_true", help="no announcement and no progress bar on stderr"
+    )
     a.add_argument("--json", action="store_true", help="print JSON instead of text")
     a.add_argument("--figure", type=Path, metavar="PATH", help="write the figure (pdf, png)")
     a.add_argument("--csv", type=Path, metavar="PATH", help="write the precision table")
@@ -302,6 +312,29 @@ def _joint(path: Path):
         ) from None
 
 
+# Seconds of one checked replicate per run (pour) it simulates and fits, on one core: the
+# bundled design (21 datasets, 384 runs) measured 0.9-1.1 s a replicate on the 2-core machine
+# (benchmarks/likelihood_speed.py).  Only for the announcement's estimate.
+SECONDS_PER_CHECKED_RUN = 0.003
+
+
+def _announcement(design, n_check: int, runs: list[int], jobs: int) -> str:
+    from ..parallel import duration_text, resolve_jobs
+    from ..study.design import design_datasets
+
+    pours = sum(
+        sum(design.with_runs(n).runs_of(d["grain_diameter_mm"]) for d in design_datasets(design))
+        for n in runs
+    )
+    cores = max(1, min(resolve_jobs(jobs), n_check))
+    seconds = SECONDS_PER_CHECKED_RUN * pours * n_check / cores
+    total = n_check * len(runs)
+    return (
+        f"{total} checked replicates, about {duration_text(seconds)} on {cores} "
+        f"core{'s' if cores > 1 else ''}; --check 0 for the fast answer only"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     import time
 
@@ -335,8 +368,15 @@ def run(args: argparse.Namespace) -> int:
             import pandas as pd
 
             runs = scenario.get("check_runs") or [design.runs_per_dataset]
+            if not args.quiet:
+                print(_announcement(design, n_check, runs, args.jobs), file=sys.stderr)
             records = pd.concat(
-                [check_chunk(design.with_runs(n), range(n_check), args.seed) for n in runs],
+                [
+                    check_chunk(
+                        design.with_runs(n), range(n_check), args.seed, args.jobs, args.quiet
+                    )
+                    for n in runs
+                ],
                 ignore_index=True,
             )
             seconds["checked answer"] = time.perf_counter() - started

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numpy as np
 import pandas as pd
 
 from .thickness import mm_per_g
@@ -29,22 +30,28 @@ def run_ends(ds: Dataset) -> pd.DataFrame:
     per_g = mm_per_g(m)
     limit = m.get("max_tilt_deg")
     half_reading = 0.5 * float(m["angle_resolution_deg"])
-    rows = []
     events = ds.events
-    for run, g in events.groupby("run", sort=False):
-        res = g[g["event"] == "residual"]
-        if res.empty:
-            continue
-        angle = float(res["angle_deg"].iloc[0])
-        h = float(res["mass_g"].iloc[0]) * per_g
-        if limit is None or not math.isfinite(angle):
-            end = UNKNOWN
-        elif angle >= float(limit) - half_reading:
-            end = TILT_LIMIT
-        else:
-            end = DRAINED
-        rows.append((run, h, angle, math.nan if limit is None else float(limit), end))
-    return pd.DataFrame(rows, columns=["run", *RUN_END_COLUMNS])
+    # Each run's first residual row, runs in file order of their first row.
+    codes, _ = pd.factorize(events["run"], sort=False)
+    residual = (events["event"] == "residual").to_numpy()
+    first = pd.Series(np.flatnonzero(residual)).groupby(codes[residual], sort=True).first()
+    rows = events.iloc[first.to_numpy()]
+    angle = rows["angle_deg"].to_numpy(float)
+    if limit is None:
+        end = np.full(angle.size, UNKNOWN, dtype=object)
+    else:
+        held = angle >= float(limit) - half_reading
+        end = np.where(held, TILT_LIMIT, DRAINED).astype(object)
+        end[~np.isfinite(angle)] = UNKNOWN
+    return pd.DataFrame(
+        {
+            "run": rows["run"].to_numpy(),
+            "h_residual_mm": rows["mass_g"].to_numpy(float) * per_g,
+            "angle_reached_deg": angle,
+            "max_tilt_deg": math.nan if limit is None else float(limit),
+            "run_end": end,
+        }
+    )[["run", *RUN_END_COLUMNS]]
 
 
 def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:

@@ -199,49 +199,54 @@ def thickness_points(ds: Dataset, rel_sd_run: float | None = None) -> pd.DataFra
     if not math.isfinite(rel_phi) and rel_sd_run is not None:
         rel_phi = float(rel_sd_run)
     d_g = m["grain_diameter_mm"]
-    extras = [c for c in ds.events.columns if c not in RAW_EVENTS.columns]
-    parts = []
-    for run, g in _runs(ds.events):
-        aval = g[g.event == "avalanche"]
-        if aval.empty:
+    events = ds.events
+    extras = [c for c in events.columns if c not in RAW_EVENTS.columns]
+    event = events["event"].to_numpy()
+    mass_g = events["mass_g"].to_numpy(float)
+    # Arrays, not a frame per run: the same arithmetic run by run (so the same bits), one
+    # frame at the end.  Runs in file order of their first row, rows in file order within.
+    codes, runs = pd.factorize(events["run"], sort=False)
+    order = np.argsort(codes, kind="stable")
+    bounds = np.searchsorted(codes[order], np.arange(len(runs) + 1))
+    rows, run_of, k_of, h_of, var_of = [], [], [], [], []
+    for r, run in enumerate(runs):
+        idx = order[bounds[r] : bounds[r + 1]]
+        kinds = event[idx]
+        aval = idx[kinds == "avalanche"]
+        if aval.size == 0:
             continue
-        masses = aval["mass_g"].to_numpy(float)
-        res = g.loc[g.event == "residual", "mass_g"]
-        poured = float(g.loc[g.event == "pour", "mass_g"].iloc[0])
+        res = mass_g[idx[kinds == "residual"]]
+        poured = float(mass_g[idx[kinds == "pour"]][0])
         before, after, var_before, var_after = _plane_mass_g(
-            masses, not res.empty, poured, float(res.iloc[0]) if not res.empty else math.nan
+            mass_g[aval], res.size > 0, poured, float(res[0]) if res.size else math.nan
         )
-        k = np.arange(1, len(masses) + 1)
-        for curve, mass, var_w in (("start", before, var_before), ("stop", after, var_after)):
-            h = mass * per_g
-            h_sd = quantum_g * np.sqrt(var_w) * per_g
-            if math.isfinite(rel_phi):
-                h_sd = np.hypot(h_sd, rel_phi * h)
-            part = pd.DataFrame(
-                {
-                    "dataset": ds.id,
-                    "run": run,
-                    "avalanche": k,
-                    "curve": curve,
-                    "angle_deg": aval["angle_deg"].to_numpy(float),
-                    "h_mm": h,
-                    "h_sd_mm": h_sd,
-                    "h_over_d": h / d_g,
-                    "h_over_d_sd": h_sd / d_g,
-                    "h_rel_sd_run": rel_phi,
-                    "_order": 2 * k + (curve == "stop"),
-                    "_run_order": len(parts),
-                }
-            )
-            for name in extras:
-                part[name] = aval[name].to_numpy()
-            parts.append(part)
-    if not parts:
+        # start and stop of each avalanche side by side: start before stop, by avalanche
+        rows.append(np.repeat(aval, 2))
+        run_of.append(np.full(2 * aval.size, run))
+        k_of.append(np.repeat(np.arange(1, aval.size + 1), 2))
+        h_of.append(np.column_stack([before, after]).ravel())
+        var_of.append(np.column_stack([var_before, var_after]).ravel())
+    if not rows:
         return pd.DataFrame(columns=[*POINTS.columns, *extras])
-    points = pd.concat(parts, ignore_index=True)
-    run_first = points.groupby("run", sort=False)["_run_order"].transform("min")
-    points = points.assign(_r=run_first).sort_values(["_r", "_order"], kind="stable")
-    points = points.drop(columns=["_order", "_run_order", "_r"]).reset_index(drop=True)
-    points["run"] = points["run"].astype("int64")
-    points["avalanche"] = points["avalanche"].astype("int64")
+    rows = np.concatenate(rows)
+    h = np.concatenate(h_of) * per_g
+    h_sd = quantum_g * np.sqrt(np.concatenate(var_of)) * per_g
+    if math.isfinite(rel_phi):
+        h_sd = np.hypot(h_sd, rel_phi * h)
+    points = pd.DataFrame(
+        {
+            "dataset": ds.id,
+            "run": np.concatenate(run_of).astype("int64"),
+            "avalanche": np.concatenate(k_of).astype("int64"),
+            "curve": np.tile(np.array(["start", "stop"], dtype=object), rows.size // 2),
+            "angle_deg": events["angle_deg"].to_numpy(float)[rows],
+            "h_mm": h,
+            "h_sd_mm": h_sd,
+            "h_over_d": h / d_g,
+            "h_over_d_sd": h_sd / d_g,
+            "h_rel_sd_run": rel_phi,
+        }
+    )
+    for name in extras:
+        points[name] = events[name].to_numpy()[rows]
     return points[[*POINTS.columns, *extras]]

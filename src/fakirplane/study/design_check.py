@@ -201,9 +201,27 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
     return frame
 
 
-def check_chunk(design: Design, replicates, seed: int) -> pd.DataFrame:
-    """The records of several replicates (one workflow job)."""
-    frames = [check_replicate(design, r, seed) for r in replicates]
+def _check_task(task: tuple) -> pd.DataFrame:
+    design, replicate, seed = task
+    return check_replicate(design, replicate, seed)
+
+
+def check_chunk(
+    design: Design, replicates, seed: int, jobs: int = 1, quiet: bool = True
+) -> pd.DataFrame:
+    """The records of several replicates (one workflow job, or the command line's checked
+    answer): on ``jobs`` processes (``parallel.run_tasks``; None: every core), with a progress
+    bar on a terminal unless ``quiet``.  The records do not depend on ``jobs``."""
+    from ..parallel import run_tasks
+
+    frames = run_tasks(
+        _check_task,
+        [(design, int(r), seed) for r in replicates],
+        jobs=jobs,
+        description=f"checked replicates, {design.runs_per_dataset} runs a dataset",
+        unit="replicate",
+        quiet=quiet,
+    )
     if not frames:
         return _frame([])
     return pd.concat(frames, ignore_index=True)
