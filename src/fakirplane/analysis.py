@@ -187,6 +187,7 @@ def fit_series(
     error_fraction: float,
     law: str = "hyperbolic",
     packing_sd: str = "stated",
+    compare_laws: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -196,7 +197,8 @@ def fit_series(
     ``series_groups``: {group: {"datasets": [ids], "reference": bottom group or None}} in the
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
     ``packing_sd``: "stated" or "estimate" (``science.joint_ml.plane_data``); ``kwargs``: the
-    least-squares fits' options.  Where the likelihood estimated the packing sd, the points of
+    least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
+    laws (the study, which does not score it).  Where the likelihood estimated the packing sd, the points of
     the datasets that state none carry the estimate (``h_rel_sd_run``), and the least-squares
     fits use it.  Returns (points, qc, the series' results).
     """
@@ -236,7 +238,7 @@ def fit_series(
         }
         ref_two_stage = two_stage[members["reference"]] if members["reference"] else None
         two_stage[group] = fit_group(group, md, points, reference=ref_two_stage, law=law, **kwargs)
-        if reference is None:
+        if reference is None and compare_laws:
             comparison[group] = compare_group_laws(
                 group, group_points(points, md), angle_resolution_deg(md)
             )

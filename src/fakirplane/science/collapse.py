@@ -145,6 +145,30 @@ class FakirErrors:
             var += (own * self.fit_sd) ** 2
         return math.sqrt(max(var, 0.0))
 
+    def tan_sd_many(self, d_tan_theta1, d_tan_theta1_inf, d_tan_theta2, d_log_lambda):
+        """``tan_sd`` of many quantities at once (arrays of derivatives, one quantity each):
+        the same propagation, a term whose derivative is 0 left out as there."""
+        rad = math.pi / 180.0
+        sec2_f = rad / math.cos(math.radians(self.theta1_deg)) ** 2
+        sec2_b = rad / math.cos(math.radians(self.theta1_inf_deg)) ** 2
+        sec2_2 = rad / math.cos(math.radians(self.theta2_deg)) ** 2
+        d1, dinf, d2, dll = np.broadcast_arrays(
+            *(
+                np.asarray(v, float)
+                for v in (d_tan_theta1, d_tan_theta1_inf, d_tan_theta2, d_log_lambda)
+            )
+        )
+        own = d1 * sec2_f
+        jac = np.stack(
+            [dinf * sec2_b, own * self.g_theta2 + d2 * sec2_2, own * self.g_log_lambda + dll],
+            axis=-1,
+        )
+        pair = jac[..., :, None] * jac[..., None, :]
+        with np.errstate(invalid="ignore"):
+            terms = np.where(pair != 0.0, pair * self.reference_cov, 0.0)
+        var = terms.sum(axis=(-2, -1)) + np.where(own != 0.0, (own * self.fit_sd) ** 2, 0.0)
+        return np.sqrt(np.maximum(var, 0.0))
+
 
 def fakir_errors(fakir: dict, ref: dict) -> tuple[FakirErrors, str]:
     """The error model of a fakir fit and its reference, and how it was made: "correlated"

@@ -133,7 +133,9 @@ def crossover_interval_mm(
     def end(to: float) -> float:
         """The s where the interval ends between s_best and ``to`` (0 or 1), or ``to``."""
         grid = np.linspace(s_best, to, _GRID)
-        inside = np.array([excess(s) < 0 for s in grid])
+        f = span * grid - delta
+        sd = errors.tan_sd_many(-grid - 1.0, 1.0, grid, span * grid * (1.0 - grid))
+        inside = f * f - (z * sd) ** 2 < 0
         if inside.all():
             return to
         k = int(np.argmin(inside))  # the first point outside, walking away from the estimate

@@ -76,9 +76,13 @@ if TYPE_CHECKING:
     from ..io.logs import Dataset
 
 
-def _runs(events: pd.DataFrame):
-    """(run, rows) in file order."""
-    return events.groupby("run", sort=False)
+def _run_rows(events: pd.DataFrame):
+    """(run, row positions) of each run: runs in file order of their first row, rows in file
+    order within a run."""
+    codes, runs = pd.factorize(events["run"], sort=False)
+    order = np.argsort(codes, kind="stable")
+    bounds = np.searchsorted(codes[order], np.arange(len(runs) + 1))
+    return [(run, order[bounds[r] : bounds[r + 1]]) for r, run in enumerate(runs)]
 
 
 def mass_balance(ds: Dataset, warn_fraction: float = 0.01, error_fraction: float = 0.05):
@@ -92,18 +96,22 @@ def mass_balance(ds: Dataset, warn_fraction: float = 0.01, error_fraction: float
     if not 0 <= warn_fraction <= error_fraction:
         raise ValueError("need 0 <= warn_fraction <= error_fraction")
     rows = []
-    for run, g in _runs(ds.events):
-        poured = float(g.loc[g.event == "pour", "mass_g"].iloc[0])
-        outflow = float(g.loc[g.event == "avalanche", "mass_g"].sum())
-        res = g.loc[g.event == "residual", "mass_g"]
-        if res.empty:
+    event = ds.events["event"].to_numpy()
+    mass_g = ds.events["mass_g"].to_numpy(float)
+    for run, idx in _run_rows(ds.events):
+        kinds, masses = event[idx], mass_g[idx]
+        poured = float(masses[kinds == "pour"][0])
+        # pandas' sum of the avalanche masses (the same bits as before the arrays)
+        outflow = float(pd.Series(masses[kinds == "avalanche"]).sum())
+        res = masses[kinds == "residual"]
+        if res.size == 0:
             residual, closure, status = math.nan, math.nan, "no_residual"
             message = (
                 "no residual weighed: closure not checked; thickness counted down from "
                 "the pour, so any spill loss biases the thin layers"
             )
         else:
-            residual = float(res.iloc[0])
+            residual = float(res[0])
             closure = (outflow + residual - poured) / poured
             size = abs(closure)
             status = (
@@ -205,12 +213,8 @@ def thickness_points(ds: Dataset, rel_sd_run: float | None = None) -> pd.DataFra
     mass_g = events["mass_g"].to_numpy(float)
     # Arrays, not a frame per run: the same arithmetic run by run (so the same bits), one
     # frame at the end.  Runs in file order of their first row, rows in file order within.
-    codes, runs = pd.factorize(events["run"], sort=False)
-    order = np.argsort(codes, kind="stable")
-    bounds = np.searchsorted(codes[order], np.arange(len(runs) + 1))
     rows, run_of, k_of, h_of, var_of = [], [], [], [], []
-    for r, run in enumerate(runs):
-        idx = order[bounds[r] : bounds[r + 1]]
+    for run, idx in _run_rows(events):
         kinds = event[idx]
         aval = idx[kinds == "avalanche"]
         if aval.size == 0:

@@ -186,7 +186,7 @@ def run_estimators(
     try:
         catalog = build_catalog(Entry(d.id, d.folder, d.metadata) for d in datasets.values())
         table, summary, bundles = analysis.reported(
-            catalog, datasets, method=method, seed=truth["seed"]
+            catalog, datasets, method=method, seed=truth["seed"], compare_laws=False
         )
         seconds = time.perf_counter() - started
         add(
