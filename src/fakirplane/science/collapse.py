@@ -290,6 +290,28 @@ def weighted_slope_through_origin(x, y, sd) -> dict:
     }
 
 
+def h_s_columns(slope, slope_sd, slope_ci95, alpha, alpha_sd) -> dict:
+    """The collapse slope read as alpha * h_s / d_g, and h_s / d_g = slope / alpha.
+
+    Relative variances add (delta method); the interval is normal because alpha's uncertainty
+    is quoted as a plain +- sd."""
+    hs = slope / alpha
+    hs_sd = (
+        abs(hs) * math.sqrt((slope_sd / slope) ** 2 + (alpha_sd / alpha) ** 2)
+        if slope
+        else math.nan
+    )
+    return {
+        "alpha": alpha,
+        "alpha_sd": alpha_sd,
+        "alpha_h_s_over_d": slope,
+        "alpha_h_s_over_d_ci95": slope_ci95,
+        "h_s_over_d": hs,
+        "h_s_over_d_sd": hs_sd,
+        "h_s_over_d_ci95": [hs - Z95 * hs_sd, hs + Z95 * hs_sd],
+    }
+
+
 def power_law_fit(x, y, sd) -> dict:
     """Fit y = k x^beta (weights 1/sd^2): beta = 1 is the linear collapse, beta < 1 sublinear.
 
@@ -407,10 +429,6 @@ def collapse_summary(points: pd.DataFrame, alpha: float = 5.0, alpha_sd: float =
             "n_points": f["n_points"],
         }
 
-    # h_s / d_g = slope / alpha; relative variances add (delta method), normal 95% interval
-    # because alpha's uncertainty is quoted as a plain +- sd.
-    hs = s / alpha
-    hs_sd = abs(hs) * math.sqrt((s_sd / s) ** 2 + (alpha_sd / alpha) ** 2) if s else math.nan
     if main["ci_scaled"]:
         ci_note = (
             f"t({main['n_points'] - 1}) quantile; slope sd scaled by sqrt(reduced chi2) = "
@@ -429,12 +447,6 @@ def collapse_summary(points: pd.DataFrame, alpha: float = 5.0, alpha_sd: float =
         "ci_method": ci_note,
         "per_spacing": per_spacing,
         "by_curve": by_curve,
-        "alpha": alpha,
-        "alpha_sd": alpha_sd,
-        "alpha_h_s_over_d": s,
-        "alpha_h_s_over_d_ci95": main["slope_ci95"],
-        "h_s_over_d": hs,
-        "h_s_over_d_sd": hs_sd,
-        "h_s_over_d_ci95": [hs - Z95 * hs_sd, hs + Z95 * hs_sd],
+        **h_s_columns(s, s_sd, main["slope_ci95"], alpha, alpha_sd),
         "power_law": power_law_fit(x, y, sd),
     }

@@ -366,7 +366,7 @@ def collapse_summary_gls(
     ``points``: the collapse points table (``contracts.COLLAPSE_POINTS``), whose ``identified``
     rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them.
     """
-    from .collapse import power_law_fit
+    from .collapse import h_s_columns, power_law_fit
 
     index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
     use = points[points["identified"].astype(bool)] if "identified" in points else points
@@ -425,8 +425,6 @@ def collapse_summary_gls(
             "n_points": f["n_points"],
         }
     s, s_sd = main["slope"], main["slope_sd"]
-    hs = s / alpha
-    hs_sd = abs(hs) * math.sqrt((s_sd / s) ** 2 + (alpha_sd / alpha) ** 2) if s else math.nan
     sd_points = np.sqrt(np.diag(cov))[sel] if sel.size else np.zeros(0)
     return {
         **main,
@@ -435,13 +433,7 @@ def collapse_summary_gls(
         "ci_method": _ci_note(main),
         "per_spacing": per_spacing,
         "by_curve": by_curve,
-        "alpha": alpha,
-        "alpha_sd": alpha_sd,
-        "alpha_h_s_over_d": s,
-        "alpha_h_s_over_d_ci95": main["slope_ci95"],
-        "h_s_over_d": hs,
-        "h_s_over_d_sd": hs_sd,
-        "h_s_over_d_ci95": [hs - Z95 * hs_sd, hs + Z95 * hs_sd],
+        **h_s_columns(s, s_sd, main["slope_ci95"], alpha, alpha_sd),
         "power_law": power_law_fit(x[sel], y[sel], sd_points),
     }
 

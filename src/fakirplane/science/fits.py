@@ -55,6 +55,7 @@ import numpy as np
 if TYPE_CHECKING:
     import pandas as pd
 
+from ..contracts import FITS_DIAGNOSTICS
 from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import intervals
@@ -668,27 +669,12 @@ def unfitted_curve(curve: str, law: str, method: str, reason: str, fakir: bool) 
         n_points=0,
         n_drained=0,
         n_runs=None,
-        **dict.fromkeys(
-            (
-                "chisqr",
-                "aic",
-                "bic",
-                "residual_sd_deg",
-                "theta1_sd_deg",
-                "theta2_sd_deg",
-                "log_lambda_sd",
-                "corr_theta2_log_lambda",
-                "corr_theta1_theta2",
-                "corr_theta1_log_lambda",
-                "theta1_fit_sd_deg",
-                "dtheta1_dtheta2",
-                "dtheta1_dlog_lambda",
-            ),
-            nan,
-        ),
         reference_uncertainty_included=False,
         settings={},
     )
+    # Every other diagnostic column of fits.csv is unknown.
+    unknown = set(FITS_DIAGNOSTICS) - set(out) - {"reference_dataset", "is_fakir"}
+    out.update(dict.fromkeys(sorted(unknown), nan))
     return out
 
 
