@@ -369,3 +369,81 @@ def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
         lo, hi = out["slope_ci95"]
         covered += lo <= truth["collapse_slope"] <= hi
     assert covered / n >= 0.90
+
+
+# ------------------------------------------------------------------ the exact Jacobian
+
+JACOBIAN_PLANES = (
+    ("bottom", {}, None),
+    ("S14", {"nail_diameter_mm": 2.0, "nail_spacing_mm": 14.1421}, 0.05),
+    ("S7", {"nail_diameter_mm": 2.0, "nail_spacing_mm": 7.0711}, 0.2),
+)
+
+
+def _design_of(params, seed):
+    from fakirplane.science import joint_ml
+
+    planes = []
+    for i, (label, geometry, dtt) in enumerate(JACOBIAN_PLANES):
+        p = {**params, **geometry}
+        if dtt is not None:
+            p["delta_tan_theta1"] = dtt
+        ds = bench_dataset(p, seed + i)
+        planes.append(plane_data(f"d_{label}", ds.metadata, thickness_points(ds), run_ends(ds)))
+    return joint_ml._Design(
+        planes, ("start", "stop"), "hyperbolic", {"truncation": True, "clamp": True}
+    )
+
+
+JACOBIAN_CASES = {
+    # a low tilt limit: layers still at rest there (censored runs)
+    "tilt-limit": {**CENSORED_PLANE, "n_runs": 12},
+    # fine grains poured thick on a steep plane: drained layers, and starts at the angle the
+    # tilt had already reached (left-censored)
+    "drained-and-clamped": dict(
+        grain_diameter_mm=0.2,
+        n_runs=10,
+        max_angle_deg=60.0,
+        h0_over_d_max=30.0,
+        min_h_over_d=0.0,
+        start=dict(theta1_deg=26.0, theta2_deg=44.0, lambda_mm=0.2),
+        stop=dict(theta1_deg=24.0, theta2_deg=43.0, lambda_mm=0.22),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(JACOBIAN_CASES))
+def test_the_jacobian_is_the_derivative_of_every_kind_of_term(case):
+    """Every row kind: the points' terms (Term), the stop densities' Jacobian and the release
+    truncation pseudo-residuals, and the runs' random-effect penalties."""
+    from scipy.optimize._numdiff import approx_derivative
+
+    from fakirplane.science import joint_ml
+
+    design = _design_of(JACOBIAN_CASES[case], 11)
+    v = joint_ml._starts(design, "hyperbolic")
+    v[design.n_fixed :] = np.random.default_rng(1).normal(0.0, 0.01, design.n_runs)
+    sigma, run_sd = np.array([0.4, 0.3]), design.run_rel_sd(0.0167)
+    exact = design.jacobian(v, sigma, run_sd).toarray()
+    numeric = approx_derivative(
+        lambda x: design.residuals(x, sigma, run_sd), v, method="3-point", rel_step=1e-5
+    )
+    n_jac, n_trunc = int(design.jac_rows.sum()), int(design.trunc_rows.sum())
+    kind = np.concatenate(
+        [design.kind, np.full(n_jac, 10), np.full(n_trunc, 11), np.full(design.n_runs, 12)]
+    )
+    assert exact.shape == numeric.shape == (kind.size, v.size)
+    assert n_jac > 0 and n_trunc > 0
+    for k in np.unique(kind):
+        rows = kind == k
+        error = np.abs(exact[rows] - numeric[rows]) / (1.0 + np.abs(numeric[rows]))
+        assert error.max() < 1e-4, (int(k), float(error.max()))
+
+
+def test_the_jacobian_cases_between_them_hold_every_kind_of_term():
+    from fakirplane.science.joint_ml import Term
+
+    seen = set()
+    for params in JACOBIAN_CASES.values():
+        seen |= set(np.unique(_design_of(params, 11).kind).tolist())
+    assert seen == set(Term)

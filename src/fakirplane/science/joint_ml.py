@@ -76,8 +76,6 @@ PACKING_REL_SD_BOUNDS = (1e-5, 0.5)
 _PACKING_REL_SD_START = 0.015
 
 
-ANALYTIC_JACOBIAN = True
-
 
 class Term(IntEnum):
     """The kinds of likelihood terms (module doc)."""
@@ -470,28 +468,6 @@ class _Design:
         """The rows of the Jacobian and truncation pseudo-residuals."""
         n = self.n_points
         return slice(n, n + int(self.jac_rows.sum()) + int(self.trunc_rows.sum()))
-
-    def sparsity(self):
-        """Which parameters each residual depends on: its curve's three, its fakir plane's
-        theta1 and its run's delta (points, then Jacobian and truncation terms), then the
-        penalties, one per run."""
-        n_pts, n_jac, n_tr = self.n_points, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
-        m = sparse.lil_matrix((n_pts + n_jac + n_tr + self.n_runs, self.n_params), dtype=int)
-
-        def mark(rows, idx):
-            for k in range(3):
-                m[rows, 3 * self.curve[idx] + k] = 1
-            fk = self.fakir[idx] >= 0
-            m[rows[fk], 3 * self.n_curves + self.fakir[idx][fk]] = 1
-            m[rows, self.n_fixed + self.run[idx]] = 1
-
-        mark(np.arange(n_pts), np.arange(n_pts))
-        mark(n_pts + np.arange(n_jac), np.flatnonzero(self.jac_rows))
-        mark(n_pts + n_jac + np.arange(n_tr), np.flatnonzero(self.trunc_rows))
-        pr = n_pts + n_jac + n_tr + np.arange(self.n_runs)
-        m[pr, self.n_fixed + np.arange(self.n_runs)] = 1
-        return m.tocsr()
-
 
 def _starts(design: _Design, law):
     """Starting values: the bottom curves from ``fits.start_values`` (a grid over lambda with
