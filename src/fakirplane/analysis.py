@@ -198,9 +198,9 @@ def fit_series(
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
     ``packing_sd``: "stated" or "estimate" (``science.joint_ml.plane_data``); ``kwargs``: the
     least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
-    laws (the study, which does not score it).  Where the likelihood estimated the packing sd, the points of
-    the datasets that state none carry the estimate (``h_rel_sd_run``), and the least-squares
-    fits use it.  Returns (points, qc, the series' results).
+    laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
+    the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
+    least-squares fits use it.  Returns (points, qc, the series' results).
     """
     from .science.joint_ml import fit_series_ml
 

@@ -95,13 +95,26 @@ def write_dataset(folder, metadata: dict, events: pd.DataFrame, truth: dict) -> 
         (folder / name).write_bytes(text.encode("utf-8"))
 
 
-def generate(path, out_dir, only: list[str] | None = None) -> list[str]:
-    """Simulate every dataset of a parameter file into out_dir/<dataset_id>/; returns the ids."""
-    written = []
-    for did, params, seed in load_config(path):
-        if only and did not in only:
-            continue
-        metadata, events, truth = simulate_dataset(params, seed)
-        write_dataset(Path(out_dir) / did, metadata, events, truth)
-        written.append(did)
-    return written
+def _simulate_and_write(task: tuple) -> str:
+    did, params, seed, out_dir = task
+    write_dataset(Path(out_dir) / did, *simulate_dataset(params, seed))
+    return did
+
+
+def generate(
+    path, out_dir, only: list[str] | None = None, jobs: int | None = 1, quiet: bool = True
+) -> list[str]:
+    """Simulate every dataset of a parameter file into out_dir/<dataset_id>/; returns the ids.
+
+    On ``jobs`` processes (None or 0: every core), with a progress bar on a terminal unless
+    ``quiet``; each dataset has its own seed, so the bytes do not depend on ``jobs``."""
+    from ..parallel import run_tasks
+
+    tasks = [
+        (did, params, seed, str(out_dir))
+        for did, params, seed in load_config(path)
+        if not only or did in only
+    ]
+    return run_tasks(
+        _simulate_and_write, tasks, jobs=jobs, description="datasets", unit="dataset", quiet=quiet
+    )

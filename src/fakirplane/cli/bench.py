@@ -16,6 +16,14 @@ def add_parser(subparsers) -> None:
     parser.add_argument("params", help="parameter file, e.g. config/bench/paper.yaml")
     parser.add_argument("--out", default="raw_data", help="output folder (default: raw_data)")
     parser.add_argument("--only", nargs="*", help="dataset ids to write (default: all)")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=0,
+        metavar="N",
+        help="processes (default 0: every available core); the bytes do not depend on it",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run)
 
 
@@ -24,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError
 
     try:
-        written = generate(args.params, args.out, args.only)
+        written = generate(args.params, args.out, args.only, jobs=args.jobs, quiet=args.quiet)
     except InputError as error:
         print(error.render(), file=sys.stderr)
         return 1

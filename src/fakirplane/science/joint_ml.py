@@ -76,7 +76,6 @@ PACKING_REL_SD_BOUNDS = (1e-5, 0.5)
 _PACKING_REL_SD_START = 0.015
 
 
-
 class Term(IntEnum):
     """The kinds of likelihood terms (module doc)."""
 
@@ -468,6 +467,7 @@ class _Design:
         """The rows of the Jacobian and truncation pseudo-residuals."""
         n = self.n_points
         return slice(n, n + int(self.jac_rows.sum()) + int(self.trunc_rows.sum()))
+
 
 def _starts(design: _Design, law):
     """Starting values: the bottom curves from ``fits.start_values`` (a grid over lambda with
