@@ -38,7 +38,7 @@ unit: $(VENV)/.installed
 	$(VENV)/bin/pytest -q -m "not slow"
 
 test: lint
-	$(VENV)/bin/pytest -q -ra -n 2 --dist loadgroup
+	$(VENV)/bin/pytest -q -ra -n 2 --dist loadgroup --durations=15
 
 # Regenerate the bundled synthetic logs (byte-identical to the committed ones).
 data: $(VENV)/.installed

@@ -8,10 +8,15 @@ identify, the runs for a target, the ranked additions, the flags and the command
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
+import pty
+import struct
 import subprocess
 import sys
+import termios
 from pathlib import Path
 
 import numpy as np
@@ -348,16 +353,13 @@ def cli(*args, cwd):
     )
 
 
+# One grain size on the plane without nails and one fakir plane, 4 runs, the priors typed out.
+ONE_GRAIN = ["--grain-diameters-mm", "0.75", "--plane", "2", "7.0711", "--runs", "4", *DIRECT]
+
+
 def test_cli_plans_checks_and_writes_its_figure_and_table(tmp_path):
     args = [
-        "--grain-diameters-mm",
-        "0.75",
-        "--plane",
-        "2",
-        "7.0711",
-        "--runs",
-        "4",
-        *DIRECT,
+        *ONE_GRAIN,
         "--target-slope-sd",
         "0.1",
         "--check",
@@ -381,6 +383,47 @@ def test_cli_plans_checks_and_writes_its_figure_and_table(tmp_path):
     assert "predicted_sd" in (tmp_path / "p.csv").read_text().splitlines()[0]
     data = json.loads(cli(*args[:-4], "--json", cwd=tmp_path).stdout)
     assert data["checked"]["n_replicates"] == 2 and data["fast"]["slope"]["identified"]
+
+
+def _stderr_on_a_terminal(command, cwd) -> tuple[int, str, str]:
+    """Run with stderr on a pseudo-terminal of 100 columns (stdout a pipe): exit code, stdout,
+    stderr."""
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=follower, cwd=cwd)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            data = os.read(leader, 4096)
+        except OSError:  # the follower side closed: the process is done writing
+            break
+        if not data:
+            break
+        chunks.append(data)
+    stdout = process.stdout.read().decode()
+    process.wait(timeout=300)
+    os.close(leader)
+    return process.returncode, stdout, b"".join(chunks).decode(errors="replace")
+
+
+def test_plan_check_shows_progress_on_a_terminal_and_none_on_a_pipe(tmp_path):
+    command = [sys.executable, "-m", "fakirplane", "plan", *ONE_GRAIN, "--check", "2"]
+    command += ["--jobs", "2"]
+    code, stdout, stderr = _stderr_on_a_terminal(command, tmp_path)
+    assert code == 0, stderr
+    assert "2 checked replicates, about" in stderr and "--check 0" in stderr
+    assert "2/2" in stderr and ("replicate/s" in stderr or "s/replicate" in stderr)
+    assert "Checked answer (2 replicates" in stdout
+    piped = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert piped.returncode == 0, piped.stderr
+    assert "2/2" not in piped.stderr and "\r" not in piped.stderr
+    assert "2 checked replicates, about" in piped.stderr  # the announcement stays
+    quiet = subprocess.run(
+        [*command, "--quiet"], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    assert quiet.stdout.split("Wall time")[0] == piped.stdout.split("Wall time")[0]
 
 
 def test_cli_reads_a_scenario_of_the_config_and_its_seed(tmp_path):

@@ -137,16 +137,9 @@ def h_from_theta(theta_deg, theta1_deg, theta2_deg, lambda_mm, law: str = "hyper
     return _scalar_or_array(h, theta_deg, theta1_deg, theta2_deg, lambda_mm)
 
 
-def theta_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
-    """The angle of the stability curve (degrees) at thickness h and its derivatives:
-    (theta, d theta/d theta1, d theta/d theta2, d theta/d log lambda), angles in degrees.
-
-    theta depends on h and lambda through h / lambda only, so d theta / d log h is minus the
-    derivative in log lambda.  With tan theta = T1 + (T2 - T1) f: d theta = cos^2 theta dT,
-    dT/d theta1 = sec^2 theta1 (1 - f), dT/d theta2 = sec^2 theta2 f, dT/d log lambda =
-    (T2 - T1) df/d log lambda, with df/d log lambda = f (1 - f) (hyperbolic) or f h/lambda
-    (exponential).
-    """
+def _curve_at(h_mm, theta1_deg, theta2_deg, lambda_mm, law):
+    """What the derivatives share: h, lambda, theta1 and theta2 (radians), theta (degrees),
+    f, cos^2 theta and tan theta2 - tan theta1 (as sin(t2 - t1) / (cos t1 cos t2))."""
     _check_law(law)
     h = np.asarray(h_mm, dtype=float)
     lam = np.asarray(lambda_mm, dtype=float)
@@ -157,6 +150,21 @@ def theta_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbol
     with np.errstate(all="ignore"):
         c2 = np.cos(np.radians(theta)) ** 2
         span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))
+    return h, lam, t1, t2, theta, f, c2, span
+
+
+def theta_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
+    """The angle of the stability curve (degrees) at thickness h and its derivatives:
+    (theta, d theta/d theta1, d theta/d theta2, d theta/d log lambda), angles in degrees.
+
+    theta depends on h and lambda through h / lambda only, so d theta / d log h is minus the
+    derivative in log lambda.  With tan theta = T1 + (T2 - T1) f: d theta = cos^2 theta dT,
+    dT/d theta1 = sec^2 theta1 (1 - f), dT/d theta2 = sec^2 theta2 f, dT/d log lambda =
+    (T2 - T1) df/d log lambda, with df/d log lambda = f (1 - f) (hyperbolic) or f h/lambda
+    (exponential).
+    """
+    h, lam, t1, t2, theta, f, c2, span = _curve_at(h_mm, theta1_deg, theta2_deg, lambda_mm, law)
+    with np.errstate(all="ignore"):
         dlog = f * (1.0 - f) if law == "hyperbolic" else f * (h / lam)
         d1 = c2 * (1.0 - f) / np.cos(t1) ** 2
         d2 = c2 * f / np.cos(t2) ** 2
@@ -171,18 +179,10 @@ def log_slope_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hype
     d theta/dh = cos^2 theta (T2 - T1) df/dh (radians per mm), so its log is the sum of
     log cos^2 theta, log |T2 - T1| and log |df/dh|, each differentiated on its own.
     """
-    _check_law(law)
-    h = np.asarray(h_mm, dtype=float)
-    lam = np.asarray(lambda_mm, dtype=float)
-    t1 = np.radians(np.asarray(theta1_deg, dtype=float))
-    t2 = np.radians(np.asarray(theta2_deg, dtype=float))
-    theta = np.asarray(theta_from_h(h, theta1_deg, theta2_deg, lambda_mm, law), dtype=float)
-    f = bottom_fraction(h, lam, law)
+    h, lam, t1, t2, theta, f, c2, span = _curve_at(h_mm, theta1_deg, theta2_deg, lambda_mm, law)
     rad = np.pi / 180.0
     with np.errstate(all="ignore"):
         tan_m = np.tan(np.radians(theta))
-        c2 = np.cos(np.radians(theta)) ** 2
-        span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))
         if law == "hyperbolic":
             dfdh = -lam / (lam + h) ** 2
             dlog = f * (1.0 - f)
