@@ -206,12 +206,15 @@ def test_the_manuscript_quotes_the_committed_estimator_study(built_repo):
         & table["reported"]
     ].iloc[0]
     macros = (built_repo / "results/tex/macros.tex").read_text()
-    coverage, n = f"{row['coverage95']:.2f}", f"{row['n_replicates']:.0f}"
+    coverage = f"{row['coverage95']:.2f}"
+    counts = table.loc[table["parameter"] == "collapse_slope", "n_replicates"]
+    n, n_max = f"{counts.min():.0f}", f"{counts.max():.0f}"
     assert (
         "\\newcommand{\\LikelihoodCollapseSlopeCoverageNineFiveSmallShared}{" + coverage + "}"
         in macros
     )
     assert "\\newcommand{\\EstimatorsNReplicates}{" + n + "}" in macros
+    assert "\\newcommand{\\EstimatorsNReplicatesMax}{" + n_max + "}" in macros
     # The generated tables of the study, from the same committed rows.
     assert (
         "small shared & reported &" in (built_repo / "results/tex/estimators_table.tex").read_text()

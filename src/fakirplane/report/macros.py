@@ -368,8 +368,10 @@ _ENTRIES = [
           lambda r: np.nanmax(r.sigma("stop"))),
     Macro("estimators_n_designs", "designs of the estimator study", fixed(0),
           lambda r: r.study["values"]["estimators_n_designs"]),
-    Macro("estimators_n_replicates", "bench replicates per design of the estimator study",
+    Macro("estimators_n_replicates", "fewest bench replicates of a design of the estimator study",
           fixed(0), lambda r: r.study["values"]["estimators_n_replicates"]),
+    Macro("estimators_n_replicates_max", "most bench replicates of a design of the study",
+          fixed(0), lambda r: r.study["values"]["estimators_n_replicates_max"]),
     *(
         Macro(
             estimator_key(*m),

@@ -59,6 +59,25 @@ ESTIMATOR_MEASURES = (
     ("bundled", "two_stage", "none", "theta2_deg", "stop", "coverage95"),
     ("bundled", "likelihood", "reported", "theta2_deg", "stop", "coverage95"),
     ("bundled_independent", "likelihood", "reported", "theta1_deg", "start", "coverage95"),
+    (
+        "bundled_independent_conditioned",
+        "likelihood",
+        "reported",
+        "theta1_deg",
+        "start",
+        "coverage95",
+    ),
+    ("bundled_independent", "likelihood", "reported", "collapse_slope", "", "coverage95"),
+    (
+        "bundled_independent_conditioned",
+        "likelihood",
+        "reported",
+        "collapse_slope",
+        "",
+        "coverage95",
+    ),
+    ("small_heavy_tails", "likelihood", "reported", "collapse_slope", "", "coverage95"),
+    ("small_4runs", "likelihood", "reported", "collapse_slope", "", "coverage95"),
 )
 # The per-plane parameters whose pooled coverage the text's second table gives.
 PLANE_PARAMETERS = ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_fakir_deg")
@@ -92,7 +111,7 @@ def manuscript_values(estimators_table: str | Path = COMMITTED_ESTIMATORS_TABLE)
     reported = {r["setting"] for r in rows if r.get("reported") == "True"}
     values: dict = {estimator_key(*m): None for m in ESTIMATOR_MEASURES}
     values["estimators_n_designs"] = len({r["design"] for r in rows}) or None
-    values["estimators_n_replicates"] = None
+    values["estimators_n_replicates"] = values["estimators_n_replicates_max"] = None
     for design, estimator, setting, parameter, curve, measure in ESTIMATOR_MEASURES:
         for r in rows:
             wanted = reported if setting == "reported" else {setting}
@@ -107,6 +126,7 @@ def manuscript_values(estimators_table: str | Path = COMMITTED_ESTIMATORS_TABLE)
                 )
     counts = [_number(r["n_replicates"]) for r in rows if r["parameter"] == "collapse_slope"]
     values["estimators_n_replicates"] = min(counts) if counts else None
+    values["estimators_n_replicates_max"] = max(counts) if counts else None
     return {"values": values, "rows": rows}
 
 
