@@ -376,7 +376,7 @@ _ENTRIES = [
         Macro(
             estimator_key(*m),
             f"{m[5]} of {m[3]} {m[4]} by {m[1]} ({m[2]}), estimator study, design {m[0]}",
-            fixed(3) if m[5] == "bias" or m[3] == "packing_rel_sd" else fixed(2),
+            fixed(4 if m[3] == "packing_rel_sd" else 3) if m[5] == "bias" else fixed(2),
             (lambda key: lambda r: r.study["values"][key])(estimator_key(*m)),
         )
         for m in ESTIMATOR_MEASURES
