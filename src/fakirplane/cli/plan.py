@@ -58,7 +58,8 @@ the likelihood of the whole experiment), interpolated in log d_g, unless given:
 
 The fast answer is the expected Fisher information under the virtual bench's noise model;
 --check N adds N replicates simulated by the bench and analysed by the reported estimator
-(0.2-6 s each, measured), with their RMSE and coverage beside the prediction.
+(about 2 s each for the bundled design, on every core: --jobs), with their RMSE and coverage
+beside the prediction.
 
 Exit codes: 0 success, 2 bad input (one message, no traceback).
 
@@ -313,9 +314,9 @@ def _joint(path: Path):
 
 
 # Seconds of one checked replicate per run (pour) it simulates and fits, on one core: the
-# bundled design (21 datasets, 384 runs) measured 0.9-1.1 s a replicate on the 2-core machine
-# (benchmarks/likelihood_speed.py).  Only for the announcement's estimate.
-SECONDS_PER_CHECKED_RUN = 0.003
+# bundled design (21 datasets, 384 runs) measured 1.65-2.07 s a replicate, median 1.82 s, on the
+# shared 2-core machine (benchmarks/likelihood_speed.py).  Only for the announcement's estimate.
+SECONDS_PER_CHECKED_RUN = 0.005
 
 
 def _announcement(design, n_check: int, runs: list[int], jobs: int) -> str:
