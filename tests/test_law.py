@@ -180,3 +180,38 @@ def test_laws_coincide_at_small_h_and_differ_in_the_tail():
 def test_unknown_law_is_rejected():
     with pytest.raises(ValueError, match="unknown law"):
         law.theta_from_h(1.0, 20.0, 40.0, 0.5, "linear")
+
+
+def test_the_scalar_path_gives_the_array_paths_bits_edge_cases_included():
+    """theta_from_h and h_from_theta on scalars (the bench's loop) take a math-module path; it
+    must give exactly the numbers of the array path, NaNs and infinities in the same places."""
+    import itertools
+
+    rng = np.random.default_rng(3)
+    thicknesses = [0.0, 1e-12, 0.3, 2.0, 1e6, math.inf, -1.0, math.nan]
+    lambdas = [0.0, 1e-9, 0.7, 1e9, math.inf, -0.5, math.nan]
+    angle_pairs = [(21.0, 32.0), (32.0, 21.0), (25.0, 25.0), (0.0, 89.9), (-1.0, 30.0)]
+    angle_pairs += [(20.0, 90.0)]
+    for name in law.LAWS:
+        cases = list(itertools.product(thicknesses, lambdas, angle_pairs))
+        cases += [
+            (float(h), float(lam), (float(a), float(a + d)))
+            for h, lam, a, d in zip(
+                rng.exponential(2.0, 400),
+                rng.uniform(0.01, 3.0, 400),
+                rng.uniform(5.0, 60.0, 400),
+                rng.uniform(-10.0, 25.0, 400),
+                strict=True,
+            )
+        ]
+        for h, lam, (a1, a2) in cases:
+            scalar = law.theta_from_h(h, a1, a2, lam, name)
+            array = float(law.theta_from_h(np.array([h]), a1, a2, lam, name)[0])
+            assert isinstance(scalar, float)
+            assert scalar == array or (math.isnan(scalar) and math.isnan(array)), (h, lam, a1, a2)
+            theta = a1 + (a2 - a1) * (h % 1.0 if math.isfinite(h) else 0.5)
+            for th in (theta, a1, a2, a1 - 1.0, 95.0):
+                scalar = law.h_from_theta(th, a1, a2, lam, name)
+                array = float(law.h_from_theta(np.array([th]), a1, a2, lam, name)[0])
+                same = scalar == array or (math.isnan(scalar) and math.isnan(array))
+                assert same, (th, a1, a2, lam, name, scalar, array)

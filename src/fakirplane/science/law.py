@@ -18,6 +18,8 @@ theta2, and undetermined, NaN, at theta2 itself).  Values outside the domain giv
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 LAWS = ("hyperbolic", "exponential")
@@ -36,6 +38,87 @@ def _scalar_or_array(value: np.ndarray, *inputs) -> np.ndarray | float:
     if all(np.ndim(x) == 0 for x in inputs):
         return float(value)
     return value
+
+
+# Scalars (the bench's avalanche loop calls the law one thickness at a time): the same formulas
+# with the math module, which gives the same bits as numpy's ufuncs on this arithmetic
+# (tests/test_law.py checks both paths against each other, edge cases included); about 20 times
+# faster than a numpy call on 0-d arrays.  Anything the math module refuses (an infinite angle)
+# falls back to the array path.
+_SCALAR_TYPES = (int, float, np.integer, np.floating)
+
+
+def _all_scalars(*values) -> bool:
+    return all(isinstance(v, _SCALAR_TYPES) and not isinstance(v, bool) for v in values)
+
+
+def _divide(a: float, b: float) -> float:
+    """a / b with IEEE semantics (numpy's): +-inf or NaN for b = 0 instead of an error."""
+    if b != 0.0:
+        return a / b
+    if a == 0.0 or math.isnan(a):
+        return math.nan
+    return math.copysign(math.inf, a) * math.copysign(1.0, b)
+
+
+def _bottom_fraction_scalar(h: float, lam: float, law: str) -> float:
+    if law == "hyperbolic":
+        f = _divide(lam, lam + h)
+    else:
+        try:
+            f = math.exp(-_divide(h, lam))
+        except OverflowError:
+            f = math.inf
+    # the overrides of bottom_fraction, in its order
+    if h == 0.0:
+        f = 1.0
+    if math.isinf(h) and h > 0 and lam >= 0:
+        f = 0.0
+    if math.isinf(lam) and lam > 0 and math.isfinite(h):
+        f = 1.0
+    if math.isinf(lam) and lam > 0 and math.isinf(h) and h > 0:
+        f = math.nan
+    if h < 0 or lam < 0 or math.isnan(h) or math.isnan(lam):
+        f = math.nan
+    return f
+
+
+def _valid_angle_scalar(theta_deg: float) -> bool:
+    return 0.0 <= theta_deg < 90.0
+
+
+def _theta_from_h_scalar(h, theta1_deg, theta2_deg, lambda_mm, law) -> float:
+    h, a1, a2, lam = float(h), float(theta1_deg), float(theta2_deg), float(lambda_mm)
+    t1, t2 = math.radians(a1), math.radians(a2)
+    f = _bottom_fraction_scalar(h, lam, law)
+    tan1 = math.tan(t1)
+    excess = _divide(math.sin(t2 - t1), math.cos(t1) * math.cos(t2)) * f
+    shift = math.atan2(excess, 1.0 + tan1 * (tan1 + excess))
+    out = math.degrees(t1 + shift)
+    if not math.isnan(out):
+        out = min(max(out, min(a1, a2)), max(a1, a2))
+    ok = _valid_angle_scalar(math.degrees(t1)) and _valid_angle_scalar(math.degrees(t2))
+    return out if ok else math.nan
+
+
+def _h_from_theta_scalar(theta_deg, theta1_deg, theta2_deg, lambda_mm, law) -> float:
+    th, a1, a2, lam = float(theta_deg), float(theta1_deg), float(theta2_deg), float(lambda_mm)
+    num = math.sin(math.radians(a2 - th)) * math.cos(math.radians(a1))
+    den = math.sin(math.radians(th - a1)) * math.cos(math.radians(a2))
+    x = _divide(num, den)
+    if th == a1:
+        x = math.inf
+    lo, hi = min(a1, a2), max(a1, a2)
+    inside = lo <= th <= hi and a1 != a2
+    ok = inside and _valid_angle_scalar(th) and _valid_angle_scalar(a1)
+    ok = ok and _valid_angle_scalar(a2)
+    x = x if ok and x >= 0 else math.nan
+    if law == "exponential":
+        x = math.log1p(x)
+    h = lam * x
+    if lam == 0 and math.isinf(x) and x > 0:
+        h = math.inf
+    return h if lam >= 0 else math.nan
 
 
 def bottom_fraction(h_mm, lambda_mm, law: str = "hyperbolic"):
@@ -78,6 +161,11 @@ def theta_from_h(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic
     Written as theta1 + atan(tan(theta - theta1)) so that theta stays exact to the last bit
     as h / lambda -> infinity.
     """
+    if _all_scalars(h_mm, theta1_deg, theta2_deg, lambda_mm) and law in LAWS:
+        try:
+            return _theta_from_h_scalar(h_mm, theta1_deg, theta2_deg, lambda_mm, law)
+        except (ValueError, OverflowError):
+            pass  # e.g. an infinite angle: the array path gives its NaN
     t1 = np.radians(np.asarray(theta1_deg, dtype=float))
     t2 = np.radians(np.asarray(theta2_deg, dtype=float))
     f = bottom_fraction(h_mm, lambda_mm, law)
@@ -124,6 +212,11 @@ def h_from_theta(theta_deg, theta1_deg, theta2_deg, lambda_mm, law: str = "hyper
     Goes cleanly to +inf as theta -> theta1 and to 0 at theta2; NaN outside the interval.
     """
     _check_law(law)
+    if _all_scalars(theta_deg, theta1_deg, theta2_deg, lambda_mm):
+        try:
+            return _h_from_theta_scalar(theta_deg, theta1_deg, theta2_deg, lambda_mm, law)
+        except (ValueError, OverflowError):
+            pass
     x = reduced_thickness(theta_deg, theta1_deg, theta2_deg)
     lam = np.asarray(lambda_mm, dtype=float)
     with np.errstate(invalid="ignore", over="ignore"):
