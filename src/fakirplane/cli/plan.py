@@ -313,10 +313,10 @@ def _joint(path: Path):
         ) from None
 
 
-# Seconds of one checked replicate per run (pour) it simulates and fits, on one core: the
-# bundled design (21 datasets, 384 runs) measured 1.65-2.07 s a replicate, median 1.82 s, on the
-# shared 2-core machine (benchmarks/likelihood_speed.py).  Only for the announcement's estimate.
-SECONDS_PER_CHECKED_RUN = 0.005
+# Seconds per run (pour) of a checked replicate, per process, for the announcement's estimate:
+# 200 replicates of the bundled design (21 datasets, 384 runs) took 147 s on the shared 2-core
+# machine with 2 processes (benchmarks/likelihood_speed.py measures the parts).
+SECONDS_PER_CHECKED_RUN = 0.0038
 
 
 def _announcement(design, n_check: int, runs: list[int], jobs: int) -> str:
