@@ -323,10 +323,7 @@ def _announcement(design, n_check: int, runs: list[int], jobs: int) -> str:
     from ..parallel import duration_text, resolve_jobs
     from ..study.design import design_datasets
 
-    pours = sum(
-        sum(design.with_runs(n).runs_of(d["grain_diameter_mm"]) for d in design_datasets(design))
-        for n in runs
-    )
+    pours = sum(d["runs"] for n in runs for d in design_datasets(design.with_runs(n)))
     cores = max(1, min(resolve_jobs(jobs), n_check))
     seconds = SECONDS_PER_CHECKED_RUN * pours * n_check / cores
     total = n_check * len(runs)
