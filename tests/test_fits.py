@@ -513,3 +513,59 @@ def test_points_table_fit_ignores_other_curve():
     fs = fits.fit_points(both, "start").to_dict()
     ft = fits.fit_points(both, "stop").to_dict()
     assert fs["n_points"] == len(pts) and ft["theta1_deg"] < fs["theta1_deg"] - 1.0
+
+
+@pytest.mark.parametrize("curve_law", law.LAWS)
+@pytest.mark.parametrize(
+    "free", [("theta1_deg", "theta2_deg", "log_lambda_mm"), ("theta1_deg",), ("theta2_deg",)]
+)
+def test_residual_jacobian_matches_central_differences(curve_law, free):
+    from fakirplane.science.leastsq import make_params, residual, residual_jacobian
+
+    rng = np.random.default_rng(3)
+    h = np.concatenate([[0.0], rng.uniform(0.05, 8.0, 30), [40.0]])
+    data = CurveData(h, 25.0 + rng.normal(0, 0.3, h.size), curve_law)
+    params = make_params(22.0, 31.0, 0.7)
+    for name in params:
+        params[name].vary = name in free
+    jac = residual_jacobian(params, data)
+    assert jac.shape == (h.size, len(free))
+    for j, name in enumerate(free):
+        step = 1e-6
+        up, down = params.copy(), params.copy()
+        up[name].value += step
+        down[name].value -= step
+        numeric = (residual(up, data) - residual(down, data)) / (2 * step)
+        np.testing.assert_allclose(jac[:, j], numeric, rtol=1e-6, atol=1e-8)
+
+
+def test_residual_jacobian_is_zero_where_the_law_is_undefined():
+    from fakirplane.science.leastsq import (
+        INVALID_RESIDUAL_DEG,
+        make_params,
+        residual,
+        residual_jacobian,
+    )
+
+    data = CurveData(np.array([0.5, 1.0]), np.array([25.0, 24.0]), "hyperbolic")
+    params = make_params(22.0, 31.0, 0.7)
+    params["theta2_deg"].value = 95.0  # outside the law's domain: every residual invalid
+    assert np.all(residual(params, data) == INVALID_RESIDUAL_DEG)
+    assert np.all(residual_jacobian(params, data) == 0.0)
+
+
+def test_exact_jacobian_reaches_the_finite_difference_optimum():
+    """Levenberg-Marquardt on the exact Jacobian and trf on finite differences find the same
+    optimum of a bench curve (within the tolerance of the fits, 1e-7 relative)."""
+    from fakirplane.science.leastsq import least_squares, make_params, residual
+
+    _, pts, _ = bench_points(BOTTOM, 11)
+    sel = pts[pts["curve"] == "start"]
+    data = CurveData(sel["h_mm"].to_numpy(float), sel["angle_deg"].to_numpy(float), "hyperbolic")
+    start = fits.start_values(data.angle, data.h, "hyperbolic")
+    params = make_params(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"])
+    exact = minimize(params, data)
+    numeric = least_squares(lambda p: residual(p, data), params)
+    for name in params:
+        assert exact.params[name].value == pytest.approx(numeric.params[name].value, rel=1e-7)
+    assert exact.chisqr == pytest.approx(numeric.chisqr, rel=1e-9)

@@ -14,7 +14,7 @@ import yaml
 
 from ..errors import InputError, Problem
 from ..resources import dataset_schema
-from .yamlsafe import in_file_order, key_lines, yaml_line, yaml_problems
+from .yamlsafe import SAFE_LOADER, in_file_order, key_lines, yaml_line, yaml_problems
 
 
 def schema_defaults() -> dict:
@@ -199,7 +199,7 @@ def parse_metadata(text: str, filename: str) -> dict:
     if node is None:
         raise InputError(problems, title=f"invalid {filename}")
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as error:  # e.g. an unknown tag: composing accepts it, constructing not
         what = getattr(error, "problem", None) or str(error).splitlines()[0]
         problems.append(

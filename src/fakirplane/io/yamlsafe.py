@@ -11,6 +11,9 @@ from ..resources import dataset_schema
 MAX_METADATA_BYTES = 1_000_000
 MAX_FLOW_DEPTH = 32
 MAX_METADATA_LINES = 2000
+# libyaml where PyYAML was built with it: the same events and nodes, about 10x faster (the
+# study parses thousands of dataset.yaml texts).
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def in_file_order(problems: list[Problem]) -> list[Problem]:
@@ -71,7 +74,7 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
     problems = []
     try:
         # Scanning events first means an alias "bomb" is refused before it is ever expanded.
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=SAFE_LOADER):
             anchor = getattr(event, "anchor", None)
             if isinstance(event, yaml.AliasEvent) or anchor is not None:
                 kind = "alias '*" if isinstance(event, yaml.AliasEvent) else "anchor '&"
@@ -85,7 +88,7 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
                 )
         if problems:
             return None, problems
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=SAFE_LOADER)
     except RecursionError:
         return None, [
             Problem(

@@ -143,6 +143,19 @@ def residual(params: Parameters, data: CurveData):
     return np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)
 
 
+def residual_jacobian(params: Parameters, data: CurveData) -> np.ndarray:
+    """d residual / d free parameter (columns in ``params.free()`` order), from the law's exact
+    gradient; zero where the residual is the constant of an invalid region."""
+    p = params.valuesdict()
+    theta, *grads = law_mod.theta_gradient(
+        data.h, p["theta1_deg"], p["theta2_deg"], math.exp(p["log_lambda_mm"]), data.law
+    )
+    column = dict(zip(INTERNAL.values(), grads, strict=True))
+    jac = -np.column_stack([np.broadcast_to(column[k], data.h.shape) for k in params.free()])
+    valid = np.isfinite(data.angle - theta)[:, None] & np.isfinite(jac)
+    return np.where(valid, jac, 0.0)
+
+
 def make_params(theta1, theta2, lam, vary_theta2=True, vary_lambda=True) -> Parameters:
     p = Parameters()
     p.add("theta1_deg", np.clip(theta1, 0.01, ANGLE_MAX_DEG - 0.01), 0.0, ANGLE_MAX_DEG)
@@ -163,12 +176,17 @@ def least_squares(
     params: Parameters,
     xtol: float = 1e-10,
     sigma: float | None = None,
+    jac: Callable[[Parameters], np.ndarray] | None = None,
 ) -> Result:
     """Minimise the sum of squares of ``fun(params)`` over the free parameters, within bounds.
 
-    The free parameters' covariance is (J^T J)^-1 times the residual variance, chi2 / (n - p)
-    or sigma^2 when the caller knows it, from the Jacobian at the optimum (kept as ``jac``);
-    singular, or no degree of freedom left: no covariance (and no standard errors).
+    With ``jac`` (d fun / d free parameter, ``residual_jacobian``'s layout) MINPACK's
+    Levenberg-Marquardt solves it first, and its optimum stands when it converged inside the
+    bounds; otherwise (and without ``jac``, by finite differences) the bounded trust-region
+    reflective method does.  The free parameters' covariance is (J^T J)^-1 times the residual
+    variance, chi2 / (n - p) or sigma^2 when the caller knows it, from the Jacobian at the
+    optimum (kept as ``jac``); singular, or no degree of freedom left: no covariance (and no
+    standard errors).
     """
     from scipy import optimize
 
@@ -178,19 +196,39 @@ def least_squares(
     hi = np.array([params[k].max for k in free])
     x0 = np.clip([params[k].value for k in free], lo, hi)
 
-    def evaluate(x):
+    def at(x):
         for name, value in zip(free, x, strict=True):
             params[name].value = float(value)
-        return fun(params)
+        return params
 
+    def evaluate(x):
+        return fun(at(x))
+
+    derivative = "2-point" if jac is None else (lambda x: jac(at(x)))
     if not free:
         r = fun(params)
         return Result(params, r, True, "nothing to fit", 1)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        out = optimize.least_squares(
-            evaluate, x0, bounds=(lo, hi), method="trf", x_scale="jac", xtol=xtol
-        )
+        out = None
+        if jac is not None:
+            # Unbounded and in compiled code: several times cheaper per fit than trf on
+            # these 1-3 parameter problems; the bounds only bind on degenerate curves.
+            out = optimize.least_squares(
+                evaluate, x0, jac=derivative, method="lm", x_scale="jac", xtol=xtol
+            )
+            if not (out.success and np.all((out.x >= lo) & (out.x <= hi))):
+                out = None
+        if out is None:
+            out = optimize.least_squares(
+                evaluate,
+                x0,
+                jac=derivative,
+                bounds=(lo, hi),
+                method="trf",
+                x_scale="jac",
+                xtol=xtol,
+            )
     r = evaluate(out.x)
     result = Result(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
     dof = r.size - len(free)
@@ -211,7 +249,12 @@ def least_squares(
 def minimize(params: Parameters, data: CurveData) -> Result:
     """Fit the law to the points of ``data``: the optimum (its covariance scaled by sigma^2 when
     ``data.sigma_deg`` is set)."""
-    return least_squares(lambda p: residual(p, data), params, sigma=data.sigma_deg)
+    return least_squares(
+        lambda p: residual(p, data),
+        params,
+        sigma=data.sigma_deg,
+        jac=lambda p: residual_jacobian(p, data),
+    )
 
 
 def point_values(res: Result) -> dict:
