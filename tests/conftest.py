@@ -132,3 +132,23 @@ def pytest_collection_modifyitems(config, items):
             if name in getattr(item, "fixturenames", ()):
                 item.add_marker(pytest.mark.xdist_group(name))
                 break
+
+
+def readme_blocks() -> list[tuple[str, str, str]]:
+    """The fenced code blocks of the README before its "Read on" section, in order:
+    (section heading, language, text)."""
+    text = (REPO / "README.md").read_text(encoding="utf-8").split("\n## Read on")[0]
+    blocks, heading, lines = [], "", iter(text.splitlines())
+    for line in lines:
+        if line.startswith("#"):
+            heading = line.lstrip("#").strip()
+        fence = re.match(r"\s*```(\w*)$", line)
+        if fence:
+            indent = len(line) - len(line.lstrip())
+            body = []
+            for inner in lines:
+                if inner.strip() == "```":
+                    break
+                body.append(inner[indent:])
+            blocks.append((heading, fence.group(1), "\n".join(body)))
+    return blocks

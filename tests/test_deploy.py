@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, locked_pins, package_name, snakemake_cmd
+from conftest import REPO, locked_pins, package_name, readme_blocks, snakemake_cmd
 
 from fakirplane.report.figures import FIGURES
 
@@ -31,30 +31,23 @@ from fakirplane.report.figures import FIGURES
 DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14"]
 EXTENSIONS = ("pdf", "png", "csv")
 
-PROJECT_SNAKEFILE = """\
-# A project of one's own: the fakirplane workflow as a module (a local checkout here; deployed
-# from GitHub it reads snakefile: github("<owner>/fakirplane", path="workflow/Snakefile", tag=...)).
-configfile: "config/config.yaml"
+
+def _readme_block(language: str, contains: str) -> str:
+    return next(t for _, lang, t in readme_blocks() if lang == language and contains in t)
 
 
-module fakirplane:
-    snakefile:
-        "{snakefile}"
-    config:
-        config
-
-
-use rule * from fakirplane
-"""
-
-# Only what differs from the schema's defaults; paths relative to the project folder.
+# A project of one's own, as the README writes it: its Snakefile (the module read from the local
+# checkout, as the README says for a clone on disk, instead of github(...)) and its config (the
+# README's config.yaml with the keys of its "CI for your own figures" section).
+PROJECT_SNAKEFILE = re.sub(
+    r"github\([^)]*\)", '"{snakefile}"', _readme_block("python", "module fakirplane:")
+)
 PROJECT_CONFIG = {
-    "raw_data": "raw_data",
-    "figures": {"fig2_grain_diameters_mm": [0.75], "fig4_grain_diameter_mm": 0.75},
-    "manuscript": False,
-    "validate": True,
-    "published": "config/validation.yaml",
+    **yaml.safe_load(_readme_block("yaml", "raw_data:")),
+    **yaml.safe_load(_readme_block("yaml", "validate: true")),
 }
+# The README's config names the grain size of the two datasets the project holds.
+assert PROJECT_CONFIG["figures"]["fig4_grain_diameter_mm"] == 0.75
 
 # Neither the workflow's nor Python's: written by the test runner itself, by concurrent tests'
 # imports (bytecode) or by the environment the tests run in.
@@ -145,6 +138,15 @@ def module_project(tmp_path_factory) -> dict:
     raw_before = digest(project / "raw_data")
 
     before = checkout_state()
+    # The README's step 4: the logs checked without Snakemake, then the build.
+    check = subprocess.run(
+        [sys.executable, "-m", "fakirplane", "check", "raw_data"],
+        cwd=project,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
+    )
     build = run_in_project(project)
     validation = project / "results/validation.csv"
     passed = pd.read_csv(validation) if validation.is_file() else None
@@ -154,6 +156,7 @@ def module_project(tmp_path_factory) -> dict:
     after = checkout_state()
     return {
         "project": project,
+        "check": check,
         "build": build,
         "validation": passed,  # before the tightened run (whose failure removes the file)
         "tightened": tightened,
@@ -167,6 +170,8 @@ def module_project(tmp_path_factory) -> dict:
 @pytest.mark.e2e
 def test_module_project_builds_its_tables_and_figures(module_project):
     project, build = module_project["project"], module_project["build"]
+    check = module_project["check"]
+    assert check.returncode == 0, check.stdout + check.stderr
     assert build.returncode == 0, build.stderr[-4000:]
     fits = pd.read_csv(project / "results/tables/fits.csv")
     assert sorted(fits["dataset"].unique()) == sorted(DATASETS)

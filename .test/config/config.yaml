@@ -27,7 +27,7 @@ likelihood:
 
 # Intervals of the paper's least-squares fits (results/tables/fits_two_stage.csv).
 uncertainty:
-  method: profile       # covariance | bootstrap | profile | emcee (see README: the measured trade)
+  method: profile       # covariance | bootstrap | profile | emcee (docs/uncertainty.md: the measured trade)
   n_boot: 1000          # bootstrap resamples (whole runs)
   emcee_steps: 2000
   seed: 20121212
@@ -36,7 +36,7 @@ collapse:
   alpha: 5.0            # drag coefficient of one cylinder (Albert et al. 1999)
   alpha_sd: 1.0
   scatter: correlated   # the planes' offsets from the line: independent | shared | correlated
-  interval: hksj        # the slope's 95% interval: hksj | wald | profile (README: the measured choice)
+  interval: hksj        # the slope's 95% interval: hksj | wald | profile (docs/uncertainty.md: the measured choice)
 
 figures:
   fig2_grain_diameters_mm: [0.75]
