@@ -47,6 +47,8 @@ data: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(PYTHON) benchmarks/pipeline_speed.py
 
+# Everything a build, the study or the small test run makes; the committed study tables under
+# results/benchmarks/ stay.
 clean:
-	rm -rf results/data results/fits results/tables results/figures results/tex \
-	  results/manuscript results/forest results/*.json results/*.csv logs .snakemake
+	find results -mindepth 1 -maxdepth 1 ! -name benchmarks -exec rm -rf {} +
+	rm -rf logs .snakemake .test/results .test/logs .test/.snakemake

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import COPIED, snakemake_cmd, workflow_env
+from conftest import COPIED, REPO, snakemake_cmd, workflow_env
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -172,3 +172,21 @@ def test_build_killed_and_resumed_is_byte_identical(built_repo, resumed_build):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+def test_make_clean_leaves_only_the_committed_results(single_core_build, tmp_path):
+    """After a whole build, `make clean` removes every file the build made and nothing else."""
+    work = tmp_path / "built"
+    shutil.copytree(single_core_build[0], work, symlinks=True)
+    shutil.copy2(REPO / "Makefile", work / "Makefile")
+    made = [p for p in (work / "results").rglob("*") if p.is_file()]
+    assert len(made) > 50 and (work / "logs").is_dir() and (work / ".snakemake").is_dir()
+    proc = subprocess.run(["make", "clean"], cwd=work, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    committed = subprocess.run(
+        ["git", "ls-files", "results"], cwd=REPO, capture_output=True, text=True, check=True
+    ).stdout.split()
+    left = sorted(str(p.relative_to(work)) for p in (work / "results").rglob("*") if p.is_file())
+    assert left == sorted(committed)
+    assert not (work / "logs").exists() and not (work / ".snakemake").exists()
+    assert (work / "raw_data").is_dir() and (work / "src").is_dir()
