@@ -5,7 +5,7 @@ description: >-
   densities in kg/m^3, angles in degrees. Physical ranges are deliberately wide: they catch unit
   slips (metres for millimetres, g/cm^3 for kg/m^3), not unusual experiments. Checks that involve
   two keys (nail spacing against nail diameter; synthetic data naming their generator) are made
-  by fakirplane.data.parse_metadata as well, with fuller messages.
+  by fakirplane.io.metadata.parse_metadata as well, with fuller messages.
 type: object
 additionalProperties: false
 required:

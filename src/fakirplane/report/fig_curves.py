@@ -71,8 +71,8 @@ def _points_frame(points: pd.DataFrame | Sequence[pd.DataFrame]) -> pd.DataFrame
     require_columns(
         table,
         POINTS_DRAWN,
-        "points table (results/data/<dataset>/points.csv)",
-        "use the points table written by the data stage (fakirplane.data.thickness_points)",
+        "points table (results/series/<series>/points.csv)",
+        "use the points table the fits stage writes (fakirplane.science.thickness.thickness_points)",
     )
     return table
 
