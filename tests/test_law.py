@@ -215,3 +215,17 @@ def test_the_scalar_path_gives_the_array_paths_bits_edge_cases_included():
                 array = float(law.h_from_theta(np.array([th]), a1, a2, lam, name)[0])
                 same = scalar == array or (math.isnan(scalar) and math.isnan(array))
                 assert same, (th, a1, a2, lam, name, scalar, array)
+
+
+def test_eq3_on_scalars_and_arrays_is_the_same_number():
+    """theta1_on_plane_deg: tan theta1(Delta) = tan theta1_inf + delta, bit for bit the same
+    through the math module (scalars) and numpy (arrays)."""
+    rng = np.random.default_rng(5)
+    inf = rng.uniform(10.0, 40.0, 200)
+    delta = rng.uniform(0.0, 0.3, 200)
+    arrays = law.theta1_on_plane_deg(inf, delta)
+    pairs = zip(inf, delta, strict=True)
+    scalars = np.array([law.theta1_on_plane_deg(float(a), float(b)) for a, b in pairs])
+    assert np.array_equal(arrays, scalars)
+    np.testing.assert_allclose(np.tan(np.radians(arrays)), np.tan(np.radians(inf)) + delta)
+    assert law.theta1_on_plane_deg(25.0, 0.0) == 25.0

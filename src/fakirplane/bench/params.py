@@ -15,7 +15,7 @@ import yaml
 
 from ..domain import CURVES
 from ..errors import InputError, Problem
-from ..science.law import LAWS
+from ..science.law import LAWS, theta1_on_plane_deg
 
 GENERATOR = "fakirplane.bench"
 CURVE_KEYS = ("theta1_deg", "theta2_deg", "lambda_mm")
@@ -299,7 +299,7 @@ def _true_curves(p: dict) -> dict:
             dtt = float(p["delta_tan_theta1"])
         theta1 = float(bottom["theta1_deg"])
         if dtt != 0.0:  # keep the given value exact on a plane without nails
-            theta1 = math.degrees(math.atan(math.tan(math.radians(theta1)) + dtt))
+            theta1 = theta1_on_plane_deg(theta1, dtt)
         out[curve] = {
             "theta1_deg": theta1,
             "theta2_deg": float(bottom["theta2_deg"]),

@@ -342,7 +342,8 @@ def _empty(structure: str, interval: str) -> dict:
     }
 
 
-# The structure and interval the pipeline reports (chosen by the estimator study; docs/uncertainty.md).
+# The structure and interval the pipeline reports (chosen by the estimator study:
+# docs/uncertainty.md).
 REPORTED_STRUCTURE = "correlated"
 REPORTED_INTERVAL = "hksj"
 

@@ -36,7 +36,7 @@ from ..domain import forest_abscissa, is_fakir_spacing, obstacles_per_mm2, same_
 from ..errors import InputError, Problem
 from .critical import CROSSOVER, critical_thickness_eq6_mm, crossover_thickness
 from .forest_inputs import CURVES, DEFAULT_ALPHA, DEFAULT_ALPHA_SD, check_inputs, finite_number
-from .law import h_from_theta, theta_from_h
+from .law import h_from_theta, theta1_on_plane_deg, theta_from_h
 from .stats import Z95
 
 # Ranges covered by the paper's experiments (its set-up section), and by its thickness data.
@@ -48,14 +48,9 @@ PAPER_H_OVER_D_MAX = 20.0
 # --------------------- Eq. (3) and what a curve holds (h_c, eqs. (5) and (6): science.critical)
 
 
-def theta1_with_forest_deg(theta1_inf_deg: float, slope: float, x: float) -> float:
-    """Eq. (3) with alpha h_s = slope d_g: the pile angle theta1 in the forest (degrees)."""
-    return math.degrees(math.atan(math.tan(math.radians(theta1_inf_deg)) + slope * x))
-
-
 def _crossover_at_slope(theta1_inf_deg, theta2_deg, lambda_mm, slope, x):
     """Eq. (5) with theta1(forest) taken at the same slope as the forest term."""
-    theta1_deg = theta1_with_forest_deg(theta1_inf_deg, slope, x)
+    theta1_deg = theta1_on_plane_deg(theta1_inf_deg, slope * x)
     tan = math.tan(math.radians(theta1_deg)), math.tan(math.radians(theta2_deg))
     return crossover_thickness(tan[0], tan[1], slope * x, lambda_mm)
 
@@ -161,8 +156,8 @@ def _curve_result(curve, p, lambda_scale, v, x, notes, reasons) -> dict:
     slope, (slope_lo, slope_hi) = v["slope"], v["slope_ci95"]
     alpha, alpha_sd, grain_mm = v["alpha"], v["alpha_sd"], v["grain_diameter_mm"]
     t1, t2, lam = p["theta1_deg"], p["theta2_deg"], p["lambda_mm"] * lambda_scale
-    t1f = theta1_with_forest_deg(t1, slope, x)
-    t1f_lo, t1f_hi = (theta1_with_forest_deg(t1, s, x) for s in (slope_lo, slope_hi))
+    t1f = theta1_on_plane_deg(t1, slope * x)
+    t1f_lo, t1f_hi = (theta1_on_plane_deg(t1, s * x) for s in (slope_lo, slope_hi))
     c = {
         "theta1_inf_deg": t1,
         "theta2_deg": t2,

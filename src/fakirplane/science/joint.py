@@ -82,9 +82,8 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
         v = p.valuesdict()
         out = []
         for gi, key in enumerate(keys):
-            t1inf = math.tan(math.radians(v[f"t1_{gi}"]))
             for x, ang, hh in groups[key]:
-                t1 = math.degrees(math.atan(t1inf + v["slope"] * x))
+                t1 = law_mod.theta1_on_plane_deg(v[f"t1_{gi}"], v["slope"] * x)
                 model = law_mod.theta_from_h(hh, t1, v[f"t2_{gi}"], math.exp(v[f"ll_{gi}"]), law)
                 out.append(ang - model)
         r = np.concatenate(out)

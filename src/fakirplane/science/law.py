@@ -183,6 +183,16 @@ def theta_from_h(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic
     return _scalar_or_array(out, h_mm, theta1_deg, theta2_deg, lambda_mm)
 
 
+def theta1_on_plane_deg(theta1_inf_deg, delta_tan_theta1):
+    """Eq. (3): theta1 (degrees) of a plane whose tan theta1 exceeds the bottom's, tan
+    theta1_inf, by ``delta_tan_theta1`` (on the collapse line: slope x D d_g / Delta^2, with
+    ``domain.forest_abscissa``).  Scalars through the math module, arrays through numpy."""
+    if _all_scalars(theta1_inf_deg, delta_tan_theta1):
+        return math.degrees(math.atan(math.tan(math.radians(theta1_inf_deg)) + delta_tan_theta1))
+    tan_inf = np.tan(np.radians(np.asarray(theta1_inf_deg, dtype=float)))
+    return np.degrees(np.arctan(tan_inf + delta_tan_theta1))
+
+
 def reduced_thickness(theta_deg, theta1_deg, theta2_deg):
     """x = h/lambda of the hyperbolic law at angle theta, exactly:
 

@@ -20,7 +20,8 @@ def _fakir_x(params: dict) -> float:
 def _model_angle(h, theta1_inf_deg, theta2_deg, log_lambda, slope, x, law_name):
     from ..science import law
 
-    theta1 = np.degrees(np.arctan(np.tan(np.radians(theta1_inf_deg)) + slope * x))
+    # an array, so that numpy computes it as it always has (the bound's last bits)
+    theta1 = law.theta1_on_plane_deg(np.asarray(theta1_inf_deg, dtype=float), slope * x)
     return law.theta_from_h(h, theta1, theta2_deg, math.exp(log_lambda), law_name)
 
 

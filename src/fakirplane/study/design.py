@@ -28,6 +28,7 @@ import numpy as np
 from ..domain import CURVES, forest_abscissa, same_grain
 from ..errors import InputError, Problem
 from ..science.forest_inputs import GRAIN_MM_BOUNDS, finite_number
+from ..science.law import theta1_on_plane_deg
 
 # The bench's settings a design may change (scenario key -> virtual-bench parameter).
 SETUP_KEYS = {
@@ -158,11 +159,6 @@ def dataset_label(grain_diameter_mm: float, plane: tuple[float, float] | None) -
     return f"d_g = {grain_diameter_mm:g} mm, {plane_label(plane)}"
 
 
-def theta1_on_plane_deg(theta1_inf_deg: float, slope: float, x: float) -> float:
-    """theta1(Delta) of eq. (3) at the collapse slope: tan theta1_inf + slope x."""
-    return math.degrees(math.atan(math.tan(math.radians(theta1_inf_deg)) + slope * x))
-
-
 def design_datasets(design: Design) -> list[dict]:
     """Every dataset of the design: {grain_diameter_mm, plane, label, runs, params}.
 
@@ -211,7 +207,7 @@ def plane_measurable(grain_mm: float, plane, curves: Mapping, slope: float) -> b
         return False
     x = forest_abscissa(plane[0], plane[1], grain_mm)
     return all(
-        theta1_on_plane_deg(c["theta1_deg"], slope, x) < c["theta2_deg"] - MIN_THETA_GAP_DEG
+        theta1_on_plane_deg(c["theta1_deg"], slope * x) < c["theta2_deg"] - MIN_THETA_GAP_DEG
         for c in curves.values()
     )
 
@@ -230,7 +226,7 @@ def unmeasurable_planes(design: Design) -> list[str]:
             elif not plane_measurable(grain, plane, curves, design.priors.collapse_slope):
                 x = forest_abscissa(plane[0], plane[1], grain)
                 lifted = {
-                    c: theta1_on_plane_deg(v["theta1_deg"], design.priors.collapse_slope, x)
+                    c: theta1_on_plane_deg(v["theta1_deg"], design.priors.collapse_slope * x)
                     for c, v in curves.items()
                 }
                 c = max(lifted, key=lambda k: lifted[k] - curves[k]["theta2_deg"])

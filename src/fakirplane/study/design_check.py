@@ -29,8 +29,9 @@ import pandas as pd
 from ..contracts import PLANNING_RECORDS
 from ..domain import CURVES, forest_abscissa, same_grain
 from ..errors import InputError
+from ..science.law import theta1_on_plane_deg
 from ..science.stats import Z95, coverage_interval, rms_interval
-from .design import Design, plane_measurable, theta1_on_plane_deg
+from .design import Design, plane_measurable
 from .replicates import replicate_seed
 
 _FAILURES = (InputError, ValueError, RuntimeError, np.linalg.LinAlgError)
@@ -97,8 +98,8 @@ def replicate_truth_of(design: Design, replicate: int, seed: int) -> dict:
 def _truth_theta1(design: Design, grain, plane, curve, scatter) -> float:
     p = design.priors.curves_at(grain)[curve]
     x = forest_abscissa(plane[0], plane[1], grain)
-    t1 = theta1_on_plane_deg(p["theta1_deg"], design.priors.collapse_slope, x)
-    return math.degrees(math.atan(math.tan(math.radians(t1)) + scatter))
+    t1 = theta1_on_plane_deg(p["theta1_deg"], design.priors.collapse_slope * x)
+    return theta1_on_plane_deg(t1, scatter)
 
 
 def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:

@@ -40,9 +40,10 @@ from scipy import linalg
 from ..domain import CURVES, forest_abscissa
 from ..science import law as law_mod
 from ..science.critical import crossover_thickness
+from ..science.law import theta1_on_plane_deg
 from ..science.stats import Z95
 from .crlb import bench_points, run_information
-from .design import Design, dataset_label, design_datasets, theta1_on_plane_deg
+from .design import Design, dataset_label, design_datasets
 
 # Simulated runs per dataset behind the expected information of one run.
 INFORMATION_RUNS = 32
@@ -347,7 +348,7 @@ def precision(di: DesignInformation) -> dict:
         xv = forest_abscissa(plane[0], plane[1], g)
         for c in CURVES:
             p = curves[c]
-            t1p = theta1_on_plane_deg(p["theta1_deg"], slope, xv)
+            t1p = theta1_on_plane_deg(p["theta1_deg"], slope * xv)
             problem = plane_problem.get((g, plane, c)) or plane_problem.get((g, None, c))
             k1, k0 = ("theta1_deg", g, plane, c), ("theta1_inf_deg", g, None, c)
             gap = p["theta2_deg"] - t1p
@@ -427,7 +428,7 @@ def _plane_problem(design, d, ri: RunInformation, curve, bottom) -> str | None:
         theta1 = d["params"]["start"]["theta1_deg"]
         if d["plane"] is not None:
             x = forest_abscissa(d["plane"][0], d["plane"][1], d["grain_diameter_mm"])
-            theta1 = theta1_on_plane_deg(theta1, design.priors.collapse_slope, x)
+            theta1 = theta1_on_plane_deg(theta1, design.priors.collapse_slope * x)
         return (
             f"the tilt limit {design.setup['max_angle_deg']:g} deg is below the start curve's "
             f"theta1 = {theta1:.1f} deg: no layer starts before the tilt stops"

@@ -15,6 +15,7 @@ from ..contracts import STUDY_RECORDS
 from ..domain import forest_abscissa
 from ..errors import InputError
 from ..science.joint import joint_fit
+from ..science.law import theta1_on_plane_deg
 from .crlb import slope_crlb_sd
 from .designs import CALIBRATION, DEFAULT_DESIGN
 from .plan import method_options, setting_label
@@ -63,10 +64,6 @@ def _trend(calibration: dict):
         "lambda_over_d": col(lambda g: g["start"]["lambda_mm"] / g["grain_diameter_mm"]),
         "lambda_stop_ratio": col(lambda g: g["stop"]["lambda_mm"] / g["start"]["lambda_mm"]),
     }
-
-
-def _fakir_theta1_deg(theta1_deg: float, slope: float, x: float) -> float:
-    return math.degrees(math.atan(math.tan(math.radians(theta1_deg)) + slope * x))
 
 
 def _grain_ranges(design: dict, calibration: dict):
@@ -137,7 +134,7 @@ def replicate_truth(
             lam_s = d * trend["lambda_over_d"](d) * rng.uniform(*LAMBDA_FACTOR)
             lam_p = lam_s * trend["lambda_stop_ratio"](d) * rng.uniform(*LAMBDA_STOP_FACTOR)
             ok = all(
-                _fakir_theta1_deg(t1, slope, x_max * d) < t2 - MIN_THETA_GAP_DEG
+                theta1_on_plane_deg(t1, slope * (x_max * d)) < t2 - MIN_THETA_GAP_DEG
                 for t1, t2 in ((t1s, t2s), (t1p, t2p))
             )
             if ok:
