@@ -140,17 +140,6 @@ def plane_data(
     )
 
 
-def _dtheta_dh(h, theta1, theta2, lam, law, theta_deg):
-    """d theta / d h (deg per mm) of the stability curve at (h, theta_deg) on it."""
-    t1, t2 = np.radians(theta1), np.radians(theta2)
-    span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))  # tan theta2 - tan theta1
-    if law == "hyperbolic":
-        dfdh = -lam / (lam + h) ** 2
-    else:
-        dfdh = -np.exp(-h / lam) / lam
-    return np.degrees(np.cos(np.radians(theta_deg)) ** 2 * span * dfdh)
-
-
 def _log_phi(z):
     return special.log_ndtr(z)
 
@@ -349,7 +338,9 @@ class _Design:
             d = np.where(np.isin(kind, (Term.STOP, Term.TILT_LIMIT)), -d, d)
             d = np.where(kind == Term.DRAINED, self.angle - theta2, d)
             j = self.jac_rows
-            slope = np.abs(_dtheta_dh(h_true[j], theta1[j], theta2[j], lam[j], self.law, model[j]))
+            slope = np.abs(
+                law_mod.dtheta_dh(h_true[j], theta1[j], theta2[j], lam[j], self.law, model[j])
+            )
             t = self.trunc_rows
             released = law_mod.theta_from_h(
                 self.other[t] * np.exp(-delta[t]), theta1[t], theta2[t], lam[t], self.law

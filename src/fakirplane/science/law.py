@@ -275,6 +275,18 @@ def theta_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbol
     return theta, d1, d2, dl
 
 
+def dtheta_dh(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str, theta_deg):
+    """d theta / d h (degrees per mm) of the stability curve at thickness h, where theta_deg is
+    the curve's angle there (``theta_from_h``): cos^2 theta (tan theta2 - tan theta1) df/dh."""
+    t1, t2 = np.radians(theta1_deg), np.radians(theta2_deg)
+    span = np.sin(t2 - t1) / (np.cos(t1) * np.cos(t2))  # tan theta2 - tan theta1
+    if law == "hyperbolic":
+        dfdh = -lambda_mm / (lambda_mm + h_mm) ** 2
+    else:
+        dfdh = -np.exp(-h_mm / lambda_mm) / lambda_mm
+    return np.degrees(np.cos(np.radians(theta_deg)) ** 2 * span * dfdh)
+
+
 def log_slope_gradient(h_mm, theta1_deg, theta2_deg, lambda_mm, law: str = "hyperbolic"):
     """log |d theta / dh| (theta in degrees, h in mm) of the stability curve at h, and its
     derivatives in theta1 and theta2 (per degree), log lambda and log h.

@@ -68,25 +68,12 @@ class RunInformation:
 
 def _angle_derivatives(h, curve: Mapping, law: str) -> tuple[np.ndarray, np.ndarray]:
     """d theta / d (theta1, theta2, log lambda) at thickness h (deg per deg, deg per unit log
-    lambda) and h d theta / dh; exact for eq. (1): theta depends on h / lambda only, so
-    h d theta/dh = -d theta/d log lambda."""
-    t1, t2, lam = (
-        math.radians(curve["theta1_deg"]),
-        math.radians(curve["theta2_deg"]),
-        curve["lambda_mm"],
+    lambda; ``law.theta_gradient``) and h d theta/dh, which is -d theta/d log lambda: theta
+    depends on h / lambda only."""
+    _, *grads = law_mod.theta_gradient(
+        h, curve["theta1_deg"], curve["theta2_deg"], curve["lambda_mm"], law
     )
-    f = law_mod.bottom_fraction(h, lam, law)
-    tan_theta = law_mod.tan_theta_from_h(h, curve["theta1_deg"], curve["theta2_deg"], lam, law)
-    cos2 = 1.0 / (1.0 + tan_theta**2)
-    span = math.sin(t2 - t1) / (math.cos(t1) * math.cos(t2))
-    df_dlog = f * (1.0 - f) if law == "hyperbolic" else -f * np.log(np.maximum(f, 1e-300))
-    jac = np.column_stack(
-        [
-            cos2 * (1.0 - f) / math.cos(t1) ** 2,
-            cos2 * f / math.cos(t2) ** 2,
-            np.degrees(cos2 * span * df_dlog),
-        ]
-    )
+    jac = np.column_stack([np.broadcast_to(g, np.shape(h)) for g in grads])
     return jac, -jac[:, 2]
 
 
