@@ -39,8 +39,8 @@ CONFIGURED_PLAN_TARGET_S = 180.0
 
 
 def fitted_priors(tmp: Path) -> Path:
-    """results/collapse.json where built, else the bench calibration's values as one."""
-    built = ROOT / "results/collapse.json"
+    """results/priors.json where built, else the bench calibration's values as one."""
+    built = ROOT / "results/priors.json"
     if built.is_file():
         return built
     import yaml
@@ -48,7 +48,7 @@ def fitted_priors(tmp: Path) -> Path:
     from fakirplane.study.design import fitted_of_calibration
 
     calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
-    path = tmp / "collapse.json"
+    path = tmp / "priors.json"
     path.write_text(json.dumps(fitted_of_calibration(calibration, 5.5, 0.013)))
     return path
 

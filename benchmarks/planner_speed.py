@@ -6,7 +6,7 @@ precision it predicts (every parameter, the slope, h_c), per design, from nothin
 
 Designs: the bundled one (7 grain sizes x 3 planes, 16 runs, 24 for the two finest), the study's
 replicate (3 grain sizes x 3 planes, 16 runs) and the tests' smallest (one grain size, the plane
-without nails and one fakir plane, 8 runs).  Priors: results/collapse.json where it was built,
+without nails and one fakir plane, 8 runs).  Priors: results/priors.json where it was built,
 else the bench calibration's curves (config/bench/paper.yaml) with slope 5.5 and tau 0.013.
 Prints the median wall and CPU time of one fast answer per design (target: 1 s), and the time of
 a whole plan (the fast answer of every candidate design it ranks).
@@ -46,8 +46,9 @@ DESIGNS = {
 
 
 def joint_fit() -> tuple[dict, str]:
-    """The priors' source: the built joint fit, or one made of the bench calibration."""
-    path = ROOT / "results/collapse.json"
+    """The priors' source: the built results/priors.json, or one made of the bench
+    calibration."""
+    path = ROOT / "results/priors.json"
     if path.is_file():
         return json.loads(path.read_text()), str(path.relative_to(ROOT))
     from fakirplane.study.design import fitted_of_calibration

@@ -90,7 +90,7 @@ planning:
       angle_resolution_deg: 0.1
       balance_resolution_g: 0.1
       packing_fraction_sd: 0.01
-      priors: results            # theta1, theta2, lambda/d_g, slope and tau of results/collapse.json
+      priors: results            # theta1, theta2, lambda/d_g, slope and tau of results/priors.json
       target_slope_sd: 0.0636    # half the fitted slope's sd: what halving its interval takes
       target_theta1_sd_deg: 0.1
       check_replicates: 200

@@ -487,7 +487,7 @@ def test_workflow_writes_a_scenarios_plan_with_its_checked_replicates(tmp_path):
     out = work / ".test/results/planning"
     result = json.loads((out / "quick.json").read_text())
     assert result["checked"]["n_replicates"] == 2
-    assert result["priors"]["source"].startswith("results/collapse.json")
+    assert result["priors"]["source"].startswith("results/priors.json")
     assert result["targets"]["slope"]["reachable"]
     header = (out / "quick.csv").read_text().splitlines()[0].split(",")
     assert header == list(PLANNING_PRECISION.columns)

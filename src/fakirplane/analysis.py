@@ -290,8 +290,19 @@ def collapse(
         from .science.collapse_gls import collapse_summary_gls
 
         summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
-        summary["groups"] = bottom_groups(fits)
     return points, summary, critical_height(fits, alpha=alpha)
+
+
+# What the planner takes from the reported collapse, beside every grain size's bottom curves.
+PRIOR_KEYS = ("slope", "slope_ci95", "tau", "tau_ci95")
+
+
+def planner_priors(fits: pd.DataFrame, summary: Mapping) -> dict:
+    """The planner's priors (results/priors.json): the bottom curves of every grain size and
+    the reported collapse's slope and scatter.  A file of their own, so that a grain size
+    without nails, which changes the bottom curves but not the collapse, leaves
+    results/collapse.json and the figures drawn from it as they were."""
+    return {"groups": bottom_groups(fits), **{k: summary.get(k) for k in PRIOR_KEYS}}
 
 
 def collapse_inputs(bundles) -> tuple:
@@ -306,8 +317,8 @@ def collapse_inputs(bundles) -> tuple:
 
 
 def bottom_groups(fits: pd.DataFrame) -> list[dict]:
-    """theta1_inf, theta2 and lambda of every bottom curve, with their sds (the planner's priors
-    and the text's per-grain numbers), from the fits table."""
+    """theta1_inf, theta2 and lambda of every bottom curve, with their sds (the planner's
+    priors), from the fits table."""
     rows = []
     for r in fits.to_dict("records"):
         if bool(r.get("is_fakir")):

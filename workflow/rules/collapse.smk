@@ -34,6 +34,9 @@ checkpoint collapse:
             "results/collapse.json", caption="../report/collapse.rst", category="Model"
         ),
         summary_two_stage="results/collapse_two_stage.json",
+        # The planner's priors (every grain size's bottom curves): apart from the collapse, so
+        # that a grain size without nails leaves collapse.json, and its figures, unchanged.
+        priors="results/priors.json",
         points="results/tables/collapse_points.csv",
         critical=report(
             "results/tables/critical_height.csv",

@@ -19,7 +19,7 @@ rule planning:
 rule planning_check:
     input:
         code=code("planning_check"),
-        joint="results/collapse.json",
+        joint="results/priors.json",
     output:
         "results/planning/checks/{scenario}/runs{runs}/chunk{chunk}.csv",
     log:
@@ -43,7 +43,7 @@ rule planning_check:
 rule plan:
     input:
         code=code("planning"),
-        joint="results/collapse.json",
+        joint="results/priors.json",
         checks=planning_check_files,
     output:
         json="results/planning/{scenario}.json",

@@ -1,6 +1,7 @@
 """Every series gathered into the tables (fits, the paper's fits, model comparison, datasets),
 then the collapse of the fakir planes onto D d_g / Delta^2, the per-spacing slopes, h_s and the
-critical height: the reported collapse (the likelihood's planes) and the paper's."""
+critical height: the reported collapse (the likelihood's planes) and the paper's; and the
+planner's priors."""
 
 from fakirplane import analysis, gather
 from fakirplane.contracts import (
@@ -43,6 +44,7 @@ def main(snakemake):
     _, summary_two_stage, _ = analysis.collapse(two_stage, alpha=p.alpha, alpha_sd=p.alpha_sd)
     write_table(out.points, collapse_points, COLLAPSE_POINTS)
     write_json(out.summary, summary)
+    write_json(out.priors, analysis.planner_priors(fits, summary))
     write_json(out.summary_two_stage, summary_two_stage)
     write_table(out.critical, critical, CRITICAL_HEIGHT)
 

@@ -1,7 +1,7 @@
 """``python -m fakirplane plan``: the experiment planner on the command line.
 
 Reads a design from options (or a YAML file with the keys of a config scenario, the options
-overriding it), the priors from results/collapse.json where it exists (any prior given as an
+overriding it), the priors from results/priors.json where it exists (any prior given as an
 option overrides the fitted one), prints the plan of ``study.planning.plan`` as text or JSON,
 and writes the figure and the precision table if asked.
 Exit codes: 0 success, 2 bad input (one message, no traceback).
@@ -51,7 +51,7 @@ EPILOG = """\
 Lengths in millimetres, angles in degrees.  The design is a scenario of the config (--scenario),
 a YAML file of the same keys (--design, see config/README.md, planning.scenarios), or options;
 options override the file.  Every grain size is measured on the plane without nails and on each
---plane.  The priors (the truth assumed) come from --fitted (default results/collapse.json,
+--plane.  The priors (the truth assumed) come from --fitted (default results/priors.json,
 the likelihood of the whole experiment), interpolated in log d_g, unless given:
 --theta1-start-deg, --theta2-start-deg, --lambda-start-over-d (and the same for stop),
 --collapse-slope, --tau.
@@ -133,7 +133,7 @@ def add_parser(subparsers) -> None:
     r.add_argument(
         "--fitted",
         type=Path,
-        default=Path("results/collapse.json"),
+        default=Path("results/priors.json"),
         metavar="JSON",
         help="likelihood of the whole experiment (default: %(default)s)",
     )
@@ -297,7 +297,7 @@ def _scenario(args: argparse.Namespace) -> dict:
 
 
 def _joint(path: Path):
-    """results/collapse.json as a dict, or None when it does not exist."""
+    """results/priors.json as a dict, or None when it does not exist."""
     import json
 
     from ..errors import InputError, Problem

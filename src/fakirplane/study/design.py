@@ -11,7 +11,7 @@ the scatter tau of the planes about the collapse line (in tan theta1).
 ``check_design`` turns a scenario (the config's ``planning.scenarios.<name>`` or the command
 line's options, as one mapping) into a ``Design``, listing every problem at once under the name
 the user typed it as; ``priors_from_fitted`` reads the priors from the likelihood of the
-whole experiment (results/collapse.json, as a dict).  ``design_datasets`` gives each dataset's
+whole experiment (results/priors.json, as a dict).  ``design_datasets`` gives each dataset's
 virtual-bench parameters.
 
 Pure functions: no file I/O.
@@ -243,7 +243,7 @@ def unmeasurable_planes(design: Design) -> list[str]:
 
 
 def priors_from_fitted(joint: Mapping, where: str = "joint fit") -> Priors:
-    """The priors of the likelihood of the whole experiment (results/collapse.json): its
+    """The priors of the likelihood of the whole experiment (results/priors.json): its
     bottom curves per grain size, its collapse slope and tau."""
     problems = []
     groups = joint.get("groups") if isinstance(joint, Mapping) else None
@@ -297,7 +297,7 @@ def priors_from_fitted(joint: Mapping, where: str = "joint fit") -> Priors:
 
 def fitted_of_calibration(calibration: Mapping, slope: float, tau: float) -> dict:
     """A bench calibration's true curves (config/bench/paper.yaml, as a dict) in the layout of
-    results/collapse.json, for ``priors_from_fitted`` where nothing was fitted yet."""
+    results/priors.json, for ``priors_from_fitted`` where nothing was fitted yet."""
     groups = [
         {
             "grain_diameter_mm": g["grain_diameter_mm"],
@@ -328,7 +328,7 @@ def _direct_priors(raw: Mapping, base: Priors | None, bad) -> Priors | None:
                     bad(
                         f"priors.{curve}.{key}",
                         f"the {curve} prior {key} is missing and there are no fitted results",
-                        "give it, or build results/collapse.json first (make paper)",
+                        "give it, or build results/priors.json first (make paper)",
                     )
                     continue
                 curves[curve][key] = base.curves[curve][key]
@@ -418,7 +418,7 @@ def check_design(
 
     raw: the scenario (see ``SCENARIO_KEYS``; config/README.md documents each key); setup: the
     virtual bench's parameters the design starts from (bench.DEFAULTS or a calibration's
-    defaults); joint: results/collapse.json as a dict (None when absent), the source of the
+    defaults); joint: results/priors.json as a dict (None when absent), the source of the
     priors when ``priors`` is ``results`` or leaves a value out.
     """
     labels = labels or {}
@@ -488,14 +488,14 @@ def check_design(
     ):
         bad("check_runs", f"check_runs must be a list of integers >= 1, got {check_runs!r}", "")
 
-    base = None if joint is None else priors_from_fitted(joint, where="results/collapse.json")
+    base = None if joint is None else priors_from_fitted(joint, where="results/priors.json")
     given = raw.get("priors", "results")
     if given == "results":
         if base is None:
             bad(
                 "priors",
                 "the priors are to come from the fitted results, and there are none",
-                "build results/collapse.json first (make paper), or give the priors directly",
+                "build results/priors.json first (make paper), or give the priors directly",
             )
         priors = base
     elif isinstance(given, Mapping):
