@@ -24,6 +24,8 @@ rule planning_check:
         "results/planning/checks/{scenario}/runs{runs}/chunk{chunk}.csv",
     log:
         "logs/planning/{scenario}/runs{runs}/chunk{chunk}.log",
+    benchmark:
+        "logs/benchmarks/planning/{scenario}/runs{runs}/chunk{chunk}.tsv"
     wildcard_constraints:
         scenario=PLANNING_NAMES,
         runs=r"\d+",

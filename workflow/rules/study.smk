@@ -51,6 +51,8 @@ rule study_chunk:
         "results/study/{method}/{setting}/chunk{chunk}.csv",
     log:
         "logs/study/{method}/{setting}/chunk{chunk}.log",
+    benchmark:
+        "logs/benchmarks/study/{method}/{setting}/chunk{chunk}.tsv"
     wildcard_constraints:
         method="|".join(study_mod.SETTING_OPTION),
         setting=r"none|\d+",
@@ -105,6 +107,8 @@ rule estimators_chunk:
         "results/study/estimators/{design}/chunk{chunk}.csv",
     log:
         "logs/study/estimators/{design}/chunk{chunk}.log",
+    benchmark:
+        "logs/benchmarks/study/estimators/{design}/chunk{chunk}.tsv"
     wildcard_constraints:
         design="|".join(map(re.escape, ESTIMATOR_CASES)),
         chunk=r"\d+",
