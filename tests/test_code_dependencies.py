@@ -13,7 +13,7 @@ import pytest
 import yaml
 from conftest import run_snakemake
 
-from fakirplane.report.figures import FIGURES
+from fakirplane.report.figures import MODULES as FIGURES
 
 pytestmark = pytest.mark.e2e
 
@@ -79,7 +79,7 @@ def expected_code(work: Path, scripts: dict[str, str], job: dict) -> set[str]:
     extra = ()
     if job["rule"] == "figure":
         figure = re.search(r"figure=(\w+)", job["wildcards"]).group(1)
-        extra = (FIGURES[figure].module,)
+        extra = (FIGURES[figure],)
     return imported_files(work, script, *extra)
 
 

@@ -25,7 +25,7 @@ import pytest
 import yaml
 from conftest import REPO, locked_pins, package_name, readme_blocks, snakemake_cmd
 
-from fakirplane.report.figures import FIGURES
+from fakirplane.report.figures import MODULES as FIGURES
 
 # Two datasets of one grain size: a plane without nails and the fakir plane it references.
 DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14"]

@@ -24,6 +24,7 @@ from fakirplane.report import (
     fig_parameters,
     fig_setup,
     fig_study,
+    figures,
     style,
 )
 from fakirplane.science import law
@@ -615,15 +616,19 @@ def test_fig_residuals_plots_every_residual_per_law():
         np.testing.assert_allclose(np.sort(part["y"].to_numpy()), expected)
 
 
-def test_every_registered_figure_is_drawn_without_fitting_code():
-    """Each name resolves to its drawing function; a figure job imports matplotlib, numpy, pandas
-    and the light modules, never the fits (scipy)."""
+def test_every_registered_figure_is_declared_lightly():
+    """Every name resolves to its declaration (a caption, a draw function, a known CSV
+    contract); reading all of them, as the workflow does while it builds its job graph, imports
+    neither matplotlib nor the fits (scipy)."""
     script = """if True:
         import sys
-        from fakirplane.report.figures import FIGURES, drawing_function
-        for name, spec in FIGURES.items():
-            assert drawing_function(name).__name__ == spec.function, name
-        heavy = ("scipy", "fakirplane.science.fits", "fakirplane.analysis")
+        from fakirplane import contracts
+        from fakirplane.report.figures import MODULES, figure
+        for name in MODULES:
+            spec = figure(name)
+            assert spec.caption and callable(spec.draw), name
+            assert hasattr(contracts, spec.data), name
+        heavy = ("scipy", "matplotlib", "fakirplane.science.fits", "fakirplane.analysis")
         print(sorted(m for m in sys.modules if m.split(".")[0] in heavy or m in heavy))
     """
     done = subprocess.run(
@@ -639,3 +644,76 @@ def test_grain_sizes_are_matched_by_the_domain_rule(datasets):
     assert set(data["grain_diameter_mm"]) == {0.75}
     with pytest.raises(InputError, match=r"grain_diameter_mm = 0\.76"):
         fig_curves.fig2(points, metadata, fits, grain_diameters_mm=[0.76])
+
+
+THROWAWAY_FIGURE = '''\
+"""A figure added by a test: theta1 of each plane of one grain size against its curve."""
+
+from . import Figure, series_files
+
+
+def draw(files, settings):
+    import pandas as pd
+    from matplotlib.figure import Figure as MplFigure
+
+    from ...contracts import FIGURE_DATA
+    from ._read import fits_and_metadata
+
+    fits = fits_and_metadata(files)[0]
+    fig = MplFigure(figsize=(3, 2))
+    ax = fig.add_subplot()
+    ax.plot(range(len(fits)), fits["theta1_deg"], "o")
+    data = pd.DataFrame(columns=list(FIGURE_DATA.columns), index=range(len(fits)))
+    data["panel"], data["dataset"] = settings["panel"], fits["dataset"].to_numpy()
+    data["x"], data["y"] = range(len(fits)), fits["theta1_deg"].to_numpy()
+    return fig, data
+
+
+FIGURE = Figure(
+    caption="A throwaway figure: theta1 of every curve of the configured Fig. 4 grain size.",
+    draw=draw,
+    inputs=lambda c: {
+        "fits": series_files(
+            c.series_with_grains([c.config["figures"]["fig4_grain_diameter_mm"]]), "fits.json"
+        )
+    },
+    settings=lambda c: {"panel": "theta1"},
+)
+'''
+
+
+@pytest.mark.e2e
+def test_a_new_figure_is_one_module_and_one_registry_line(tmp_path):
+    """In a copy: a new module under report/figures/ and one line in the registry; its target
+    builds only what it needs (one series' fits, then the figure), and the provenance covers
+    it. Nothing in workflow/ is edited."""
+    from conftest import copy_repo, run_snakemake
+    from test_workflow import planned_jobs
+
+    work = copy_repo(tmp_path / "w")
+    package = work / "src/fakirplane/report/figures"
+    (package / "throwaway.py").write_text(THROWAWAY_FIGURE, encoding="utf-8")
+    registry = (package / "__init__.py").read_text(encoding="utf-8")
+    line = '    "model_residuals": "fakirplane.report.figures.model_residuals",\n'
+    assert line in registry
+    registry = registry.replace(
+        line, line + '    "throwaway": "fakirplane.report.figures.throwaway",\n'
+    )
+    (package / "__init__.py").write_text(registry, encoding="utf-8")
+
+    plan = run_snakemake(work, "results/figures/throwaway.pdf", "--dry-run", "--quiet", "rules")
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert planned_jobs(plan.stdout) == {"fits": 1, "figure": 1}, plan.stdout
+    built = run_snakemake(work, "results/figures/throwaway.pdf")
+    assert built.returncode == 0, built.stderr[-3000:]
+    for ext in ("pdf", "png", "csv"):
+        assert (work / f"results/figures/throwaway.{ext}").stat().st_size > 0
+    data = pd.read_csv(work / "results/figures/throwaway.csv")
+    assert len(data) == 6 and set(data["panel"]) == {"theta1"}  # 3 planes x 2 curves
+    # The default build and the provenance pick it up from the registry alone.
+    everything = run_snakemake(work, "results/provenance.json", "--dry-run")
+    assert everything.returncode == 0, everything.stderr[-3000:]
+    # the registry's other figures still to draw, and the new one among the provenance's inputs
+    assert planned_jobs(everything.stdout)["figure"] == len(figures.MODULES)
+    provenance = everything.stdout.split("rule provenance:")[1].split("jobid:")[0]
+    assert "results/figures/throwaway.csv" in provenance

@@ -14,7 +14,7 @@ from fakirplane.domain import EVENTS_FILE, METADATA_FILE
 from fakirplane.io.logs import discover
 from fakirplane.codedeps import modules_of
 from fakirplane.study.plan import chunks as replicate_chunks
-from fakirplane.report.figures import FIGURES as FIGURE_SPECS, PAPER_FIGURES
+from fakirplane.report import figures as figure_registry
 from fakirplane.report.manuscript import INSTALL_HINT as TEX_INSTALL_HINT, tex_available
 from fakirplane.errors import InputError
 
@@ -30,7 +30,6 @@ for _flag in ("validate", "manuscript", "pool_duplicates"):
     config[_flag] = as_flag(config[_flag])
 
 RAW = Path(config["raw_data"])
-FIGURES = PAPER_FIGURES
 
 
 def load_catalog():
@@ -49,11 +48,15 @@ CATALOG = load_catalog()
 DATASETS = sorted(CATALOG.entries)
 GROUPS = sorted(CATALOG.groups)
 SERIES = sorted(CATALOG.series)
+# What the figures' declarations read their inputs and settings from.
+FIGURE_CONTEXT = figure_registry.Context(config, CATALOG)
+FIGURES = list(figure_registry.MODULES)
+PAPER_FIGURES = figure_registry.paper_figures()
 
 
 wildcard_constraints:
     series="|".join(map(re.escape, SERIES)),
-    figure="|".join(map(re.escape, FIGURE_SPECS)),
+    figure="|".join(map(re.escape, FIGURES)),
 
 
 def raw_files(dataset):
@@ -88,34 +91,6 @@ def series_with_grains(grains_mm):
     return sorted(chosen)
 
 
-def fig2_series():
-    return series_with_grains(config["figures"]["fig2_grain_diameters_mm"])
-
-
-def fig4_series():
-    return series_with_grains([config["figures"]["fig4_grain_diameter_mm"]])
-
-
-def groups_for_grains(grains_mm, bottom_only=False):
-    chosen = []
-    for grain in grains_mm:
-        for group in CATALOG.groups_with_grain(float(grain)):
-            if bottom_only and CATALOG.group_entry(group).is_fakir:
-                continue
-            chosen.append(group)
-    return sorted(set(chosen))
-
-
-def fig2_groups():
-    return groups_for_grains(
-        config["figures"]["fig2_grain_diameters_mm"], bottom_only=True
-    )
-
-
-def fig4_groups():
-    return groups_for_grains([config["figures"]["fig4_grain_diameter_mm"]])
-
-
 def forest_scenarios():
     return sorted(config["forest"]["scenarios"])
 
@@ -126,20 +101,6 @@ FOREST_REFERENCE_GRAIN_MM = config["forest"]["reference_grain_diameter_mm"]
 def forest_reference_series():
     """The series of the grain size whose bottom fits describe the forest scenarios' material."""
     return series_with_grains([FOREST_REFERENCE_GRAIN_MM])
-
-
-def first_forest_scenario():
-    """The scenario Fig. 8 draws, with what computing it takes besides the fits."""
-    names = forest_scenarios()
-    if not names:
-        return None
-    return {
-        "name": names[0],
-        "settings": config["forest"]["scenarios"][names[0]],
-        "reference_grain_mm": FOREST_REFERENCE_GRAIN_MM,
-        "alpha": config["collapse"]["alpha"],
-        "alpha_sd": config["collapse"]["alpha_sd"],
-    }
 
 
 def forest_scenario(wildcards):
@@ -181,81 +142,22 @@ def planning_chunk_minutes(wildcards):
     return 2 + (2 * n * datasets * int(wildcards.runs)) // (16 * 60)
 
 
-# Figures: each one's inputs and settings (rule "figure" in figures.smk).
-
-
-def fits_and_points(series):
-    return {
-        "points": series_files(series, "points.csv"),
-        "fits": series_files(series, "fits.json"),
-    }
-
-
-def figure_data_inputs(figure):
-    """The data files one figure plots (its code comes on top, in figure_inputs)."""
-    if figure == "fig1":
-        return {}
-    if figure == "fig2":
-        return fits_and_points(fig2_series())
-    if figure == "fig3":
-        return {"fits": series_files(SERIES, "fits.json")}
-    if figure == "fig4":
-        return fits_and_points(fig4_series())
-    if figure in ("fig5", "fig6"):
-        return {
-            "points": "results/tables/collapse_points.csv",
-            "summary": "results/collapse.json",
-        }
-    if figure == "fig7":
-        return {
-            "critical": "results/tables/critical_height.csv",
-            "summary": "results/collapse.json",
-        }
-    if figure == "fig8":
-        # The first forest scenario, computed from what its JSON is made of (not from the JSON,
-        # so that an unchanged scenario redraws nothing).
-        return {
-            "fits": series_files(forest_reference_series(), "fits.json"),
-            "summary": "results/collapse.json",
-        }
-    if figure == "model_residuals":
-        # From the series, as the collapse job gathers them: it can start with the collapse.
-        return fits_and_points(SERIES)
-    raise ValueError(f"no figure named {figure!r}")
+# Figures: each one's inputs and settings come from its declaration (report.figures).
 
 
 def figure_inputs(wildcards):
     return {
-        **figure_data_inputs(wildcards.figure),
-        "code": code("figures", FIGURE_SPECS[wildcards.figure].module),
+        **figure_registry.figure(wildcards.figure).inputs(FIGURE_CONTEXT),
+        "code": code("figures", figure_registry.MODULES[wildcards.figure]),
     }
 
 
-def figure_setting(key):
-    """A configuration value one figure uses (None for the others), so that changing it redraws
-    only that figure."""
-    figures = config["figures"]
-    used_by = {
-        "geometry": ("fig1", figures["schematic"]),
-        "grains_mm": ("fig2", figures["fig2_grain_diameters_mm"]),
-        "grain_mm": ("fig4", figures["fig4_grain_diameter_mm"]),
-        "alpha": ("fig7", config["collapse"]["alpha"]),
-        "scenario": ("fig8", first_forest_scenario()),
-    }
-
-    def setting(wildcards):
-        figure, value = used_by[key]
-        return value if wildcards.figure == figure else None
-
-    return setting
-
-
-def figure_law(wildcards):
-    return config["law"] if wildcards.figure in ("fig2", "fig4") else None
+def figure_settings(wildcards):
+    return figure_registry.figure(wildcards.figure).settings(FIGURE_CONTEXT)
 
 
 def figure_caption(wildcards):
-    return FIGURE_SPECS[wildcards.figure].caption
+    return figure_registry.figure(wildcards.figure).caption
 
 
 def all_targets():
@@ -271,7 +173,7 @@ def all_targets():
         "results/provenance.json",
     ]
     targets += expand(
-        "results/figures/{figure}.{ext}", figure=FIGURE_SPECS, ext=["pdf", "png", "csv"]
+        "results/figures/{figure}.{ext}", figure=FIGURES, ext=["pdf", "png", "csv"]
     )
     targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
     targets += expand("results/forest/{scenario}.json", scenario=forest_scenarios())
@@ -299,25 +201,21 @@ def raw_files_of(groups):
 
 
 def provenance_map():
-    """Each result and the raw files it is computed from (fixed by the job graph)."""
+    """Each result of the default build and the raw files it is computed from: a figure's from
+    its declaration's inputs (report.figures.raw_inputs), every table gathered over the series
+    from all of them. Called once the stages' rules exist (provenance.smk)."""
     everything = raw_files_of(GROUPS)
     depends = {
-        "results/figures/fig1.csv": [],
-        "results/figures/fig2.csv": raw_files_of(fig2_groups()),
-        "results/figures/fig3.csv": raw_files_of(CATALOG.bottom_groups()),
-        "results/figures/fig4.csv": raw_files_of(fig4_groups()),
+        f"results/figures/{name}.csv": figure_registry.raw_inputs(name, FIGURE_CONTEXT)
+        for name in FIGURES
     }
-    for name in ["fig5", "fig6", "fig7", "fig8"]:
-        depends[f"results/figures/{name}.csv"] = everything
-    for table in [
-        "results/tables/fits.csv",
-        "results/tables/fits_two_stage.csv",
-        "results/collapse.json",
-        "results/priors.json",
-        "results/collapse_two_stage.json",
-        "results/tables/critical_height.csv",
-        "results/validation.csv",
-    ]:
+    gathered = [
+        *rules.collapse.output,
+        *rules.validate.output,
+        *expand(rules.forest.output.json, scenario=forest_scenarios()),
+        *expand("results/tex/{name}.tex", name=TEX_TABLES),
+    ]
+    for table in map(str, gathered):
         depends[table] = everything
     return depends
 

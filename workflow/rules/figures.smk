@@ -1,5 +1,6 @@
-# Stage "figures": one rule, one job per figure, each asking only for what it plots, so that
-# `snakemake results/figures/fig4.pdf` runs just the jobs of the d_g = 0.75 mm datasets.
+# Stage "figures": one rule, one job per figure, each asking only for what it plots (its
+# declaration in fakirplane.report.figures gives its inputs, settings and caption), so that
+# a single figure's target runs just the jobs of the series it draws.
 
 
 rule figure:
@@ -21,12 +22,7 @@ rule figure:
         runtime=5,
     params:
         figure="{figure}",
-        geometry=figure_setting("geometry"),
-        grains_mm=figure_setting("grains_mm"),
-        grain_mm=figure_setting("grain_mm"),
-        alpha=figure_setting("alpha"),
-        scenario=figure_setting("scenario"),
-        law=figure_law,
+        settings=figure_settings,
         caption=figure_caption,
     script:
         "../scripts/figures.py"

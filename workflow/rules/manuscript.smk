@@ -7,7 +7,7 @@ rule manuscript:
         # the template of the workflow, its generated inputs from the run's results/
         tex=workflow_file("manuscript/manuscript.tex"),
         tables=expand("results/tex/{name}.tex", name=TEX_TABLES),
-        figures=expand("results/figures/{figure}.pdf", figure=FIGURES),
+        figures=expand("results/figures/{figure}.pdf", figure=PAPER_FIGURES),
     output:
         report(
             "results/manuscript/manuscript.pdf",

@@ -2,16 +2,7 @@
 
 
 from fakirplane.study.plan import manuscript_values as study_manuscript_values
-
-TEX_TABLES = [
-    "macros",
-    "fits_table",
-    "validation_table",
-    "model_comparison_table",
-    "datasets_table",
-    "estimators_table",
-    "plane_coverage_table",
-]
+from fakirplane.report.manuscript import TEX_TABLES
 
 
 rule tables:

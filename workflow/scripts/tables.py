@@ -42,6 +42,8 @@ def main(snakemake):
             snakemake.params.study["rows"]
         ),
     }
+    if set(rendered) != set(snakemake.params.names):
+        raise RuntimeError(f"tables to write {snakemake.params.names}, rendered {list(rendered)}")
     for name, path in zip(snakemake.params.names, snakemake.output, strict=True):
         write_text(path, rendered[name])
 

@@ -28,7 +28,7 @@ import subprocess
 from collections.abc import Iterable
 from pathlib import Path
 
-from .figures import PAPER_FIGURES
+from .figures import paper_figures
 
 __all__ = [
     "MANUSCRIPT_TEX",
@@ -36,6 +36,7 @@ __all__ = [
     "TEX_DIR",
     "FIGURES_DIR",
     "TEX_INPUTS",
+    "TEX_TABLES",
     "FIGURE_FILES",
     "TEX_PACKAGES",
     "INSTALL_HINT",
@@ -55,19 +56,22 @@ MANUSCRIPT_PDF = "results/manuscript/manuscript.pdf"
 TEX_DIR = "results/tex"
 FIGURES_DIR = "results/figures"
 
-# The files the report \input's from results/tex/, with the function that renders each.
-TEX_INPUTS = {
-    "macros.tex": "report.macros.render_macros(report.macros.manuscript_values(...))",
-    "fits_table.tex": "report.tex_tables.render_fits_table(results/tables/fits.csv)",
-    "validation_table.tex": "report.tex_tables.render_validation_table(results/validation.csv)",
-    "model_comparison_table.tex": "report.tex_tables.render_model_comparison_table(...)",
-    "datasets_table.tex": "report.tex_tables.render_datasets_table(datasets)",
-    "estimators_table.tex": "report.tex_tables.render_estimators_table(study rows)",
-    "plane_coverage_table.tex": "report.tex_tables.render_plane_coverage_table(study rows)",
-}
+# The one list of the files the report \input's from results/tex/ (the tables rule makes
+# them, workflow/scripts/tables.py renders each: the macros by report.macros, the tables by
+# report.tex_tables).
+TEX_TABLES = (
+    "macros",
+    "fits_table",
+    "validation_table",
+    "model_comparison_table",
+    "datasets_table",
+    "estimators_table",
+    "plane_coverage_table",
+)
+TEX_INPUTS = tuple(f"{name}.tex" for name in TEX_TABLES)
 
 # The figures the report includes from results/figures/ (the paper's numbering).
-FIGURE_FILES = tuple(f"{name}.pdf" for name in PAPER_FIGURES)
+FIGURE_FILES = tuple(f"{name}.pdf" for name in paper_figures())
 
 # The Debian/Ubuntu packages that give latexmk, pdflatex and the fonts and packages the report
 # uses (the list .ci/run installs).

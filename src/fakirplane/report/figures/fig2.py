@@ -1,0 +1,25 @@
+"""Fig. 2: the stability curves of the planes without nails, for the configured grain sizes."""
+
+from . import Figure, fits_and_points
+
+
+def _grains(context):
+    return context.config["figures"]["fig2_grain_diameters_mm"]
+
+
+def draw(files, settings):
+    from ..fig_curves import fig2
+    from ._read import fits_and_metadata, points
+
+    fits, metadata = fits_and_metadata(files)
+    return fig2(points(files), metadata, fits, settings["grains_mm"])
+
+
+FIGURE = Figure(
+    caption="Fig. 2: h/d_g against theta without nails for three grain sizes; open symbols "
+    "start, filled stop; dashed and solid lines are the fits of eq. (1).",
+    draw=draw,
+    inputs=lambda c: fits_and_points(c.series_with_grains(_grains(c))),
+    settings=lambda c: {"grains_mm": _grains(c), "law": c.config["law"]},
+    paper=True,
+)

@@ -1,0 +1,26 @@
+"""Fig. 4: the curves of one grain size without nails and on its fakir planes."""
+
+from . import Figure, fits_and_points
+
+
+def _grain(context):
+    return context.config["figures"]["fig4_grain_diameter_mm"]
+
+
+def draw(files, settings):
+    from ..fig_curves import fig4
+    from ._read import fits_and_metadata, points
+
+    fits, metadata = fits_and_metadata(files)
+    return fig4(points(files), metadata, fits, settings["grain_mm"])
+
+
+FIGURE = Figure(
+    caption="Fig. 4: (a) starting and (b) stopping curves for d_g = 0.75 mm on the plane "
+    "without nails and on both fakir planes, with the fits (theta1 free, theta2 and lambda "
+    "held).",
+    draw=draw,
+    inputs=lambda c: fits_and_points(c.series_with_grains([_grain(c)])),
+    settings=lambda c: {"grain_mm": _grain(c), "law": c.config["law"]},
+    paper=True,
+)

@@ -1,0 +1,21 @@
+"""Fig. 5: Delta tan theta1 against the grain size, per nail spacing."""
+
+from . import Figure
+
+INPUTS = {"points": "results/tables/collapse_points.csv", "summary": "results/collapse.json"}
+
+
+def draw(files, settings):
+    from ...io.files import read_json, read_table
+    from ..fig_collapse import fig5
+
+    return fig5(read_table(files["points"]), read_json(files["summary"]))
+
+
+FIGURE = Figure(
+    caption="Fig. 5: tan theta1 - tan theta1(inf) against d_g for both nail spacings, with the "
+    "per-spacing lines through the origin.",
+    draw=draw,
+    inputs=lambda c: INPUTS,
+    paper=True,
+)

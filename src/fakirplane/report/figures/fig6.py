@@ -1,0 +1,20 @@
+"""Fig. 6: the collapse of Delta tan theta1 onto D d_g / Delta^2."""
+
+from . import Figure
+from .fig5 import INPUTS
+
+
+def draw(files, settings):
+    from ...io.files import read_json, read_table
+    from ..fig_collapse import fig6
+
+    return fig6(read_table(files["points"]), read_json(files["summary"]))
+
+
+FIGURE = Figure(
+    caption="Fig. 6: tan theta1 - tan theta1(inf) against D d_g / Delta^2, with the collapse "
+    "line and its 95% band.",
+    draw=draw,
+    inputs=lambda c: INPUTS,
+    paper=True,
+)

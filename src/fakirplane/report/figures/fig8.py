@@ -1,0 +1,60 @@
+"""Fig. 8: the first forest design scenario of the configuration."""
+
+from . import Figure, series_files
+
+
+def _reference_grain(context):
+    return context.config["forest"]["reference_grain_diameter_mm"]
+
+
+def _inputs(context):
+    # Computed from what the scenario's JSON is made of (not from the JSON), so that an
+    # unchanged scenario redraws nothing.
+    series = context.series_with_grains([_reference_grain(context)])
+    return {"fits": series_files(series, "fits.json"), "summary": "results/collapse.json"}
+
+
+def _settings(context):
+    scenarios = context.config["forest"]["scenarios"]
+    if not scenarios:
+        return {"scenario": None}
+    name = sorted(scenarios)[0]
+    collapse = context.config["collapse"]
+    return {
+        "scenario": {
+            "name": name,
+            "settings": scenarios[name],
+            "reference_grain_mm": _reference_grain(context),
+            "alpha": collapse["alpha"],
+            "alpha_sd": collapse["alpha_sd"],
+        }
+    }
+
+
+def draw(files, settings):
+    from ...analysis import forest_scenario
+    from ...io.files import read_json
+    from ..fig_forest import fig8
+
+    s = settings["scenario"]
+    result = forest_scenario(
+        s["settings"],
+        [read_json(f) for f in files["fits"]],
+        read_json(files["summary"]),
+        s["reference_grain_mm"],
+        s["alpha"],
+        s["alpha_sd"],
+        where=s["name"],
+    )
+    return fig8(result)
+
+
+FIGURE = Figure(
+    caption="Fig. 8: a forest design scenario from config: the stability curves h(theta) with "
+    "and without the forest, start and stop.",
+    draw=draw,
+    inputs=_inputs,
+    settings=_settings,
+    data="FOREST_FIGURE_DATA",
+    paper=True,
+)
