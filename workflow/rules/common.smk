@@ -26,8 +26,10 @@ def as_flag(value):
     return bool(value)
 
 
-for _flag in ("validate", "manuscript", "pool_duplicates"):
-    config[_flag] = as_flag(config[_flag])
+# The yes/no switches as booleans (config itself is left as given).
+FLAGS = {
+    key: as_flag(config[key]) for key in ("validate", "manuscript", "pool_duplicates")
+}
 
 RAW = Path(config["raw_data"])
 
@@ -36,9 +38,7 @@ def load_catalog():
     """Discover the datasets; bad raw data is one readable block, without a traceback."""
     try:
         selection = {key: config.get(key, []) for key in ("include", "exclude")}
-        return discover(
-            RAW, **selection, pool_duplicates=config.get("pool_duplicates", False)
-        )
+        return discover(RAW, **selection, pool_duplicates=FLAGS["pool_duplicates"])
     except InputError as error:
         print(error.render(), file=sys.stderr)
         sys.exit(1)
@@ -110,7 +110,7 @@ def forest_scenario(wildcards):
 
 # The experiment planner's scenarios (planning.smk): each one's chunks of checked replicates.
 
-PLANNING = config.get("planning", {})
+PLANNING = config["planning"]
 PLANNING_SCENARIOS = PLANNING.get("scenarios", {})
 PLANNING_NAMES = "|".join(map(re.escape, PLANNING_SCENARIOS)) or "no-scenario"
 
@@ -120,7 +120,7 @@ def planning_checks(scenario):
     s = PLANNING_SCENARIOS[scenario]
     runs = s.get("check_runs") or [s["runs_per_dataset"]]
     split = replicate_chunks(
-        int(s.get("check_replicates", 0)), int(PLANNING.get("chunk_size", 25))
+        int(s.get("check_replicates", 0)), int(PLANNING["chunk_size"])
     )
     return {(int(r), i): list(c) for r in runs for i, c in enumerate(split)}
 
@@ -177,7 +177,7 @@ def all_targets():
     )
     targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
     targets += expand("results/forest/{scenario}.json", scenario=forest_scenarios())
-    if config.get("manuscript", True):
+    if FLAGS["manuscript"]:
         if tex_available():
             targets.append("results/manuscript/manuscript.pdf")
         else:

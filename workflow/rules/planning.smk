@@ -37,7 +37,7 @@ rule planning_check:
     params:
         scenario=lambda w: PLANNING_SCENARIOS[w.scenario],
         replicates=lambda w: planning_checks(w.scenario)[(int(w.runs), int(w.chunk))],
-        seed=PLANNING.get("seed", 20140110),
+        seed=PLANNING["seed"],
     script:
         "../scripts/planning_check.py"
 
@@ -61,6 +61,6 @@ rule plan:
         runtime=10,
     params:
         scenario=lambda w: PLANNING_SCENARIOS[w.scenario],
-        seed=PLANNING.get("seed", 20140110),
+        seed=PLANNING["seed"],
     script:
         "../scripts/planning.py"

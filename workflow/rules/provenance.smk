@@ -20,7 +20,10 @@ rule provenance:
     params:
         depends=provenance_map(),
         # The study's settings do not enter any result the provenance covers.
-        config={key: value for key, value in config.items() if key != "study"},
+        config={
+            **{key: value for key, value in config.items() if key != "study"},
+            **FLAGS,
+        },
         code=workflow_code(),
     script:
         "../scripts/provenance.py"

@@ -25,7 +25,7 @@ rule validate:
         mem_mb=500,
         runtime=5,
     params:
-        enforce=config["validate"],
+        enforce=FLAGS["validate"],
         source=validation_file_name,
     script:
         "../scripts/validate.py"

@@ -156,13 +156,15 @@ properties:
             lattice: {type: string, enum: [square, triangular], default: square}
   planning:
     type: object
+    default: {}
     description: >-
       the experiment planner's scenarios (target `planning`); each scenario's values are checked
       in full by fakirplane.study.design.check_design, which names the key of every problem
     additionalProperties: false
     properties:
-      seed: {type: integer, minimum: 0}
-      chunk_size: {type: integer, minimum: 1}
+      seed: {type: integer, minimum: 0, default: 20140110}
+      chunk_size:
+        {type: integer, minimum: 1, default: 25, description: checked replicates per job}
       scenarios:
         type: object
         additionalProperties:

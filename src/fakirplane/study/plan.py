@@ -144,7 +144,7 @@ DEFAULT_CONFIG = {
         "covariance": [None],
         "profile": [None],
         "bootstrap": [
-            {"setting": 100, "n_replicates": 30},
+            {"setting": 100, "n_replicates": 100},
             {"setting": 1000, "n_replicates": 6, "chunk_size": 2},
         ],
         "emcee": [{"setting": 1000, "n_replicates": 6, "chunk_size": 2}],
