@@ -60,22 +60,37 @@ from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import intervals
 from . import law as law_mod
+from .fit_checks import check_identifiability, thin_layer_limit_chisqr
+from .fit_input import FitInput, fit_input, start_values
 from .leastsq import (
-    ANGLE_MAX_DEG,
-    INTERNAL,
     CurveData,
-    Parameters,
-    as_arrays,
-    least_squares,
     make_params,
     minimize,
     point_values,
 )
-from .stats import CI_LEVEL, Z95, f_quantile
+from .run_level import RunLevelError, add_run_level, run_level_error, widen
+
+# Re-exported: the fits' inputs, start values and run-level term live in their own modules.
+__all__ = [
+    "METHODS",
+    "CurveFit",
+    "FitInput",
+    "RunLevelError",
+    "fit_bottom",
+    "fit_fakir",
+    "fit_input",
+    "fit_points",
+    "fit_points_or_reason",
+    "run_level_error",
+    "start_values",
+    "thin_layer_limit_chisqr",
+    "unfitted_curve",
+]
 
 METHODS = ("covariance", "bootstrap", "profile", "emcee")
-# Relative step of log h for the angle's sensitivity to a run-level thickness error.
-_LOG_H_STEP = 1e-6
+# What each resampling method must be told (no silent defaults: the workflow's come from its
+# config schema, the study's from its plan).
+REQUIRED_OPTIONS = {"bootstrap": ("seed", "n_boot"), "emcee": ("seed", "steps")}
 
 
 @dataclass
@@ -144,153 +159,8 @@ class CurveFit:
         return out
 
 
-def start_values(angle_deg, h_mm, law: str = "hyperbolic") -> dict:
-    """Robust starting values, from the data alone.
-
-    For a fixed lambda the law is linear in tan(theta1) and tan(theta2):
-    tan(theta) = tan(theta1) (1 - f) + tan(theta2) f with f = f(h / lambda).  So scan lambda on a
-    log grid spanning the measured thicknesses, solve the 2x2 linear least squares for each, and
-    keep the lambda whose curve is closest in angle.  Drained points (h = 0) are left out: they
-    are not points of the curve (module doc).
-    """
-    angle, h, _ = as_arrays(angle_deg, h_mm, None)
-    angle, h = angle[h > 0], h[h > 0]
-    y = np.tan(np.radians(angle))
-    hpos = h[h > 0]
-    lo = max(hpos.min() if hpos.size else 1e-3, 1e-6) / 30.0
-    hi = max(h.max(), lo * 10) * 3.0
-    tmax = math.tan(math.radians(ANGLE_MAX_DEG - 0.5))
-    # Every lambda of the grid at once: f is (grid, points); the 2x2 normal equations of
-    # y = t1 (1 - f) + t2 f are solved in closed form (Cramer), the solution clipped as a
-    # least-squares solution of a singular system would not be.
-    grid = np.geomspace(lo, hi, 80)
-    f = law_mod.bottom_fraction(h[None, :], grid[:, None], law)
-    g = 1.0 - f
-    s11, s12, s22 = np.sum(g * g, axis=1), np.sum(g * f, axis=1), np.sum(f * f, axis=1)
-    b1, b2 = np.sum(g * y, axis=1), np.sum(f * y, axis=1)
-    det = s11 * s22 - s12 * s12
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = np.where(det > 0, (b1 * s22 - b2 * s12) / det, np.nan)
-        t2 = np.where(det > 0, (b2 * s11 - b1 * s12) / det, np.nan)
-    t1, t2 = np.clip(t1, 0.0, tmax), np.clip(t2, 0.0, tmax)
-    pred = np.degrees(np.arctan(t1[:, None] * g + t2[:, None] * f))
-    sse = np.where(np.isfinite(t1) & np.isfinite(t2), np.sum((angle - pred) ** 2, axis=1), np.inf)
-    k = int(np.argmin(sse))
-    t1, t2, lam = float(t1[k]), float(t2[k]), float(grid[k])
-    return {
-        "theta1_deg": float(np.degrees(np.arctan(t1))),
-        "theta2_deg": float(np.degrees(np.arctan(t2))),
-        "lambda_mm": float(lam),
-    }
-
-
-# What each resampling method must be told (no silent defaults: the workflow's come from its
-# config schema, the study's from its plan).
-REQUIRED_OPTIONS = {"bootstrap": ("seed", "n_boot"), "emcee": ("seed", "steps")}
-
-
-@dataclass(frozen=True, eq=False)
-class FitInput:
-    """The points of one curve fit, checked: angle (deg), h (mm, > 0), run labels and the
-    run-shared relative sd of h (None where unknown), the angle reading's resolution (deg, 0:
-    unknown), what the points are (a dataset, for the messages) and how many drained points
-    (h = 0) were left out."""
-
-    angle: np.ndarray
-    h: np.ndarray
-    runs: np.ndarray | None
-    h_rel_sd_run: np.ndarray | None
-    angle_resolution_deg: float
-    source: str
-    n_drained: int = 0
-
-    @property
-    def sigma_floor_deg(self) -> float:
-        """The sd of the angle reading alone, below which no residual sd is believed."""
-        return self.angle_resolution_deg / math.sqrt(12.0)
-
-
-def fit_input(
-    angle_deg,
-    h_mm,
-    run=None,
-    h_rel_sd_run=None,
-    angle_resolution_deg=None,
-    curve: str = "start",
-    source: str = "points",
-) -> FitInput:
-    """The points of one fit, without non-finite or negative thicknesses and without drained
-    points (module doc).  Raises InputError when nothing is left to fit."""
-    rel = None if h_rel_sd_run is None else np.asarray(h_rel_sd_run, dtype=float).ravel()
-    angle, h, runs, *more = as_arrays(angle_deg, h_mm, run, *([rel] if rel is not None else []))
-    rel = more[0] if more else None
-    kept = h > 0
-    if not kept.any():
-        problem = Problem(
-            source,
-            ident.too_few_points(0, int(h.size), 1, curve),
-            "check that the avalanches of this dataset were logged (a run without avalanche "
-            "gives no point), or exclude the dataset",
-            column="h_mm",
-        )
-        raise InputError([problem], title="nothing to fit")
-    resolution = 0.0 if angle_resolution_deg is None else float(angle_resolution_deg)
-    return FitInput(
-        angle[kept],
-        h[kept],
-        None if runs is None else runs[kept],
-        None if rel is None else rel[kept],
-        resolution,
-        source,
-        int(h.size - kept.sum()),
-    )
-
-
 def _residual_sd(res, dof: int) -> float:
     return float(math.sqrt(res.chisqr / dof)) if dof > 0 else math.nan
-
-
-def _angle_sensitivity_to_log_h(values: dict, h, law) -> np.ndarray:
-    """g_i = d theta / d log h at each point (degrees)."""
-    args = (values["theta1_deg"], values["theta2_deg"], values["lambda_mm"], law)
-    up = law_mod.theta_from_h(h * math.exp(_LOG_H_STEP), *args)
-    down = law_mod.theta_from_h(h * math.exp(-_LOG_H_STEP), *args)
-    g = (up - down) / (2 * _LOG_H_STEP)
-    return np.where(np.isfinite(g), g, 0.0)
-
-
-@dataclass(frozen=True)
-class RunLevelError:
-    """What the packing-fraction error shared by the points of a run does to a fit (module
-    doc): the covariance it adds to the free parameters (internal units), and the share of the
-    sum of squares it makes on average (deg^2), which is not independent scatter."""
-
-    covariance: np.ndarray
-    chisqr_share: float
-
-
-def run_level_error(res, pts: FitInput, law: str) -> RunLevelError | None:
-    """The run-level term of a fit at its optimum; None without h_rel_sd_run or a Jacobian."""
-    if pts.h_rel_sd_run is None or res.jac is None or not res.var_names:
-        return None
-    jac = np.asarray(res.jac, dtype=float)
-    jtj = jac.T @ jac
-    if not np.all(np.isfinite(jtj)) or np.linalg.matrix_rank(jtj) < jtj.shape[0]:
-        return None
-    bread = np.linalg.inv(jtj)
-    # s_i = g_i r: the angle shift of point i per one sd of its run's relative thickness error.
-    shift = _angle_sensitivity_to_log_h(point_values(res), pts.h, law) * pts.h_rel_sd_run
-    units = pts.runs if pts.runs is not None else np.arange(pts.h.size)
-    _, inverse = np.unique(units, return_inverse=True)
-    n_units = int(inverse.max()) + 1
-    # u_r = sum over the run of J_i s_i: the parameters' response to one run's shared error.
-    u = np.zeros((n_units, jac.shape[1]))
-    np.add.at(u, inverse, jac * shift[:, None])
-    # E[chi2] from it: per run |s_r|^2 less the part the fitted parameters absorb.
-    s2 = np.zeros(n_units)
-    np.add.at(s2, inverse, shift**2)
-    share = float(np.sum(s2) - np.einsum("ri,ij,rj->", u, bread, u))
-    return RunLevelError(bread @ (u.T @ u) @ bread, max(share, 0.0))
 
 
 def _fit_with_sigma(params, pts: FitInput, law: str, dof: int, with_run_level: bool):
@@ -308,37 +178,6 @@ def _fit_with_sigma(params, pts: FitInput, law: str, dof: int, with_run_level: b
     if sigma != raw:
         res = minimize(res.params, data)  # the same optimum, its covariance at sigma
     return data, res, run, independent < pts.sigma_floor_deg
-
-
-def _widen(ci: tuple, center: float, extra_var: float, z: float = Z95) -> tuple:
-    """An interval with an independent error of variance extra_var added in quadrature to each
-    half-width (unknown bounds stay unknown)."""
-    lo, hi = ci
-    if not (np.isfinite(lo) and np.isfinite(hi)) or not extra_var > 0:
-        return ci
-    extra = z * z * extra_var
-    return (
-        center - math.sqrt((center - lo) ** 2 + extra),
-        center + math.sqrt((hi - center) ** 2 + extra),
-    )
-
-
-def _add_run_level(ci: dict, res, free: list, cov_run: np.ndarray) -> dict:
-    """Each free parameter's interval widened by its run-level variance (lambda on log scale)."""
-    ci = dict(ci)
-    for name in ("theta1", "theta2", "lambda"):
-        key = INTERNAL[name]
-        if key not in free:
-            continue
-        i = res.var_names.index(key)
-        if name == "lambda":
-            lo, hi = ci[name]
-            if np.isfinite(lo) and np.isfinite(hi) and lo > 0:
-                log_ci = _widen((math.log(lo), math.log(hi)), res.params[key].value, cov_run[i, i])
-                ci[name] = (math.exp(log_ci[0]), math.exp(log_ci[1]))
-        else:
-            ci[name] = _widen(ci[name], res.params[key].value, cov_run[i, i])
-    return ci
 
 
 def _at_least_floor_width(ci: dict, floor_ci: dict) -> dict:
@@ -411,7 +250,7 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
             ci = _at_least_floor_width(ci, intervals.ci_covariance(res, free, dof)[0])
     cov_total = res.covar
     if run is not None:
-        ci = _add_run_level(ci, res, free, run.covariance)
+        ci = add_run_level(ci, res, free, run.covariance)
         cov_total = run.covariance if res.covar is None else res.covar + run.covariance
         settings["run_level_h_error"] = "included (packing fraction shared by a run)"
     if pts.n_drained:
@@ -430,7 +269,7 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
             i, j = names.index(a_), names.index(b_)
             if c[i, i] > 0 and c[j, j] > 0:
                 corr[(a_, b_)] = float(np.clip(c[i, j] / math.sqrt(c[i, i] * c[j, j]), -1, 1))
-    ci, more = _check_identifiability(ci, values, data, res, free, dof, vary_theta2, vary_lambda)
+    ci, more = check_identifiability(ci, values, data, res, free, dof, vary_theta2, vary_lambda)
     reasons += more
     sd = intervals.sd_from_ci(ci, values)
     return CurveFit(
@@ -456,108 +295,6 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         settings=settings,
         data=data,
     )
-
-
-def thin_layer_limit_chisqr(angle_deg, h_mm) -> float:
-    """Sum of squares (deg^2) of the law's thin-layer limit, tan theta = a - b h, fitted to the
-    points: the straight line every law of eq. (1) tends to when all h << lambda."""
-    angle = np.asarray(angle_deg, dtype=float)
-    h = np.asarray(h_mm, dtype=float)
-    design = np.column_stack([np.ones_like(h), -h])
-    (a0, b0), *_ = np.linalg.lstsq(design, np.tan(np.radians(angle)), rcond=None)
-    line = Parameters()
-    line.add("a", a0)
-    line.add("b", b0)
-
-    def resid(p):
-        v = p.valuesdict()
-        return angle - np.degrees(np.arctan(v["a"] - v["b"] * h))
-
-    return least_squares(resid, line).chisqr
-
-
-def _reaches_thick_layers(data: CurveData, res, dof: int) -> tuple[bool, str]:
-    """False when the exact points show the decay of the bottom term but not its saturation
-    (module doc): the thin-layer line fits them significantly better than a constant angle, and
-    the law no better than the line (F-tests against F(1, dof) at 95 %).  Points that show
-    neither, a plateau at theta1, do measure theta1 (theta2 is then the extrapolation)."""
-    angle, h = data.angle, data.h
-    chi2_law = res.chisqr
-    chi2_line = thin_layer_limit_chisqr(angle, h)
-    chi2_flat = float(np.sum((angle - angle.mean()) ** 2))
-    # Against the whole residual variance (run-level part included), floored at the reading's.
-    variance = max(res.chisqr / dof, data.sigma_deg**2, 1e-300)
-    crit = f_quantile(CI_LEVEL, 1, dof)
-    curvature = (chi2_line - chi2_law) / variance
-    slope = (chi2_flat - chi2_line) / variance
-    text = (
-        "the layers do not reach the thick-layer regime: the law fits no better than its "
-        f"thin-layer limit, a straight line tan theta = tan theta2 - b h (F = {curvature:.3g} "
-        f"< {crit:.3g}, 95 %; thickest layer {h.max():.3g} mm), so theta1 and lambda are not "
-        "separated (only theta2 and the initial slope b are measured)"
-    )
-    return not (slope >= crit and curvature < crit), text
-
-
-def _check_identifiability(ci, values, data: CurveData, res, free, dof, vary_theta2, vary_lambda):
-    """The reasons a fit is not identified; the interval of each parameter they concern is
-    made unknown (NaN), so that no table, figure or macro shows it as a measurement."""
-    reasons = []
-    unknown: set[str] = set()
-    every = {name for name in ("theta1", "theta2", "lambda") if INTERNAL[name] in free}
-    ci = dict(ci)
-    angle, h = data.angle, data.h
-    if not res.success:
-        reasons.append(f"least squares did not converge: {res.message}")
-        unknown |= every
-    too_few = ident.too_few_dof(dof, h.size, len(free))
-    if too_few:
-        reasons.append(too_few)
-        unknown |= every
-    # A bound beyond [0, 90) deg is not a measurement: it becomes unknown (NaN), and says so.
-    lo, hi = ci["theta1"]
-    if (np.isfinite(lo) and lo < 0.0) or (np.isfinite(hi) and hi >= ANGLE_MAX_DEG):
-        reasons.append(f"theta1 interval [{lo:.3g}, {hi:.3g}] deg is absurd (outside 0-90 deg)")
-        ci["theta1"] = (math.nan, math.nan)
-    elif not np.all(np.isfinite(ci["theta1"])):
-        reasons.append("theta1 has no finite confidence interval")
-    if vary_theta2:
-        lo, hi = ci["theta2"]
-        if np.isfinite(lo) and lo < 0.0:
-            lo = math.nan
-        if np.isfinite(hi) and hi >= ANGLE_MAX_DEG:
-            reasons.append(
-                f"theta2 upper bound {hi:.3g} deg reaches 90 deg: at most a lower bound is known"
-            )
-            hi = math.nan
-        elif not (np.isfinite(lo) and np.isfinite(hi)):
-            reasons.append("theta2 has no finite confidence interval")
-        ci["theta2"] = (lo, hi)
-        # The thinnest point's bottom weight says how far theta2 is extrapolated.
-        extrapolated = ident.theta2_extrapolated(
-            float(h.min()), float(angle.max()), values["theta2_deg"], values["lambda_mm"], data.law
-        )
-        if extrapolated:
-            reasons.append(extrapolated)
-            unknown.add("theta2")
-    if vary_lambda:
-        lo, hi = ci["lambda"]
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo > 0):
-            reasons.append("lambda has no finite confidence interval")
-        else:
-            # sd of log(lambda) is the relative error of lambda, whatever the CI's asymmetry.
-            imprecise = ident.lambda_imprecise((math.log(hi) - math.log(lo)) / (2 * Z95))
-            if imprecise:
-                reasons.append(imprecise)
-                unknown.add("lambda")
-    if vary_theta2 and vary_lambda and dof >= 1:
-        thick, text = _reaches_thick_layers(data, res, dof)
-        if not thick:
-            reasons.append(text)
-            unknown |= {"theta1", "lambda"}
-    for name in unknown:
-        ci[name] = (math.nan, math.nan)
-    return ci, reasons
 
 
 # --------------------------------------------------------------------------- public fits
@@ -658,7 +395,7 @@ def fit_fakir(
     out.dtheta1_dtheta2, out.dtheta1_dlog_lambda = derivs
     g2, gl = derivs[0] * s2, derivs[1] * sl  # theta1 shift per one sd of each
     var_ref = g2 * g2 + gl * gl + 2 * rho * g2 * gl
-    out.ci["theta1"] = _widen(out.ci["theta1"], base, var_ref)
+    out.ci["theta1"] = widen(out.ci["theta1"], base, var_ref)
     out.sd = intervals.sd_from_ci(out.ci, out.values)
     out.sd["theta2_deg"], out.sd["log_lambda"] = s2, sl
     out.reference_uncertainty_included = True
