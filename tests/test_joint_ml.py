@@ -381,7 +381,7 @@ JACOBIAN_PLANES = (
 
 
 def _design_of(params, seed):
-    from fakirplane.science import joint_ml
+    from fakirplane.science import likelihood_terms
 
     planes = []
     for i, (label, geometry, dtt) in enumerate(JACOBIAN_PLANES):
@@ -390,7 +390,7 @@ def _design_of(params, seed):
             p["delta_tan_theta1"] = dtt
         ds = bench_dataset(p, seed + i)
         planes.append(plane_data(f"d_{label}", ds.metadata, thickness_points(ds), run_ends(ds)))
-    return joint_ml._Design(
+    return likelihood_terms.Design(
         planes, ("start", "stop"), "hyperbolic", {"truncation": True, "clamp": True}
     )
 
@@ -418,10 +418,10 @@ def test_the_jacobian_is_the_derivative_of_every_kind_of_term(case):
     truncation pseudo-residuals, and the runs' random-effect penalties."""
     from scipy.optimize._numdiff import approx_derivative
 
-    from fakirplane.science import joint_ml
+    from fakirplane.science import likelihood_solver
 
     design = _design_of(JACOBIAN_CASES[case], 11)
-    v = joint_ml._starts(design, "hyperbolic")
+    v = likelihood_solver.starts(design, "hyperbolic")
     v[design.n_fixed :] = np.random.default_rng(1).normal(0.0, 0.01, design.n_runs)
     sigma, run_sd = np.array([0.4, 0.3]), design.run_rel_sd(0.0167)
     exact = design.jacobian(v, sigma, run_sd).toarray()
