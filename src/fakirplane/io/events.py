@@ -111,6 +111,40 @@ def check_avalanches(text: str, filename: str, metadata: dict):
             )
         )
         return None, problems
+    problems += _header_problems(header, header_line, data_rows, filename)
+    if problems:
+        return None, problems
+
+    others = [h for h in header if h not in REQUIRED_COLUMNS]
+    resolution_g = float(metadata.get("balance_resolution_g") or 0.1)
+    last_line = data_rows[-1][0] if data_rows else None
+    col = {name: header.index(name) for name in header}
+    # (line, run, event, angle, mass, extras) with None for unusable cells
+    records = []
+    for line, fields in data_rows:
+        record = _row_record(line, fields, header, col, others, last_line, filename, problems)
+        if record is not None:
+            records.append(record)
+    problems += _structure_problems(records, filename, resolution_g)
+    if problems:
+        return None, in_file_order(problems)
+    frame = pd.DataFrame(
+        {
+            "run": pd.array([r[1] for r in records], dtype="int64"),
+            "event": [r[2] for r in records],
+            "angle_deg": np.array([r[3] for r in records], dtype=float),
+            "mass_g": np.array([r[4] for r in records], dtype=float),
+        }
+    )
+    # Extra columns keep the header's order; they are carried as text, never interpreted.
+    for name in others:
+        frame[name] = [r[5][name] for r in records]
+    return frame, []
+
+
+def _header_problems(header, header_line, data_rows, filename: str) -> list[Problem]:
+    """Empty, repeated and missing column names, and a header without data rows."""
+    problems: list[Problem] = []
     seen: dict[str, int] = {}
     for pos, name in enumerate(header, start=1):
         if name == "":
@@ -159,98 +193,80 @@ def check_avalanches(text: str, filename: str, metadata: dict):
                 line=header_line,
             )
         )
-    if problems:
-        return None, problems
+    return problems
 
-    col = {name: header.index(name) for name in header}
-    resolution_g = float(metadata.get("balance_resolution_g") or 0.1)
-    records = []  # (line, run, event, angle, mass, extras) with None for unusable cells
-    last_line = data_rows[-1][0] if data_rows else None
-    for line, fields in data_rows:
-        if len(fields) < len(header):
-            if line == last_line:
-                what = (
-                    f"the last line has {len(fields)} of {len(header)} fields: the file "
-                    "looks cut off"
-                )
-                fix = "complete the last line (or delete it) and check the file was fully saved"
-            else:
-                what = f"line has {len(fields)} fields, the header has {len(header)}"
-                fix = "add the missing values; an empty cell still needs its comma"
-            problems.append(Problem(filename, what, fix, line=line))
-            continue
-        if len(fields) > len(header):
-            problems.append(
-                Problem(
-                    filename,
-                    f"line has {len(fields)} fields, the header has {len(header)}; a comma inside "
-                    "a number (decimal comma '12,5' or thousands separator '1,234.5') splits it",
-                    "use '.' as the decimal point and no thousands separator, or quote text "
-                    "containing commas",
-                    line=line,
-                )
-            )
-            continue
-        run = None
-        raw_run = fields[col["run"]].strip()
-        value, what, fix = _parse_number(raw_run)
-        if what is None and (value != int(value) or value < 0):
-            what, fix = f"'{raw_run}' is not a non-negative whole number", "number runs 1, 2, 3..."
-        if what is not None:
-            problems.append(Problem(filename, f"run {what}", fix, line=line, column="run"))
-        else:
-            run = int(value)
-        event = fields[col["event"]].strip()
-        if event not in EVENTS:
-            close = difflib.get_close_matches(event.lower(), EVENTS, n=1, cutoff=0.5)
-            fix = f"did you mean '{close[0]}'?" if close else f"use one of {', '.join(EVENTS)}"
-            problems.append(
-                Problem(filename, f"unknown event '{event}'", fix, line=line, column="event")
-            )
-            event = None
-        raw_angle = fields[col["angle_deg"]]
-        angle = None
-        if event == "residual" and raw_angle.strip() == "":
-            angle = math.nan  # the plane angle at the final weighing is not needed
-        else:
-            value, what, fix = _parse_number(raw_angle)
-            if what is None and not 0.0 <= value < 90.0:
-                what = f"{value:g} is outside [0, 90) degrees"
-                fix = "give the plane angle from the horizontal in degrees"
-            if what is not None:
-                problems.append(
-                    Problem(filename, f"angle_deg {what}", fix, line=line, column="angle_deg")
-                )
-            else:
-                angle = value
-        mass = None
-        value, what, fix = _parse_number(fields[col["mass_g"]])
-        if what is None and value < 0:
-            what, fix = f"{value:g} is negative", "masses are weighed amounts in grams, >= 0"
-        if what is None and event == "pour" and value == 0:
-            what, fix = "is 0 for a pour", "give the mass poured on the plane in grams"
-        if what is not None:
-            problems.append(Problem(filename, f"mass_g {what}", fix, line=line, column="mass_g"))
-        else:
-            mass = value
-        extras = {h: fields[col[h]] for h in others}
-        records.append((line, run, event, angle, mass, extras))
 
-    problems += _structure_problems(records, filename, resolution_g)
-    if problems:
-        return None, in_file_order(problems)
-    frame = pd.DataFrame(
-        {
-            "run": pd.array([r[1] for r in records], dtype="int64"),
-            "event": [r[2] for r in records],
-            "angle_deg": np.array([r[3] for r in records], dtype=float),
-            "mass_g": np.array([r[4] for r in records], dtype=float),
-        }
-    )
-    # Extra columns keep the header's order; they are carried as text, never interpreted.
-    for name in others:
-        frame[name] = [r[5][name] for r in records]
-    return frame, []
+def _row_record(line, fields, header, col, others, last_line, filename: str, problems: list):
+    """One data row as (line, run, event, angle, mass, extras), None for a cell that cannot be
+    used (its problem added to ``problems``); None for a row of the wrong length.  ``col``:
+    each column's index in ``header``."""
+    if len(fields) < len(header):
+        if line == last_line:
+            what = (
+                f"the last line has {len(fields)} of {len(header)} fields: the file looks cut off"
+            )
+            fix = "complete the last line (or delete it) and check the file was fully saved"
+        else:
+            what = f"line has {len(fields)} fields, the header has {len(header)}"
+            fix = "add the missing values; an empty cell still needs its comma"
+        problems.append(Problem(filename, what, fix, line=line))
+        return None
+    if len(fields) > len(header):
+        problems.append(
+            Problem(
+                filename,
+                f"line has {len(fields)} fields, the header has {len(header)}; a comma inside "
+                "a number (decimal comma '12,5' or thousands separator '1,234.5') splits it",
+                "use '.' as the decimal point and no thousands separator, or quote text "
+                "containing commas",
+                line=line,
+            )
+        )
+        return None
+    run = None
+    raw_run = fields[col["run"]].strip()
+    value, what, fix = _parse_number(raw_run)
+    if what is None and (value != int(value) or value < 0):
+        what, fix = f"'{raw_run}' is not a non-negative whole number", "number runs 1, 2, 3..."
+    if what is not None:
+        problems.append(Problem(filename, f"run {what}", fix, line=line, column="run"))
+    else:
+        run = int(value)
+    event = fields[col["event"]].strip()
+    if event not in EVENTS:
+        close = difflib.get_close_matches(event.lower(), EVENTS, n=1, cutoff=0.5)
+        fix = f"did you mean '{close[0]}'?" if close else f"use one of {', '.join(EVENTS)}"
+        problems.append(
+            Problem(filename, f"unknown event '{event}'", fix, line=line, column="event")
+        )
+        event = None
+    raw_angle = fields[col["angle_deg"]]
+    angle = None
+    if event == "residual" and raw_angle.strip() == "":
+        angle = math.nan  # the plane angle at the final weighing is not needed
+    else:
+        value, what, fix = _parse_number(raw_angle)
+        if what is None and not 0.0 <= value < 90.0:
+            what = f"{value:g} is outside [0, 90) degrees"
+            fix = "give the plane angle from the horizontal in degrees"
+        if what is not None:
+            problems.append(
+                Problem(filename, f"angle_deg {what}", fix, line=line, column="angle_deg")
+            )
+        else:
+            angle = value
+    mass = None
+    value, what, fix = _parse_number(fields[col["mass_g"]])
+    if what is None and value < 0:
+        what, fix = f"{value:g} is negative", "masses are weighed amounts in grams, >= 0"
+    if what is None and event == "pour" and value == 0:
+        what, fix = "is 0 for a pour", "give the mass poured on the plane in grams"
+    if what is not None:
+        problems.append(Problem(filename, f"mass_g {what}", fix, line=line, column="mass_g"))
+    else:
+        mass = value
+    extras = {h: fields[col[h]] for h in others}
+    return (line, run, event, angle, mass, extras)
 
 
 def _structure_problems(records, filename: str, resolution_g: float) -> list[Problem]:
