@@ -77,6 +77,101 @@ def _crossover(record: Mapping) -> bool:
     return bool(value)
 
 
+def _plot_planes(ax, table, styles, x_column, y_floor, top) -> tuple[list[dict], bool]:
+    """Each plane's h_c with its interval (a mark on the bottom edge where there is no
+    crossover): the plotted rows, and whether an interval reaches 0 or infinity."""
+    rows: list[dict] = []
+    unbounded = False
+    for record in table.to_dict("records"):
+        plane = plane_key(record["nail_diameter_mm"], record["nail_spacing_mm"])
+        x, y = as_float(record[x_column]), as_float(record["h_c_over_d"])
+        if not (math.isfinite(x) and x > 0 and plane in styles):
+            continue
+        st = styles[plane]
+        curve = record["curve"]
+        if not _crossover(record):
+            # No number: a mark on the bottom edge, at its Delta^2/(D d_g).
+            ax.plot(
+                [x], [y_floor], linestyle="none", clip_on=False, zorder=4,
+                **marker_kw("v", st["color"], curve),
+            )  # fmt: skip
+            rows.append(
+                data_row(
+                    series=f"{st['label'].replace('$', '')} {curve}",
+                    kind="no_crossover",
+                    dataset=record.get("dataset"),
+                    curve=curve,
+                    grain_diameter_mm=as_float(record["grain_diameter_mm"]),
+                    nail_diameter_mm=plane[0],
+                    nail_spacing_mm=plane[1],
+                    x_quantity=x_column,
+                    x=x,
+                    y_quantity="h_c_over_d",
+                )
+            )
+            continue
+        if not (math.isfinite(y) and y > 0):
+            continue
+        lo, hi = as_float(record.get("h_c_over_d_lo")), as_float(record.get("h_c_over_d_hi"))
+        has_ci = not (math.isnan(lo) or math.isnan(hi))
+        # On a log axis a bound at or below 0, or at infinity, is drawn to the edge.
+        bar_lo, bar_hi = max(lo, y_floor), min(hi, top)
+        unbounded |= has_ci and (hi == math.inf or lo <= 0)
+        errorbar(
+            ax,
+            [x],
+            [y],
+            [bar_lo if has_ci else lo],
+            [bar_hi if has_ci else hi],
+            marker_kw(st["marker"], st["color"], curve),
+            st["color"],
+        )
+        rows.append(
+            plane_point_row("", st, record, plane, has_ci, (x_column, x), ("h_c_over_d", y, lo, hi))
+        )
+    return rows, unbounded
+
+
+def _plot_references(ax, x_column, x_range, prediction_slope, alpha, h_over_d_max, legend_items):
+    """Eq. (6) at slope k and the thickest layer measured, with their legend entries: the
+    plotted rows.  ``legend_items``: the (handles, labels) lists they are appended to."""
+    handles, labels = legend_items
+    rows: list[dict] = []
+    line_x = np.geomspace(*x_range, 2)
+    if prediction_slope is not None and math.isfinite(prediction_slope):
+        ax.plot(line_x, prediction_slope * line_x, color=BLACK, linewidth=0.9, zorder=1)
+        handles.append(Line2D([], [], color=BLACK, linewidth=0.9))
+        with_alpha = rf", $\alpha={short_number(alpha)}$" if math.isfinite(alpha) else ""
+        labels.append(rf"eq. (6), $k={prediction_slope:.3g}${with_alpha}")
+        for xi in line_x:
+            rows.append(
+                data_row(
+                    series="eq. (6)",
+                    kind="fit",
+                    x_quantity=x_column,
+                    x=xi,
+                    y_quantity="h_c_over_d",
+                    y=prediction_slope * xi,
+                )
+            )
+    if h_over_d_max is not None:
+        ax.axhline(h_over_d_max, color=GREY, linewidth=0.7, linestyle=":", zorder=0)
+        handles.append(Line2D([], [], color=GREY, linewidth=0.7, linestyle=":"))
+        labels.append(rf"$h/d_g={short_number(h_over_d_max)}$, thickest measured")
+        for xi in line_x:
+            rows.append(
+                data_row(
+                    series="largest measured h/d_g",
+                    kind="reference",
+                    x_quantity=x_column,
+                    x=xi,
+                    y_quantity="h_c_over_d",
+                    y=h_over_d_max,
+                )
+            )
+    return rows
+
+
 def fig_hc(
     critical: pd.DataFrame,
     summary: Mapping[str, Any] | None = None,
@@ -115,61 +210,11 @@ def fig_hc(
     y_ceiling = float(y_all[good].max()) * 3.0 if good.any() else 10.0
     top = max(y_ceiling, 1.5 * (h_over_d_max or 0.0))
     placed = np.isfinite(x_all) & (x_all > 0)
-    rows: list[dict] = []
-    unbounded = False
     with figure_style():
         fig = new_figure(2.6)
         ax = fig.add_subplot()
         pin_ticks(ax)
-        for record in table.to_dict("records"):
-            plane = plane_key(record["nail_diameter_mm"], record["nail_spacing_mm"])
-            x, y = as_float(record[x_column]), as_float(record["h_c_over_d"])
-            if not (math.isfinite(x) and x > 0 and plane in styles):
-                continue
-            st = styles[plane]
-            curve = record["curve"]
-            if not _crossover(record):
-                # No number: a mark on the bottom edge, at its Delta^2/(D d_g).
-                ax.plot(
-                    [x], [y_floor], linestyle="none", clip_on=False, zorder=4,
-                    **marker_kw("v", st["color"], curve),
-                )  # fmt: skip
-                rows.append(
-                    data_row(
-                        series=f"{st['label'].replace('$', '')} {curve}",
-                        kind="no_crossover",
-                        dataset=record.get("dataset"),
-                        curve=curve,
-                        grain_diameter_mm=as_float(record["grain_diameter_mm"]),
-                        nail_diameter_mm=plane[0],
-                        nail_spacing_mm=plane[1],
-                        x_quantity=x_column,
-                        x=x,
-                        y_quantity="h_c_over_d",
-                    )
-                )
-                continue
-            if not (math.isfinite(y) and y > 0):
-                continue
-            lo, hi = as_float(record.get("h_c_over_d_lo")), as_float(record.get("h_c_over_d_hi"))
-            has_ci = not (math.isnan(lo) or math.isnan(hi))
-            # On a log axis a bound at or below 0, or at infinity, is drawn to the edge.
-            bar_lo, bar_hi = max(lo, y_floor), min(hi, top)
-            unbounded |= has_ci and (hi == math.inf or lo <= 0)
-            errorbar(
-                ax,
-                [x],
-                [y],
-                [bar_lo if has_ci else lo],
-                [bar_hi if has_ci else hi],
-                marker_kw(st["marker"], st["color"], curve),
-                st["color"],
-            )
-            rows.append(
-                plane_point_row(
-                    "", st, record, plane, has_ci, (x_column, x), ("h_c_over_d", y, lo, hi)
-                )
-            )
+        rows, unbounded = _plot_planes(ax, table, styles, x_column, y_floor, top)
         handles, labels = plane_legend_entries(styles)
         if (~crossing & placed).any():
             handles.append(Line2D([], [], linestyle="none", **marker_kw("v", GREY, "stop")))
@@ -179,38 +224,15 @@ def fig_hc(
             labels.append(UNBOUNDED_LABEL)
         if placed.any():
             x_lo, x_hi = float(x_all[placed].min()) / 1.5, float(x_all[placed].max()) * 1.5
-            line_x = np.geomspace(x_lo, x_hi, 2)
-            if prediction_slope is not None and math.isfinite(prediction_slope):
-                ax.plot(line_x, prediction_slope * line_x, color=BLACK, linewidth=0.9, zorder=1)
-                handles.append(Line2D([], [], color=BLACK, linewidth=0.9))
-                with_alpha = rf", $\alpha={short_number(alpha)}$" if math.isfinite(alpha) else ""
-                labels.append(rf"eq. (6), $k={prediction_slope:.3g}${with_alpha}")
-                for xi in line_x:
-                    rows.append(
-                        data_row(
-                            series="eq. (6)",
-                            kind="fit",
-                            x_quantity=x_column,
-                            x=xi,
-                            y_quantity="h_c_over_d",
-                            y=prediction_slope * xi,
-                        )
-                    )
-            if h_over_d_max is not None:
-                ax.axhline(h_over_d_max, color=GREY, linewidth=0.7, linestyle=":", zorder=0)
-                handles.append(Line2D([], [], color=GREY, linewidth=0.7, linestyle=":"))
-                labels.append(rf"$h/d_g={short_number(h_over_d_max)}$, thickest measured")
-                for xi in line_x:
-                    rows.append(
-                        data_row(
-                            series="largest measured h/d_g",
-                            kind="reference",
-                            x_quantity=x_column,
-                            x=xi,
-                            y_quantity="h_c_over_d",
-                            y=h_over_d_max,
-                        )
-                    )
+            rows += _plot_references(
+                ax,
+                x_column,
+                (x_lo, x_hi),
+                prediction_slope,
+                alpha,
+                h_over_d_max,
+                (handles, labels),
+            )
             _log_log_axes(ax, (x_lo, x_hi), (y_floor, top))
         else:
             no_data(ax, "no critical heights")
