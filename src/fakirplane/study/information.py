@@ -233,35 +233,24 @@ def _dtan(deg):
     return math.radians(1.0) / math.cos(math.radians(deg)) ** 2
 
 
-def precision(di: DesignInformation) -> dict:
-    """Predicted sd of every parameter, of the collapse slope, of theta1(Delta) and h_c.
+class _Rows:
+    """The predicted sds of a design, row by row: each quantity's sd from the covariance of
+    the parameters (by its gradient), or the reason it is not identified."""
 
-    Returns {parameters: [rows], slope: {...}, theta1_sd_max_deg, reasons: [...]} (module doc
-    for the rows' ``identified`` and ``reason``).
-    """
-    design, keys = di.design, di.keys
-    index = {k: i for i, k in enumerate(keys)}
-    cov = _Covariance(di.fisher)
-    priors = design.priors
-    slope = priors.collapse_slope
-    rows, reasons = [], []
-    stats = {(d["grain_diameter_mm"], d["plane"]): (d, ri) for d, ri in di.datasets}
-    plane_problem = {}
-    for (g, plane), (d, ri) in stats.items():
-        for c in CURVES:
-            plane_problem[(g, plane, c)] = _plane_problem(design, d, ri, c, plane is None)
-    for (g, plane, c), reason in plane_problem.items():
-        if reason:
-            reasons.append(f"{dataset_label(g, plane)}, {c}: {reason}")
+    def __init__(self, cov, keys):
+        self.cov, self.keys = cov, keys
+        self.index = {k: i for i, k in enumerate(keys)}
+        self.rows: list[dict] = []
 
-    def unit(key):
-        v = np.zeros(len(keys))
-        v[index[key]] = 1.0
+    def unit(self, key) -> np.ndarray:
+        v = np.zeros(len(self.keys))
+        v[self.index[key]] = 1.0
         return v
 
-    def row(quantity, g, plane, c, value, gradient, scale, problem, hint=""):
+    def add(self, quantity, g, plane, c, value, gradient, scale, problem, hint=""):
         """One quantity's row; ``scale`` = (the largest 95 % half-width that still says
         something, what that is), ``hint``: why it would be that loose, if known."""
+        cov = self.cov
         ok = problem is None and cov.estimable(gradient)
         sd = math.sqrt(max(float(cov.cov(gradient[None, :])[0, 0]), 0.0)) if ok else None
         if problem is None and not ok:
@@ -269,7 +258,7 @@ def precision(di: DesignInformation) -> dict:
         if sd is not None and not Z95 * sd < scale[0]:
             problem = f"{hint}its 95 % half-width {Z95 * sd:.3g} would exceed {scale[1]}"
             sd = None
-        rows.append(
+        self.rows.append(
             {
                 "quantity": quantity,
                 "grain_diameter_mm": g,
@@ -284,48 +273,42 @@ def precision(di: DesignInformation) -> dict:
         )
         return sd
 
+
+def _bottom_rows(out: _Rows, design, stats, plane_problem) -> None:
+    """theta1, theta2 and lambda of each grain size's plane without nails."""
     for g in design.grains_mm:
-        curves = priors.curves_at(g)
+        curves = design.priors.curves_at(g)
         for c in CURVES:
             p = curves[c]
             span = p["theta2_deg"] - p["theta1_deg"]
             angle_scale = (span, f"{span:.3g} deg, the curve's span theta2 - theta1")
             problem = plane_problem.get((g, None, c))
             thin = _thin_layer_hint(stats.get((g, None)), c)
-            row(
-                "theta1_deg",
-                g,
-                None,
-                c,
-                p["theta1_deg"],
-                unit(("theta1_inf_deg", g, None, c)),
-                angle_scale,
-                problem,
+            key = ("theta1_inf_deg", g, None, c)
+            out.add("theta1_deg", g, None, c, p["theta1_deg"], out.unit(key), angle_scale, problem)
+            key = ("theta2_deg", g, None, c)
+            out.add(
+                "theta2_deg", g, None, c, p["theta2_deg"], out.unit(key), angle_scale, problem, thin
             )
-            row(
-                "theta2_deg",
-                g,
-                None,
-                c,
-                p["theta2_deg"],
-                unit(("theta2_deg", g, None, c)),
-                angle_scale,
-                problem,
-                thin,
-            )
-            sd_log = row(
+            sd_log = out.add(
                 "lambda_mm",
                 g,
                 None,
                 c,
                 p["lambda_mm"],
-                unit(("log_lambda", g, None, c)),
+                out.unit(("log_lambda", g, None, c)),
                 (1.0, "1 in log lambda (lambda known only within a factor e)"),
                 problem,
                 thin,
             )
             if sd_log is not None:
-                rows[-1]["sd"] = sd_log * p["lambda_mm"]  # read on log lambda, reported in mm
+                out.rows[-1]["sd"] = sd_log * p["lambda_mm"]  # read on log lambda, reported in mm
+
+
+def _fakir_rows(out: _Rows, di: DesignInformation, plane_problem):
+    """theta1(Delta), Delta tan theta1 and h_c of each fakir plane: also the collapse's
+    abscissae, the gradients of its ordinates and their keys."""
+    priors = di.design.priors
     x, y_grad, y_keys = [], [], []
     for d, _ri in di.datasets:
         g, plane = d["grain_diameter_mm"], d["plane"]
@@ -335,29 +318,44 @@ def precision(di: DesignInformation) -> dict:
         xv = forest_abscissa(plane[0], plane[1], g)
         for c in CURVES:
             p = curves[c]
-            t1p = theta1_on_plane_deg(p["theta1_deg"], slope * xv)
+            t1p = theta1_on_plane_deg(p["theta1_deg"], priors.collapse_slope * xv)
             problem = plane_problem.get((g, plane, c)) or plane_problem.get((g, None, c))
             k1, k0 = ("theta1_deg", g, plane, c), ("theta1_inf_deg", g, None, c)
             gap = p["theta2_deg"] - t1p
-            row(
-                "theta1_deg",
-                g,
-                plane,
-                c,
-                t1p,
-                unit(k1),
-                (gap, f"{gap:.3g} deg, the gap theta2 - theta1(Delta)"),
-                problem,
-            )
-            grad = _dtan(t1p) * unit(k1) - _dtan(p["theta1_deg"]) * unit(k0)
+            gap_scale = (gap, f"{gap:.3g} deg, the gap theta2 - theta1(Delta)")
+            out.add("theta1_deg", g, plane, c, t1p, out.unit(k1), gap_scale, problem)
+            grad = _dtan(t1p) * out.unit(k1) - _dtan(p["theta1_deg"]) * out.unit(k0)
             dtan = _tan(t1p) - _tan(p["theta1_deg"])
             scale = (dtan, "Delta tan theta1 itself")
-            if row("delta_tan_theta1", g, plane, c, dtan, grad, scale, problem) is not None:
+            if out.add("delta_tan_theta1", g, plane, c, dtan, grad, scale, problem) is not None:
                 x.append(xv)
                 y_grad.append(grad)
                 y_keys.append((g, plane, c))
-            _critical_row(rows, cov, index, keys, g, plane, c, p, t1p, xv, problem)
-    slope_out = _slope(cov, np.array(x), np.array(y_grad), priors, design)
+            _critical_row(out.rows, out.cov, out.index, out.keys, g, plane, c, p, t1p, xv, problem)
+    return x, y_grad, y_keys
+
+
+def precision(di: DesignInformation) -> dict:
+    """Predicted sd of every parameter, of the collapse slope, of theta1(Delta) and h_c.
+
+    Returns {parameters: [rows], slope: {...}, theta1_sd_max_deg, reasons: [...]} (module doc
+    for the rows' ``identified`` and ``reason``).
+    """
+    design = di.design
+    out = _Rows(_Covariance(di.fisher), di.keys)
+    reasons = []
+    stats = {(d["grain_diameter_mm"], d["plane"]): (d, ri) for d, ri in di.datasets}
+    plane_problem = {}
+    for (g, plane), (d, ri) in stats.items():
+        for c in CURVES:
+            plane_problem[(g, plane, c)] = _plane_problem(design, d, ri, c, plane is None)
+    for (g, plane, c), reason in plane_problem.items():
+        if reason:
+            reasons.append(f"{dataset_label(g, plane)}, {c}: {reason}")
+    _bottom_rows(out, design, stats, plane_problem)
+    x, y_grad, y_keys = _fakir_rows(out, di, plane_problem)
+    slope_out = _slope(out.cov, np.array(x), np.array(y_grad), design.priors, design)
+    rows = out.rows
     rows.append(
         {
             "quantity": "collapse_slope",
@@ -365,7 +363,7 @@ def precision(di: DesignInformation) -> dict:
             "nail_diameter_mm": None,
             "nail_spacing_mm": None,
             "curve": "",
-            "prior": slope,
+            "prior": design.priors.collapse_slope,
             "sd": slope_out["sd"],
             "identified": slope_out["identified"],
             "reason": slope_out["reason"],
