@@ -136,25 +136,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def resolve_params(params: dict, source: str = "bench parameters") -> dict:
-    """Fill the defaults of one dataset's parameters and check them.
-
-    Raises InputError listing every problem at once.  Returns a new dict holding every key of
-    DEFAULTS plus ``curves``: the true start/stop curves on this plane (theta1 shifted on a fakir
-    plane) with theta1_inf_deg and delta_tan_theta1.
-    """
-    problems: list[Problem] = []
-
-    def bad(key: str, message: str, fix: str = "") -> None:
-        problems.append(Problem(source, message, fix, column=key))
-
-    if not isinstance(params, dict):
-        raise InputError([Problem(source, "parameters must be a mapping", "give key: value pairs")])
-    for key in params:
-        if key not in DEFAULTS:
-            bad(key, f"unknown parameter '{key}'", _did_you_mean(str(key), DEFAULTS))
-    p = {k: copy.deepcopy(params.get(k, v)) for k, v in DEFAULTS.items()}
-
+def _value_problems(p: dict, bad) -> None:
+    """Each scalar parameter's type and range, and the ranges' order."""
     for key, (lo, hi) in _NUMERIC_RANGES.items():
         value = p[key]
         if value is None and key != "grain_diameter_mm":
@@ -216,7 +199,9 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
             "swap them",
         )
 
-    # Bottom curves.
+
+def _curve_problems(p: dict, bad) -> None:
+    """The true bottom curves: their keys, numbers and 0 < theta1 < theta2 < 90."""
     for curve in CURVES:
         c = p[curve]
         if not isinstance(c, dict):
@@ -234,7 +219,9 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
             if c["lambda_mm"] <= 0:
                 bad(curve, f"'{curve}.lambda_mm' must be > 0", "")
 
-    # Plane geometry and the forest term.
+
+def _plane_problems(p: dict, bad) -> None:
+    """The plane's geometry and its forest term."""
     nd, ns = p["nail_diameter_mm"], p["nail_spacing_mm"]
     fakir = ns is not None
     if (nd is None) != (ns is None):
@@ -259,6 +246,30 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
         )
     ):
         bad("delta_tan_theta1", f"bad delta_tan_theta1 {dtt!r}", "a number or {start: x, stop: y}")
+
+
+def resolve_params(params: dict, source: str = "bench parameters") -> dict:
+    """Fill the defaults of one dataset's parameters and check them.
+
+    Raises InputError listing every problem at once.  Returns a new dict holding every key of
+    DEFAULTS plus ``curves``: the true start/stop curves on this plane (theta1 shifted on a fakir
+    plane) with theta1_inf_deg and delta_tan_theta1.
+    """
+    problems: list[Problem] = []
+
+    def bad(key: str, message: str, fix: str = "") -> None:
+        problems.append(Problem(source, message, fix, column=key))
+
+    if not isinstance(params, dict):
+        raise InputError([Problem(source, "parameters must be a mapping", "give key: value pairs")])
+    for key in params:
+        if key not in DEFAULTS:
+            bad(key, f"unknown parameter '{key}'", _did_you_mean(str(key), DEFAULTS))
+    p = {k: copy.deepcopy(params.get(k, v)) for k, v in DEFAULTS.items()}
+
+    _value_problems(p, bad)
+    _curve_problems(p, bad)
+    _plane_problems(p, bad)
 
     if problems:
         raise InputError(problems, title="invalid virtual-bench parameters")
