@@ -39,11 +39,11 @@ def _flow_depth(text: str) -> int:
     return deepest
 
 
-def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Problem]]:
-    """Syntax, size, anchors/aliases and duplicate keys, before anything is constructed."""
+def _size_problems(text: str, filename: str) -> list[Problem]:
+    """A file far too large, too long or too deeply nested to be a dataset.yaml."""
     size = len(text.encode("utf-8"))
     if size > MAX_METADATA_BYTES:
-        return None, [
+        return [
             Problem(
                 filename,
                 f"file is {size} bytes; a dataset.yaml is a few hundred (limit "
@@ -53,7 +53,7 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
         ]
     n_lines = text.count("\n") + 1
     if n_lines > MAX_METADATA_LINES:
-        return None, [
+        return [
             Problem(
                 filename,
                 f"file has {n_lines} lines; a dataset.yaml has a few dozen (limit "
@@ -64,13 +64,21 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
         ]
     if _flow_depth(text) > MAX_FLOW_DEPTH:
         # pure-Python YAML slows down badly on deep nesting; a flat file never has any
-        return None, [
+        return [
             Problem(
                 filename,
                 f"values are nested more than {MAX_FLOW_DEPTH} levels deep ('[' or '{{')",
                 "dataset.yaml is a flat list of 'key: value' lines",
             )
         ]
+    return []
+
+
+def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Problem]]:
+    """Syntax, size, anchors/aliases and duplicate keys, before anything is constructed."""
+    too_big = _size_problems(text, filename)
+    if too_big:
+        return None, too_big
     problems = []
     try:
         # Scanning events first means an alias "bomb" is refused before it is ever expanded.
