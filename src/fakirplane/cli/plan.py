@@ -85,7 +85,13 @@ def add_parser(subparsers) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    d = p.add_argument_group("design")
+    _design_arguments(p.add_argument_group("design"))
+    _prior_arguments(p.add_argument_group("priors (default: the fitted results)"))
+    _output_arguments(p.add_argument_group("questions and output"))
+    p.set_defaults(run=run)
+
+
+def _design_arguments(d) -> None:
     d.add_argument("--design", type=Path, metavar="YAML", help="scenario file (config keys)")
     d.add_argument(
         "--scenario",
@@ -129,7 +135,9 @@ def add_parser(subparsers) -> None:
     d.add_argument("--angle-resolution-deg", type=float, metavar="DEG")
     d.add_argument("--balance-resolution-g", type=float, metavar="G")
     d.add_argument("--packing-fraction-sd", type=float, metavar="SD")
-    r = p.add_argument_group("priors (default: the fitted results)")
+
+
+def _prior_arguments(r) -> None:
     r.add_argument(
         "--fitted",
         type=Path,
@@ -148,7 +156,9 @@ def add_parser(subparsers) -> None:
             )
     r.add_argument("--collapse-slope", type=float, help="collapse slope (paper: 5.5)")
     r.add_argument("--tau", type=float, help="scatter of the planes about the line, tan theta1")
-    a = p.add_argument_group("questions and output")
+
+
+def _output_arguments(a) -> None:
     a.add_argument("--target-slope-sd", type=float, metavar="SD")
     a.add_argument("--target-theta1-sd-deg", type=float, metavar="DEG")
     a.add_argument(
@@ -183,7 +193,6 @@ def add_parser(subparsers) -> None:
     a.add_argument("--json", action="store_true", help="print JSON instead of text")
     a.add_argument("--figure", type=Path, metavar="PATH", help="write the figure (pdf, png)")
     a.add_argument("--csv", type=Path, metavar="PATH", help="write the precision table")
-    p.set_defaults(run=run)
 
 
 def _read_yaml(path: Path):
