@@ -190,6 +190,45 @@ def _at_least_floor_width(ci: dict, floor_ci: dict) -> dict:
     return out
 
 
+def _method_intervals(method, res, data, pts: FitInput, free, dof, seed, opts):
+    """The 95 % intervals of ``method``: (intervals, reasons, settings)."""
+    if method == "covariance":
+        return intervals.ci_covariance(res, free, dof)
+    if method == "bootstrap":
+        return intervals.ci_bootstrap(res, data, pts.runs, free, seed, int(opts["n_boot"]))
+    if method == "profile":
+        return intervals.ci_profile(data, res, free, dof)
+    return intervals.ci_emcee(
+        data,
+        res,
+        free,
+        seed,
+        int(opts["steps"]),
+        opts.get("nwalkers", 24),
+        opts.get("burn", 150),
+        sigma_floor=pts.sigma_floor_deg,
+    )
+
+
+def _correlations(res, cov) -> dict:
+    """The correlations of a bottom fit's parameters from their covariance; theta2 and
+    log(lambda)'s propagates a fixed reference into the fakir fits (they are strongly
+    anticorrelated)."""
+    corr = {}
+    if cov is None:
+        return corr
+    names = list(res.var_names)
+    for a_, b_ in (
+        ("theta2_deg", "log_lambda_mm"),
+        ("theta1_deg", "theta2_deg"),
+        ("theta1_deg", "log_lambda_mm"),
+    ):
+        i, j = names.index(a_), names.index(b_)
+        if cov[i, i] > 0 and cov[j, j] > 0:
+            corr[(a_, b_)] = float(np.clip(cov[i, j] / math.sqrt(cov[i, i] * cov[j, j]), -1, 1))
+    return corr
+
+
 def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambda, opts):
     law_mod._check_law(law)
     if method not in METHODS:
@@ -222,26 +261,7 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
     data, res, run, floored = _fit_with_sigma(params, pts, law, dof, method != "bootstrap")
     values = point_values(res)
     reasons = []
-    settings = {}
-    if method == "covariance":
-        ci, rs, settings = intervals.ci_covariance(res, free, dof)
-    elif method == "bootstrap":
-        ci, rs, settings = intervals.ci_bootstrap(
-            res, data, pts.runs, free, seed, int(opts["n_boot"])
-        )
-    elif method == "profile":
-        ci, rs, settings = intervals.ci_profile(data, res, free, dof)
-    else:
-        ci, rs, settings = intervals.ci_emcee(
-            data,
-            res,
-            free,
-            seed,
-            int(opts["steps"]),
-            opts.get("nwalkers", 24),
-            opts.get("burn", 150),
-            sigma_floor=pts.sigma_floor_deg,
-        )
+    ci, rs, settings = _method_intervals(method, res, data, pts, free, dof, seed, opts)
     reasons += rs
     if floored:
         # No scatter beyond the reading's: sigma is the reading's, whatever the method says.
@@ -255,20 +275,7 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         settings["run_level_h_error"] = "included (packing fraction shared by a run)"
     if pts.n_drained:
         settings["drained_points_left_out"] = pts.n_drained
-    # Correlation of theta2 and log(lambda) from the covariance, used to propagate a fixed
-    # reference into fakir fits (theta2 and lambda are strongly anticorrelated).
-    corr = {}
-    if vary_theta2 and vary_lambda and cov_total is not None:
-        names = list(res.var_names)
-        c = cov_total
-        for a_, b_ in (
-            ("theta2_deg", "log_lambda_mm"),
-            ("theta1_deg", "theta2_deg"),
-            ("theta1_deg", "log_lambda_mm"),
-        ):
-            i, j = names.index(a_), names.index(b_)
-            if c[i, i] > 0 and c[j, j] > 0:
-                corr[(a_, b_)] = float(np.clip(c[i, j] / math.sqrt(c[i, i] * c[j, j]), -1, 1))
+    corr = _correlations(res, cov_total) if vary_theta2 and vary_lambda else {}
     ci, more = check_identifiability(ci, values, data, res, free, dof, vary_theta2, vary_lambda)
     reasons += more
     sd = intervals.sd_from_ci(ci, values)
