@@ -81,3 +81,17 @@ def test_duplicates_are_refused_unless_pooled_and_a_pooled_bottom_is_the_referen
     assert catalog.reference == {"f": "b+b_repeat"}
     with pytest.raises(InputError, match="also used by"):
         build_catalog([entry("b", 0.75), Entry("b", Path("elsewhere/b"), {"grain_diameter_mm": 1})])
+
+
+def test_grain_key_joins_what_same_grain_calls_equal():
+    import pandas as pd
+
+    from fakirplane.domain import grain_key
+
+    assert grain_key(0.75) == grain_key(0.75 * (1 + 1e-9)) == 0.75
+    assert grain_key(0.75) != grain_key(0.751)
+    written = pd.Series([0.13, 0.2, 0.7500000001])  # as a table reads them back
+    assert list(grain_key(written)) == [0.13, 0.2, 0.75]
+    left = pd.DataFrame({"grain_diameter_mm": grain_key(written), "a": [1, 2, 3]})
+    right = pd.DataFrame({"grain_diameter_mm": [grain_key(0.75)], "b": [9]})
+    assert left.merge(right, on="grain_diameter_mm")["a"].tolist() == [3]

@@ -32,6 +32,18 @@ LATTICES = ("square", "triangular")
 CURVES = ("start", "stop")
 
 
+# Decimals of a millimetre a grain size keeps as a key of a join or a set (tables round-trip it
+# to 10 significant digits; 1e-6 mm is far below any sieve's resolution).
+GRAIN_KEY_DECIMALS = 6
+
+
+def grain_key(grain_diameter_mm):
+    """The grain size as a key for joins and sets: rounded to 1e-6 mm (a pandas Series too)."""
+    if hasattr(grain_diameter_mm, "round"):
+        return grain_diameter_mm.astype(float).round(GRAIN_KEY_DECIMALS)
+    return round(float(grain_diameter_mm), GRAIN_KEY_DECIMALS)
+
+
 def same_grain(a: float, b: float) -> bool:
     """True when two grain diameters (mm) denote the same grain size."""
     a, b = float(a), float(b)

@@ -322,7 +322,7 @@ def fig4(
     (grain,) = _select_grains(
         available, [grain_diameter_mm], "figures.fig4_grain_diameter_mm", "on any plane"
     )
-    selected = [(ds, g, p) for ds, g, p in found if g == grain]
+    selected = [(ds, g, p) for ds, g, p in found if same_grain(g, grain)]
     shown = points[points["dataset"].astype(str).isin([ds for ds, _, _ in selected])]
     h_top = _h_over_d_top(shown)
     styles = plane_styles(p for _, _, p in selected)

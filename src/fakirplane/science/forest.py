@@ -295,7 +295,7 @@ def scenario_result(
 
     ref_grain = finite_number(bottom.get("grain_diameter_mm"))
     lambda_scale = 1.0
-    if ref_grain is not None and ref_grain > 0 and not math.isclose(ref_grain, grain_mm):
+    if ref_grain is not None and ref_grain > 0 and not same_grain(ref_grain, grain_mm):
         lambda_scale = grain_mm / ref_grain
         notes.append(
             f"The bottom parameters come from grains of {ref_grain:g} mm; for {grain_mm:g} mm "

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..domain import CURVES, forest_abscissa, same_grain
+from ..domain import CURVES, forest_abscissa, grain_key, same_grain
 from ..errors import InputError, Problem
 from ..science.forest_inputs import GRAIN_MM_BOUNDS, finite_number
 from ..science.law import theta1_on_plane_deg
@@ -439,7 +439,7 @@ def check_design(
             "e.g. [0.33, 0.75, 1.2]",
         )
         values = []
-    grains_mm = tuple(sorted({round(v, 6) for v in values}))
+    grains_mm = tuple(sorted({grain_key(v) for v in values}))
     planes = []
     for i, plane in enumerate(raw.get("planes") or []):
         d = finite_number(plane.get("nail_diameter_mm")) if isinstance(plane, Mapping) else None

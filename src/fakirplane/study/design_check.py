@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from ..contracts import PLANNING_RECORDS
-from ..domain import CURVES, forest_abscissa, same_grain
+from ..domain import CURVES, forest_abscissa, grain_key, same_grain
 from ..errors import InputError
 from ..science.law import theta1_on_plane_deg
 from ..science.stats import Z95, coverage_interval, rms_interval
@@ -271,13 +271,13 @@ def score_check(records: pd.DataFrame) -> list[dict]:
 
 
 def quantity_key(row: Mapping) -> tuple:
-    """(quantity, grain, nail diameter, nail spacing, curve), lengths rounded to 1e-6 mm, so
-    that a row read back from a table finds its prediction."""
+    """(quantity, grain, nail diameter, nail spacing, curve), lengths rounded as grain sizes
+    are (``domain.grain_key``), so that a row read back from a table finds its prediction."""
 
     def mm(value):
         if value is None or (isinstance(value, float) and math.isnan(value)):
             return None
-        return round(float(value), 6)
+        return grain_key(value)
 
     return (
         row["quantity"],

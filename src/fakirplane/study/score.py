@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..contracts import JOINT_VS_TWO_STAGE, SPEED_ACCURACY
+from ..domain import grain_key
 from ..science.stats import coverage_interval
 from .plan import SETTING_OPTION, setting_label
 from .replicates import EXTRA_PARAMETERS, SCORED_PARAMETERS
@@ -145,7 +146,7 @@ def joint_vs_two_stage(records: pd.DataFrame) -> pd.DataFrame:
     t = two[two["parameter"].isin(SCORED_PARAMETERS)][cols].copy()
     for frame in (j, t):
         frame["curve"] = frame["curve"].fillna("").astype(str)
-        frame["grain_diameter_mm"] = frame["grain_diameter_mm"].astype(float).round(6).fillna(-1)
+        frame["grain_diameter_mm"] = grain_key(frame["grain_diameter_mm"]).fillna(-1)
     pairs = j.merge(t, on=key, suffixes=("_j", "_t"))
     rows = []
     for parameter in SCORED_PARAMETERS:
