@@ -95,3 +95,19 @@ def test_grain_key_joins_what_same_grain_calls_equal():
     left = pd.DataFrame({"grain_diameter_mm": grain_key(written), "a": [1, 2, 3]})
     right = pd.DataFrame({"grain_diameter_mm": [grain_key(0.75)], "b": [9]})
     assert left.merge(right, on="grain_diameter_mm")["a"].tolist() == [3]
+
+
+def test_one_parser_reads_every_yes_no_cell():
+    import numpy as np
+    import pandas as pd
+
+    from fakirplane.domain import parse_flag
+
+    for yes in (True, np.True_, 1, np.int64(1), "True", " yes ", "PASS", "ok"):
+        assert parse_flag(yes) is True, yes
+    for no in (False, np.False_, 0, "false", "No", "fail"):
+        assert parse_flag(no) is False, no
+    for empty in (None, float("nan"), pd.NA, "", "  ", "maybe"):
+        assert parse_flag(empty) is None, empty
+        assert parse_flag(empty, missing=True) is True
+        assert parse_flag(empty, missing=False) is False

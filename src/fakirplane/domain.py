@@ -44,6 +44,28 @@ def grain_key(grain_diameter_mm):
     return round(float(grain_diameter_mm), GRAIN_KEY_DECIMALS)
 
 
+# The words a yes/no cell may hold (any case), beside booleans and the integers 1 and 0.
+YES_WORDS = ("true", "yes", "1", "pass", "ok")
+NO_WORDS = ("false", "no", "0", "fail")
+
+
+def parse_flag(value, missing=None):
+    """A yes/no table cell as a bool: booleans, 1/0 and the words of YES_WORDS and NO_WORDS
+    (any case); ``missing`` for an empty cell (None, NaN, NA, blank text) or one that is
+    neither.  The one reader of every flag column (identified, crossover, pass, ...)."""
+    if isinstance(value, bool):
+        return value
+    if value is None:
+        return missing
+    # numpy's booleans and integers print as the words; NaN, pandas' NA and blanks as none
+    text = str(value).strip().lower()
+    if text in YES_WORDS:
+        return True
+    if text in NO_WORDS:
+        return False
+    return missing
+
+
 def same_grain(a: float, b: float) -> bool:
     """True when two grain diameters (mm) denote the same grain size."""
     a, b = float(a), float(b)

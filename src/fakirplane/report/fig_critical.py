@@ -19,6 +19,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..domain import parse_flag
 from .style import (
     BLACK,
     CURVE_SYMBOLS,
@@ -69,12 +70,7 @@ def _log_log_axes(ax, x_range: tuple[float, float], y_range: tuple[float, float]
 
 def _crossover(record: Mapping) -> bool:
     """The table's crossover flag (a table without it: every finite h_c is a crossover)."""
-    value = record.get("crossover", True)
-    if isinstance(value, str):
-        return value.strip().lower() == "true"
-    if isinstance(value, float) and math.isnan(value):
-        return False
-    return bool(value)
+    return parse_flag(record.get("crossover", True), missing=False)
 
 
 def _plot_planes(ax, table, styles, x_column, y_floor, top) -> tuple[list[dict], bool]:

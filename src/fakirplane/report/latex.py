@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from .. import resources
+from ..domain import parse_flag
 
 __all__ = [
     "TexSafe",
@@ -181,18 +182,7 @@ def as_float(x: Any) -> float | None:
 
 def as_bool(x: Any) -> bool | None:
     """A truth value from a table cell (bool, 0/1, "yes", "pass", ...), None when unknown."""
-    if isinstance(x, bool | np.bool_):
-        return bool(x)
-    if x is None or x is pd.NA or (isinstance(x, float) and math.isnan(x)):
-        return None
-    if isinstance(x, int | np.integer):
-        return bool(x)
-    text = str(x).strip().lower()
-    if text in ("true", "yes", "1", "pass", "ok"):
-        return True
-    if text in ("false", "no", "0", "fail"):
-        return False
-    return None
+    return parse_flag(x, missing=None)
 
 
 def _signed(body: str, negative: bool) -> TexSafe:

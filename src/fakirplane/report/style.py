@@ -37,7 +37,7 @@ from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
 
 from ..contracts import FIGURE_DATA, FITS
-from ..domain import Plane, is_fakir_spacing
+from ..domain import Plane, is_fakir_spacing, parse_flag
 from ..errors import InputError, Problem
 from ..io.files import DPI
 
@@ -198,12 +198,7 @@ def short_number(value: float, digits: int = 3) -> str:
 
 def is_identified(row: Mapping) -> bool:
     """A fit's ``identified`` flag as written in a table (a missing flag means identified)."""
-    value = row.get("identified", True)
-    if isinstance(value, str):
-        return value.strip().lower() in ("true", "1", "yes")
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return True
-    return bool(value)
+    return parse_flag(row.get("identified", True), missing=True)
 
 
 def require_columns(table: pd.DataFrame, columns: Iterable[str], what: str, fix: str) -> None:

@@ -32,7 +32,13 @@ from __future__ import annotations
 
 import math
 
-from ..domain import forest_abscissa, is_fakir_spacing, obstacles_per_mm2, same_grain
+from ..domain import (
+    forest_abscissa,
+    is_fakir_spacing,
+    obstacles_per_mm2,
+    parse_flag,
+    same_grain,
+)
 from ..errors import InputError, Problem
 from .critical import CROSSOVER, critical_thickness_eq6_mm, crossover_thickness
 from .forest_inputs import CURVES, DEFAULT_ALPHA, DEFAULT_ALPHA_SD, check_inputs, finite_number
@@ -409,9 +415,9 @@ def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
             k: finite_number(r.get(k))
             for k in ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_lo_deg", "theta1_hi_deg")
         }
-        ident = r.get("identified")
-        if ident is not None and not (isinstance(ident, float) and math.isnan(ident)):
-            params["identified"] = str(ident).strip().lower() in ("true", "1", "yes")
+        ident = parse_flag(r.get("identified"), missing=None)
+        if ident is not None:
+            params["identified"] = ident
         out[curve] = params
     if problems:
         raise InputError(problems, title="incomplete fits")
