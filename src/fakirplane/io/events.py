@@ -269,9 +269,8 @@ def _row_record(line, fields, header, col, others, last_line, filename: str, pro
     return (line, run, event, angle, mass, extras)
 
 
-def _structure_problems(records, filename: str, resolution_g: float) -> list[Problem]:
-    """Run-level rules: pour first and once, residual last, angles non-decreasing, mass bound."""
-    problems: list[Problem] = []
+def _runs_of(records, filename: str, problems: list) -> dict[int, list]:
+    """The records by run, in file order; a run whose rows are not together is a problem."""
     runs: dict[int, list] = {}
     order: list[int] = []
     for rec in records:
@@ -293,108 +292,134 @@ def _structure_problems(records, filename: str, resolution_g: float) -> list[Pro
         order.append(run)
         runs[run].append(rec)
 
-    for run, recs in runs.items():
-        pours = [r for r in recs if r[2] == "pour"]
-        if not pours:
+    return runs
+
+
+def _pour_problems(run, recs, pours, filename: str) -> list[Problem]:
+    """One pour, first, on the horizontal plane."""
+    problems: list[Problem] = []
+    if not pours:
+        problems.append(
+            Problem(
+                filename,
+                f"run {run} has no pour row",
+                f"add a row '{run},pour,0,<poured mass in g>' as the first row of run {run}",
+                line=recs[0][0],
+                column="event",
+            )
+        )
+    else:
+        if recs[0][2] != "pour" and recs[0][2] is not None:
             problems.append(
                 Problem(
                     filename,
-                    f"run {run} has no pour row",
-                    f"add a row '{run},pour,0,<poured mass in g>' as the first row of run {run}",
-                    line=recs[0][0],
+                    f"the pour of run {run} is not its first row (first row: line {recs[0][0]})",
+                    "move the pour row to the top of the run",
+                    line=pours[0][0],
                     column="event",
                 )
             )
-        else:
-            if recs[0][2] != "pour" and recs[0][2] is not None:
-                problems.append(
-                    Problem(
-                        filename,
-                        f"the pour of run {run} is not its first row (first row: "
-                        f"line {recs[0][0]})",
-                        "move the pour row to the top of the run",
-                        line=pours[0][0],
-                        column="event",
-                    )
+        for extra in pours[1:]:
+            problems.append(
+                Problem(
+                    filename,
+                    f"run {run} has a second pour (first on line {pours[0][0]})",
+                    "give each pour its own run number, or delete the duplicate row",
+                    line=extra[0],
+                    column="event",
                 )
-            for extra in pours[1:]:
+            )
+        for p in pours:
+            if p[3] is not None and p[3] != 0.0:
                 problems.append(
                     Problem(
                         filename,
-                        f"run {run} has a second pour (first on line {pours[0][0]})",
-                        "give each pour its own run number, or delete the duplicate row",
-                        line=extra[0],
-                        column="event",
-                    )
-                )
-            for p in pours:
-                if p[3] is not None and p[3] != 0.0:
-                    problems.append(
-                        Problem(
-                            filename,
-                            f"pour at angle_deg {p[3]:g}: grains are poured on the "
-                            "horizontal plane",
-                            "set angle_deg to 0 for pour rows",
-                            line=p[0],
-                            column="angle_deg",
-                        )
-                    )
-        residual_line = None
-        for r in recs:
-            if residual_line is not None:
-                problems.append(
-                    Problem(
-                        filename,
-                        f"'{r[2]}' row after the residual of run {run} (line {residual_line})",
-                        "the residual is the last weighing of a run: move it to the end, or "
-                        "start a new run number",
-                        line=r[0],
-                        column="event",
-                    )
-                )
-            elif r[2] == "residual":
-                residual_line = r[0]
-        prev = None
-        for r in recs:
-            if r[2] != "avalanche" or r[3] is None:
-                continue
-            if prev is not None and r[3] < prev[3]:
-                problems.append(
-                    Problem(
-                        filename,
-                        f"avalanche angle {r[3]:g} is below the previous avalanche's "
-                        f"{prev[3]:g} (line {prev[0]}) in run {run}",
-                        "angles never decrease within a run while the plane is tilted: "
-                        "check the row order and the run number",
-                        line=r[0],
+                        f"pour at angle_deg {p[3]:g}: grains are poured on the horizontal plane",
+                        "set angle_deg to 0 for pour rows",
+                        line=p[0],
                         column="angle_deg",
                     )
                 )
-            prev = r
-        if len(pours) == 1 and pours[0][4] is not None:
-            poured = pours[0][4]
-            outflow, weighings = 0.0, 1
-            for r in recs:
-                if r[2] != "avalanche" or r[4] is None:
-                    continue
-                outflow += r[4]
-                weighings += 1
-                tolerance = weighings * resolution_g
-                if outflow > poured + tolerance:
-                    problems.append(
-                        Problem(
-                            filename,
-                            f"run {run}: cumulative outflow {outflow:.6g} g exceeds "
-                            f"the poured {poured:.6g} g by more than the balance explains "
-                            f"({weighings} weighings x {resolution_g:g} g = "
-                            f"{tolerance:.6g} g)",
-                            "check the pour mass, this mass and the run numbers (a missing "
-                            "pour row merges two runs)",
-                            line=r[0],
-                            column="mass_g",
-                        )
+    return problems
+
+
+def _order_problems(run, recs, filename: str) -> list[Problem]:
+    """The residual last, and the avalanche angles never decreasing."""
+    problems: list[Problem] = []
+    residual_line = None
+    for r in recs:
+        if residual_line is not None:
+            problems.append(
+                Problem(
+                    filename,
+                    f"'{r[2]}' row after the residual of run {run} (line {residual_line})",
+                    "the residual is the last weighing of a run: move it to the end, or "
+                    "start a new run number",
+                    line=r[0],
+                    column="event",
+                )
+            )
+        elif r[2] == "residual":
+            residual_line = r[0]
+    prev = None
+    for r in recs:
+        if r[2] != "avalanche" or r[3] is None:
+            continue
+        if prev is not None and r[3] < prev[3]:
+            problems.append(
+                Problem(
+                    filename,
+                    f"avalanche angle {r[3]:g} is below the previous avalanche's "
+                    f"{prev[3]:g} (line {prev[0]}) in run {run}",
+                    "angles never decrease within a run while the plane is tilted: "
+                    "check the row order and the run number",
+                    line=r[0],
+                    column="angle_deg",
+                )
+            )
+        prev = r
+    return problems
+
+
+def _mass_problems(run, recs, pours, filename: str, resolution_g: float) -> list[Problem]:
+    """The cumulative outflow never above the pour by more than the balance explains."""
+    problems: list[Problem] = []
+    if len(pours) == 1 and pours[0][4] is not None:
+        poured = pours[0][4]
+        outflow, weighings = 0.0, 1
+        for r in recs:
+            if r[2] != "avalanche" or r[4] is None:
+                continue
+            outflow += r[4]
+            weighings += 1
+            tolerance = weighings * resolution_g
+            if outflow > poured + tolerance:
+                problems.append(
+                    Problem(
+                        filename,
+                        f"run {run}: cumulative outflow {outflow:.6g} g exceeds "
+                        f"the poured {poured:.6g} g by more than the balance explains "
+                        f"({weighings} weighings x {resolution_g:g} g = "
+                        f"{tolerance:.6g} g)",
+                        "check the pour mass, this mass and the run numbers (a missing "
+                        "pour row merges two runs)",
+                        line=r[0],
+                        column="mass_g",
                     )
-                    break
+                )
+                break
+    return problems
+
+
+def _structure_problems(records, filename: str, resolution_g: float) -> list[Problem]:
+    """Run-level rules: pour first and once, residual last, angles non-decreasing, mass bound."""
+    problems: list[Problem] = []
+    runs = _runs_of(records, filename, problems)
+    for run, recs in runs.items():
+        pours = [r for r in recs if r[2] == "pour"]
+        problems += _pour_problems(run, recs, pours, filename)
+        problems += _order_problems(run, recs, filename)
+        problems += _mass_problems(run, recs, pours, filename, resolution_g)
     angles = [r for r in records if r[2] == "avalanche" and r[3] is not None]
     if angles and all(0.0 < r[3] < RADIANS_SUSPECT_BELOW for r in angles):
         problems.append(

@@ -22,6 +22,70 @@ def schema_defaults() -> dict:
     return {k: v["default"] for k, v in dataset_schema()["properties"].items() if "default" in v}
 
 
+def _unknown_keys(data: dict, props: dict, filename: str, lines: dict) -> list[Problem]:
+    problems = []
+    for extra in sorted(set(data) - set(props)):
+        close = difflib.get_close_matches(extra, list(props), n=1, cutoff=0.6)
+        fix = (
+            f"did you mean '{close[0]}'?"
+            if close
+            else "remove it, or use 'notes:' for free text; known keys: " + ", ".join(props)
+        )
+        problems.append(
+            Problem(filename, f"unknown key '{extra}'", fix, line=lines.get(extra), column=extra)
+        )
+    return problems
+
+
+def _missing_keys(err, data: dict, props: dict, filename: str, lines: dict) -> list[Problem]:
+    problems = []
+    missing = [k for k in err.validator_value if k not in data]
+    in_then = "then" in err.schema_path
+    for k in missing:
+        why = " (synthetic: true requires generator, generator_version and seed)" if in_then else ""
+        hint = props.get(k, {}).get("description", "")
+        problems.append(
+            Problem(
+                filename,
+                f"required key '{k}' is missing{why}",
+                f"add a line '{k}: ...' ({hint})",
+                line=lines.get("synthetic") if in_then else None,
+                column=k,
+            )
+        )
+    return problems
+
+
+def _wrong_type(err, key: str, desc: str, filename: str, line) -> Problem:
+    want = err.validator_value
+    want = " or ".join(want) if isinstance(want, list) else want
+    fix = f"give {key} as a {want} ({desc})"
+    if "string" in str(want) and isinstance(err.instance, int | float):
+        fix = f'write the value in quotes, e.g. {key}: "{err.instance}"'
+    elif "number" in str(want) and isinstance(err.instance, str):
+        fix = (
+            f"write a plain number without quotes or unit ({desc}); exponents need a "
+            "decimal point in YAML, e.g. 1.0e-5"
+        )
+    return Problem(
+        filename, f"'{key}' must be a {want}, not {err.instance!r}", fix, line=line, column=key
+    )
+
+
+def _out_of_range(err, key: str, desc: str, spec: dict, filename: str, line) -> Problem:
+    lo = spec.get("minimum", spec.get("exclusiveMinimum"))
+    hi = spec.get("maximum", spec.get("exclusiveMaximum"))
+    lo_txt = (">" if "exclusiveMinimum" in spec else ">=") + f" {lo}"
+    hi_txt = ("<" if "exclusiveMaximum" in spec else "<=") + f" {hi}"
+    return Problem(
+        filename,
+        f"'{key}' = {err.instance} is outside the physical range ({lo_txt} and {hi_txt})",
+        f"check the value and its unit: {desc}",
+        line=line,
+        column=key,
+    )
+
+
 def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Problem]:
     import jsonschema
 
@@ -35,73 +99,13 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
         desc = props.get(key, {}).get("description", "") if key else ""
         v = err.validator
         if v == "additionalProperties":
-            for extra in sorted(set(data) - set(props)):
-                close = difflib.get_close_matches(extra, list(props), n=1, cutoff=0.6)
-                fix = (
-                    f"did you mean '{close[0]}'?"
-                    if close
-                    else "remove it, or use 'notes:' for free text; known keys: " + ", ".join(props)
-                )
-                problems.append(
-                    Problem(
-                        filename, f"unknown key '{extra}'", fix, line=lines.get(extra), column=extra
-                    )
-                )
+            problems += _unknown_keys(data, props, filename, lines)
         elif v == "required":
-            missing = [k for k in err.validator_value if k not in data]
-            in_then = "then" in err.schema_path
-            for k in missing:
-                why = (
-                    " (synthetic: true requires generator, generator_version and seed)"
-                    if in_then
-                    else ""
-                )
-                hint = props.get(k, {}).get("description", "")
-                problems.append(
-                    Problem(
-                        filename,
-                        f"required key '{k}' is missing{why}",
-                        f"add a line '{k}: ...' ({hint})",
-                        line=lines.get("synthetic") if in_then else None,
-                        column=k,
-                    )
-                )
+            problems += _missing_keys(err, data, props, filename, lines)
         elif v == "type":
-            want = err.validator_value
-            want = " or ".join(want) if isinstance(want, list) else want
-            fix = f"give {key} as a {want} ({desc})"
-            if "string" in str(want) and isinstance(err.instance, int | float):
-                fix = f'write the value in quotes, e.g. {key}: "{err.instance}"'
-            elif "number" in str(want) and isinstance(err.instance, str):
-                fix = (
-                    f"write a plain number without quotes or unit ({desc}); exponents need a "
-                    "decimal point in YAML, e.g. 1.0e-5"
-                )
-            problems.append(
-                Problem(
-                    filename,
-                    f"'{key}' must be a {want}, not {err.instance!r}",
-                    fix,
-                    line=line,
-                    column=key,
-                )
-            )
+            problems.append(_wrong_type(err, key, desc, filename, line))
         elif v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
-            spec = props.get(key, {})
-            lo = spec.get("minimum", spec.get("exclusiveMinimum"))
-            hi = spec.get("maximum", spec.get("exclusiveMaximum"))
-            lo_txt = (">" if "exclusiveMinimum" in spec else ">=") + f" {lo}"
-            hi_txt = ("<" if "exclusiveMaximum" in spec else "<=") + f" {hi}"
-            problems.append(
-                Problem(
-                    filename,
-                    f"'{key}' = {err.instance} is outside the physical range "
-                    f"({lo_txt} and {hi_txt})",
-                    f"check the value and its unit: {desc}",
-                    line=line,
-                    column=key,
-                )
-            )
+            problems.append(_out_of_range(err, key, desc, props.get(key, {}), filename, line))
         elif v == "enum":
             problems.append(
                 Problem(

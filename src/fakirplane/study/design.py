@@ -407,6 +407,98 @@ def _positive(raw, key, bad, integer=False, minimum=0.0, strict=True):
     return int(value) if integer else number
 
 
+def _design_grains(raw: Mapping, bad) -> tuple[float, ...]:
+    grains = raw.get("grain_diameters_mm")
+    values = [finite_number(g) for g in grains] if isinstance(grains, list | tuple) else None
+    if not values or any(v is None or not GRAIN_MM_BOUNDS[0] <= v <= 20.0 for v in values):
+        bad(
+            "grain_diameters_mm",
+            f"grain diameters must be a list of sizes in mm (0.001-20), got {grains!r}",
+            "e.g. [0.33, 0.75, 1.2]",
+        )
+        values = []
+    return tuple(sorted({grain_key(v) for v in values}))
+
+
+def _design_planes(raw: Mapping, bad) -> tuple:
+    planes = []
+    for i, plane in enumerate(raw.get("planes") or []):
+        d = finite_number(plane.get("nail_diameter_mm")) if isinstance(plane, Mapping) else None
+        s = finite_number(plane.get("nail_spacing_mm")) if isinstance(plane, Mapping) else None
+        if d is None or s is None or not 0 < d < s:
+            bad(
+                "planes",
+                f"plane {i + 1}: need 0 < nail_diameter_mm < nail_spacing_mm, got {plane!r}",
+                "give each plane as {nail_diameter_mm: 2, nail_spacing_mm: 7.07}",
+            )
+        else:
+            planes.append((d, s))
+    return tuple(sorted(set(planes), key=lambda p: (-p[1], p[0])))
+
+
+def _runs_by_grain(raw: Mapping, grains_mm, bad) -> tuple:
+    by_grain = []
+    for entry in raw.get("runs_by_grain") or []:
+        g = finite_number(entry.get("grain_diameter_mm")) if isinstance(entry, Mapping) else None
+        r = entry.get("runs") if isinstance(entry, Mapping) else None
+        if g is None or not any(same_grain(g, v) for v in grains_mm):
+            bad("runs_by_grain", f"{entry!r} names no grain size of the design", "")
+        elif not (isinstance(r, int) and not isinstance(r, bool) and r >= 1):
+            bad("runs_by_grain", f"runs must be an integer >= 1, got {r!r}", "")
+        else:
+            by_grain.append((g, r))
+    return tuple(by_grain)
+
+
+def _design_setup(raw: Mapping, setup: Mapping, bad) -> tuple[dict, list]:
+    """The bench parameters the scenario overrides, and its h0/d range."""
+    h0 = raw.get("h0_over_d", [setup["h0_over_d_min"], setup["h0_over_d_max"]])
+    h0v = [finite_number(v) for v in h0] if isinstance(h0, list | tuple) else []
+    if len(h0v) != 2 or None in h0v or not 0 < h0v[0] <= h0v[1]:
+        bad("h0_over_d", f"h0_over_d must be [min, max] with 0 < min <= max, got {h0!r}", "")
+        h0v = [setup["h0_over_d_min"], setup["h0_over_d_max"]]
+    setup = dict(setup)
+    for key, bench_key in SETUP_KEYS.items():
+        if key in raw:
+            value = _positive(raw, key, bad, strict=key != "packing_fraction_sd")
+            if value is not None:
+                setup[bench_key] = value
+    if not 1.0 <= setup["max_angle_deg"] <= 89.0:
+        bad("max_tilt_deg", f"the tilt limit must be 1-89 deg, got {setup['max_angle_deg']}", "")
+    return setup, h0v
+
+
+def _check_questions(raw: Mapping, bad) -> None:
+    """The targets and the checked answer's settings."""
+    for key in ("target_slope_sd", "target_theta1_sd_deg"):
+        if raw.get(key) is not None:
+            _positive(raw, key, bad)
+    if raw.get("check_replicates") is not None:
+        _positive(raw, "check_replicates", bad, integer=True, strict=False)
+    check_runs = raw.get("check_runs") or []
+    if not isinstance(check_runs, list | tuple) or not all(
+        isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in check_runs
+    ):
+        bad("check_runs", f"check_runs must be a list of integers >= 1, got {check_runs!r}", "")
+
+
+def _design_priors(raw: Mapping, joint: Mapping | None, bad) -> Priors | None:
+    base = None if joint is None else priors_from_fitted(joint, where="results/priors.json")
+    given = raw.get("priors", "results")
+    if given == "results":
+        if base is None:
+            bad(
+                "priors",
+                "the priors are to come from the fitted results, and there are none",
+                "build results/priors.json first (make paper), or give the priors directly",
+            )
+        return base
+    if isinstance(given, Mapping):
+        return _direct_priors(given, base, bad)
+    bad("priors", f"priors must be 'results' or a mapping, got {given!r}", "")
+    return None
+
+
 def check_design(
     raw: Mapping,
     setup: Mapping,
@@ -430,79 +522,13 @@ def check_design(
     for key in raw:
         if key not in SCENARIO_KEYS:
             bad(key, f"unknown key {key!r}", f"known keys: {', '.join(SCENARIO_KEYS)}")
-    grains = raw.get("grain_diameters_mm")
-    values = [finite_number(g) for g in grains] if isinstance(grains, list | tuple) else None
-    if not values or any(v is None or not GRAIN_MM_BOUNDS[0] <= v <= 20.0 for v in values):
-        bad(
-            "grain_diameters_mm",
-            f"grain diameters must be a list of sizes in mm (0.001-20), got {grains!r}",
-            "e.g. [0.33, 0.75, 1.2]",
-        )
-        values = []
-    grains_mm = tuple(sorted({grain_key(v) for v in values}))
-    planes = []
-    for i, plane in enumerate(raw.get("planes") or []):
-        d = finite_number(plane.get("nail_diameter_mm")) if isinstance(plane, Mapping) else None
-        s = finite_number(plane.get("nail_spacing_mm")) if isinstance(plane, Mapping) else None
-        if d is None or s is None or not 0 < d < s:
-            bad(
-                "planes",
-                f"plane {i + 1}: need 0 < nail_diameter_mm < nail_spacing_mm, got {plane!r}",
-                "give each plane as {nail_diameter_mm: 2, nail_spacing_mm: 7.07}",
-            )
-        else:
-            planes.append((d, s))
-    planes = tuple(sorted(set(planes), key=lambda p: (-p[1], p[0])))
+    grains_mm = _design_grains(raw, bad)
+    planes = _design_planes(raw, bad)
     runs = _positive(raw, "runs_per_dataset", bad, integer=True)
-    by_grain = []
-    for entry in raw.get("runs_by_grain") or []:
-        g = finite_number(entry.get("grain_diameter_mm")) if isinstance(entry, Mapping) else None
-        r = entry.get("runs") if isinstance(entry, Mapping) else None
-        if g is None or not any(same_grain(g, v) for v in grains_mm):
-            bad("runs_by_grain", f"{entry!r} names no grain size of the design", "")
-        elif not (isinstance(r, int) and not isinstance(r, bool) and r >= 1):
-            bad("runs_by_grain", f"runs must be an integer >= 1, got {r!r}", "")
-        else:
-            by_grain.append((g, r))
-    h0 = raw.get("h0_over_d", [setup["h0_over_d_min"], setup["h0_over_d_max"]])
-    h0v = [finite_number(v) for v in h0] if isinstance(h0, list | tuple) else []
-    if len(h0v) != 2 or None in h0v or not 0 < h0v[0] <= h0v[1]:
-        bad("h0_over_d", f"h0_over_d must be [min, max] with 0 < min <= max, got {h0!r}", "")
-        h0v = [setup["h0_over_d_min"], setup["h0_over_d_max"]]
-    setup = dict(setup)
-    for key, bench_key in SETUP_KEYS.items():
-        if key in raw:
-            value = _positive(raw, key, bad, strict=key != "packing_fraction_sd")
-            if value is not None:
-                setup[bench_key] = value
-    if not 1.0 <= setup["max_angle_deg"] <= 89.0:
-        bad("max_tilt_deg", f"the tilt limit must be 1-89 deg, got {setup['max_angle_deg']}", "")
-    for key in ("target_slope_sd", "target_theta1_sd_deg"):
-        if raw.get(key) is not None:
-            _positive(raw, key, bad)
-    if raw.get("check_replicates") is not None:
-        _positive(raw, "check_replicates", bad, integer=True, strict=False)
-    check_runs = raw.get("check_runs") or []
-    if not isinstance(check_runs, list | tuple) or not all(
-        isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in check_runs
-    ):
-        bad("check_runs", f"check_runs must be a list of integers >= 1, got {check_runs!r}", "")
-
-    base = None if joint is None else priors_from_fitted(joint, where="results/priors.json")
-    given = raw.get("priors", "results")
-    if given == "results":
-        if base is None:
-            bad(
-                "priors",
-                "the priors are to come from the fitted results, and there are none",
-                "build results/priors.json first (make paper), or give the priors directly",
-            )
-        priors = base
-    elif isinstance(given, Mapping):
-        priors = _direct_priors(given, base, bad)
-    else:
-        bad("priors", f"priors must be 'results' or a mapping, got {given!r}", "")
-        priors = None
+    by_grain = _runs_by_grain(raw, grains_mm, bad)
+    setup, h0v = _design_setup(raw, setup, bad)
+    _check_questions(raw, bad)
+    priors = _design_priors(raw, joint, bad)
     if problems:
         raise InputError(problems, title="invalid design")
     design = Design(
@@ -512,7 +538,7 @@ def check_design(
         h0_over_d=(h0v[0], h0v[1]),
         setup=setup,
         priors=priors,
-        runs_by_grain=tuple(by_grain),
+        runs_by_grain=by_grain,
         law=str(setup.get("law", "hyperbolic")),
         description=str(raw.get("description", "")),
     )
