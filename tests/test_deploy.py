@@ -273,11 +273,13 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     assert filled["validate"] is False and main["validate"] is True
     assert "published" not in filled  # the workflow's own config/published.yaml
     # The study's and the planner's sizes and scenarios describe the bundled data: a project
-    # names its own (the workflow reads both with .get, so a project may leave them out).
+    # names its own (the study reads its keys with defaults, so a project may leave it out).
     skipped = ("validate", "published", "study", "planning")
     assert {k: v for k, v in main.items() if k not in skipped} == {
-        k: v for k, v in filled.items() if k != "validate"
+        k: v for k, v in filled.items() if k not in ("validate", "planning")
     }
+    # The planner's seed and chunk size default to config.yaml's; its scenarios are the data's.
+    assert filled["planning"] == {k: main["planning"][k] for k in ("seed", "chunk_size")}
 
 
 def test_lock_satisfies_every_requirement_of_pyproject():
