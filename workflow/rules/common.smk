@@ -59,10 +59,6 @@ wildcard_constraints:
     figure="|".join(map(re.escape, FIGURES)),
 
 
-def raw_files(dataset):
-    return [RAW / dataset / METADATA_FILE, RAW / dataset / EVENTS_FILE]
-
-
 def series_raw_inputs(wildcards):
     """The raw files of every dataset of one series."""
     datasets = CATALOG.series_datasets(wildcards.series)
@@ -77,18 +73,7 @@ def series_groups(wildcards):
     return CATALOG.series_groups(wildcards.series)
 
 
-def series_files(series, name):
-    return [f"results/series/{s}/{name}" for s in series]
-
-
-def series_with_grains(grains_mm):
-    """The series of these grain sizes (each must be a grain size of the data)."""
-    chosen = {
-        CATALOG.series_of(g)
-        for grain in grains_mm
-        for g in CATALOG.groups_with_grain(float(grain))
-    }
-    return sorted(chosen)
+series_files = figure_registry.series_files
 
 
 def forest_scenarios():
@@ -99,8 +84,7 @@ FOREST_REFERENCE_GRAIN_MM = config["forest"]["reference_grain_diameter_mm"]
 
 
 def forest_reference_series():
-    """The series of the grain size whose bottom fits describe the forest scenarios' material."""
-    return series_with_grains([FOREST_REFERENCE_GRAIN_MM])
+    return FIGURE_CONTEXT.forest_reference_series()
 
 
 def forest_scenario(wildcards):
@@ -197,7 +181,7 @@ def metadata_of_groups(groups):
 
 
 def raw_files_of(groups):
-    return [str(p) for g in groups for d in CATALOG.groups[g] for p in raw_files(d)]
+    return FIGURE_CONTEXT.raw_files(d for g in groups for d in CATALOG.groups[g])
 
 
 def provenance_map():

@@ -65,6 +65,11 @@ class Context:
             }
         )
 
+    def forest_reference_series(self) -> list[str]:
+        """The series whose bottom fits describe the forest scenarios' material (Fig. 8 and
+        the forest stage)."""
+        return self.series_with_grains([self.config["forest"]["reference_grain_diameter_mm"]])
+
     def raw_files(self, datasets: Iterable[str]) -> list[str]:
         raw = Path(self.config["raw_data"])
         return [str(raw / d / name) for d in datasets for name in (METADATA_FILE, EVENTS_FILE)]

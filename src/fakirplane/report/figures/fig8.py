@@ -3,14 +3,10 @@
 from . import Figure, series_files
 
 
-def _reference_grain(context):
-    return context.config["forest"]["reference_grain_diameter_mm"]
-
-
 def _inputs(context):
     # Computed from what the scenario's JSON is made of (not from the JSON), so that an
     # unchanged scenario redraws nothing.
-    series = context.series_with_grains([_reference_grain(context)])
+    series = context.forest_reference_series()
     return {"fits": series_files(series, "fits.json"), "summary": "results/collapse.json"}
 
 
@@ -24,7 +20,7 @@ def _settings(context):
         "scenario": {
             "name": name,
             "settings": scenarios[name],
-            "reference_grain_mm": _reference_grain(context),
+            "reference_grain_mm": context.config["forest"]["reference_grain_diameter_mm"],
             "alpha": collapse["alpha"],
             "alpha_sd": collapse["alpha_sd"],
         }
