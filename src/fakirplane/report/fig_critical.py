@@ -31,6 +31,7 @@ from .style import (
     fakir_plane_styles,
     figure_style,
     legend,
+    line_rows,
     marker_kw,
     new_figure,
     no_data,
@@ -139,32 +140,26 @@ def _plot_references(ax, x_column, x_range, prediction_slope, alpha, h_over_d_ma
         handles.append(Line2D([], [], color=BLACK, linewidth=0.9))
         with_alpha = rf", $\alpha={short_number(alpha)}$" if math.isfinite(alpha) else ""
         labels.append(rf"eq. (6), $k={prediction_slope:.3g}${with_alpha}")
-        for xi in line_x:
-            rows.append(
-                data_row(
-                    series="eq. (6)",
-                    kind="fit",
-                    x_quantity=x_column,
-                    x=xi,
-                    y_quantity="h_c_over_d",
-                    y=prediction_slope * xi,
-                )
-            )
+        rows += line_rows(
+            line_x,
+            [prediction_slope * xi for xi in line_x],
+            series="eq. (6)",
+            kind="fit",
+            x_quantity=x_column,
+            y_quantity="h_c_over_d",
+        )
     if h_over_d_max is not None:
         ax.axhline(h_over_d_max, color=GREY, linewidth=0.7, linestyle=":", zorder=0)
         handles.append(Line2D([], [], color=GREY, linewidth=0.7, linestyle=":"))
         labels.append(rf"$h/d_g={short_number(h_over_d_max)}$, thickest measured")
-        for xi in line_x:
-            rows.append(
-                data_row(
-                    series="largest measured h/d_g",
-                    kind="reference",
-                    x_quantity=x_column,
-                    x=xi,
-                    y_quantity="h_c_over_d",
-                    y=h_over_d_max,
-                )
-            )
+        rows += line_rows(
+            line_x,
+            [h_over_d_max] * len(line_x),
+            series="largest measured h/d_g",
+            kind="reference",
+            x_quantity=x_column,
+            y_quantity="h_c_over_d",
+        )
     return rows
 
 

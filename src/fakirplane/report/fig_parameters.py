@@ -25,6 +25,7 @@ from .style import (
     data_row,
     figure_style,
     legend,
+    line_rows,
     new_figure,
     no_data,
     panel_label,
@@ -110,18 +111,15 @@ def fig3(fits: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
                 ax.plot(line_x, line_x, color=BLACK, linewidth=0.8, zorder=1)
                 handles.append(Line2D([], [], color=BLACK, linewidth=0.8))
                 labels.append(r"$\lambda=d_g$")
-                for xi in line_x:
-                    rows.append(
-                        data_row(
-                            panel="b",
-                            series="lambda = d_g",
-                            kind="reference",
-                            x_quantity="grain_diameter_mm",
-                            x=xi,
-                            y_quantity="lambda_mm",
-                            y=xi,
-                        )
-                    )
+                rows += line_rows(
+                    line_x,
+                    line_x,
+                    panel="b",
+                    series="lambda = d_g",
+                    kind="reference",
+                    x_quantity="grain_diameter_mm",
+                    y_quantity="lambda_mm",
+                )
                 ax.set_ylabel(r"$\lambda$ (mm)")
                 ax.set_xlabel(r"$d_g$ (mm)")
                 ax.set_ylim(bottom=0)

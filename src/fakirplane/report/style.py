@@ -162,6 +162,11 @@ def data_row(**values) -> dict:
     return row
 
 
+def line_rows(xs, ys, **values) -> list[dict]:
+    """The plotted points of a drawn line (a fit or a reference), one ``data_row`` each."""
+    return [data_row(x=x, y=y, **values) for x, y in zip(xs, ys, strict=True)]
+
+
 def data_frame(rows: list[dict]) -> pd.DataFrame:
     """The plotted numbers of a figure, in the columns of ``contracts.FIGURE_DATA``."""
     data = pd.DataFrame(rows, columns=list(FIGURE_DATA.columns))

@@ -19,3 +19,15 @@ def fits_and_metadata(files) -> tuple[pd.DataFrame, dict]:
 def points(files) -> pd.DataFrame:
     """The points tables of the series files given as ``points``, stacked."""
     return pd.concat([read_table(p) for p in files["points"]], ignore_index=True)
+
+
+def curve_tables(files) -> tuple[pd.DataFrame, dict, pd.DataFrame]:
+    """(points, dataset metadata, fits) of the series files given: what the curves figures
+    draw."""
+    fits, metadata = fits_and_metadata(files)
+    return points(files), metadata, fits
+
+
+def collapse_tables(files) -> tuple[pd.DataFrame, dict]:
+    """(collapse points, collapse summary) of the files given as ``points`` and ``summary``."""
+    return read_table(files["points"]), read_json(files["summary"])

@@ -9,10 +9,9 @@ def _grains(context):
 
 def draw(files, settings):
     from ..fig_curves import fig2
-    from ._read import fits_and_metadata, points
+    from ._read import curve_tables
 
-    fits, metadata = fits_and_metadata(files)
-    return fig2(points(files), metadata, fits, settings["grains_mm"])
+    return fig2(*curve_tables(files), settings["grains_mm"])
 
 
 FIGURE = Figure(

@@ -9,10 +9,9 @@ def _grain(context):
 
 def draw(files, settings):
     from ..fig_curves import fig4
-    from ._read import fits_and_metadata, points
+    from ._read import curve_tables
 
-    fits, metadata = fits_and_metadata(files)
-    return fig4(points(files), metadata, fits, settings["grain_mm"])
+    return fig4(*curve_tables(files), settings["grain_mm"])
 
 
 FIGURE = Figure(

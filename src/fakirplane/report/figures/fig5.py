@@ -6,10 +6,10 @@ INPUTS = {"points": "results/tables/collapse_points.csv", "summary": "results/co
 
 
 def draw(files, settings):
-    from ...io.files import read_json, read_table
     from ..fig_collapse import fig5
+    from ._read import collapse_tables
 
-    return fig5(read_table(files["points"]), read_json(files["summary"]))
+    return fig5(*collapse_tables(files))
 
 
 FIGURE = Figure(

@@ -5,10 +5,10 @@ from .fig5 import INPUTS
 
 
 def draw(files, settings):
-    from ...io.files import read_json, read_table
     from ..fig_collapse import fig6
+    from ._read import collapse_tables
 
-    return fig6(read_table(files["points"]), read_json(files["summary"]))
+    return fig6(*collapse_tables(files))
 
 
 FIGURE = Figure(
