@@ -30,10 +30,8 @@ from .leastsq import (
     INTERNAL,
     PARAMS,
     CurveData,
-    least_squares,
     minimize,
     residual,
-    residual_jacobian,
 )
 from .stats import CI_LEVEL, Z95, f_quantile, t_quantile
 
@@ -137,12 +135,7 @@ def _profile_bounds(res, data: CurveData, key, free, dof):
         start[key].vary = False
         if not others:
             return float(np.sum(residual(start, data) ** 2)), start
-        fit = least_squares(
-            lambda q: residual(q, data),
-            start,
-            xtol=1e-8,
-            jac=lambda q: residual_jacobian(q, data),
-        )
+        fit = minimize(start, data, xtol=1e-8)
         return fit.chisqr, fit.params
 
     se = res.params[key].stderr

@@ -246,12 +246,13 @@ def least_squares(
     return result
 
 
-def minimize(params: Parameters, data: CurveData) -> Result:
+def minimize(params: Parameters, data: CurveData, xtol: float = 1e-10) -> Result:
     """Fit the law to the points of ``data``: the optimum (its covariance scaled by sigma^2 when
     ``data.sigma_deg`` is set)."""
     return least_squares(
         lambda p: residual(p, data),
         params,
+        xtol=xtol,
         sigma=data.sigma_deg,
         jac=lambda p: residual_jacobian(p, data),
     )
