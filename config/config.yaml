@@ -36,17 +36,18 @@ collapse:
   scatter: correlated   # the planes' offsets from the line: independent | shared | correlated
   interval: hksj        # the slope's 95% interval: hksj | wald | profile (docs/uncertainty.md: the measured choice)
 
-figures:
-  fig2_grain_diameters_mm: [0.33, 0.75, 1.2]
-  fig4_grain_diameter_mm: 0.75
-  # Geometry drawn in Fig. 1 (the set-up schematic).
-  schematic:
+figures:   # each figure's options, declared (with their defaults) by its module
+  fig1:      # the geometry drawn in the set-up schematic
     plane_length_mm: 300
     plane_width_mm: 180
     nail_diameter_mm: 2.0
     nail_spacing_mm: 7.0710678
     nail_height_mm: 35
     tilt_deg: 25
+  fig2:
+    grain_diameters_mm: [0.33, 0.75, 1.2]
+  fig4:
+    grain_diameter_mm: 0.75
 
 # Compare the results with config/published.yaml and fail when out of tolerance.
 # Turn off (--config validate=false) when analysing logs other than the bundled ones, or point

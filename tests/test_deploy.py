@@ -47,7 +47,7 @@ PROJECT_CONFIG = {
     **yaml.safe_load(_readme_block("yaml", "validate: true")),
 }
 # The README's config names the grain size of the two datasets the project holds.
-assert PROJECT_CONFIG["figures"]["fig4_grain_diameter_mm"] == 0.75
+assert PROJECT_CONFIG["figures"]["fig4"]["grain_diameter_mm"] == 0.75
 
 # Neither the workflow's nor Python's: written by the test runner itself, by concurrent tests'
 # imports (bytecode) or by the environment the tests run in.
@@ -274,10 +274,16 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     assert "published" not in filled  # the workflow's own config/published.yaml
     # The study's and the planner's sizes and scenarios describe the bundled data: a project
     # names its own (the study reads its keys with defaults, so a project may leave it out).
-    skipped = ("validate", "published", "study", "planning")
+    skipped = ("validate", "published", "study", "planning", "figures")
     assert {k: v for k, v in main.items() if k not in skipped} == {
-        k: v for k, v in filled.items() if k not in ("validate", "planning")
+        k: v for k, v in filled.items() if k not in ("validate", "planning", "figures")
     }
+    # The figures' options: each figure's module declares their defaults, config.yaml's values.
+    from fakirplane.report.figures import figure_options
+
+    assert filled["figures"] == {}
+    declared = figure_options({})
+    assert {k: v for k, v in declared.items() if v} == main["figures"]
     # The planner's seed and chunk size default to config.yaml's; its scenarios are the data's.
     assert filled["planning"] == {k: main["planning"][k] for k in ("seed", "chunk_size")}
 

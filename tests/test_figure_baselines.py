@@ -56,7 +56,7 @@ def _tan_deg(values) -> np.ndarray:
 
 def check_fig1(results: Path) -> list[str]:
     """The schematic's numbers are the configured geometry; the nails sit on that lattice."""
-    geometry = _figure_settings()["schematic"]
+    geometry = _figure_settings()["fig1"]
     data = fig_csv(results, "fig1")
     summary = data[data["panel"].isna() & (data["kind"] == "geometry")]
     values = dict(zip(summary["x_quantity"], summary["x"], strict=True))
@@ -165,12 +165,12 @@ def _figure_settings() -> dict:
 
 
 def check_fig2(results: Path) -> list[str]:
-    grains = _figure_settings()["fig2_grain_diameters_mm"]
+    grains = _figure_settings()["fig2"]["grain_diameters_mm"]
     return _stability_figure(results, "fig2", _datasets(results, grains, bottom_only=True))
 
 
 def check_fig4(results: Path) -> list[str]:
-    grain = _figure_settings()["fig4_grain_diameter_mm"]
+    grain = _figure_settings()["fig4"]["grain_diameter_mm"]
     return _stability_figure(results, "fig4", _datasets(results, [grain], bottom_only=False))
 
 

@@ -269,7 +269,7 @@ def test_fig2_selects_grain_sizes_and_names_a_missing_one(datasets):
     ) as caught:
         fig_curves.fig2(points, metadata, fits, grain_diameters_mm=[0.5, 0.75, 2.0])
     assert len(caught.value.problems) == 2  # every missing grain size at once
-    with pytest.raises(InputError, match="fig4_grain_diameter_mm"):
+    with pytest.raises(InputError, match=r"figures\.fig4\.grain_diameter_mm"):
         fig_curves.fig4(points, metadata, fits, grain_diameter_mm=0.6)
 
 
@@ -674,12 +674,43 @@ FIGURE = Figure(
     draw=draw,
     inputs=lambda c: {
         "fits": series_files(
-            c.series_with_grains([c.config["figures"]["fig4_grain_diameter_mm"]]), "fits.json"
+            c.series_with_grains([c.options("fig4")["grain_diameter_mm"]]), "fits.json"
         )
     },
-    settings=lambda c: {"panel": "theta1"},
+    settings=lambda c: {"panel": c.options("throwaway")["panel"]},
+    options={"panel": {"type": "string", "minLength": 1, "default": "theta1"}},
 )
 '''
+
+
+def test_figure_options_take_the_declared_defaults_and_name_every_bad_key():
+    given = {"fig2": {"grain_diameters_mm": [0.5]}, "fig1": {"tilt_deg": 30}}
+    options = figures.figure_options(given)
+    assert given == {"fig2": {"grain_diameters_mm": [0.5]}, "fig1": {"tilt_deg": 30}}  # a copy
+    assert options["fig2"] == {"grain_diameters_mm": [0.5]}
+    assert options["fig4"] == {"grain_diameter_mm": 0.75}
+    assert options["fig1"]["tilt_deg"] == 30 and options["fig1"]["nail_height_mm"] == 35
+    assert set(options) == set(figures.MODULES)
+    with pytest.raises(InputError) as caught:
+        figures.figure_options(
+            {
+                "fig9": {},
+                "fig2": {"grain_diameters_mm": []},
+                "fig4": {"grain_diameter_mm": "big", "grain_mm": 1},
+                "fig1": {"tilt_deg": 95},
+            }
+        )
+    text = caught.value.render()
+    assert len(caught.value.problems) == 5, text  # every problem at once
+    for piece in (
+        "figures.fig9: no figure of that name",
+        "figures.fig2.grain_diameters_mm",
+        "figures.fig4.grain_diameter_mm: 'big'",
+        "'grain_mm' was unexpected",
+        "the options of fig4 are grain_diameter_mm",
+        "figures.fig1.tilt_deg: 95",
+    ):
+        assert piece in text, text
 
 
 @pytest.mark.e2e
@@ -710,6 +741,20 @@ def test_a_new_figure_is_one_module_and_one_registry_line(tmp_path):
         assert (work / f"results/figures/throwaway.{ext}").stat().st_size > 0
     data = pd.read_csv(work / "results/figures/throwaway.csv")
     assert len(data) == 6 and set(data["panel"]) == {"theta1"}  # 3 planes x 2 curves
+    # Its option is read from the config (the default above), checked like any other.
+    named = run_snakemake(
+        work,
+        "results/figures/throwaway.pdf",
+        "--config",
+        "figures={'throwaway': {'panel': 'a'}}",
+        "--dry-run",
+    )
+    assert named.returncode == 0, named.stderr[-3000:]
+    assert planned_jobs(named.stdout) == {"figure": 1}, named.stdout  # its params changed
+    wrong = run_snakemake(work, "--config", "figures={'throwaway': {'panl': 'a'}}", "--dry-run")
+    assert wrong.returncode != 0
+    assert "figures.throwaway" in wrong.stderr and "panel" in wrong.stderr
+    assert "Traceback" not in wrong.stderr
     # The default build and the provenance pick it up from the registry alone.
     everything = run_snakemake(work, "results/provenance.json", "--dry-run")
     assert everything.returncode == 0, everything.stderr[-3000:]

@@ -34,22 +34,34 @@ FLAGS = {
 RAW = Path(config["raw_data"])
 
 
-def load_catalog():
-    """Discover the datasets; bad raw data is one readable block, without a traceback."""
+def or_stop(build):
+    """build(); bad raw data or settings are one readable block, without a traceback."""
     try:
-        selection = {key: config.get(key, []) for key in ("include", "exclude")}
-        return discover(RAW, **selection, pool_duplicates=FLAGS["pool_duplicates"])
+        return build()
     except InputError as error:
         print(error.render(), file=sys.stderr)
         sys.exit(1)
 
 
-CATALOG = load_catalog()
+def load_catalog():
+    """Discover the datasets."""
+    selection = {key: config.get(key, []) for key in ("include", "exclude")}
+    return discover(RAW, **selection, pool_duplicates=FLAGS["pool_duplicates"])
+
+
+def figure_context():
+    """What the figures' declarations read their inputs and settings from, its figure options
+    checked."""
+    context = figure_registry.Context(config, CATALOG)
+    context.check_options()
+    return context
+
+
+CATALOG = or_stop(load_catalog)
 DATASETS = sorted(CATALOG.entries)
 GROUPS = sorted(CATALOG.groups)
 SERIES = sorted(CATALOG.series)
-# What the figures' declarations read their inputs and settings from.
-FIGURE_CONTEXT = figure_registry.Context(config, CATALOG)
+FIGURE_CONTEXT = or_stop(figure_context)
 FIGURES = list(figure_registry.MODULES)
 PAPER_FIGURES = figure_registry.paper_figures()
 

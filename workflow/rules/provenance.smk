@@ -19,10 +19,12 @@ rule provenance:
         runtime=5,
     params:
         depends=provenance_map(),
-        # The study's settings do not enter any result the provenance covers.
+        # The study's settings do not enter any result the provenance covers; the figures'
+        # options as used, their defaults filled in.
         config={
             **{key: value for key, value in config.items() if key != "study"},
             **FLAGS,
+            "figures": FIGURE_CONTEXT.all_options(),
         },
         code=workflow_code(),
     script:

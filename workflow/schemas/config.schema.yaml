@@ -96,26 +96,11 @@ properties:
           degrees of freedom), normal, or the likelihood profile
   figures:
     type: object
-    additionalProperties: false
     default: {}
-    properties:
-      fig2_grain_diameters_mm:
-        type: array
-        items: {type: number, exclusiveMinimum: 0}
-        minItems: 1
-        default: [0.33, 0.75, 1.2]
-      fig4_grain_diameter_mm: {type: number, exclusiveMinimum: 0, default: 0.75}
-      schematic:
-        type: object
-        additionalProperties: false
-        default: {}
-        properties:
-          plane_length_mm: {type: number, exclusiveMinimum: 0, default: 300}
-          plane_width_mm: {type: number, exclusiveMinimum: 0, default: 180}
-          nail_diameter_mm: {type: number, exclusiveMinimum: 0, default: 2.0}
-          nail_spacing_mm: {type: number, exclusiveMinimum: 0, default: 7.0710678}
-          nail_height_mm: {type: number, exclusiveMinimum: 0, default: 35}
-          tilt_deg: {type: number, minimum: 0, exclusiveMaximum: 90, default: 25}
+    additionalProperties: {type: object}
+    description: >-
+      each figure's options under its name; the figure's module declares them with their defaults
+      and the workflow checks them (config/README.md lists them)
   validate:
     $ref: "#/$defs/flag"
     description: compare the results with the numbers of `published`; fail when one is out of tolerance

@@ -257,7 +257,7 @@ def fig2(
     ]
     available = sorted({g for _, g, _ in found})
     chosen = _select_grains(
-        available, grain_diameters_mm, "figures.fig2_grain_diameters_mm", "without nails"
+        available, grain_diameters_mm, "figures.fig2.grain_diameters_mm", "without nails"
     )
     chosen = sorted(set(chosen))
     selected = [(ds, g, p) for ds, g, p in found if g in chosen]
@@ -320,7 +320,7 @@ def fig4(
     found = _datasets_by_key(points, metadata)
     available = sorted({g for _, g, _ in found})
     (grain,) = _select_grains(
-        available, [grain_diameter_mm], "figures.fig4_grain_diameter_mm", "on any plane"
+        available, [grain_diameter_mm], "figures.fig4.grain_diameter_mm", "on any plane"
     )
     selected = [(ds, g, p) for ds, g, p in found if same_grain(g, grain)]
     shown = points[points["dataset"].astype(str).isin([ds for ds, _, _ in selected])]

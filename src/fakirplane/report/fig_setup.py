@@ -1,6 +1,6 @@
 """Fig. 1, the set-up: the tilted plane with its notations, and the nail lattice to scale.
 
-Drawn from the configured geometry (``figures.schematic`` in config/config.yaml), not measured.
+Drawn from the configured geometry (``figures.fig1`` in config/config.yaml), not measured.
 """
 
 from __future__ import annotations
@@ -42,11 +42,11 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
     (b) top view of the square nail lattice, diameter D and spacing Delta to scale.
 
     geometry: plane_length_mm, plane_width_mm, nail_diameter_mm, nail_spacing_mm,
-    nail_height_mm (default 35), tilt_deg (default 25).
+    nail_height_mm, tilt_deg (the options of figures.fig1, whose declaration holds the
+    defaults).
     """
     problems = []
     values = {}
-    defaults = {"nail_height_mm": 35.0, "tilt_deg": 25.0}
     for key in (
         "plane_length_mm",
         "plane_width_mm",
@@ -55,14 +55,14 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
         "nail_height_mm",
         "tilt_deg",
     ):
-        value = as_float(geometry.get(key, defaults.get(key)))
+        value = as_float(geometry.get(key))
         if not math.isfinite(value) or value <= 0:
             problems.append(
                 Problem(
                     "config/config.yaml",
-                    f"figures.schematic.{key} must be a positive number, got {geometry.get(key)!r}",
+                    f"figures.fig1.{key} must be a positive number, got {geometry.get(key)!r}",
                     "set it in mm (degrees for tilt_deg)",
-                    column=f"figures.schematic.{key}",
+                    column=f"figures.fig1.{key}",
                 )
             )
         values[key] = value
@@ -71,18 +71,18 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
             problems.append(
                 Problem(
                     "config/config.yaml",
-                    "figures.schematic.nail_spacing_mm must exceed nail_diameter_mm",
+                    "figures.fig1.nail_spacing_mm must exceed nail_diameter_mm",
                     "the spacing is centre to centre: Delta > D",
-                    column="figures.schematic.nail_spacing_mm",
+                    column="figures.fig1.nail_spacing_mm",
                 )
             )
         if values["tilt_deg"] >= 90:
             problems.append(
                 Problem(
                     "config/config.yaml",
-                    "figures.schematic.tilt_deg must be < 90",
+                    "figures.fig1.tilt_deg must be < 90",
                     "use a tilt such as 25",
-                    column="figures.schematic.tilt_deg",
+                    column="figures.fig1.tilt_deg",
                 )
             )
     if problems:

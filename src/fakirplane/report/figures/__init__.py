@@ -6,8 +6,11 @@ A figure module (``fakirplane.report.figures.<name>``) declares ``FIGURE = Figur
 - ``inputs(context)``, the result files it plots, by role (the rule's inputs; a figure asks only
   for what it draws, so that ``snakemake results/figures/fig4.pdf`` runs only that figure's
   series);
-- ``settings(context)``, the configuration values it uses (the rule's params: changing one
-  redraws only the figures that use it);
+- ``options``, the settings a user may give it under ``figures.<name>`` in the config, as
+  JSON-schema properties with their defaults (``Context.options`` validates the config against
+  them: the workflow's own schema knows no figure);
+- ``settings(context)``, the values it uses (the rule's params: changing one redraws only the
+  figures that use it), from its options and the rest of the config;
 - ``draw(files, settings)``, the figure and its plotted numbers, from the files by role;
 - ``data``, the contract of the CSV of plotted numbers (``contracts``), and ``paper``, whether
   it is one of the paper's numbered figures (the manuscript includes those).
@@ -20,6 +23,7 @@ figure is one new module and one line in ``MODULES``.
 
 from __future__ import annotations
 
+import copy
 import functools
 import importlib
 from collections.abc import Callable, Iterable, Mapping
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...domain import EVENTS_FILE, METADATA_FILE, Catalog
+from ...errors import InputError, Problem
 
 Files = Mapping[str, "str | list[str]"]
 
@@ -51,6 +56,24 @@ class Context:
 
     config: Mapping
     catalog: Catalog
+
+    @functools.cached_property
+    def _options(self) -> dict[str, dict]:
+        return figure_options(self.config.get("figures") or {})
+
+    def options(self, name: str) -> dict:
+        """Figure ``name``'s options: the config's ``figures.<name>`` with the declared
+        defaults filled in (InputError naming every bad key)."""
+        return self._options[name]
+
+    def all_options(self) -> dict[str, dict]:
+        """Every figure's options (a copy), by figure name."""
+        return copy.deepcopy(self._options)
+
+    def check_options(self) -> None:
+        """Raise InputError now if any figure's options are bad (the workflow calls it while it
+        builds its graph, so that a typo stops the run before any job)."""
+        self._options  # noqa: B018 - computing it is the check
 
     def series(self) -> list[str]:
         return sorted(self.catalog.series)
@@ -97,6 +120,7 @@ class Figure:
     draw: Callable[[Files, Mapping], tuple]
     inputs: Callable[[Context], Files] = field(default=_nothing)
     settings: Callable[[Context], Mapping] = field(default=_nothing)
+    options: Mapping[str, Mapping] = field(default_factory=dict)
     data: str = "FIGURE_DATA"
     paper: bool = False
 
@@ -107,6 +131,70 @@ def figure(name: str) -> Figure:
     if name not in MODULES:
         raise KeyError(f"no figure named {name!r}; the figures are {', '.join(MODULES)}")
     return importlib.import_module(MODULES[name]).FIGURE
+
+
+def _fill_defaults(validator_class):
+    """A validator that also writes each property's default where the value leaves it out (as
+    Snakemake's own validation does for the workflow's schema)."""
+    from jsonschema import validators
+
+    check_properties = validator_class.VALIDATORS["properties"]
+
+    def properties(validator, properties, instance, schema):
+        if isinstance(instance, dict):
+            for key, sub in properties.items():
+                if "default" in sub:
+                    instance.setdefault(key, copy.deepcopy(sub["default"]))
+        yield from check_properties(validator, properties, instance, schema)
+
+    return validators.extend(validator_class, {"properties": properties})
+
+
+CONFIG_FILE = "the config (figures)"
+
+
+def figure_options(given: Mapping) -> dict[str, dict]:
+    """Every figure's options from the config's ``figures`` mapping (a copy: the config is left
+    as given), defaults filled in; every unknown figure, unknown key and bad value at once."""
+    from jsonschema import Draft202012Validator
+
+    problems = []
+    if not isinstance(given, Mapping):
+        raise InputError(
+            [
+                Problem(
+                    CONFIG_FILE, f"figures must be a mapping, got {given!r}", "see config/README.md"
+                )
+            ],
+            title="invalid figure settings",
+        )
+    for name in sorted(set(given) - set(MODULES)):
+        problems.append(
+            Problem(
+                CONFIG_FILE,
+                f"figures.{name}: no figure of that name",
+                f"the figures are {', '.join(MODULES)}",
+            )
+        )
+    validator_class = _fill_defaults(Draft202012Validator)
+    resolved = {}
+    for name in MODULES:
+        declared = figure(name).options
+        value = copy.deepcopy(dict(given.get(name) or {}))
+        schema = {"type": "object", "additionalProperties": False, "properties": dict(declared)}
+        for error in sorted(validator_class(schema).iter_errors(value), key=str):
+            key = ".".join(["figures", name, *map(str, error.absolute_path)])
+            if error.validator == "additionalProperties":
+                fix = f"the options of {name} are {', '.join(declared) or 'none'}"
+            else:
+                fix = declared.get(str(next(iter(error.absolute_path), "")), {}).get(
+                    "description", "see config/README.md"
+                )
+            problems.append(Problem(CONFIG_FILE, f"{key}: {error.message}", fix))
+        resolved[name] = value
+    if problems:
+        raise InputError(problems, title="invalid figure settings")
+    return resolved
 
 
 def paper_figures() -> list[str]:

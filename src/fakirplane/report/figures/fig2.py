@@ -4,7 +4,7 @@ from . import Figure, fits_and_points
 
 
 def _grains(context):
-    return context.config["figures"]["fig2_grain_diameters_mm"]
+    return context.options("fig2")["grain_diameters_mm"]
 
 
 def draw(files, settings):
@@ -20,5 +20,14 @@ FIGURE = Figure(
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains(_grains(c))),
     settings=lambda c: {"grains_mm": _grains(c), "law": c.config["law"]},
+    options={
+        "grain_diameters_mm": {
+            "type": "array",
+            "items": {"type": "number", "exclusiveMinimum": 0},
+            "minItems": 1,
+            "default": [0.33, 0.75, 1.2],
+            "description": "the grain sizes drawn (mm), each one of the planes without nails",
+        }
+    },
     paper=True,
 )

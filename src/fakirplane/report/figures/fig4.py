@@ -4,7 +4,7 @@ from . import Figure, fits_and_points
 
 
 def _grain(context):
-    return context.config["figures"]["fig4_grain_diameter_mm"]
+    return context.options("fig4")["grain_diameter_mm"]
 
 
 def draw(files, settings):
@@ -21,5 +21,14 @@ FIGURE = Figure(
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains([_grain(c)])),
     settings=lambda c: {"grain_mm": _grain(c), "law": c.config["law"]},
+    options={
+        "grain_diameter_mm": {
+            "type": "number",
+            "exclusiveMinimum": 0,
+            "default": 0.75,
+            "description": "the grain size drawn (mm), on its plane without nails and its "
+            "fakir planes",
+        }
+    },
     paper=True,
 )
