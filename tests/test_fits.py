@@ -569,3 +569,72 @@ def test_exact_jacobian_reaches_the_finite_difference_optimum():
     for name in params:
         assert exact.params[name].value == pytest.approx(numeric.params[name].value, rel=1e-7)
     assert exact.chisqr == pytest.approx(numeric.chisqr, rel=1e-9)
+
+
+@pytest.mark.parametrize(("curve", "free_shape"), [("start", 3), ("stop", 3), ("start", 1)])
+def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
+    """The run bootstrap's refits all at once (batch_fit) and one at a time (leastsq.minimize
+    on the resampled points) reach the same optima: within 1e-3 of the spread of the
+    resamples, which is where MINPACK's own tolerance (ftol 1e-8) leaves a flat direction;
+    and the same bootstrap sd within 1e-4 relative."""
+    from fakirplane.science import batch_fit, intervals
+    from fakirplane.science.leastsq import make_params
+
+    _, pts, _ = bench_points(BOTTOM, 5)
+    sel = pts[pts["curve"] == curve]
+    data = CurveData(
+        sel["h_mm"].to_numpy(float), sel["angle_deg"].to_numpy(float), "hyperbolic", 0.1
+    )
+    truth = BOTTOM[curve]
+    params = make_params(
+        truth["theta1_deg"] + 1,
+        truth["theta2_deg"] - 1,
+        truth["lambda_mm"] * 1.2,
+        vary_theta2=free_shape == 3,
+        vary_lambda=free_shape == 3,
+    )
+    res = minimize(params, data)
+    labels, inverse = np.unique(sel["run"].to_numpy(), return_inverse=True)
+    rng = np.random.default_rng(3)
+    picks = rng.integers(0, labels.size, (60, labels.size))
+    x, ok = batch_fit.fit_weighted(
+        res.params, data, batch_fit.run_weights(inverse, picks, labels.size)
+    )
+    assert ok.all()
+    free = res.params.free()
+    one_at_a_time = []
+    for pick in picks:
+        idx = np.concatenate([np.flatnonzero(inverse == i) for i in pick])
+        est = intervals._refit(data.subset(idx), res.params)
+        one_at_a_time.append([est[k] for k in free])
+    one_at_a_time = np.array(one_at_a_time)
+    spread = one_at_a_time.std(axis=0, ddof=1)
+    assert np.max(np.abs(x - one_at_a_time) / spread) < 1e-3
+    np.testing.assert_allclose(x.std(axis=0, ddof=1), spread, rtol=1e-4)
+    # all weights one: the fit itself
+    x1, ok1 = batch_fit.fit_weighted(res.params, data, np.ones((1, data.h.size)))
+    assert ok1.all()
+    for value, k in zip(x1[0], free, strict=True):
+        assert value == pytest.approx(res.params[k].value, abs=1e-4 * res.params[k].stderr)
+
+
+def test_batched_refits_flag_what_they_cannot_settle():
+    """A refit whose optimum lies beyond the bounds, or whose weights leave too few points
+    for its free parameters, is flagged for the one-at-a-time fit, not returned as settled."""
+    from fakirplane.science import batch_fit
+    from fakirplane.science.leastsq import make_params
+
+    h = np.array([0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
+    angle = law.theta_from_h(h, 22.0, 40.0, 0.7, "hyperbolic")
+    data = CurveData(h, angle, "hyperbolic")
+    params = make_params(22.0, 40.0, 0.7)
+    params["theta2_deg"].max = 30.0  # the optimum (40 deg) beyond the bound
+    weights = np.vstack([np.ones(6), [1, 1, 0, 0, 0, 0]])  # the second: 2 points, 3 parameters
+    _, ok = batch_fit.fit_weighted(params, data, weights)
+    assert not ok[0]
+    assert not ok[1]
+    # each row on its own: a settled refit beside an unsettled one stays settled
+    params["theta2_deg"].max = 89.9
+    x, ok = batch_fit.fit_weighted(params, data, np.vstack([weights[1], np.ones(6)]))
+    assert ok.tolist() == [False, True]
+    assert x[1] == pytest.approx([22.0, 40.0, math.log(0.7)], abs=1e-6)

@@ -26,8 +26,10 @@ import warnings
 import numpy as np
 from scipy import optimize
 
+from . import batch_fit
 from .leastsq import (
     INTERNAL,
+    INVALID_RESIDUAL_DEG,
     PARAMS,
     CurveData,
     minimize,
@@ -94,12 +96,19 @@ def ci_bootstrap(res, data: CurveData, runs, free, seed, n_boot):
         nan = {k: math.nan for k in free}
         center = {k: res.params[k].value for k in INTERNAL.values()}
         return _ci_from_center_sd(center, nan, math.nan, free), reasons, {"n_boot": n_boot}
+    # All refits at once (batch_fit): a resample of runs weights each point by its run's count.
+    picks = np.array([rng.integers(0, n_units, n_units) for _ in range(n_boot)]).reshape(
+        n_boot, n_units
+    )
+    x, ok = batch_fit.fit_weighted(res.params, data, batch_fit.run_weights(inverse, picks, n_units))
     draws = {k: [] for k in free}
     failed = 0
-    for _ in range(n_boot):
-        pick = rng.integers(0, n_units, n_units)
-        idx = np.concatenate([groups[i] for i in pick])
-        est = _refit(data.subset(idx), res.params)
+    for b in range(n_boot):
+        if ok[b]:
+            est = batch_fit.values_of(res.params, res.params.free(), x[b])
+        else:  # the one refit the batch could not settle, alone as before
+            idx = np.concatenate([groups[i] for i in picks[b]])
+            est = _refit(data.subset(idx), res.params)
         if est is None or not all(np.isfinite(est[k]) for k in free):
             failed += 1
             continue
@@ -199,14 +208,18 @@ def ci_emcee(data: CurveData, res, free, seed, steps, nwalkers, burn, sigma_floo
     hi = np.array([params[k].max for k in free] + [ln_sigma_bounds[1]])
     n = data.h.size
 
-    def log_probability(theta):
-        if np.any(theta < lo) or np.any(theta > hi):
-            return -np.inf
-        for name, value in zip(free, theta[:-1], strict=True):
-            params[name].value = float(value)
-        r = residual(params, data)
-        ln_s = theta[-1]
-        return float(-0.5 * np.sum(r * r) * math.exp(-2 * ln_s) - n * ln_s)
+    def log_probability(thetas):
+        """Every walker's log-posterior at once (emcee's vectorize): the law over (walkers,
+        points), the prior's bounds as -inf."""
+        inside = np.all((thetas >= lo) & (thetas <= hi), axis=1)
+        out = np.full(thetas.shape[0], -np.inf)
+        if inside.any():
+            x = thetas[inside]
+            r = data.angle[None, :] - batch_fit.model(params, free, x[:, :-1], data)
+            r = np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)
+            ln_s = x[:, -1]
+            out[inside] = -0.5 * np.sum(r * r, axis=1) * np.exp(-2 * ln_s) - n * ln_s
+        return out
 
     rng = np.random.default_rng(seed)
     ndim = len(free) + 1
@@ -219,7 +232,7 @@ def ci_emcee(data: CurveData, res, free, seed, steps, nwalkers, burn, sigma_floo
         scale.append(s if (s is not None and np.isfinite(s) and s > 0) else 1e-2)
     scale.append(0.05)
     pos = np.clip(centre + 1e-2 * np.array(scale) * rng.standard_normal((nwalkers, ndim)), lo, hi)
-    sampler = emcee.EnsembleSampler(nwalkers, ndim, log_probability)
+    sampler = emcee.EnsembleSampler(nwalkers, ndim, log_probability, vectorize=True)
     sampler.random_state = np.random.RandomState(int(seed)).get_state()
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
