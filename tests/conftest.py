@@ -79,6 +79,15 @@ def built_repo(tmp_path_factory) -> Path:
     return work
 
 
+@pytest.fixture(scope="session")
+def small_build(tmp_path_factory) -> Path:
+    """One build of the small configuration (.test/: outputs under <copy>/.test/results)."""
+    work = copy_repo(tmp_path_factory.mktemp("small"))
+    proc = run_snakemake(work, *SMALL_RUN)
+    assert proc.returncode == 0, proc.stderr[-5000:]
+    return work
+
+
 def package_name(name: str) -> str:
     """A distribution's name as pip compares them (PEP 503)."""
     return re.sub(r"[-_.]+", "-", name).lower()
@@ -123,7 +132,14 @@ def locked_venv(tmp_path_factory) -> Path:
 
 # Session fixtures that run whole builds are built once per pytest-xdist worker: the tests that
 # share one are sent to the same worker, so that `pytest -n 2` builds each of them once.
-SHARED_BUILDS = ("built_repo", "corpus_runs", "slurm_cluster", "module_project", "locked_venv")
+SHARED_BUILDS = (
+    "built_repo",
+    "small_build",
+    "corpus_runs",
+    "slurm_cluster",
+    "module_project",
+    "locked_venv",
+)
 
 
 def pytest_collection_modifyitems(config, items):

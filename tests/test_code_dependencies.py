@@ -4,6 +4,7 @@ derived from the scripts' imports, and here checked against an independent readi
 
 from __future__ import annotations
 
+import functools
 import modulefinder
 import re
 import shutil
@@ -35,18 +36,20 @@ def rule_scripts(workdir: Path) -> dict[str, str]:
     return scripts
 
 
-def imported_files(workdir: Path, script: Path, *modules: str) -> set[str]:
-    """The package files a script (and the named modules) import, as modulefinder reads them."""
+@functools.cache
+def imported_files(workdir: Path, script: Path, *modules: str) -> frozenset[str]:
+    """The package files a script (and the named modules) import, as modulefinder reads them
+    (once per script and modules: the jobs of one rule share them)."""
     src = workdir / "src"
     finder = modulefinder.ModuleFinder(path=[str(src)], excludes=EXTERNAL)
     finder.run_script(str(script))
     for module in modules:
         finder.import_hook(module)
-    return {
+    return frozenset(
         str(Path(m.__file__).relative_to(workdir))
         for name, m in finder.modules.items()
         if name.split(".")[0] == "fakirplane" and m.__file__
-    }
+    )
 
 
 def jobs_of(stdout: str) -> list[dict]:

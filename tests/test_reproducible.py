@@ -1,12 +1,15 @@
 """Reproducible builds: identical inputs give identical bytes, whatever the core count, the
 checkout folder, or a build killed half-way and resumed.
 
-Three full builds of the bundled data are compared file by file over results/:
-  A. the shared ``built_repo`` build (2 cores);
-  B. a clean build in another folder with 1 core;
-  C. a build killed with SIGKILL after a few fits, then restarted with the same command.
-B and C are copied from A's own source tree, so all three build the same inputs. The list of
-differing files is printed (and is the assertion message), since it says where a
+Builds are compared file by file over their results:
+  A. the shared ``built_repo`` build of the bundled data (2 cores);
+  B. a clean build of the same in another folder with 1 core (the order in which jobs run and
+     gather their series differs);
+  C. a build of the small configuration (.test/) killed with SIGKILL once its series' fits are
+     written, then restarted with the same command, against the shared ``small_build``
+     (what is killed and redone does not need every dataset).
+Every copy is made from the same source tree, so the builds compared have the same inputs. The
+list of differing files is printed (and is the assertion message), since it says where a
 non-deterministic writer is.
 """
 
@@ -21,7 +24,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import COPIED, REPO, snakemake_cmd, workflow_env
+from conftest import COPIED, REPO, SMALL_RUN, snakemake_cmd, workflow_env
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -64,17 +67,19 @@ def snapshot(source: Path, dest: Path) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     for name in COPIED:
         if (source / name).is_dir():
+            # .test/ holds the small configuration's own build: its outputs stay behind
+            built = ("results", "logs", ".snakemake") if name == ".test" else ()
             shutil.copytree(
-                source / name, dest / name, ignore=shutil.ignore_patterns("__pycache__")
+                source / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", *built)
             )
         elif (source / name).exists():
             shutil.copy2(source / name, dest / name)
     return dest
 
 
-def digests(root: Path) -> dict[str, str]:
+def digests(root: Path, results: str = "results") -> dict[str, str]:
     """SHA-256 of every file under root/results (none left out), by relative path."""
-    results = root / "results"
+    results = root / results
     return {
         str(p.relative_to(results)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(results.rglob("*"))
@@ -105,18 +110,22 @@ def single_core_build(built_repo, tmp_path_factory) -> tuple[Path, float]:
     return work, time.monotonic() - started
 
 
+SMALL_RESULTS = ".test/results"
+
+
 @pytest.fixture(scope="session")
-def resumed_build(built_repo, tmp_path_factory) -> dict:
-    """A 2-core build killed (SIGKILL to the whole process group) after a few series, then rerun.
+def resumed_build(small_build, tmp_path_factory) -> dict:
+    """A 2-core build of the small configuration killed (SIGKILL to the whole process group)
+    once its series' fits are written, then rerun.
 
     Snakemake leaves its lock behind after a SIGKILL; the rerun then asks for ``--unlock``.
     That is what a user is told to do, so the test does it too, and records that it had to.
     """
-    work = snapshot(built_repo, tmp_path_factory.mktemp("build_resumed"))
-    series = work / "results" / "series"
-    proc = _popen(work, "--cores", "2")
+    work = snapshot(small_build, tmp_path_factory.mktemp("build_resumed"))
+    series = work / SMALL_RESULTS / "series"
+    proc = _popen(work, *SMALL_RUN, "--cores", "2")
     deadline = time.monotonic() + BUILD_TIMEOUT_S
-    while len(list(series.glob("*/fits.json"))) < 3:
+    while not list(series.glob("*/fits.json")):
         if proc.poll() is not None:
             pytest.fail("the build ended before it could be interrupted:\n" + proc.stdout.read())
         if time.monotonic() > deadline:
@@ -125,14 +134,14 @@ def resumed_build(built_repo, tmp_path_factory) -> dict:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate()
-    results = work / "results"
+    results = work / SMALL_RESULTS
     at_kill = sorted(str(p.relative_to(results)) for p in results.rglob("*") if p.is_file())
-    rerun = _popen(work, "--cores", "2")
+    rerun = _popen(work, *SMALL_RUN, "--cores", "2")
     out, _ = rerun.communicate(timeout=BUILD_TIMEOUT_S)
     needed_unlock = rerun.returncode != 0 and "--unlock" in out
     if needed_unlock:
-        _finish(_popen(work, "--unlock"))
-        out = _finish(_popen(work, "--cores", "2"))
+        _finish(_popen(work, *SMALL_RUN, "--unlock"))
+        out = _finish(_popen(work, *SMALL_RUN, "--cores", "2"))
     else:
         assert rerun.returncode == 0, out[-5000:]
     return {"work": work, "files_at_kill": at_kill, "needed_unlock": needed_unlock, "output": out}
@@ -148,22 +157,25 @@ def test_two_clean_builds_1_and_2_cores_are_byte_identical(built_repo, single_co
         assert any(name.endswith(kind) for name in a), f"no {kind} file was built"
 
 
-def test_build_killed_and_resumed_is_byte_identical(built_repo, resumed_build):
+def test_build_killed_and_resumed_is_byte_identical(small_build, resumed_build):
     work = resumed_build["work"]
     at_kill = resumed_build["files_at_kill"]
     print(
         f"{len(at_kill)} files existed when the build was killed "
-        f"({sum(1 for f in at_kill if f.startswith('fits/'))} fits); "
+        f"({sum(1 for f in at_kill if f.endswith('fits.json'))} series fitted); "
         f"rerun needed --unlock first: {resumed_build['needed_unlock']}"
     )
     assert at_kill, "the build was killed before writing anything"
-    diff = differences(digests(built_repo), digests(work))
-    assert not diff, _report("clean build vs killed-and-resumed build", diff, len(digests(work)))
+    clean, resumed = digests(small_build, SMALL_RESULTS), digests(work, SMALL_RESULTS)
+    # killed before the end: the rerun had work left to do
+    assert len(at_kill) < len(clean), at_kill
+    diff = differences(clean, resumed)
+    assert not diff, _report("clean build vs killed-and-resumed build", diff, len(resumed))
     # Nothing half-written survived: no temporaries from the atomic writers, no marker left.
-    leftovers = [p for p in (work / "results").rglob(".*") if p.is_file()]
+    leftovers = [p for p in (work / SMALL_RESULTS).rglob(".*") if p.is_file()]
     assert not leftovers, leftovers
     proc = subprocess.run(
-        [*snakemake_cmd(), "--cores", "1", "--dry-run"],
+        [*snakemake_cmd(), *SMALL_RUN, "--cores", "1", "--dry-run"],
         cwd=work,
         capture_output=True,
         text=True,

@@ -388,10 +388,8 @@ def test_small_test_config_differs_from_the_main_one_only_where_it_must():
     assert {k for k in main["study"] if main["study"][k] != small["study"][k]} == {"calibration"}
 
 
-def test_small_test_run_builds_its_figures(tmp_path):
-    work = copy_repo(tmp_path / "w")
-    proc = run_snakemake(work, *SMALL_RUN)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+def test_small_test_run_builds_its_figures(small_build):
+    work = small_build
     results = work / ".test" / "results"
     assert (results / "tables" / "fits.csv").is_file()
     built = sorted(p.name for p in (results / "figures").glob("*.pdf"))
