@@ -81,15 +81,12 @@ QC_MASS_BALANCE = (
     "status",
     "message",
 )
+# How each run ended (science.censoring): the layer left, the angle the tilt reached, the
+# tilt's limit and whether the run stopped at it.
+RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end")
 QC = Table(
     "qc",
-    (
-        *QC_MASS_BALANCE,
-        "h_residual_mm",
-        "angle_reached_deg",
-        "max_tilt_deg",
-        "run_end",
-    ),
+    (*QC_MASS_BALANCE, *RUN_ENDS),
     text_columns=("dataset", "status", "message", "run_end"),
 )
 

@@ -13,13 +13,14 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..contracts import RAW_EVENTS
 from ..domain import CURVES
 from ..errors import InputError, Problem
 from ..science.law import LAWS, theta1_on_plane_deg
 
 GENERATOR = "fakirplane.bench"
 CURVE_KEYS = ("theta1_deg", "theta2_deg", "lambda_mm")
-EVENT_COLUMNS = ["run", "event", "angle_deg", "mass_g"]
+EVENT_COLUMNS = list(RAW_EVENTS.columns)  # the raw log's own columns, in its order
 # truth.json "avalanches" table: true angle, recorded angle, true thickness before and after,
 # mass that flowed off, that was spilled, that reached the balance (before its rounding).
 TRUTH_AVALANCHE_COLUMNS = (

@@ -9,12 +9,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from ..contracts import RUN_ENDS
 from .thickness import mm_per_g
 
 if TYPE_CHECKING:
     from ..io.logs import Dataset
 
-RUN_END_COLUMNS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end")
+RUN_END_COLUMNS = RUN_ENDS
 # run_end values: the layer held at the limit; the tilt ended below it; not known from the log.
 TILT_LIMIT, DRAINED, UNKNOWN = "tilt_limit", "drained", "unknown"
 
