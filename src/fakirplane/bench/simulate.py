@@ -91,10 +91,40 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
     true packing fraction of each run and the true thickness before/after every avalanche.
     """
     p = resolve_params(params)
+    seed = _checked_seed(seed)
+    # One generator for the whole dataset, drawn from in the order of the procedure: the bytes
+    # written for a seed depend on that order.
+    rng = np.random.default_rng(seed)
+    trigger_noise = _trigger_noise(p, rng)
+    stop_noise = _stop_noise(p, rng, p["curves"]["stop"], p["law"])
+
+    rows: list[tuple] = []
+    runs_truth: list[dict] = []
+    avalanches: list[list] = []  # one row per avalanche, columns TRUTH_AVALANCHE_COLUMNS
+    for run in range(1, p["n_runs"] + 1):
+        runs_truth.append(_simulate_run(run, p, rng, trigger_noise, stop_noise, rows, avalanches))
+
+    events = pd.DataFrame(rows, columns=EVENT_COLUMNS)
+    events["run"] = events["run"].astype(int)
+    metadata = _metadata(p, seed)
+    return metadata, events, _truth(p, seed, runs_truth, avalanches)
+
+
+def _checked_seed(seed) -> int:
+    """The seed as a plain int; refused unless a non-negative integer (a bool is not one)."""
     if not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
         raise InputError([Problem("bench seed", f"seed must be an integer >= 0, got {seed!r}")])
-    seed = int(seed)
-    rng = np.random.default_rng(seed)
+    return int(seed)
+
+
+def _simulate_run(run: int, p: dict, rng, trigger_noise, stop_noise, rows, avalanches) -> dict:
+    """One run: pour a layer, tilt until it drains or the tilt limit, weigh what flowed.
+
+    Appends the run's recorded events to ``rows`` and its avalanches' true values to
+    ``avalanches``; returns the run's truth (packing fraction, poured mass, thicknesses).
+    Draws, in order: the packing fraction, the initial thickness, then per avalanche the
+    trigger, the stop scatter(s) and the spilled fraction.
+    """
     law = p["law"]
     start, stop = p["curves"]["start"], p["curves"]["stop"]
     d_mm = p["grain_diameter_mm"]
@@ -103,89 +133,96 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
     res_a, res_m = p["angle_resolution_deg"], p["balance_resolution_g"]
     max_angle = p["max_angle_deg"]
     h_min = p["min_h_over_d"] * d_mm
-    trigger_noise = _trigger_noise(p, rng)
-    stop_noise = _stop_noise(p, rng, stop, law)
 
-    rows: list[tuple] = []
-    runs_truth: list[dict] = []
-    avalanches: list[list] = []  # one row per avalanche, columns TRUTH_AVALANCHE_COLUMNS
-    for run in range(1, p["n_runs"] + 1):
-        phi = float(p["packing_fraction"] + p["packing_fraction_sd"] * rng.standard_normal())
-        g_per_mm = density_g_mm3 * phi * area_mm2  # mass of a 1 mm layer in this run
-        # Stratified initial thicknesses: every run its own slice of [min, max], so the runs span
-        # the whole range whatever the seed.
-        u = (run - 1 + rng.random()) / p["n_runs"]
-        h0_target = d_mm * (p["h0_over_d_min"] + u * (p["h0_over_d_max"] - p["h0_over_d_min"]))
-        # The experimenter pours the mass a nominal packing would need; the true layer differs.
-        poured_g = h0_target * density_g_mm3 * p["packing_fraction"] * area_mm2
-        h = poured_g / g_per_mm
-        rows.append((run, "pour", 0.0, _quantise(poured_g, res_m)))
-        angle = 0.0
-        n_avalanches = 0
-        while h >= h_min:
-            trigger = _theta_start(h, start, law) + trigger_noise()
-            angle = max(angle, trigger)
-            h_after = math.nan
-            while angle <= max_angle:
-                h_after = _h_stop(angle + stop_noise(angle, h), stop, law)
-                if h_after < h:
-                    break
-                angle += res_a  # not released by this perturbation: tilt on
-            if angle > max_angle:
-                angle = max_angle
-                break
-            h_after = max(h_after, 0.0)
-            flowed_g = (h - h_after) * g_per_mm
-            spill = (
-                p["spill_fraction_min"]
-                + (p["spill_fraction_max"] - p["spill_fraction_min"]) * rng.random()
-            )
-            collected_g = flowed_g * (1.0 - spill)
-            n_avalanches += 1
-            k = n_avalanches
-            recorded_angle = _quantise(angle, res_a)
-            rows.append((run, "avalanche", recorded_angle, _quantise(collected_g, res_m)))
-            avalanches.append(
-                [
-                    run,
-                    k,
-                    angle,
-                    recorded_angle,
-                    h,
-                    h_after,
-                    flowed_g,
-                    flowed_g - collected_g,
-                    collected_g,
-                ]
-            )
-            h = h_after
-        residual_g = h * g_per_mm
-        if p["weigh_residual"]:
-            # Weighed once the tilt has ended: the row carries the angle the tilt reached, the
-            # maximum tilt when the layer still held there (a censored run), the last avalanche's
-            # angle when it had drained below min_h_over_d grains first.
-            rows.append((run, "residual", _quantise(angle, res_a), _quantise(residual_g, res_m)))
-        runs_truth.append(
-            {
-                "run": run,
-                "packing_fraction": phi,
-                "poured_g": poured_g,
-                "h0_mm": poured_g / g_per_mm,
-                "residual_g": residual_g,
-                "h_residual_mm": h,
-            }
+    phi = float(p["packing_fraction"] + p["packing_fraction_sd"] * rng.standard_normal())
+    g_per_mm = density_g_mm3 * phi * area_mm2  # mass of a 1 mm layer in this run
+    # Stratified initial thicknesses: every run its own slice of [min, max], so the runs span
+    # the whole range whatever the seed.
+    u = (run - 1 + rng.random()) / p["n_runs"]
+    h0_target = d_mm * (p["h0_over_d_min"] + u * (p["h0_over_d_max"] - p["h0_over_d_min"]))
+    # The experimenter pours the mass a nominal packing would need; the true layer differs.
+    poured_g = h0_target * density_g_mm3 * p["packing_fraction"] * area_mm2
+    h = poured_g / g_per_mm
+    rows.append((run, "pour", 0.0, _quantise(poured_g, res_m)))
+    angle = 0.0
+    n_avalanches = 0
+    while h >= h_min:
+        angle, h_after = _tilt_to_avalanche(
+            h, angle, start, stop, law, res_a, max_angle, trigger_noise, stop_noise
         )
+        if h_after is None:
+            break  # the layer held up to the tilt limit: a censored run
+        flowed_g = (h - h_after) * g_per_mm
+        spill = (
+            p["spill_fraction_min"]
+            + (p["spill_fraction_max"] - p["spill_fraction_min"]) * rng.random()
+        )
+        collected_g = flowed_g * (1.0 - spill)
+        n_avalanches += 1
+        recorded_angle = _quantise(angle, res_a)
+        rows.append((run, "avalanche", recorded_angle, _quantise(collected_g, res_m)))
+        avalanches.append(
+            [
+                run,
+                n_avalanches,
+                angle,
+                recorded_angle,
+                h,
+                h_after,
+                flowed_g,
+                flowed_g - collected_g,
+                collected_g,
+            ]
+        )
+        h = h_after
+    residual_g = h * g_per_mm
+    if p["weigh_residual"]:
+        # Weighed once the tilt has ended: the row carries the angle the tilt reached, the
+        # maximum tilt when the layer still held there (a censored run), the last avalanche's
+        # angle when it had drained below min_h_over_d grains first.
+        rows.append((run, "residual", _quantise(angle, res_a), _quantise(residual_g, res_m)))
+    return {
+        "run": run,
+        "packing_fraction": phi,
+        "poured_g": poured_g,
+        "h0_mm": poured_g / g_per_mm,
+        "residual_g": residual_g,
+        "h_residual_mm": h,
+    }
 
-    events = pd.DataFrame(rows, columns=EVENT_COLUMNS)
-    events["run"] = events["run"].astype(int)
-    metadata = _metadata(p, seed)
-    truth = {
+
+def _tilt_to_avalanche(
+    h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, trigger_noise, stop_noise
+) -> tuple[float, float | None]:
+    """Tilt on from ``angle_deg`` until the layer of thickness ``h_mm`` avalanches.
+
+    The layer starts at its scattered trigger angle (never below the angle already reached);
+    a stop draw that would leave it as thick as before does not release it, and the tilt goes
+    on by one reading.  Returns (avalanche angle, thickness left, >= 0), or (max_angle_deg,
+    None) when the tilt limit is passed first.
+    """
+    trigger = _theta_start(h_mm, start, law) + trigger_noise()
+    angle_deg = max(angle_deg, trigger)
+    h_after = math.nan
+    while angle_deg <= max_angle_deg:
+        h_after = _h_stop(angle_deg + stop_noise(angle_deg, h_mm), stop, law)
+        if h_after < h_mm:
+            break
+        angle_deg += step_deg  # not released by this perturbation: tilt on
+    if angle_deg > max_angle_deg:
+        return max_angle_deg, None
+    return angle_deg, max(h_after, 0.0)
+
+
+def _truth(p: dict, seed: int, runs_truth: list[dict], avalanches: list[list]) -> dict:
+    """The truth.json content: the true values the bench used, never read by the analysis."""
+    return {
         "dataset_id": p["dataset_id"] or dataset_id(p),
         "note": "True values used by the virtual bench; the analysis never reads this file.",
         "generator": GENERATOR,
         "generator_version": __version__,
         "seed": seed,
-        "law": law,
+        "law": p["law"],
         "curves": p["curves"],
         "packing_fraction_nominal": p["packing_fraction"],
         "parameters": {
@@ -197,7 +234,6 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
         "runs": runs_truth,
         "avalanches": {"columns": list(TRUTH_AVALANCHE_COLUMNS), "rows": avalanches},
     }
-    return metadata, events, truth
 
 
 def _metadata(p: dict, seed: int) -> dict:

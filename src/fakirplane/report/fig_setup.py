@@ -117,10 +117,24 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
     # nail tips, as in the paper (h < H).
     nail = 0.16 * u
     layer = 0.45 * nail
-    n_nails = 22
 
     ax.set_aspect("equal")
     ax.axis("off")
+    _draw_nailed_plane(ax, top, low, down, normal, length, nail, layer)
+    _draw_table_hinge_and_jack(ax, top, low, u, t)
+    collector_box = _draw_collector_on_balance(ax, low, u)
+    _draw_tilt_angle(ax, low, u, tilt)
+    _draw_plane_dimensions(ax, top, down, normal, u, length, nail, layer, tilt)
+    bx, bw, btop, bh = collector_box
+    x_range = (-0.12 * u, bx + bw + 0.03 * u)
+    y_range = (btop - bh - 0.1 * u, top[1] + (nail + 0.1 * u) * math.cos(t))
+    _finish_panel(ax, "a", x_range, y_range, rows, length, ("tilt_deg", tilt))
+
+
+def _draw_nailed_plane(ax, top, low, down, normal, length, nail, layer) -> None:
+    """The plane from its upper end ``top`` to its hinge ``low``, its nails (drawn length
+    ``nail``) and the grain layer (drawn thickness ``layer``) on it."""
+    n_nails = 22  # nails drawn: enough to read as a row, not the lattice's count
     for s in (np.arange(n_nails) + 0.5) * (length / n_nails):
         base = top + down * s
         ax.plot(*np.transpose([base, base + normal * nail]), color="0.35", linewidth=0.5, zorder=2)
@@ -136,9 +150,12 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
     ax.add_patch(grains)
     ax.plot(*np.transpose([top, low]), color=BLACK, linewidth=1.6, solid_capstyle="butt", zorder=4)
 
-    # Table, hinge at the lower end, and the jack lifting the upper end.
+
+def _draw_table_hinge_and_jack(ax, top, low, u, tilt_rad) -> None:
+    """The table, the hinge at the plane's lower end, and the jack lifting its upper end
+    (offsets in units of ``u``, the plane's length)."""
     ax.plot([-0.04 * u, low[0]], [0, 0], color=BLACK, linewidth=0.6)
-    ax.plot([0.03 * u] * 2, [0, top[1] - 0.03 * u * math.tan(t)], color="0.3", linewidth=1.0)
+    ax.plot([0.03 * u] * 2, [0, top[1] - 0.03 * u * math.tan(tilt_rad)], color="0.3", linewidth=1.0)
     ax.add_patch(
         patches.Polygon(
             [low, low + [-0.025 * u, -0.045 * u], low + [0.025 * u, -0.045 * u]],
@@ -149,7 +166,14 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
             zorder=5,
         )
     )
-    # Collector on the balance, under the outflow edge.
+
+
+def _draw_collector_on_balance(ax, low, u) -> tuple[float, float, float, float]:
+    """The collector on the balance, under the outflow edge, and the grains' path into it
+    (offsets in units of ``u``, the plane's length).
+
+    Returns the collector's box (left x, width, top y, height), which frames the panel.
+    """
     bx, bw, btop, bh = low[0] + 0.06 * u, 0.2 * u, -0.06 * u, 0.12 * u
     ax.add_patch(
         patches.Rectangle((bx, btop - bh), bw, bh, facecolor="none", edgecolor=BLACK, linewidth=0.6)
@@ -179,15 +203,25 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
             "shrinkB": 0,
         },
     )
+    return bx, bw, btop, bh
 
-    # Angle theta between the table and the plane, at the hinge.
+
+def _draw_tilt_angle(ax, low, u, tilt_deg) -> None:
+    """The angle theta between the table and the plane, at the hinge (arc radius in units of
+    ``u``, the plane's length)."""
     radius = 0.22 * u
     ax.add_patch(
         patches.Arc(
-            low, 2 * radius, 2 * radius, theta1=180 - tilt, theta2=180, linewidth=0.6, color=BLACK
+            low,
+            2 * radius,
+            2 * radius,
+            theta1=180 - tilt_deg,
+            theta2=180,
+            linewidth=0.6,
+            color=BLACK,
         )
     )
-    mid = math.radians(180 - tilt / 2)
+    mid = math.radians(180 - tilt_deg / 2)
     ax.text(
         low[0] + 0.8 * radius * math.cos(mid),
         0.8 * radius * math.sin(mid),
@@ -195,6 +229,11 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
         ha="center",
         va="center",
     )
+
+
+def _draw_plane_dimensions(ax, top, down, normal, u, length, nail, layer, tilt_deg) -> None:
+    """The nails' height H above the plane's upper end, the layer's thickness h beside its lower
+    end, and the plane's length L along and under it."""
 
     def dimension(s, size, side, label):
         """A dimension line normal to the plane, beside the plane's end at position s."""
@@ -216,14 +255,11 @@ def _draw_side_view(ax, length, height, spacing, tilt, rows) -> None:
     ax.text(
         *centre,
         rf"$L={short_number(length)}$ mm",
-        rotation=-tilt,
+        rotation=-tilt_deg,
         rotation_mode="anchor",
         ha="center",
         va="top",
     )
-    x_range = (-0.12 * u, bx + bw + 0.03 * u)
-    y_range = (btop - bh - 0.1 * u, top[1] + (nail + 0.1 * u) * math.cos(t))
-    _finish_panel(ax, "a", x_range, y_range, rows, length, ("tilt_deg", tilt))
 
 
 def _draw_lattice(ax, diameter, spacing, width, length, rows) -> None:

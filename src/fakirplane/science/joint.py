@@ -23,6 +23,47 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
     procedure.  Returns the slope with its 95% CI (t, residual scale) and a per-group table.
     """
     law_mod._check_law(law)
+    groups = _points_by_grain_and_curve(datasets, curves)
+    _require_bottom_planes(groups)
+    keys = sorted(groups)
+    params, slope0 = _two_stage_start(groups, keys, law)
+
+    def resid(p):
+        return _joint_residuals_deg(p.valuesdict(), groups, keys, law)
+
+    res = least_squares(resid, params)
+    n, k = res.ndata, res.nvarys
+    q = t_quantile(n - k)
+    reasons = [] if res.success else [f"least squares did not converge: {res.message}"]
+    slope_ci, slope_sd = _t_interval(res, "slope", q)
+    if not np.all(np.isfinite(slope_ci)):
+        reasons.append("slope has no finite confidence interval")
+    return {
+        "law": law,
+        "slope": float(res.params["slope"].value),
+        "slope_ci95": [float(v) for v in slope_ci],
+        "slope_sd": float(slope_sd),
+        "slope_two_stage_start": slope0,
+        "n_points": int(n),
+        "n_params": int(k),
+        "n_datasets": len(datasets),
+        "chisqr": float(res.chisqr),
+        "aic": float(res.aic),
+        "bic": float(res.bic),
+        "residual_sd_deg": float(math.sqrt(res.chisqr / (n - k))) if n > k else math.nan,
+        "identified": not reasons,
+        "reasons": reasons,
+        "groups": _group_table(res, keys, q),
+    }
+
+
+def _points_by_grain_and_curve(datasets: list, curves) -> dict:
+    """The points of every plane, keyed by (grain size in mm, curve): a list of (x, angles in
+    deg, thicknesses in mm) per plane, x its forest abscissa D d_g / Delta^2 (0 without nails).
+
+    Equal grain sizes (``same_grain``) share the key of the first one met, so that the planes of
+    one grain size share its theta1_inf, theta2 and lambda.
+    """
     groups = {}  # (d_key, curve) -> list of (x, angle, h)
     grains = []
     for meta, pts in datasets:
@@ -38,6 +79,11 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
                 groups.setdefault((key, curve), []).append(
                     (x, sel["angle_deg"].to_numpy(float), sel["h_mm"].to_numpy(float))
                 )
+    return groups
+
+
+def _require_bottom_planes(groups: dict) -> None:
+    """Refuse a (grain size, curve) without a plane without nails: theta1_inf is measured there."""
     missing = [
         f"d_g = {k[0]:g} mm, {k[1]}"
         for k, parts in groups.items()
@@ -54,9 +100,17 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
             ],
             title="missing bottom reference",
         )
-    keys = sorted(groups)
+
+
+def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[Parameters, float]:
+    """The fit's parameters at the two-stage values, and the slope they start from.
+
+    Each group's theta1_inf, theta2 and lambda start at its bottom fit; the slope starts at the
+    least-squares line through the origin of the fakir planes' tan theta1 - tan theta1_inf
+    against x, each fakir theta1 fitted with the bottom's theta2 and lambda held.  Without any
+    fakir plane the slope is fixed at 0.
+    """
     params = Parameters()
-    starts = {}
     xs, ys = [], []
     for gi, key in enumerate(keys):
         parts = groups[key]
@@ -64,7 +118,6 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
         a = np.concatenate([p[1] for p in bottom])
         h = np.concatenate([p[2] for p in bottom])
         b = fit_bottom(a, h, law=law)
-        starts[key] = b.values
         t1inf = math.tan(math.radians(b.values["theta1_deg"]))
         for x, ang, hh in parts:
             if x > 0:
@@ -73,36 +126,38 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
                 ys.append(math.tan(math.radians(fk.values["theta1_deg"])) - t1inf)
         params.add(f"t1_{gi}", b.values["theta1_deg"], 0.0, ANGLE_MAX_DEG)
         params.add(f"t2_{gi}", b.values["theta2_deg"], 0.0, ANGLE_MAX_DEG)
+        # lambda is fitted through its log: positive, and as well scaled at 0.1 mm as at 10 mm
         params.add(f"ll_{gi}", math.log(b.values["lambda_mm"]), math.log(1e-6), math.log(1e6))
     xs, ys = np.asarray(xs), np.asarray(ys)
     slope0 = float(np.sum(xs * ys) / np.sum(xs * xs)) if xs.size else 0.0
     params.add("slope", slope0, vary=bool(xs.size))
+    return params, slope0
 
-    def resid(p):
-        v = p.valuesdict()
-        out = []
-        for gi, key in enumerate(keys):
-            for x, ang, hh in groups[key]:
-                t1 = law_mod.theta1_on_plane_deg(v[f"t1_{gi}"], v["slope"] * x)
-                model = law_mod.theta_from_h(hh, t1, v[f"t2_{gi}"], math.exp(v[f"ll_{gi}"]), law)
-                out.append(ang - model)
-        r = np.concatenate(out)
-        return np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)
 
-    res = least_squares(resid, params)
-    n, k = res.ndata, res.nvarys
-    q = t_quantile(n - k)
-    reasons = [] if res.success else [f"least squares did not converge: {res.message}"]
+def _joint_residuals_deg(v: dict, groups: dict, keys: list, law: str) -> np.ndarray:
+    """Data - model angles (deg) of every point at the parameter values v, plane after plane;
+    a non-finite residual is replaced by INVALID_RESIDUAL_DEG so the solver backs away."""
+    out = []
+    for gi, key in enumerate(keys):
+        for x, ang, hh in groups[key]:
+            t1 = law_mod.theta1_on_plane_deg(v[f"t1_{gi}"], v["slope"] * x)
+            model = law_mod.theta_from_h(hh, t1, v[f"t2_{gi}"], math.exp(v[f"ll_{gi}"]), law)
+            out.append(ang - model)
+    r = np.concatenate(out)
+    return np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)
 
-    def ci(name, transform=lambda v: v):
-        p = res.params[name]
-        if p.stderr is None or not np.isfinite(p.stderr):
-            return [math.nan, math.nan], math.nan
-        return [transform(p.value - q * p.stderr), transform(p.value + q * p.stderr)], p.stderr
 
-    slope_ci, slope_sd = ci("slope")
-    if not np.all(np.isfinite(slope_ci)):
-        reasons.append("slope has no finite confidence interval")
+def _t_interval(res, name: str, q: float, transform=lambda v: v) -> tuple[list, float]:
+    """A parameter's interval value +- q sd (transformed, e.g. exp for a log lambda) and its sd;
+    NaNs when the fit gives it no finite sd."""
+    p = res.params[name]
+    if p.stderr is None or not np.isfinite(p.stderr):
+        return [math.nan, math.nan], math.nan
+    return [transform(p.value - q * p.stderr), transform(p.value + q * p.stderr)], p.stderr
+
+
+def _group_table(res, keys: list, q: float) -> list[dict]:
+    """theta1_inf, theta2 and lambda of every (grain size, curve), with their 95% intervals."""
     table = []
     for gi, (d, curve) in enumerate(keys):
         row = {"grain_diameter_mm": d, "curve": curve}
@@ -112,25 +167,9 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
             ("ll", "lambda_mm", math.exp),
         ):
             tr = tr or (lambda v: v)
-            c, _ = ci(f"{pre}_{gi}", tr)
+            c, _ = _t_interval(res, f"{pre}_{gi}", q, tr)
             row[name] = tr(res.params[f"{pre}_{gi}"].value)
             row[name.replace("_deg", "_lo_deg").replace("_mm", "_lo_mm")] = c[0]
             row[name.replace("_deg", "_hi_deg").replace("_mm", "_hi_mm")] = c[1]
         table.append(row)
-    return {
-        "law": law,
-        "slope": float(res.params["slope"].value),
-        "slope_ci95": [float(v) for v in slope_ci],
-        "slope_sd": float(slope_sd),
-        "slope_two_stage_start": slope0,
-        "n_points": int(n),
-        "n_params": int(k),
-        "n_datasets": len(datasets),
-        "chisqr": float(res.chisqr),
-        "aic": float(res.aic),
-        "bic": float(res.bic),
-        "residual_sd_deg": float(math.sqrt(res.chisqr / (n - k))) if n > k else math.nan,
-        "identified": not reasons,
-        "reasons": reasons,
-        "groups": table,
-    }
+    return table

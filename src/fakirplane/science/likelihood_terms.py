@@ -149,6 +149,49 @@ class CurveSlot:
     reason: str = ""
 
 
+def _curve_slots(planes: list[PlaneData], bottom: PlaneData, terms: dict, curves) -> dict:
+    """Which curves can be fitted: the bottom curve with its three parameters, then each fakir
+    curve with its theta1 (ident.too_few_points, the rule both fits share); a fakir curve whose
+    reference is unfitted is not fitted either.  {(plane, curve): CurveSlot}, curve by curve,
+    the bottom plane first."""
+    slots = {}
+    for c in curves:
+        t = terms[(bottom.plane, c)]
+        n_drained = int((t["kind"] == Term.DRAINED).sum())
+        why = ident.too_few_points(_n_exact(t), n_drained, 3, c)
+        if why:
+            why = f"{bottom.source}: {why}"
+        slots[(bottom.plane, c)] = CurveSlot(bottom.plane, c, why is None, why or "")
+        for p in planes:
+            if p is bottom:
+                continue
+            tp = terms[(p.plane, c)]
+            if why is not None:
+                reason = f"{p.source}: " + ident.reference_unfitted(bottom.source, c)
+            else:
+                n_dr = int((tp["kind"] == Term.DRAINED).sum())
+                reason = ident.too_few_points(_n_exact(tp), n_dr, 1, c) or ""
+                reason = f"{p.source}: {reason}" if reason else ""
+            slots[(p.plane, c)] = CurveSlot(p.plane, c, not reason, reason)
+    return slots
+
+
+def _resolution_floor_deg(planes: list[PlaneData], slots: dict, sigma_keys: list) -> np.ndarray:
+    """The lowest sigma (deg) of each sigma group: the quantisation sd, resolution / sqrt(12),
+    of the coarsest angle reading among the planes fitted in it."""
+    return np.array(
+        [
+            max(
+                p.angle_resolution_deg
+                for p in planes
+                if key[0] in ("*", p.plane) and slots[(p.plane, key[1])].fitted
+            )
+            / math.sqrt(12.0)
+            for key in sigma_keys
+        ]
+    )
+
+
 class Design:
     """The index arrays of every likelihood term of one series, built once per fit."""
 
@@ -159,54 +202,49 @@ class Design:
         self.grain = planes[0].grain_diameter_mm
         bottom = next(p for p in planes if p.x == 0)
         terms = {(p.plane, c): _curve_terms(p, c, options["clamp"]) for p in planes for c in curves}
-        # Which curves can be fitted: the bottom curve with its three parameters, then each fakir
-        # curve with its theta1 (ident.too_few_points, the rule both fits share).
-        slots = {}
-        for c in curves:
-            t = terms[(bottom.plane, c)]
-            n_drained = int((t["kind"] == Term.DRAINED).sum())
-            why = ident.too_few_points(_n_exact(t), n_drained, 3, c)
-            if why:
-                why = f"{bottom.source}: {why}"
-            slots[(bottom.plane, c)] = CurveSlot(bottom.plane, c, why is None, why or "")
-            for p in planes:
-                if p is bottom:
-                    continue
-                tp = terms[(p.plane, c)]
-                if why is not None:
-                    reason = f"{p.source}: " + ident.reference_unfitted(bottom.source, c)
-                else:
-                    n_dr = int((tp["kind"] == Term.DRAINED).sum())
-                    reason = ident.too_few_points(_n_exact(tp), n_dr, 1, c) or ""
-                    reason = f"{p.source}: {reason}" if reason else ""
-                slots[(p.plane, c)] = CurveSlot(p.plane, c, not reason, reason)
-        self.slots = slots
-        self.curves = tuple(c for c in curves if slots[(bottom.plane, c)].fitted)
+        self.slots = _curve_slots(planes, bottom, terms, curves)
+        self.curves = tuple(c for c in curves if self.slots[(bottom.plane, c)].fitted)
         self.curve_index = {c: i for i, c in enumerate(self.curves)}
+        fakir_index = self._index_fakir_curves(planes)
+        # One sigma per curve of the series, shared by its planes (module doc).
+        self.sigma_keys = [("*", c) for c in self.curves]
+        self.sigma_of = {
+            (plane, c): self.curve_index[c]
+            for (plane, c), slot in self.slots.items()
+            if slot.fitted
+        }
+        self._stack_terms(planes, terms, fakir_index)
+        self._count_parameters()
+        self._mark_term_rows(options["truncation"])
+        self.resolution_floor = _resolution_floor_deg(planes, self.slots, self.sigma_keys)
+
+    def _index_fakir_curves(self, planes: list[PlaneData]) -> dict:
+        """The fitted fakir curves, each with its own theta1, and their forest abscissas x;
+        returns each one's index among them."""
         self.fakir_keys = [
             (p.plane, c)
             for p in planes
             if p.x > 0
             for c in self.curves
-            if slots[(p.plane, c)].fitted
+            if self.slots[(p.plane, c)].fitted
         ]
         fakir_index = {k: i for i, k in enumerate(self.fakir_keys)}
         self.fakir_x = np.array(
             [next(p.x for p in planes if p.plane == k[0]) for k in self.fakir_keys]
         )
-        # One sigma per curve of the series, shared by its planes (module doc).
-        self.sigma_keys = [("*", c) for c in self.curves]
-        self.sigma_of = {
-            (plane, c): self.curve_index[c] for (plane, c), slot in slots.items() if slot.fitted
-        }
-        # Runs, with the relative packing sd each one's logs state (NaN: estimated).
+        return fakir_index
+
+    def _stack_terms(self, planes: list[PlaneData], terms: dict, fakir_index: dict) -> None:
+        """Every fitted curve's terms in one set of arrays, plane by plane: each term's curve,
+        fakir curve (-1: none), run, data, kind and sigma group; and the series' runs, with
+        the relative packing sd each one's logs state (NaN: estimated)."""
         run_index: dict[tuple[str, str], int] = {}
         run_rel_sd = []
         cols = {k: [] for k in ("curve", "fakir", "run", "angle", "h", "other", "kind", "sigma")}
         self.plane_of_term = []
         for p in planes:
             for c in self.curves:
-                if not slots[(p.plane, c)].fitted:
+                if not self.slots[(p.plane, c)].fitted:
                     continue
                 t = terms[(p.plane, c)]
                 for r in t["run"]:
@@ -237,28 +275,25 @@ class Design:
         self.run_keys = list(run_index)
         self.run_rel_sd_stated = np.asarray(run_rel_sd, float)
         self.estimated_runs = ~np.isfinite(self.run_rel_sd_stated)
+
+    def _count_parameters(self) -> None:
+        """The parameter vector's layout: theta1_inf, theta2, log lambda per curve, theta1 per
+        fakir curve (the fixed parameters), then one delta per run."""
         self.n_curves = len(self.curves)
         self.n_fakir = len(self.fakir_keys)
         self.n_runs = len(self.run_keys)
         self.n_fixed = 3 * self.n_curves + self.n_fakir
         self.n_params = self.n_fixed + self.n_runs
+
+    def _mark_term_rows(self, truncation: bool) -> None:
+        """Which terms are exact (Gaussian in angle), carry a Jacobian term, or a truncation
+        term (``truncation`` False: none does)."""
         self.exact = np.isin(self.kind, EXACT_TERMS)
         self.jac_rows = self.kind == Term.STOP  # stop points also carry a Jacobian term
         # ... and, conditioned on the layer's release, the probability of that release
         self.trunc_rows = np.isin(self.kind, (Term.STOP, Term.DRAINED))
-        if not options["truncation"]:
+        if not truncation:
             self.trunc_rows[:] = False
-        self.resolution_floor = np.array(
-            [
-                max(
-                    p.angle_resolution_deg
-                    for p in planes
-                    if key[0] in ("*", p.plane) and slots[(p.plane, key[1])].fitted
-                )
-                / math.sqrt(12.0)
-                for key in self.sigma_keys
-            ]
-        )
 
     def run_rel_sd(self, packing_rel_sd: float) -> np.ndarray:
         """The relative packing sd of every run: stated, or the estimate where not."""
