@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if args.redraw:
-        from fakirplane.report.fig_study import write_speed_accuracy_figure
+        from fakirplane.report.study_figure import write_speed_accuracy_figure
 
         out = ROOT / "results/benchmarks"
         write_speed_accuracy_figure(

@@ -116,7 +116,7 @@ def test_every_job_lists_exactly_the_modules_its_script_imports(tmp_path):
 # Modules edited one at a time on a built copy: a leaf figure module, a science module shared
 # by several stages, the loader, and the macro registry.
 EDITED = [
-    "src/fakirplane/report/fig_forest.py",
+    "src/fakirplane/report/forest_figure.py",
     "src/fakirplane/science/law.py",
     "src/fakirplane/io/metadata.py",
     "src/fakirplane/report/macros.py",

@@ -23,8 +23,8 @@ from fakirplane.report import (
     fig_curves,
     fig_parameters,
     fig_setup,
-    fig_study,
     figures,
+    study_figure,
     style,
 )
 from fakirplane.science import law
@@ -465,7 +465,7 @@ def test_fig_speed_accuracy():
     """Time against relative interval width (a) and |coverage - 95 %| with binomial bars (b);
     labels in words and symbols, no column name, no band."""
     table = make_benchmark()
-    fig, data = fig_study.fig_speed_accuracy(table)
+    fig, data = study_figure.fig_speed_accuracy(table)
     assert len(_axes(fig)) == 2
     pts = data[data["kind"] == "point"]
     assert len(pts) == 2 * len(table)
@@ -503,7 +503,7 @@ def test_empty_inputs_give_an_empty_panel_not_a_crash():
     assert data.empty and len(_axes(fig)) == 1
     fig, data = fig_collapse.fig6(points.iloc[0:0], {"slope": None})
     assert data.empty
-    fig, data = fig_study.fig_speed_accuracy(make_benchmark().iloc[0:0])
+    fig, data = study_figure.fig_speed_accuracy(make_benchmark().iloc[0:0])
     assert data.empty
     assert figure_bytes(fig, "png")
 

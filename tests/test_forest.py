@@ -1,7 +1,7 @@
 """Forest design calculator: eqs. (3)-(6) against numbers worked out here with plain math.
 
 The physics is ``science.forest``, its text and JSON ``report.forest_text``, its figure
-``report.fig_forest`` and its command line ``python -m fakirplane forest`` (``cli.forest``).
+``report.forest_figure`` and its command line ``python -m fakirplane forest`` (``cli.forest``).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from fakirplane.errors import InputError
-from fakirplane.report import fig_forest, forest_text
+from fakirplane.report import forest_figure, forest_text
 from fakirplane.science import critical, forest
 
 Z = 1.959963984540054
@@ -438,7 +438,7 @@ def test_figure_is_one_column_wide_with_both_curves():
     from matplotlib.figure import Figure
 
     res = run({"obstacle_diameter_mm": 2, "spacing_mm": 7.07})
-    fig = fig_forest.forest_figure(res)
+    fig = forest_figure.forest_figure(res)
     assert isinstance(fig, Figure)
     assert fig.get_size_inches()[0] * 2.54 == pytest.approx(8.6)
     axes = fig.get_axes()
@@ -456,7 +456,7 @@ def test_figure_is_one_column_wide_with_both_curves():
 
 def test_fig8_is_the_forest_figure_and_the_numbers_it_draws():
     res = run({"obstacle_diameter_mm": 2, "spacing_mm": 7.07})
-    fig, data = fig_forest.fig8(res)
+    fig, data = forest_figure.fig8(res)
     assert [ax.get_title(loc="left") for ax in fig.get_axes()] == ["(a) start", "(b) stop"]
     assert list(data.columns) == [
         "curve",
@@ -464,7 +464,7 @@ def test_fig8_is_the_forest_figure_and_the_numbers_it_draws():
         "theta_without_forest_deg",
         "theta_with_forest_deg",
     ]
-    pd.testing.assert_frame_equal(data, fig_forest.figure_data(res))
+    pd.testing.assert_frame_equal(data, forest_figure.figure_data(res))
     for ax, curve in zip(fig.get_axes(), forest.CURVES, strict=True):
         drawn = data[data["curve"] == curve]
         assert list(ax.get_lines()[1].get_xdata()) == list(drawn["theta_with_forest_deg"])

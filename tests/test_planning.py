@@ -3,7 +3,7 @@
 identify, the runs for a target, the ranked additions, the flags and the command line.
 
 ``study.design``, ``study.information``, ``study.design_check``, ``study.planning``,
-``report.planning_text``, ``report.fig_planning`` and ``python -m fakirplane plan``.
+``report.planning_text``, ``report.planning_figure`` and ``python -m fakirplane plan``.
 """
 
 from __future__ import annotations

@@ -363,7 +363,7 @@ def test_committed_trade_figure_is_drawn_from_the_committed_table(tmp_path):
     --redraw, without rerunning the study)."""
     from matplotlib.testing.compare import compare_images
 
-    from fakirplane.report.fig_study import write_speed_accuracy_figure
+    from fakirplane.report.study_figure import write_speed_accuracy_figure
 
     committed = Path(__file__).resolve().parent.parent / "results/benchmarks"
     out = {ext: tmp_path / f"speed_accuracy.{ext}" for ext in ("pdf", "png")}

@@ -24,7 +24,7 @@ def scenario(snakemake):
 def figure(snakemake):
     # Imported here: only the figure job needs matplotlib.
     from fakirplane.io.files import save_figure
-    from fakirplane.report.fig_forest import forest_figure
+    from fakirplane.report.forest_figure import forest_figure
 
     save_figure(forest_figure(read_json(snakemake.input.result)), snakemake.output.pdf)
 

@@ -9,7 +9,7 @@ from fakirplane import bench
 from fakirplane.contracts import PLANNING_PRECISION, PLANNING_RECORDS
 from fakirplane.io.files import read_json, read_table, save_figure, write_table, write_text
 from fakirplane.io.script import run_script
-from fakirplane.report.fig_planning import fig_planning
+from fakirplane.report.planning_figure import planning_figure
 from fakirplane.report.planning_text import format_text, result_to_json
 from fakirplane.report.style import STYLE
 from fakirplane.study.design import check_design
@@ -37,7 +37,7 @@ def main(snakemake):
     out = snakemake.output
     write_text(out.json, result_to_json(result))
     write_table(out.csv, precision_table(result), PLANNING_PRECISION)
-    save_figure(fig_planning(result)[0], out.pdf, rc=STYLE)
+    save_figure(planning_figure(result)[0], out.pdf, rc=STYLE)
     log.info("%s", format_text(result))
 
 

@@ -10,7 +10,7 @@ from fakirplane import contracts
 from fakirplane.errors import InputError, Problem
 from fakirplane.io.files import read_table, write_table
 from fakirplane.io.script import run_script
-from fakirplane.report.fig_study import write_speed_accuracy_figure
+from fakirplane.report.study_figure import write_speed_accuracy_figure
 from fakirplane.study.estimators import run_estimator_chunk, score_estimators
 from fakirplane.study.replicates import run_chunk
 from fakirplane.study.score import joint_vs_two_stage, score

@@ -304,7 +304,7 @@ def run(args: argparse.Namespace) -> int:
                     "invalid command line",
                 )
             from ..io.files import save_figure_as
-            from ..report.fig_forest import forest_figure
+            from ..report.forest_figure import forest_figure
 
             save_figure_as(forest_figure(result), args.figure)
     except InputError as err:

@@ -403,10 +403,10 @@ def run(args: argparse.Namespace) -> int:
     from ..report.planning_text import format_text, result_to_json
 
     if args.figure is not None:
-        from ..report.fig_planning import fig_planning
+        from ..report.planning_figure import planning_figure
         from ..report.style import STYLE
 
-        save_figure_as(fig_planning(result)[0], args.figure, rc=STYLE)
+        save_figure_as(planning_figure(result)[0], args.figure, rc=STYLE)
     if args.csv is not None:
         from ..contracts import PLANNING_PRECISION
 

@@ -30,7 +30,7 @@ def _settings(context):
 def draw(files, settings):
     from ...analysis import forest_scenario
     from ...io.files import read_json
-    from ..fig_forest import fig8
+    from ..forest_figure import fig8
 
     s = settings["scenario"]
     result = forest_scenario(

@@ -41,7 +41,7 @@ def with_symbols(text: str) -> str:
     return _PLAIN.sub(lambda m: _SYMBOL[m.group(0)], text)
 
 
-def fig_planning(result: dict) -> tuple[Figure, pd.DataFrame]:
+def planning_figure(result: dict) -> tuple[Figure, pd.DataFrame]:
     """Predicted sd of the collapse slope against runs per dataset (log-log), with the floor the
     planes' scatter tau leaves, the target, and the checked answer's RMSE (95 % interval)."""
     curves = pd.DataFrame(
