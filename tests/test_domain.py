@@ -41,9 +41,15 @@ def test_a_fakir_plane_is_a_finite_nail_spacing(spacing, fakir):
 
 
 def test_planes_and_the_collapse_abscissa():
-    assert Plane.of({"nail_spacing_mm": None}).key == ("bottom",)
+    from fakirplane.domain import NO_NAILS_KEY
+    from fakirplane.report.style import plane_key
+
+    for none in (None, float("nan"), ""):
+        # every spelling of "no nails" gives the one key, the figures' as well as the catalog's
+        assert Plane.of({"nail_spacing_mm": none}).key == NO_NAILS_KEY == plane_key(none, none)
     fakir = Plane.of({"nail_diameter_mm": 2.0, "nail_spacing_mm": 7.0710678})
-    assert fakir.is_fakir and fakir.key == (2.0, 7.0710678)
+    assert fakir.is_fakir and fakir.key == (2.0, 7.0710678) == plane_key(2.0, 7.0710678)
+    assert sorted([fakir.key, NO_NAILS_KEY], key=lambda k: -k[1])[0] == NO_NAILS_KEY
     assert forest_abscissa(2.0, 10.0, 0.5) == 2.0 * 0.5 / 10.0**2
     assert forest_abscissa(None, None, 0.5) == 0.0
     triangular = forest_abscissa(2.0, 10.0, 0.5, lattice="triangular")

@@ -115,6 +115,11 @@ def forest_abscissa(
     return diameter * grain * obstacles_per_mm2(spacing, lattice)
 
 
+# The key of the plane without nails: an infinite spacing, so that it sorts before every fakir
+# plane (largest spacing first) and is labelled Delta = infinity, as in the paper.
+NO_NAILS_KEY = (0.0, math.inf)
+
+
 @dataclass(frozen=True)
 class Plane:
     """The plane a layer rests on: no nails, or nails of diameter D at a lattice spacing Delta."""
@@ -135,9 +140,9 @@ class Plane:
 
     @property
     def key(self) -> tuple:
-        """Equal for the same plane: ("bottom",) or the rounded (diameter, spacing)."""
+        """Equal for the same plane: NO_NAILS_KEY or the rounded (diameter, spacing)."""
         if not self.is_fakir:
-            return ("bottom",)
+            return NO_NAILS_KEY
         return (
             round(self.nail_diameter_mm, LENGTH_DECIMALS),
             round(self.nail_spacing_mm, LENGTH_DECIMALS),

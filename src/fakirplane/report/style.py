@@ -37,7 +37,7 @@ from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
 
 from ..contracts import FIGURE_DATA, FITS
-from ..domain import Plane, is_fakir_spacing, parse_flag
+from ..domain import NO_NAILS_KEY, Plane, is_fakir_spacing, parse_flag
 from ..errors import InputError, Problem
 from ..io.files import DPI
 
@@ -236,9 +236,7 @@ def require_fits(fits: pd.DataFrame) -> None:
 
 # ------------------------------------------------------------------------- planes and symbols
 
-# The key of the plane without nails: an infinite spacing, so that it sorts before every fakir
-# plane (largest spacing first) and is labelled Delta = infinity, as in the paper.
-NO_NAILS = (0.0, math.inf)
+NO_NAILS = NO_NAILS_KEY  # the domain's key of the plane without nails
 
 
 def plane_key(nail_diameter_mm: Any, nail_spacing_mm: Any) -> tuple[float, float]:
