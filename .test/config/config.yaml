@@ -102,7 +102,7 @@ planning:
 #   snakemake study --profile profiles/slurm --config study='{n_replicates: 10000}'
 study:
   n_replicates: 100          # replicates of the fast methods
-  chunk_size: 10             # replicates per job...
+  chunk_size: 25             # replicates per job...
   max_chunks: 100            # ...grown so one (method, setting) makes at most this many jobs
   seed: 20120314
   calibration: ../config/bench/paper.yaml
@@ -116,7 +116,7 @@ study:
     emcee:
       - {setting: 1000, n_replicates: 6, chunk_size: 2}
   estimators:                # every reported number's estimator, scored per design below
-    chunk_size: 20
+    chunk_size: 50
     method: covariance       # interval method of the paper's least-squares fits in the study
   # The designs the estimators are scored on (fakirplane.study.designs): a claim of coverage
   # names the designs it holds on. Each replicate draws its truth around the calibration.
