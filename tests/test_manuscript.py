@@ -320,3 +320,68 @@ def test_failed_compile_raises_with_the_tex_error(tmp_path):
             manuscript.input_dirs(root),
         )
     assert not (tmp_path / "x.pdf").exists()
+
+
+def _path_without_tex(bin_dir: Path) -> str:
+    """A PATH holding every program of this one but latexmk and pdflatex (symlinks)."""
+    import os
+
+    bin_dir.mkdir()
+    for folder in os.environ["PATH"].split(os.pathsep):
+        if not Path(folder).is_dir():
+            continue
+        for program in Path(folder).iterdir():
+            target = bin_dir / program.name
+            if program.name not in ("latexmk", "pdflatex") and not target.exists():
+                target.symlink_to(program)
+    return str(bin_dir)
+
+
+@pytest.mark.e2e
+def test_without_tex_the_targets_are_the_same_and_the_manuscript_job_says_what_to_do(
+    built_repo, tmp_path
+):
+    """The job graph depends on the config, not on what the machine has installed: without
+    TeX the same jobs are planned, everything else is built, and the manuscript job stops with
+    the packages to install and the config switch; with that switch off the build succeeds."""
+    from conftest import snakemake_cmd, workflow_env
+    from test_workflow import planned_jobs
+
+    work = tmp_path / "w"
+    shutil.copytree(built_repo, work, symlinks=True)
+    shutil.rmtree(work / ".snakemake" / "locks", ignore_errors=True)
+    pdf = work / "results/manuscript/manuscript.pdf"
+    pdf.unlink()
+    no_tex = {**workflow_env(work), "PATH": _path_without_tex(tmp_path / "bin")}
+
+    def snakemake(*args, env=None):
+        return subprocess.run(
+            [*snakemake_cmd(), "--cores", "2", *args],
+            cwd=work,
+            capture_output=True,
+            text=True,
+            env=env or workflow_env(work),
+            timeout=600,
+        )
+
+    with_tex = snakemake("--dry-run", "--quiet", "rules")
+    without = snakemake("--dry-run", "--quiet", "rules", env=no_tex)
+    assert with_tex.returncode == 0 and without.returncode == 0, without.stderr[-3000:]
+    planned = planned_jobs(with_tex.stdout)
+    assert planned_jobs(without.stdout) == planned and planned.get("manuscript") == 1, planned
+
+    proc = snakemake(env=no_tex)
+    output = proc.stdout + proc.stderr
+    assert proc.returncode != 0, output[-3000:]
+    for fragment in (
+        "no TeX to build the manuscript",
+        "apt-get install latexmk",
+        "--config manuscript=false",
+    ):
+        assert fragment in output, output[-3000:]
+    assert "Traceback" not in output, output[-3000:]
+    assert not pdf.exists() and not list(pdf.parent.glob(".*"))  # no partial output
+    assert (work / "results/provenance.json").is_file()
+
+    off = snakemake("--config", "manuscript=false", env=no_tex)
+    assert off.returncode == 0, off.stderr[-3000:]

@@ -15,7 +15,6 @@ from fakirplane.io.logs import discover
 from fakirplane.codedeps import modules_of
 from fakirplane.study.plan import chunks as replicate_chunks
 from fakirplane.report import figures as figure_registry
-from fakirplane.report.manuscript import INSTALL_HINT as TEX_INSTALL_HINT, tex_available
 from fakirplane.errors import InputError
 
 
@@ -173,11 +172,10 @@ def all_targets():
     )
     targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
     targets += expand("results/forest/{scenario}.json", scenario=forest_scenarios())
+    # Stated by the config alone, whatever the machine has: without TeX the manuscript job
+    # stops, after everything else is built, with what to install.
     if FLAGS["manuscript"]:
-        if tex_available():
-            targets.append("results/manuscript/manuscript.pdf")
-        else:
-            print(f"fakirplane: {TEX_INSTALL_HINT}", file=sys.stderr)
+        targets.append("results/manuscript/manuscript.pdf")
     return targets
 
 

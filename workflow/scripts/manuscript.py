@@ -4,12 +4,23 @@ from pathlib import Path
 
 from fakirplane.errors import InputError, Problem
 from fakirplane.io.script import run_script
-from fakirplane.report.manuscript import LatexError, build_pdf
+from fakirplane.report.manuscript import (
+    INSTALL_HINT,
+    TEX_FIX,
+    LatexError,
+    build_pdf,
+    tex_available,
+)
 
 
 def main(snakemake):
     inp = snakemake.input
     out_pdf = Path(snakemake.output[0])
+    if not tex_available():
+        raise InputError(
+            [Problem("the config (manuscript: true)", INSTALL_HINT, TEX_FIX)],
+            title="no TeX to build the manuscript",
+        )
     try:
         build_pdf(
             inp.tex,

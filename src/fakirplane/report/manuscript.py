@@ -16,7 +16,7 @@ results of any working directory.  The build never enables shell escape, fixes
 the date and strips the PDF's time stamps and trailer id, so identical inputs give identical bytes.
 
 Everything here is pure except :func:`build_pdf`, which runs the compiler.  Light on purpose (no
-pandas or jinja2): the workflow calls :func:`tex_available` while it builds its job graph.
+pandas or jinja2): the manuscript job checks :func:`tex_available` before it compiles.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ __all__ = [
     "FIGURE_FILES",
     "TEX_PACKAGES",
     "INSTALL_HINT",
+    "TEX_FIX",
     "LatexError",
     "tex_available",
     "missing_inputs",
@@ -85,6 +86,11 @@ TEX_PACKAGES = (
 INSTALL_HINT = (
     "no TeX engine found (latexmk and pdflatex), so the manuscript PDF is not built; "
     "to build it install: apt-get install " + " ".join(TEX_PACKAGES)
+)
+# What a user without TeX can do instead (every other result is built by then).
+TEX_FIX = (
+    "install TeX as above and run the same command again, or leave the manuscript out: "
+    "--config manuscript=false (manuscript: false in the config)"
 )
 
 # A fixed date for everything TeX stamps (1970-01-01); the report itself prints no date.
