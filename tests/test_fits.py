@@ -177,6 +177,20 @@ def test_bootstrap_with_too_few_runs_reports_no_interval():
     assert any("2 run" in s for s in fit["reasons"])
 
 
+def test_bootstrap_of_no_resamples_reports_no_interval():
+    """The library takes any n_boot (the config's schema asks for 10 or more): none gives no
+    spread, as a NaN interval, not an error."""
+    from fakirplane.science import intervals
+    from fakirplane.science.leastsq import make_params
+
+    a, h, r = scattered_points(9, n_runs=6, per_run=8)
+    data = CurveData(h, a, "hyperbolic")
+    res = minimize(make_params(21.0, 41.0, 0.5), data)
+    ci, _, settings = intervals.ci_bootstrap(res, data, r, res.params.free(), 0, 0)
+    assert settings["n_boot"] == 0
+    assert all(math.isnan(v) for pair in ci.values() for v in pair)
+
+
 def test_profile_for_a_single_parameter():
     a, h, r = scattered_points(10, theta1=24.0)
     prof = fits.fit_fakir(a, h, 41.0, 0.5, run=r, method="profile").to_dict()

@@ -251,7 +251,7 @@ def test_missing_inputs_lists_what_is_absent(tmp_path):
 def test_build_without_tex_says_what_to_install(tmp_path, monkeypatch):
     monkeypatch.setattr(manuscript.shutil, "which", lambda name: None)
     assert manuscript.tex_available() is False
-    with pytest.raises(manuscript.LatexError, match="apt-get install latexmk"):
+    with pytest.raises(manuscript.TexNotFound, match="apt-get install latexmk"):
         manuscript.build_pdf(TEX, tmp_path / "out.pdf", tmp_path / "build", [tmp_path])
     assert "\n" not in manuscript.INSTALL_HINT
 

@@ -4,23 +4,12 @@ from pathlib import Path
 
 from fakirplane.errors import InputError, Problem
 from fakirplane.io.script import run_script
-from fakirplane.report.manuscript import (
-    INSTALL_HINT,
-    TEX_FIX,
-    LatexError,
-    build_pdf,
-    tex_available,
-)
+from fakirplane.report.manuscript import TEX_FIX, LatexError, TexNotFound, build_pdf
 
 
 def main(snakemake):
     inp = snakemake.input
     out_pdf = Path(snakemake.output[0])
-    if not tex_available():
-        raise InputError(
-            [Problem("the config (manuscript: true)", INSTALL_HINT, TEX_FIX)],
-            title="no TeX to build the manuscript",
-        )
     try:
         build_pdf(
             inp.tex,
@@ -29,6 +18,11 @@ def main(snakemake):
             # the folders of the generated tables and figures this run made
             inputs=sorted({str(Path(f).parent) for f in [*inp.tables, *inp.figures]}),
         )
+    except TexNotFound as error:
+        raise InputError(
+            [Problem("the config (manuscript: true)", str(error), TEX_FIX)],
+            title="no TeX to build the manuscript",
+        ) from None
     except LatexError as error:
         raise InputError(
             [Problem(snakemake.input.tex, str(error), "see the TeX log quoted above")],

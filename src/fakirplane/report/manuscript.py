@@ -41,6 +41,7 @@ __all__ = [
     "TEX_PACKAGES",
     "INSTALL_HINT",
     "TEX_FIX",
+    "TexNotFound",
     "LatexError",
     "tex_available",
     "missing_inputs",
@@ -99,6 +100,10 @@ SOURCE_DATE_EPOCH = "0"
 
 class LatexError(RuntimeError):
     """The compiler failed; the message quotes the first errors of the log and names the log."""
+
+
+class TexNotFound(LatexError):
+    """No TeX engine on this machine; the message is :data:`INSTALL_HINT`."""
 
 
 def tex_available() -> bool:
@@ -188,11 +193,11 @@ def build_pdf(
     """Compile ``tex_path`` into ``out_pdf``, finding the generated tables and figures in the
     folders ``inputs`` (see :func:`input_dirs`); auxiliary files go to ``workdir``.
 
-    Returns the path of the TeX log.  Raises :class:`LatexError` when TeX is absent (with
+    Returns the path of the TeX log.  Raises :class:`TexNotFound` when TeX is absent (with
     :data:`INSTALL_HINT`) or the compile fails (quoting the log's first errors).
     """
     if not tex_available():
-        raise LatexError(INSTALL_HINT)
+        raise TexNotFound(INSTALL_HINT)
     tex_path = Path(tex_path).resolve()
     if not tex_path.is_file():
         raise LatexError(f"{tex_path}: no such file")
