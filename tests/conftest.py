@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import snakemake_process
 
 REPO = Path(__file__).resolve().parents[1]
 COPIED = [
@@ -58,16 +59,17 @@ def workflow_env(workdir: Path) -> dict[str, str]:
     return env
 
 
+def snakemake(
+    *args: str, cwd: Path, env: dict[str, str] | None = None, timeout: float = 900
+) -> subprocess.CompletedProcess:
+    """``snakemake *args`` run as a new process would run it (captured, text), forked from a
+    server that has imported Snakemake already (tests/snakemake_process.py). Tests that kill a
+    run or need its process id use snakemake_cmd() and subprocess instead."""
+    return snakemake_process.run(list(args), cwd, env or dict(os.environ), timeout)
+
+
 def run_snakemake(workdir: Path, *args: str, timeout: int = 900) -> subprocess.CompletedProcess:
-    env = workflow_env(workdir)
-    return subprocess.run(
-        [*snakemake_cmd(), "--cores", "2", *args],
-        cwd=workdir,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
+    return snakemake("--cores", "2", *args, cwd=workdir, env=workflow_env(workdir), timeout=timeout)
 
 
 @pytest.fixture(scope="session")

@@ -19,9 +19,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
-import os
 import shutil
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -29,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, copy_repo, snakemake_cmd, workflow_env
+from conftest import REPO, copy_repo, snakemake, workflow_env
 
 from fakirplane.errors import InputError
 from fakirplane.io.logs import discover, load_dataset
@@ -67,23 +65,10 @@ def new_results(work: Path) -> list[str]:
 
 def run_workflow(workdir: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run snakemake in its own process group; on timeout kill the whole group (jobs included)."""
-    env = workflow_env(workdir)
-    proc = subprocess.Popen(
-        [*snakemake_cmd(), *args],
-        cwd=workdir,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        start_new_session=True,
-    )
     try:
-        out, err = proc.communicate(timeout=timeout)
+        return snakemake(*args, cwd=workdir, env=workflow_env(workdir), timeout=timeout)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
         pytest.fail(f"snakemake did not finish within {timeout} s: {' '.join(args)}")
-    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 def series_of(raw: Path, dataset_id: str, **selection) -> str:

@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, locked_pins, package_name, readme_blocks, snakemake_cmd
+from conftest import REPO, locked_pins, package_name, readme_blocks, snakemake
 
 from fakirplane.report.figures import MODULES as FIGURES
 
@@ -108,14 +108,7 @@ def run_in_project(project: Path, *args: str) -> subprocess.CompletedProcess:
     # caches are Python's own, kept off so that the checkout is only read.
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "PYTHONDONTWRITEBYTECODE": "1"}
     env.pop("PYTHONPATH", None)
-    return subprocess.run(
-        [*snakemake_cmd(), "--cores", "2", *args],
-        cwd=project,
-        capture_output=True,
-        text=True,
-        timeout=900,
-        env=env,
-    )
+    return snakemake("--cores", "2", *args, cwd=project, env=env)
 
 
 @pytest.fixture(scope="session")

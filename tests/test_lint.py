@@ -11,7 +11,7 @@ import re
 import subprocess
 
 import pytest
-from conftest import REPO, snakemake_cmd
+from conftest import REPO, snakemake, snakemake_cmd
 
 ACCEPTED = {"Specify a conda environment or container for each rule."}
 
@@ -21,13 +21,7 @@ pytestmark = pytest.mark.xdist_group("module_project")
 
 
 def test_snakemake_lint_has_no_other_lints():
-    proc = subprocess.run(
-        [*snakemake_cmd(), "--lint", "--cores", "1"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    proc = snakemake("--lint", "--cores", "1", cwd=REPO, timeout=300)
     text = proc.stdout + proc.stderr
     lints = re.findall(r"^\s*\* (.+?):\s*$", text, flags=re.MULTILINE)
     assert lints, "snakemake --lint printed no lint at all; the parser may be stale:\n" + text

@@ -344,7 +344,8 @@ def test_without_tex_the_targets_are_the_same_and_the_manuscript_job_says_what_t
     """The job graph depends on the config, not on what the machine has installed: without
     TeX the same jobs are planned, everything else is built, and the manuscript job stops with
     the packages to install and the config switch; with that switch off the build succeeds."""
-    from conftest import snakemake_cmd, workflow_env
+    from conftest import snakemake as run_snakemake_command
+    from conftest import workflow_env
     from test_workflow import planned_jobs
 
     work = tmp_path / "w"
@@ -355,13 +356,8 @@ def test_without_tex_the_targets_are_the_same_and_the_manuscript_job_says_what_t
     no_tex = {**workflow_env(work), "PATH": _path_without_tex(tmp_path / "bin")}
 
     def snakemake(*args, env=None):
-        return subprocess.run(
-            [*snakemake_cmd(), "--cores", "2", *args],
-            cwd=work,
-            capture_output=True,
-            text=True,
-            env=env or workflow_env(work),
-            timeout=600,
+        return run_snakemake_command(
+            "--cores", "2", *args, cwd=work, env=env or workflow_env(work), timeout=600
         )
 
     with_tex = snakemake("--dry-run", "--quiet", "rules")

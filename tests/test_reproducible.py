@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import COPIED, REPO, SMALL_RUN, snakemake_cmd, workflow_env
+from conftest import COPIED, REPO, SMALL_RUN, snakemake, snakemake_cmd, workflow_env
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -174,14 +174,7 @@ def test_build_killed_and_resumed_is_byte_identical(small_build, resumed_build):
     # Nothing half-written survived: no temporaries from the atomic writers, no marker left.
     leftovers = [p for p in (work / SMALL_RESULTS).rglob(".*") if p.is_file()]
     assert not leftovers, leftovers
-    proc = subprocess.run(
-        [*snakemake_cmd(), *SMALL_RUN, "--cores", "1", "--dry-run"],
-        cwd=work,
-        capture_output=True,
-        text=True,
-        env=_env(work),
-        timeout=300,
-    )
+    proc = snakemake(*SMALL_RUN, "--cores", "1", "--dry-run", cwd=work, env=_env(work), timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Nothing to be done" in proc.stdout + proc.stderr
 

@@ -260,17 +260,11 @@ def clone_env(clone) -> dict:
 
 
 def test_default_target_of_a_fresh_clone_never_runs_the_study(tmp_path):
-    import subprocess
-
-    from conftest import snakemake_cmd
+    from conftest import snakemake
 
     clone = fresh_clone(tmp_path / "clone")
-    proc = subprocess.run(
-        [*snakemake_cmd(), "--cores", "2", "--dry-run", "--quiet", "rules"],
-        cwd=clone,
-        capture_output=True,
-        text=True,
-        env=clone_env(clone),
+    proc = snakemake(
+        "--cores", "2", "--dry-run", "--quiet", "rules", cwd=clone, env=clone_env(clone)
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     jobs = planned_jobs(proc.stdout)
@@ -282,17 +276,12 @@ def test_default_target_of_a_fresh_clone_never_runs_the_study(tmp_path):
 def test_paper_build_of_a_fresh_clone_leaves_the_repository_untouched(tmp_path):
     import subprocess
 
-    from conftest import snakemake_cmd
+    from conftest import snakemake
 
     clone = fresh_clone(tmp_path / "clone")
     # The command `make paper` runs, from the clone's root.
-    proc = subprocess.run(
-        [*snakemake_cmd(), "--profile", "profiles/default", "--cores", "2"],
-        cwd=clone,
-        capture_output=True,
-        text=True,
-        env=clone_env(clone),
-        timeout=900,
+    proc = snakemake(
+        "--profile", "profiles/default", "--cores", "2", cwd=clone, env=clone_env(clone)
     )
     assert proc.returncode == 0, proc.stderr[-4000:]
     status = subprocess.run(

@@ -1,0 +1,102 @@
+"""Snakemake's command line run in a forked process that has imported Snakemake already.
+
+A test starts Snakemake a hundred-odd times; a fresh interpreter spends about 1.5 s of CPU
+importing Snakemake and its plugins before it reads the Snakefile (a dry run of the bundled
+build: 2.4 s as a new process, 0.8 s forked). ``run`` forks a child of a server process
+(multiprocessing's forkserver) that has imported them once, and in the child does what a new
+``snakemake`` process would: its own session, working directory, environment and import path,
+``sys.argv``, and stdout/stderr into files; then ``snakemake.cli.main``. The fakirplane package is
+never imported by the server, so each run imports the copy's own sources (PYTHONPATH), as a
+new process does. The jobs Snakemake starts are new processes as always.
+
+This module is imported by the server and its children: it imports nothing heavy itself.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+# Imported once by the server: Snakemake, the plugins its registries collect at
+# every start, and the libraries they import.
+PRELOAD = (
+    "snakemake.cli",
+    "snakemake.api",
+    "snakemake.scheduling.job_scheduler",
+    "snakemake.persistence",
+    "snakemake_executor_plugin_slurm",
+    "pandas",
+    "numpy",
+    "yaml",
+    "jsonschema",
+)
+
+_context = None
+
+
+def _server():
+    global _context
+    if _context is None:
+        _context = multiprocessing.get_context("forkserver")
+        _context.set_forkserver_preload([*PRELOAD, __name__])
+    return _context
+
+
+def _child(args: list[str], cwd: str, env: dict[str, str], out: str, err: str) -> None:
+    os.setsid()  # as start_new_session: the run and its jobs can be killed as one group
+    os.chdir(cwd)
+    os.environ.clear()
+    os.environ.update(env)
+    # What a new interpreter takes from its environment at start.
+    extra = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    sys.path[:0] = extra
+    sys.dont_write_bytecode = bool(env.get("PYTHONDONTWRITEBYTECODE"))
+    sys.argv = ["snakemake", *args]
+    for fd, path in ((1, out), (2, err)):
+        handle = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+        os.dup2(handle, fd)
+        os.close(handle)
+    sys.stdout = open(1, "w", encoding="utf-8", buffering=1, closefd=False)  # noqa: SIM115
+    sys.stderr = open(2, "w", encoding="utf-8", buffering=1, closefd=False)  # noqa: SIM115
+    code = 0
+    try:
+        from snakemake.cli import main
+
+        main(list(args))
+    except SystemExit as exit_:
+        code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
+    except BaseException:  # what the command line would print before exiting 1
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def run(
+    args: list[str], cwd: Path, env: dict[str, str], timeout: float
+) -> subprocess.CompletedProcess:
+    """``snakemake *args`` in ``cwd`` with ``env``, as subprocess.run(capture_output=True,
+    text=True) would give it; past ``timeout`` s the run and its jobs are killed and
+    subprocess.TimeoutExpired is raised."""
+    with tempfile.TemporaryDirectory(prefix="snakemake_run_") as tmp:
+        out, err = os.path.join(tmp, "stdout"), os.path.join(tmp, "stderr")
+        process = _server().Process(target=_child, args=(list(args), str(cwd), dict(env), out, err))
+        process.start()
+        process.join(timeout)
+        if process.exitcode is None:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            process.join()
+            raise subprocess.TimeoutExpired(["snakemake", *args], timeout)
+        texts = [Path(p).read_text(encoding="utf-8", errors="replace") for p in (out, err)]
+    return subprocess.CompletedProcess(["snakemake", *args], process.exitcode, *texts)
