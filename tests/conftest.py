@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -72,13 +74,51 @@ def run_snakemake(workdir: Path, *args: str, timeout: int = 900) -> subprocess.C
     return snakemake("--cores", "2", *args, cwd=workdir, env=workflow_env(workdir), timeout=timeout)
 
 
+@functools.cache
+def working_tree_commit() -> str:
+    """A commit of the checkout's working tree as it is (tracked files and the untracked ones
+    git does not ignore), made through a temporary index: the checkout's branch, index and
+    files are left as they are."""
+    with tempfile.TemporaryDirectory() as tmp:
+        identity = {"GIT_AUTHOR_NAME": "tests", "GIT_AUTHOR_EMAIL": "tests@localhost"}
+        identity |= {"GIT_COMMITTER_NAME": "tests", "GIT_COMMITTER_EMAIL": "tests@localhost"}
+        env = {**os.environ, **identity, "GIT_INDEX_FILE": str(Path(tmp) / "index")}
+
+        def git(*args: str) -> str:
+            proc = subprocess.run(
+                ["git", *args], cwd=REPO, env=env, capture_output=True, text=True, check=True
+            )
+            return proc.stdout.strip()
+
+        git("read-tree", "HEAD")
+        git("add", "--all")
+        return git("commit-tree", git("write-tree"), "-p", "HEAD", "-m", "the working tree")
+
+
+def fresh_clone(dest: Path) -> Path:
+    """A `git clone` of the checkout as a new user gets it once the working tree is committed
+    (working_tree_commit: on a clean checkout, HEAD's files)."""
+    # --shared: the clone reads the checkout's objects, where the working tree's commit is.
+    subprocess.run(
+        ["git", "clone", "--quiet", "--shared", "--no-checkout", str(REPO), str(dest)], check=True
+    )
+    commit = working_tree_commit()
+    subprocess.run(["git", "checkout", "--quiet", "--detach", commit], cwd=dest, check=True)
+    return dest
+
+
 @pytest.fixture(scope="session")
 def built_repo(tmp_path_factory) -> Path:
-    """One full build of the bundled data (manuscript included when TeX is present)."""
-    work = copy_repo(tmp_path_factory.mktemp("build"))
+    """One full build of the bundled data (manuscript included when TeX is present) in a fresh
+    clone, by the command `make paper` runs; its output is kept beside it (BUILD_OUTPUT)."""
+    work = fresh_clone(tmp_path_factory.mktemp("build") / "clone")
     proc = run_snakemake(work)
+    (work.parent / BUILD_OUTPUT).write_text(proc.stdout + proc.stderr, encoding="utf-8")
     assert proc.returncode == 0, proc.stderr[-5000:]
     return work
+
+
+BUILD_OUTPUT = "build_output.txt"
 
 
 @pytest.fixture(scope="session")

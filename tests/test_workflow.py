@@ -69,14 +69,31 @@ def test_bad_config_key_is_one_clear_message(tmp_path):
     assert "Traceback" not in text
 
 
-def test_perturbed_dataset_fails_validation(tmp_path):
-    work = copy_repo(tmp_path / "w")
+def copy_of_build(built_repo, dest):
+    """A copy of the shared build whose outputs stay up to date (copy2 keeps their times)."""
+    shutil.copytree(built_repo, dest, symlinks=True)
+    shutil.rmtree(dest / ".snakemake" / "locks", ignore_errors=True)
+    return dest
+
+
+def planned_series(work, *targets: str) -> set[str]:
+    """The series whose fits job a dry run of the targets plans."""
+    proc = run_snakemake(work, *targets, "--dry-run")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return set(re.findall(r"wildcards: series=(\S+)", proc.stdout))
+
+
+def test_perturbed_dataset_fails_validation(built_repo, tmp_path):
+    """A perturbed log of a built project: only its series is refitted, and validation fails
+    naming the quantity (no validation table left); with validate=false the table says so."""
+    work = copy_of_build(built_repo, tmp_path / "w")
     events = work / "raw_data" / "dg0.75_bottom" / "avalanches.csv"
     table = pd.read_csv(events)
     avalanche = table["event"] == "avalanche"
     # Tilt every avalanche 3 degrees later: theta1 at d_g = 0.75 mm moves far out of tolerance.
     table.loc[avalanche, "angle_deg"] = (table.loc[avalanche, "angle_deg"] + 3.0).round(1)
     table.to_csv(events, index=False, lineterminator="\n")
+    assert planned_series(work, "results/validation.csv") == {"dg0.75"}
     proc = run_snakemake(work, "results/validation.csv")
     assert proc.returncode != 0
     assert "theta1_start_dg0.75" in proc.stdout + proc.stderr
@@ -87,10 +104,12 @@ def test_perturbed_dataset_fails_validation(tmp_path):
     assert not validation.set_index("quantity").loc["theta1_start_dg0.75", "pass"]
 
 
-def test_new_datasets_are_picked_up_without_edit(tmp_path):
+def test_new_datasets_are_picked_up_without_edit(built_repo, tmp_path):
+    """Four logs of a new grain size (one on a new nail spacing) dropped into a built project:
+    the build fits that series alone and the collapse and Fig. 6 take it in."""
     from fakirplane import bench
 
-    work = copy_repo(tmp_path / "w")
+    work = copy_of_build(built_repo, tmp_path / "w")
     paper = yaml.safe_load((work / "config/bench/paper.yaml").read_text())
     planes = dict(paper["planes"])
     planes["D2_S10"] = {"nail_diameter_mm": 2.0, "nail_spacing_mm": 10.0}
@@ -116,9 +135,9 @@ def test_new_datasets_are_picked_up_without_edit(tmp_path):
         bench.write_dataset(work / "raw_data" / dataset_id, metadata, events, truth)
         added.append(dataset_id)
     assert len(added) == 4
-    proc = run_snakemake(
-        work, "results/collapse.json", "results/figures/fig6.pdf", "--config", "validate=false"
-    )
+    targets = ("results/collapse.json", "results/figures/fig6.pdf", "--config", "validate=false")
+    assert planned_series(work, *targets) == {"dg0.6"}
+    proc = run_snakemake(work, *targets)
     assert proc.returncode == 0, proc.stderr[-4000:]
     fits = pd.read_csv(work / "results/tables/fits.csv")
     assert set(added) <= set(fits["dataset"])
@@ -130,10 +149,12 @@ def test_new_datasets_are_picked_up_without_edit(tmp_path):
     shutil.rmtree(work)
 
 
-def test_report_holds_every_figure_and_table(built_repo):
-    proc = run_snakemake(built_repo, "--report", "results/report.html")
+def test_report_holds_every_figure_and_table(built_repo, tmp_path):
+    # Written outside the shared build, whose results other tests compare file by file.
+    report = tmp_path / "report.html"
+    proc = run_snakemake(built_repo, "--report", str(report))
     assert proc.returncode == 0, proc.stderr[-3000:]
-    html = (built_repo / "results/report.html").read_text(encoding="utf-8", errors="replace")
+    html = report.read_text(encoding="utf-8", errors="replace")
     for name in [f"fig{n}.pdf" for n in range(1, 9)] + [
         "fits.csv",
         "collapse.json",
@@ -243,28 +264,12 @@ def test_provenance_maps_each_result_to_its_raw_inputs(built_repo):
     assert set(outputs["results/collapse.json"]["inputs"]) == every_raw
 
 
-def fresh_clone(dest) -> object:
-    """A `git clone` of HEAD, as a new user gets it; its own src/ is imported (PYTHONPATH)."""
-    import subprocess
-
-    from conftest import REPO
-
-    subprocess.run(["git", "clone", "--quiet", str(REPO), str(dest)], check=True)
-    return dest
-
-
-def clone_env(clone) -> dict:
-    import os
-
-    return {**os.environ, "PYTHONPATH": str(clone / "src"), "SOURCE_DATE_EPOCH": "0"}
-
-
 def test_default_target_of_a_fresh_clone_never_runs_the_study(tmp_path):
-    from conftest import snakemake
+    from conftest import fresh_clone, snakemake, workflow_env
 
     clone = fresh_clone(tmp_path / "clone")
     proc = snakemake(
-        "--cores", "2", "--dry-run", "--quiet", "rules", cwd=clone, env=clone_env(clone)
+        "--cores", "2", "--dry-run", "--quiet", "rules", cwd=clone, env=workflow_env(clone)
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     jobs = planned_jobs(proc.stdout)
@@ -273,27 +278,24 @@ def test_default_target_of_a_fresh_clone_never_runs_the_study(tmp_path):
 
 
 @pytest.mark.slow
-def test_paper_build_of_a_fresh_clone_leaves_the_repository_untouched(tmp_path):
+def test_paper_build_of_a_fresh_clone_leaves_the_repository_untouched(built_repo):
+    """The shared build is `make paper`'s command in a fresh clone: it writes only what git
+    ignores, and never runs the study."""
     import subprocess
 
-    from conftest import snakemake
+    from conftest import BUILD_OUTPUT
 
-    clone = fresh_clone(tmp_path / "clone")
-    # The command `make paper` runs, from the clone's root.
-    proc = snakemake(
-        "--profile", "profiles/default", "--cores", "2", cwd=clone, env=clone_env(clone)
-    )
-    assert proc.returncode == 0, proc.stderr[-4000:]
     status = subprocess.run(
         ["git", "status", "--porcelain", "--untracked-files=all"],
-        cwd=clone,
+        cwd=built_repo,
         capture_output=True,
         text=True,
         check=True,
     ).stdout
     assert status == "", status
-    assert (clone / "results/tables/fits.csv").is_file()
-    assert "study_chunk" not in proc.stdout + proc.stderr
+    assert (built_repo / "results/tables/fits.csv").is_file()
+    output = (built_repo.parent / BUILD_OUTPUT).read_text(encoding="utf-8")
+    assert "Finished jobid" in output and "study_chunk" not in output
 
 
 def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
