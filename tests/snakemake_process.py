@@ -86,6 +86,11 @@ def run(
     """``snakemake *args`` in ``cwd`` with ``env``, as subprocess.run(capture_output=True,
     text=True) would give it; past ``timeout`` s the run and its jobs are killed and
     subprocess.TimeoutExpired is raised."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # e.g. Windows
+        command = [str(Path(sys.executable).with_name("snakemake")), *args]
+        return subprocess.run(
+            command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+        )
     with tempfile.TemporaryDirectory(prefix="snakemake_run_") as tmp:
         out, err = os.path.join(tmp, "stdout"), os.path.join(tmp, "stderr")
         process = _server().Process(target=_child, args=(list(args), str(cwd), dict(env), out, err))
