@@ -98,10 +98,14 @@ def run(
         process.join(timeout)
         if process.exitcode is None:
             try:
-                os.killpg(process.pid, signal.SIGKILL)
+                os.killpg(process.pid, signal.SIGKILL)  # the run and the jobs it started
             except ProcessLookupError:
-                pass
+                process.kill()  # ended its session before it made one
             process.join()
             raise subprocess.TimeoutExpired(["snakemake", *args], timeout)
-        texts = [Path(p).read_text(encoding="utf-8", errors="replace") for p in (out, err)]
+        # No files: the child failed before it ran Snakemake (multiprocessing printed why).
+        texts = [
+            Path(p).read_text(encoding="utf-8", errors="replace") if Path(p).exists() else ""
+            for p in (out, err)
+        ]
     return subprocess.CompletedProcess(["snakemake", *args], process.exitcode, *texts)
