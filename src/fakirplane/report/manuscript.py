@@ -16,7 +16,7 @@ results of any working directory.  The build never enables shell escape, fixes
 the date and strips the PDF's time stamps and trailer id, so identical inputs give identical bytes.
 
 Everything here is pure except :func:`build_pdf`, which runs the compiler.  Light on purpose (no
-pandas or jinja2): the manuscript job checks :func:`tex_available` before it compiles.
+pandas or jinja2): the workflow reads :data:`TEX_TABLES` while it builds its job graph.
 """
 
 from __future__ import annotations

@@ -236,15 +236,13 @@ def require_fits(fits: pd.DataFrame) -> None:
 
 # ------------------------------------------------------------------------- planes and symbols
 
-NO_NAILS = NO_NAILS_KEY  # the domain's key of the plane without nails
-
 
 def plane_key(nail_diameter_mm: Any, nail_spacing_mm: Any) -> tuple[float, float]:
-    """(D, Delta) of a plane, equal for equal planes (the domain's ``Plane.key``); NO_NAILS
+    """(D, Delta) of a plane, equal for equal planes (the domain's ``Plane.key``); NO_NAILS_KEY
     without nails, or when the nail diameter is not given."""
     spacing, diameter = as_float(nail_spacing_mm), as_float(nail_diameter_mm)
     if not (is_fakir_spacing(spacing) and math.isfinite(diameter)):
-        return NO_NAILS
+        return NO_NAILS_KEY
     return Plane(diameter, spacing).key
 
 
@@ -255,8 +253,8 @@ def plane_styles(keys: Iterable[tuple[float, float]]) -> dict[tuple[float, float
     fakir = sorted((k for k in keys if is_fakir_spacing(k[1])), key=lambda k: (-k[1], k[0]))
     several_diameters = len({k[0] for k in fakir}) > 1
     styles: dict[tuple[float, float], dict] = {}
-    if NO_NAILS in keys:
-        styles[NO_NAILS] = {"marker": "o", "color": BLACK, "label": r"$\Delta=\infty$"}
+    if NO_NAILS_KEY in keys:
+        styles[NO_NAILS_KEY] = {"marker": "o", "color": BLACK, "label": r"$\Delta=\infty$"}
     for i, key in enumerate(fakir):
         label = rf"$\Delta={short_number(key[1])}$ mm"
         if several_diameters:
@@ -275,7 +273,7 @@ def fakir_plane_styles(table: pd.DataFrame) -> dict[tuple[float, float], dict]:
         plane_key(d, s)
         for d, s in zip(table["nail_diameter_mm"], table["nail_spacing_mm"], strict=True)
     )
-    styles.pop(NO_NAILS, None)
+    styles.pop(NO_NAILS_KEY, None)
     return styles
 
 

@@ -169,7 +169,7 @@ def fit_weighted(
 def run_weights(inverse: np.ndarray, picks: np.ndarray, n_units: int) -> np.ndarray:
     """Per-point weights (B, n) of resamples of units: each point counted as often as its unit
     (``inverse``: the unit of each point) was picked in each row of ``picks``."""
-    picks = np.asarray(picks, dtype=int).reshape(-1, n_units)
+    picks = np.asarray(picks, dtype=int)
     counts = np.zeros((picks.shape[0], n_units))
     np.add.at(counts, (np.arange(picks.shape[0])[:, None], picks), 1.0)
     return counts[:, inverse]

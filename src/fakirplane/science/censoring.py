@@ -15,7 +15,6 @@ from .thickness import mm_per_g
 if TYPE_CHECKING:
     from ..io.logs import Dataset
 
-RUN_END_COLUMNS = RUN_ENDS
 # run_end values: the layer held at the limit; the tilt ended below it; not known from the log.
 TILT_LIMIT, DRAINED, UNKNOWN = "tilt_limit", "drained", "unknown"
 
@@ -52,13 +51,13 @@ def run_ends(ds: Dataset) -> pd.DataFrame:
             "max_tilt_deg": math.nan if limit is None else float(limit),
             "run_end": end,
         }
-    )[["run", *RUN_END_COLUMNS]]
+    )[["run", *RUN_ENDS]]
 
 
 def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:
     """The QC table of one dataset with each run's end; a run whose end the log does not tell
     is a warning (its censoring cannot enter the fits)."""
-    out = qc.drop(columns=[c for c in RUN_END_COLUMNS if c in qc.columns]).merge(
+    out = qc.drop(columns=[c for c in RUN_ENDS if c in qc.columns]).merge(
         ends, on="run", how="left"
     )
     out["run_end"] = out["run_end"].fillna(UNKNOWN)
