@@ -107,6 +107,9 @@ def fresh_clone(dest: Path) -> Path:
     return dest
 
 
+BUILD_OUTPUT = "build_output.txt"
+
+
 @pytest.fixture(scope="session")
 def built_repo(tmp_path_factory) -> Path:
     """One full build of the bundled data (manuscript included when TeX is present) in a fresh
@@ -118,7 +121,12 @@ def built_repo(tmp_path_factory) -> Path:
     return work
 
 
-BUILD_OUTPUT = "build_output.txt"
+def copy_of_build(built: Path, dest: Path) -> Path:
+    """A copy of a build whose outputs stay up to date (copy2 keeps their times), without the
+    lock a run on the original may hold."""
+    shutil.copytree(built, dest, symlinks=True)
+    shutil.rmtree(dest / ".snakemake" / "locks", ignore_errors=True)
+    return dest
 
 
 @pytest.fixture(scope="session")

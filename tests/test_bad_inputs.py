@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, copy_repo, snakemake, workflow_env
+from conftest import REPO, copy_of_build, copy_repo, snakemake, workflow_env
 
 from fakirplane.errors import InputError
 from fakirplane.io.logs import discover, load_dataset
@@ -325,8 +325,7 @@ HOSTILE = r"Hostile: 50% & $5 #1 a_b {x} ~y ^z \input{/etc/hostname} \textbf{bol
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_hostile_description_is_printed_literally(built_repo, tmp_path):
-    work = tmp_path / "build"
-    shutil.copytree(built_repo, work, symlinks=True)
+    work = copy_of_build(built_repo, tmp_path / "build")
     meta = work / "raw_data" / "dg0.75_bottom" / "dataset.yaml"
     lines = meta.read_text(encoding="utf-8").splitlines(keepends=True)
     lines = [

@@ -7,12 +7,11 @@ from __future__ import annotations
 import functools
 import modulefinder
 import re
-import shutil
 from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_snakemake
+from conftest import copy_of_build, run_snakemake
 
 from fakirplane.report.figures import MODULES as FIGURES
 
@@ -131,9 +130,7 @@ def key(job: dict) -> tuple[str, str]:
 def test_editing_a_module_plans_exactly_the_jobs_that_import_it(built_repo, tmp_path, module):
     """Planned after the edit: the jobs importing the module, and the jobs downstream of them
     (their inputs are remade); nothing else."""
-    work = tmp_path / "w"
-    shutil.copytree(built_repo, work, symlinks=True)  # copy2: the built outputs stay up to date
-    shutil.rmtree(work / ".snakemake" / "locks", ignore_errors=True)
+    work = copy_of_build(built_repo, tmp_path / "w")
     scripts = rule_scripts(work)
     everything = run_snakemake(work, "--dry-run", "--forceall")
     assert everything.returncode == 0, everything.stderr[-3000:]

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, run_snakemake
+from conftest import REPO, copy_of_build, run_snakemake
 from matplotlib.testing.compare import compare_images
 
 from fakirplane.science.law import theta_from_h
@@ -296,9 +296,7 @@ def test_figure_matches_baseline(built_repo, name, tmp_path):
 
 @pytest.fixture()
 def build_copy(built_repo, tmp_path) -> Path:
-    work = tmp_path / "build"
-    shutil.copytree(built_repo, work, symlinks=True)  # copy2 keeps the mtimes: nothing stale
-    return work
+    return copy_of_build(built_repo, tmp_path / "build")
 
 
 def redraw(work: Path, figure: str) -> subprocess.CompletedProcess:

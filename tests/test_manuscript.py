@@ -344,13 +344,11 @@ def test_without_tex_the_targets_are_the_same_and_the_manuscript_job_says_what_t
     """The job graph depends on the config, not on what the machine has installed: without
     TeX the same jobs are planned, everything else is built, and the manuscript job stops with
     the packages to install and the config switch; with that switch off the build succeeds."""
+    from conftest import copy_of_build, workflow_env
     from conftest import snakemake as run_snakemake_command
-    from conftest import workflow_env
     from test_workflow import planned_jobs
 
-    work = tmp_path / "w"
-    shutil.copytree(built_repo, work, symlinks=True)
-    shutil.rmtree(work / ".snakemake" / "locks", ignore_errors=True)
+    work = copy_of_build(built_repo, tmp_path / "w")
     pdf = work / "results/manuscript/manuscript.pdf"
     pdf.unlink()
     no_tex = {**workflow_env(work), "PATH": _path_without_tex(tmp_path / "bin")}

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, SMALL_RUN, copy_repo, run_snakemake
+from conftest import REPO, SMALL_RUN, copy_of_build, copy_repo, run_snakemake
 
 pytestmark = pytest.mark.e2e
 
@@ -67,13 +67,6 @@ def test_bad_config_key_is_one_clear_message(tmp_path):
     text = proc.stdout + proc.stderr
     assert "'parabolic' is not one of ['hyperbolic', 'exponential']" in text
     assert "Traceback" not in text
-
-
-def copy_of_build(built_repo, dest):
-    """A copy of the shared build whose outputs stay up to date (copy2 keeps their times)."""
-    shutil.copytree(built_repo, dest, symlinks=True)
-    shutil.rmtree(dest / ".snakemake" / "locks", ignore_errors=True)
-    return dest
 
 
 def planned_series(work, *targets: str) -> set[str]:
