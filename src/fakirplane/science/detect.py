@@ -1,0 +1,366 @@
+"""Avalanches from a balance trace: onsets, onset angles and settled mass increments.
+
+One run's trace is the balance reading (cumulative mass) and the tilt angle against time.  An
+avalanche is a jump of the outflow rate followed by its decay; between avalanches the reading
+sits on a plateau, up to noise, a slow drift and straggling grains.  The detector, per run:
+
+1. **Despike.** A running median of ``spike_window_samples`` samples removes the single-sample
+   impacts of clumps (a median keeps ramps and steps where they are).
+2. **Noise.** The balance's white-noise sd from the first differences of the raw reading
+   (median absolute deviation, so steps and spikes do not count).
+3. **Avalanches seen in the rate.** The outflow rate is the centred difference of the despiked
+   reading over ``rate_window_s``.  Every peak of the rate above ``rate_threshold_sd`` times its
+   noise, and as prominent, is an avalanche.  **Two avalanches in quick succession** are split
+   where the rate falls between its two peaks to at most ``split_ratio`` of the smaller peak
+   (the first flow has nearly drained before the second starts); a second peak that does not
+   fall so deep is merged into the first and the event is marked ``merged``.
+4. **Small avalanches**, whose rate stays within the noise, are steps of the plateau level: the
+   difference of the means over ``step_window_s`` after and before each sample, above
+   ``step_threshold_sd`` times its own noise and above ``min_step_g``, away from the flows found
+   in 3 (an avalanche's settling and stragglers are not a new avalanche).  Marked ``small``.
+5. **Onset.** The start of the mass step, not its end: a continuous two-segment line (the level
+   or the previous flow's tail, then the rise) fitted to the despiked reading just before the
+   rate peak; the onset is its break.  The onset angle is the despiked tilt at that time.
+6. **Masses.** The settled level before each onset is the mean of the raw reading over the last
+   ``level_window_s`` of its plateau, the plateau beginning ``settling_s`` after the previous
+   flow has ended; the last level is the trace's end.  A common linear drift is fitted within
+   the plateaus and removed.  An avalanche's mass is the difference of the levels after and
+   before it, so stragglers count to the avalanche they came from; its sd combines both levels'
+   noise and the drift's uncertainty.  A plateau shorter than ``min_plateau_s`` (two avalanches
+   in quick succession) is not settled: its level is the reading at the next onset, its sd
+   widened by the outflow still under way, and both events are marked ``unsettled``.
+
+Everything here is arrays in, a table out: no files.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+import pandas as pd
+
+# The contract of one run's detected events (the detection table adds dataset and run).
+EVENT_COLUMNS = (
+    "avalanche",
+    "onset_time_s",
+    "onset_angle_deg",
+    "mass_g",
+    "mass_sd_g",
+    "peak_rate_g_s",
+    "plateau_s",
+    "flags",
+)
+# Flags of an event whose detection is less sure, in the order they are listed.
+FLAGS = ("small", "split", "merged", "unsettled", "near_noise")
+# A step within this many of its sd is near the balance's noise floor.
+NEAR_NOISE_SD = 5.0
+_MAD_TO_SD = 1.4826
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """The detector's settings; the config's ``detection`` block, with the schema's defaults."""
+
+    spike_window_samples: int = 5
+    rate_window_s: float = 0.6
+    rate_threshold_sd: float = 6.0
+    split_ratio: float = 0.3
+    step_window_s: float = 3.0
+    step_threshold_sd: float = 8.0
+    min_step_g: float = 0.05
+    settling_s: float = 5.0
+    level_window_s: float = 10.0
+    min_plateau_s: float = 1.0
+    onset_window_s: float = 2.0
+
+    @classmethod
+    def of(cls, options: dict | None) -> DetectorSettings:
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in (options or {}).items() if k in known})
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RunDetection:
+    """One run's events (``EVENT_COLUMNS``) and what the detector measured of its trace."""
+
+    events: pd.DataFrame
+    noise_sd_g: float
+    drift_g_per_min: float
+    outflow_g: float
+    outflow_sd_g: float
+    sampling_hz: float
+
+
+def _running_median(x: np.ndarray, width: int) -> np.ndarray:
+    from scipy.ndimage import median_filter
+
+    width = max(1, int(width) | 1)  # odd
+    return median_filter(x, size=width, mode="nearest") if width > 1 else x.copy()
+
+
+def noise_sd(mass_g: np.ndarray) -> float:
+    """The white-noise sd of a reading, from its first differences (robust to steps)."""
+    d = np.diff(mass_g)
+    if len(d) < 2:
+        return 0.0
+    return float(_MAD_TO_SD * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0))
+
+
+def _centred_rate(m: np.ndarray, half: int, dt: float) -> np.ndarray:
+    padded = np.concatenate([np.full(half, m[0]), m, np.full(half, m[-1])])
+    return (padded[2 * half :] - padded[: -2 * half]) / (2 * half * dt)
+
+
+def _step_statistic(m: np.ndarray, width: int) -> np.ndarray:
+    """mean(m[i:i+w]) - mean(m[i-w:i]) at every i (NaN where a window leaves the trace)."""
+    c = np.concatenate([[0.0], np.cumsum(m)])
+    n = len(m)
+    out = np.full(n, np.nan)
+    i = np.arange(width, n - width + 1)
+    out[i] = (c[i + width] - c[i]) / width - (c[i] - c[i - width]) / width
+    return out
+
+
+def _hinge(t: np.ndarray, m: np.ndarray) -> tuple[float, float, float]:
+    """The continuous two-segment line best fitting (t, m): its break (the onset time), its
+    value there and the slope before it."""
+    n = len(t)
+    if n < 4:
+        return float(t[0]), float(m[0]), 0.0
+    candidates = t[1:-1]
+    # Columns 1, min(t - b, 0), max(t - b, 0) for every break b: batched normal equations.
+    d = t[None, :] - candidates[:, None]
+    x = np.stack([np.ones_like(d), np.minimum(d, 0.0), np.maximum(d, 0.0)], axis=2)
+    xtx = np.einsum("cni,cnj->cij", x, x) + 1e-12 * np.eye(3)
+    xty = np.einsum("cni,n->ci", x, m)
+    beta = np.linalg.solve(xtx, xty[..., None])[..., 0]
+    sse = ((np.einsum("cni,ci->cn", x, beta) - m[None, :]) ** 2).sum(axis=1)
+    k = int(np.argmin(sse))
+    onset = float(candidates[k])
+    if 0 < k < len(candidates) - 1:
+        # A parabola through the three sums of squares around the best break: between samples.
+        s0, s1, s2 = sse[k - 1 : k + 2]
+        denom = s0 - 2 * s1 + s2
+        if denom > 0:
+            onset += float(np.clip(0.5 * (s0 - s2) / denom, -0.5, 0.5)) * (t[1] - t[0])
+    level, before, _ = beta[k]
+    return onset, float(level + before * (onset - candidates[k])), float(before)
+
+
+def _rate_events(rate: np.ndarray, threshold: float, split_ratio: float):
+    """The avalanches seen in the rate: per avalanche its peak index, whether a second peak was
+    merged into it, the index where its flow ends and the dip index before it (None for the
+    first of a flow)."""
+    from scipy.signal import find_peaks
+
+    peaks, _ = find_peaks(rate, height=threshold, prominence=threshold)
+    kept: list[dict] = []
+    for p in peaks:
+        p = int(p)
+        if kept:
+            q = kept[-1]["peak"]
+            dip = q + int(np.argmin(rate[q : p + 1]))
+            if rate[dip] >= threshold / 2:  # the first flow was still under way
+                if rate[dip] <= split_ratio * min(rate[q], rate[p]):
+                    kept.append({"peak": p, "merged": False, "dip": dip})
+                else:
+                    if rate[p] > rate[q]:  # a merged pair: the higher peak's flow
+                        kept[-1]["peak"] = p
+                    kept[-1]["merged"] = True
+                continue
+        kept.append({"peak": p, "merged": False, "dip": None})
+    for i, e in enumerate(kept):
+        stop = kept[i + 1]["peak"] if i + 1 < len(kept) else len(rate)
+        below = np.nonzero(rate[e["peak"] : stop] < threshold / 2)[0]
+        e["end"] = e["peak"] + int(below[0]) if len(below) else stop - 1
+    return kept
+
+
+def detect_run(
+    time_s: np.ndarray,
+    angle_deg: np.ndarray,
+    mass_g: np.ndarray,
+    settings: DetectorSettings | None = None,
+) -> RunDetection:
+    """The avalanches of one run's trace (time increasing, equal steps up to jitter)."""
+    s = settings or DetectorSettings()
+    t = np.asarray(time_s, float)
+    m_raw = np.asarray(mass_g, float)
+    n = len(t)
+    dt = float(np.median(np.diff(t))) if n > 1 else 1.0
+    per_s = 1.0 / dt
+    m = _running_median(m_raw, s.spike_window_samples)
+    angle = _running_median(np.asarray(angle_deg, float), s.spike_window_samples)
+    sigma = max(noise_sd(m_raw), 1e-9)
+    half = max(1, round(s.rate_window_s / 2 * per_s))
+    rate = _centred_rate(m, half, dt)
+    rate_sd = max(noise_sd_of(rate), 1e-12)  # flows are a small part of a trace
+    threshold = s.rate_threshold_sd * rate_sd
+    kept = _rate_events(rate, threshold, s.split_ratio)
+
+    # Onsets of the avalanches seen in the rate: the break of the reading before the rate peak,
+    # from the previous flow's dip when two follow each other.
+    onset_window = max(4, round(s.onset_window_s * per_s))
+    events = []
+    for e in kept:
+        p = e["peak"]
+        if e["dip"] is None:
+            lo = max(0, p - onset_window)
+        else:
+            lo = max(0, e["dip"] - 2 * half)
+        hi = min(p + 1, n)
+        onset, level, tail_rate = _hinge(t[lo:hi], m[lo:hi])
+        flags = {"merged"} if e["merged"] else set()
+        if e["dip"] is not None:
+            flags.add("split")
+            events[-1]["flags"].add("split")
+        events.append(
+            {
+                "onset": onset,
+                "peak": float(rate[p]),
+                "end": e["end"],
+                "flags": flags,
+                "level": level,
+                "tail_rate": max(tail_rate, 0.0),
+                "since_previous": onset - events[-1]["onset"] if events else math.inf,
+            }
+        )
+
+    # Small avalanches: plateau steps away from the flows.
+    width = max(2, round(s.step_window_s * per_s))
+    step = _step_statistic(m, width)
+    step_sd = sigma * math.sqrt(2.0 / width)
+    step_threshold = max(s.step_threshold_sd * step_sd, s.min_step_g)
+    busy = np.zeros(n, bool)
+    settle = round(s.settling_s * per_s)
+    for e in events:
+        start = max(0, int(np.searchsorted(t, e["onset"])) - width)
+        busy[start : min(n, e["end"] + settle + width)] = True
+    from scipy.signal import find_peaks
+
+    candidates = np.where(busy | np.isnan(step), -np.inf, step)
+    small_peaks, _ = find_peaks(candidates, height=step_threshold, distance=width)
+    for p in small_peaks:
+        lo, hi = max(0, p - width), min(n, p + width)
+        onset, level, _ = _hinge(t[lo:hi], m[lo:hi])
+        events.append(
+            {
+                "onset": onset,
+                "peak": float(rate[p]),
+                "end": min(n - 1, p + width // 2),
+                "flags": {"small"},
+                "level": level,
+                "tail_rate": 0.0,
+                "since_previous": math.inf,
+            }
+        )
+    events.sort(key=lambda e: e["onset"])
+    return _masses(t, m_raw, angle, events, sigma, s, per_s, half)
+
+
+def noise_sd_of(values: np.ndarray) -> float:
+    """A robust sd of values (median absolute deviation)."""
+    if len(values) < 2:
+        return 0.0
+    return float(_MAD_TO_SD * np.median(np.abs(values - np.median(values))))
+
+
+def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) -> RunDetection:
+    """Settled levels between the onsets, the drift, and each event's mass and sd."""
+    n = len(t)
+    guard = half + 1
+    settle = round(s.settling_s * per_s)
+    level_n = max(2, round(s.level_window_s * per_s))
+    onsets_idx = [int(np.searchsorted(t, e["onset"])) for e in events]
+    # Plateau k: before event k (k = 0..K-1) and after the last event (k = K).
+    starts, stops = [], []
+    for k in range(len(events) + 1):
+        begin = 0 if k == 0 else events[k - 1]["end"] + settle
+        finish = onsets_idx[k] - guard if k < len(events) else n
+        starts.append(begin)
+        stops.append(finish)
+    windows = []
+    for begin, finish in zip(starts, stops, strict=True):
+        settled = finish - begin >= s.min_plateau_s * per_s
+        if settled:
+            windows.append((max(begin, finish - level_n), finish, True))
+        else:
+            lo = max(0, min(finish, n - 1))
+            windows.append((lo, min(n, lo + 1), False))
+    # Drift: one slope within every settled window (each with its own level).
+    num = den = 0.0
+    for lo, hi, settled in windows:
+        if settled and hi - lo >= 3:
+            tw, mw = t[lo:hi], m_raw[lo:hi]
+            tc = tw - tw.mean()
+            num += float(tc @ (mw - mw.mean()))
+            den += float(tc @ tc)
+    slope = num / den if den > 0 else 0.0
+    slope_sd = sigma / math.sqrt(den) if den > 0 else 0.0
+    levels, level_sd, level_t = [], [], []
+    for k, (lo, hi, settled) in enumerate(windows):
+        if settled:
+            tw = t[lo:hi]
+            levels.append(float(np.mean(m_raw[lo:hi] - slope * tw)))
+            level_sd.append(sigma / math.sqrt(hi - lo))
+            level_t.append(float(tw.mean()))
+        else:
+            # Not settled (the next avalanche started while this one still flowed): the level
+            # is the reading at the next onset; the mass still under way there is at most the
+            # tail's rate for as long as the first has flowed, half of it taken as the sd.
+            e = events[k] if k < len(events) else None
+            i = min(max(onsets_idx[k] if k < len(events) else n - 1, 0), n - 1)
+            if e is not None and math.isfinite(e["since_previous"]):
+                levels.append(e["level"] - slope * e["onset"])
+                tail = e["tail_rate"] * e["since_previous"] / 2
+            else:
+                levels.append(float(np.median(m_raw[max(0, i - half) : i + half + 1])) - slope * t[i])
+                tail = 0.0
+            level_sd.append(math.hypot(sigma, tail))
+            level_t.append(float(t[i]))
+            if k > 0:
+                events[k - 1]["flags"].add("unsettled")
+            if k < len(events):
+                events[k]["flags"].add("unsettled")
+    rows = []
+    for k, e in enumerate(events):
+        mass = levels[k + 1] - levels[k]
+        sd = math.sqrt(
+            level_sd[k] ** 2
+            + level_sd[k + 1] ** 2
+            + (slope_sd * (level_t[k + 1] - level_t[k])) ** 2
+        )
+        if mass < NEAR_NOISE_SD * sd:
+            e["flags"].add("near_noise")
+        plateau = max(0, stops[k + 1] - starts[k + 1]) / per_s
+        rows.append(
+            (
+                k + 1,
+                e["onset"],
+                float(np.interp(e["onset"], t, angle)),
+                mass,
+                sd,
+                e["peak"],
+                plateau,
+                ";".join(f for f in FLAGS if f in e["flags"]),
+            )
+        )
+    table = pd.DataFrame(rows, columns=list(EVENT_COLUMNS))
+    # The tilt never goes back: an onset angle below the previous one is the inclinometer's
+    # noise, so the angles are made non-decreasing.
+    table["onset_angle_deg"] = np.maximum.accumulate(table["onset_angle_deg"].to_numpy(float))
+    total = levels[-1] - levels[0]
+    total_sd = math.hypot(level_sd[0], level_sd[-1])
+    return RunDetection(
+        events=table,
+        noise_sd_g=sigma,
+        drift_g_per_min=slope * 60.0,
+        outflow_g=total,
+        outflow_sd_g=total_sd,
+        sampling_hz=per_s,
+    )
