@@ -19,6 +19,15 @@ mass_balance:
   warn_fraction: 0.01   # closure |outflow + residual - pour| / pour above this: warning in qc.csv
   error_fraction: 0.05  # above this: the dataset is rejected
 
+# Datasets given as balance traces (runs.csv + traces/, raw_data/README.md): how their
+# avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
+# docs/detection.md for which setting to change when.
+detection:
+  rate_threshold_sd: 6.0   # a rate peak above this many noise sd is an avalanche
+  split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
+  settling_s: 5.0          # wait after a flow before the balance is read as settled (s)
+  min_step_g: 0.05         # smallest avalanche kept (g)
+
 # The likelihood of each series makes the reported fits (fits.csv, the figures, the collapse).
 likelihood:
   packing_fraction_sd: stated   # stated: dataset.yaml's value as known, estimated where absent; estimate: always

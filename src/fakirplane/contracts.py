@@ -46,6 +46,42 @@ class Table:
         return [*self.columns, *extra]
 
 
+# A traces dataset's detected avalanches (results/series/<series>/detected/<dataset>/): every
+# event's onset, settled mass and sd, the flags of the unsure ones; and the run summary, with
+# the closure of the outflows and the residual against the pour.
+DETECTIONS = Table(
+    "detections",
+    (
+        "run",
+        "avalanche",
+        "onset_time_s",
+        "onset_angle_deg",
+        "mass_g",
+        "mass_sd_g",
+        "peak_rate_g_s",
+        "plateau_s",
+        "flags",
+    ),
+    text_columns=("flags",),
+)
+TRACE_RUNS = Table(
+    "trace_runs",
+    (
+        "run",
+        "n_events",
+        "n_unsure",
+        "pour_mass_g",
+        "outflow_g",
+        "residual_mass_g",
+        "closure_g",
+        "closure_fraction",
+        "noise_sd_g",
+        "drift_g_per_min",
+        "sampling_hz",
+    ),
+)
+
+
 # The raw log avalanches.csv (raw_data/README.md): these columns in any order, then any others.
 RAW_EVENTS = Table(
     "avalanches", ("run", "event", "angle_deg", "mass_g"), text_columns=("event",), open_ended=True

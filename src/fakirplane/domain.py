@@ -27,6 +27,10 @@ LENGTH_DECIMALS = 9
 
 METADATA_FILE = "dataset.yaml"
 EVENTS_FILE = "avalanches.csv"
+# A dataset given as traces instead of an event table: runs.csv and one trace per run.
+RUNS_FILE = "runs.csv"
+TRACES_DIR = "traces"
+SOURCE_EVENTS, SOURCE_TRACES = "events", "traces"
 LATTICES = ("square", "triangular")
 # The two stability curves: where a layer starts flowing, and the thickness left when it stops.
 CURVES = ("start", "stop")
@@ -161,6 +165,20 @@ class Entry:
     id: str
     folder: Path
     metadata: dict
+    # How its events are given: SOURCE_EVENTS (avalanches.csv) or SOURCE_TRACES (runs.csv and
+    # traces/, from which the workflow detects them).
+    source: str = SOURCE_EVENTS
+
+    @property
+    def from_traces(self) -> bool:
+        return self.source == SOURCE_TRACES
+
+    def raw_files(self) -> list[Path]:
+        """The raw files of the dataset, in a stable order: what its results depend on."""
+        if not self.from_traces:
+            return [self.folder / METADATA_FILE, self.folder / EVENTS_FILE]
+        traces = sorted((self.folder / TRACES_DIR).glob("run_*.csv"))
+        return [self.folder / METADATA_FILE, self.folder / RUNS_FILE, *traces]
 
     @property
     def grain_diameter_mm(self) -> float:

@@ -67,16 +67,44 @@ PAPER_FIGURES = figure_registry.paper_figures()
 
 wildcard_constraints:
     series="|".join(map(re.escape, SERIES)),
+    dataset="|".join(map(re.escape, DATASETS)),
     figure="|".join(map(re.escape, FIGURES)),
 
 
+def detected_file(name, series="{series}", dataset="{dataset}"):
+    """A file of the detect stage: results/series/<series>/detected/<dataset>/<name>."""
+    return f"results/series/{series}/detected/{dataset}/{name}"
+
+
+def events_file(dataset):
+    """A dataset's event table: its avalanches.csv, or the one detected from its traces."""
+    entry = CATALOG.entries[dataset]
+    if entry.from_traces:
+        series = CATALOG.series_of(CATALOG.group_of(dataset))
+        return detected_file("avalanches.csv", series, dataset)
+    return RAW / dataset / EVENTS_FILE
+
+
 def series_raw_inputs(wildcards):
-    """The raw files of every dataset of one series."""
+    """The metadata and the event table of every dataset of one series."""
     datasets = CATALOG.series_datasets(wildcards.series)
     return {
         "metadata": [RAW / d / METADATA_FILE for d in datasets],
-        "events": [RAW / d / EVENTS_FILE for d in datasets],
+        "events": [events_file(d) for d in datasets],
     }
+
+
+def trace_raw_inputs(wildcards):
+    """The raw files of one dataset given as traces: dataset.yaml, runs.csv, the traces."""
+    metadata, runs, *traces = CATALOG.entries[wildcards.dataset].raw_files()
+    return {"metadata": metadata, "runs_table": runs, "traces": traces}
+
+
+TRACE_DATASETS = [d for d in DATASETS if CATALOG.entries[d].from_traces]
+TRACE_FIGURES = [
+    f"results/figures/traces/{CATALOG.series_of(CATALOG.group_of(d))}/{d}.png"
+    for d in TRACE_DATASETS
+]
 
 
 def series_groups(wildcards):
@@ -172,6 +200,7 @@ def all_targets():
     )
     targets += expand("results/tex/{name}.tex", name=TEX_TABLES)
     targets += expand("results/forest/{scenario}.json", scenario=forest_scenarios())
+    targets += TRACE_FIGURES
     # Stated by the config alone, whatever the machine has: without TeX the manuscript job
     # stops, after everything else is built, with what to install.
     if FLAGS["manuscript"]:

@@ -49,6 +49,26 @@ properties:
     properties:
       warn_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.01}
       error_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.05}
+  detection:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >-
+      how the avalanches of a dataset given as balance traces are found; a key left out takes
+      its default from science/detect.py (DetectorSettings, the one home of these defaults;
+      docs/detection.md lists them)
+    properties:
+      spike_window_samples: {type: integer, minimum: 1, maximum: 51, description: running median against impact spikes (samples; odd)}
+      rate_window_s: {type: number, exclusiveMinimum: 0, description: window of the outflow rate (s)}
+      rate_threshold_sd: {type: number, exclusiveMinimum: 0, description: a rate peak above this many noise sd is an avalanche}
+      split_ratio: {type: number, exclusiveMinimum: 0, maximum: 1, description: two rate peaks are two avalanches when the rate between them falls to this fraction of the smaller}
+      step_window_s: {type: number, exclusiveMinimum: 0, description: window of the plateau-step statistic for small avalanches (s)}
+      step_threshold_sd: {type: number, exclusiveMinimum: 0, description: a plateau step above this many of its noise sd is a small avalanche}
+      min_step_g: {type: number, minimum: 0, description: smallest avalanche mass kept (g)}
+      settling_s: {type: number, minimum: 0, description: time after a flow ends before the balance is read as settled (s)}
+      level_window_s: {type: number, exclusiveMinimum: 0, description: longest stretch of a plateau averaged for its level (s)}
+      min_plateau_s: {type: number, exclusiveMinimum: 0, description: a shorter settled plateau is not settled (s)}
+      onset_window_s: {type: number, exclusiveMinimum: 0, description: reading before a rate peak fitted for the onset (s)}
   likelihood:
     type: object
     additionalProperties: false

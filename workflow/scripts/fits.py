@@ -13,9 +13,10 @@ from fakirplane.io.script import run_script
 
 def main(snakemake):
     datasets, problems = {}, []
-    for metadata_path in snakemake.input.metadata:
+    inputs = zip(snakemake.input.metadata, snakemake.input.events, strict=True)
+    for metadata_path, events_path in inputs:
         try:
-            dataset = load_dataset(Path(metadata_path).parent)
+            dataset = load_dataset(Path(metadata_path).parent, events_file=events_path)
         except InputError as error:
             problems += error.problems
             continue

@@ -9,9 +9,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..domain import RUNS_FILE, TRACES_DIR
+from ..io.events import decimals
+from ..io.events import format_avalanches as format_events
 from ..io.files import plain_json_value
-from .params import EVENT_COLUMNS, load_config
-from .simulate import decimals, simulate_dataset
+from .params import load_config
+from .simulate import simulate_dataset
+from .traces import RUNS_COLUMNS, TRACE_COLUMNS, resolve_trace_options, simulate_traces
 
 # truth.json: fixed precision, stable text.
 TRUTH_DIGITS = 10
@@ -39,16 +43,6 @@ def format_metadata(metadata: dict) -> str:
         "# Synthetic dataset written by the fakirplane virtual bench (see raw_data/README.md).",
     ]
     lines += [f"{key}: {_yaml_scalar(value)}" for key, value in metadata.items()]
-    return "\n".join(lines) + "\n"
-
-
-def format_events(events: pd.DataFrame, metadata: dict) -> str:
-    """avalanches.csv text; angles and masses printed to their instrument's decimals."""
-    da = decimals(float(metadata.get("angle_resolution_deg", 0.1)))
-    dm = decimals(float(metadata.get("balance_resolution_g", 0.1)))
-    lines = [",".join(EVENT_COLUMNS)]
-    for run, event, angle, mass in events[EVENT_COLUMNS].itertuples(index=False):
-        lines.append(f"{int(run)},{event},{float(angle):.{da}f},{float(mass):.{dm}f}")
     return "\n".join(lines) + "\n"
 
 
@@ -95,23 +89,94 @@ def write_dataset(folder, metadata: dict, events: pd.DataFrame, truth: dict) -> 
         (folder / name).write_bytes(text.encode("utf-8"))
 
 
+def format_trace(trace: pd.DataFrame, options: dict) -> str:
+    """traces/run_<n>.csv text: time to the sampling's decimals, angle and mass to the
+    instruments' (a reading of -0 prints as 0)."""
+    dt = decimals(1.0 / options["sampling_hz"])
+    dt = min(max(dt, 1), 4)
+    da = decimals(options["angle_resolution_deg"])
+    dm = decimals(options["balance_resolution_g"])
+    t = trace["time_s"].to_numpy(float)
+    a = np.round(trace["angle_deg"].to_numpy(float), da) + 0.0
+    m = np.round(trace["mass_g"].to_numpy(float), dm) + 0.0
+    lines = [",".join(TRACE_COLUMNS)]
+    lines += [f"{x:.{dt}f},{y:.{da}f},{z:.{dm}f}" for x, y, z in zip(t, a, m, strict=True)]
+    return "\n".join(lines) + "\n"
+
+
+def trace_metadata(metadata: dict, options: dict) -> dict:
+    """dataset.yaml of the same dataset given as traces: the trace instruments' resolutions, and
+    the description saying so."""
+    out = dict(metadata)
+    out["description"] = metadata["description"] + " Given as balance and tilt traces."
+    out["balance_resolution_g"] = options["balance_resolution_g"]
+    out["angle_resolution_deg"] = options["angle_resolution_deg"]
+    return out
+
+
+def write_trace_dataset(
+    folder,
+    metadata: dict,
+    events: pd.DataFrame,
+    truth: dict,
+    seed: int,
+    options: dict | None = None,
+) -> None:
+    """Write a simulated dataset as traces: dataset.yaml, runs.csv, traces/run_<n>.csv,
+    truth.json and truth_traces.csv (the true onset and mass of every avalanche of the traces;
+    the analysis never reads it)."""
+    options = resolve_trace_options(options)
+    runs, traces, trace_truth = simulate_traces(truth, events, options, seed)
+    folder = Path(folder)
+    (folder / TRACES_DIR).mkdir(parents=True, exist_ok=True)
+    meta = trace_metadata(metadata, options)
+    dm = decimals(options["balance_resolution_g"])
+    run_lines = [",".join(RUNS_COLUMNS)] + [
+        f"{int(r.run)},{r.pour_mass_g:.{dm}f},{r.residual_mass_g:.{dm}f},{r.residual_angle_deg:g}"
+        for r in runs.itertuples(index=False)
+    ]
+    texts = {
+        "dataset.yaml": format_metadata(meta),
+        RUNS_FILE: "\n".join(run_lines) + "\n",
+        "truth.json": format_truth({**truth, "trace_options": options}),
+        "truth_traces.csv": trace_truth.to_csv(index=False, float_format="%.10g"),
+    }
+    for run, trace in traces.items():
+        texts[f"{TRACES_DIR}/run_{run}.csv"] = format_trace(trace, options)
+    for name, text in texts.items():
+        (folder / name).write_bytes(text.encode("utf-8"))
+
+
 def _simulate_and_write(task: tuple) -> str:
-    did, params, seed, out_dir = task
-    write_dataset(Path(out_dir) / did, *simulate_dataset(params, seed))
+    did, params, seed, out_dir, trace_options = task
+    metadata, events, truth = simulate_dataset(params, seed)
+    if trace_options is None:
+        write_dataset(Path(out_dir) / did, metadata, events, truth)
+    else:
+        write_trace_dataset(Path(out_dir) / did, metadata, events, truth, seed, trace_options)
     return did
 
 
 def generate(
-    path, out_dir, only: list[str] | None = None, jobs: int | None = 1, quiet: bool = True
+    path,
+    out_dir,
+    only: list[str] | None = None,
+    jobs: int | None = 1,
+    quiet: bool = True,
+    traces: dict | None = None,
 ) -> list[str]:
     """Simulate every dataset of a parameter file into out_dir/<dataset_id>/; returns the ids.
 
     On ``jobs`` processes (None or 0: every core), with a progress bar on a terminal unless
-    ``quiet``; each dataset has its own seed, so the bytes do not depend on ``jobs``."""
+    ``quiet``; each dataset has its own seed, so the bytes do not depend on ``jobs``.
+    ``traces``: write the datasets as balance traces with these trace options (``{}``: the
+    defaults) instead of event tables."""
     from ..parallel import run_tasks
 
+    if traces is not None:
+        traces = resolve_trace_options(traces)
     tasks = [
-        (did, params, seed, str(out_dir))
+        (did, params, seed, str(out_dir), traces)
         for did, params, seed in load_config(path)
         if not only or did in only
     ]

@@ -9,6 +9,7 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import InputError, Problem
+from ..io.events import decimals
 from ..science.law import h_from_theta, theta_from_h
 from .params import (
     DEFAULT_DESCRIPTION,
@@ -26,14 +27,6 @@ from .params import (
 def _quantise(value: float, resolution: float) -> float:
     """Reading of an instrument of the given resolution, rounded to its printed decimals."""
     return round(round(value / resolution) * resolution, decimals(resolution))
-
-
-def decimals(resolution: float) -> int:
-    for n in range(10):
-        scaled = resolution * 10**n
-        if abs(scaled - round(scaled)) < 1e-9 * max(1.0, scaled):
-            return n
-    return 10
 
 
 def _h_stop(theta_deg: float, curve: dict, law: str) -> float:

@@ -101,7 +101,9 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
             problems.append(Problem(source, f"unknown trace option '{key}'", f"known: {known}"))
     resolved = {**TRACE_DEFAULTS, **{k: v for k, v in options.items() if k in TRACE_DEFAULTS}}
     for key, value in resolved.items():
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        ok = (
+            isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        )
         if not ok or value < 0 or (value == 0 and key not in _MAY_BE_ZERO):
             bound = ">= 0" if key in _MAY_BE_ZERO else "> 0"
             problems.append(
@@ -265,9 +267,7 @@ def simulate_traces(
             )
         final_angle = float(residual["angle_deg"].iloc[0])
         runs.append((int(run), pour, float(residual["mass_g"].iloc[0]), final_angle))
-        trace, run_truth = simulate_run_trace(
-            table[table["run"] == run], final_angle, o, rng
-        )
+        trace, run_truth = simulate_run_trace(table[table["run"] == run], final_angle, o, rng)
         traces[int(run)] = trace
         truths.append(run_truth.assign(run=int(run)))
     runs_table = pd.DataFrame(runs, columns=list(RUNS_COLUMNS))

@@ -23,6 +23,15 @@ def add_parser(subparsers) -> None:
         metavar="N",
         help="processes (default 0: every available core); the bytes do not depend on it",
     )
+    parser.add_argument(
+        "--traces",
+        nargs="?",
+        const="",
+        metavar="OPTIONS.yaml",
+        help="write each dataset as balance and tilt traces (runs.csv, traces/) instead of an "
+        "event table; optionally a YAML mapping of trace options (bench/traces.py, "
+        "TRACE_DEFAULTS)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run)
 
@@ -32,9 +41,29 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError
 
     try:
-        written = generate(args.params, args.out, args.only, jobs=args.jobs, quiet=args.quiet)
+        traces = None if args.traces is None else _trace_options(args.traces)
+        written = generate(
+            args.params, args.out, args.only, jobs=args.jobs, quiet=args.quiet, traces=traces
+        )
     except InputError as error:
         print(error.render(), file=sys.stderr)
         return 1
     print(f"wrote {len(written)} datasets to {args.out}")
     return 0
+
+
+def _trace_options(path: str) -> dict:
+    """The trace options of a YAML file ("" : the defaults)."""
+    if not path:
+        return {}
+    import yaml
+
+    from ..errors import InputError, Problem
+
+    try:
+        options = yaml.safe_load(open(path, encoding="utf-8").read()) or {}
+    except (OSError, yaml.YAMLError) as error:
+        raise InputError([Problem(path, f"cannot read the trace options: {error}")]) from None
+    if not isinstance(options, dict):
+        raise InputError([Problem(path, "trace options must be a mapping of option: value")])
+    return options

@@ -29,6 +29,13 @@ def add_parser(subparsers) -> None:
         action="store_true",
         help="accept datasets of the same grain size and plane (the workflow pools them)",
     )
+    parser.add_argument(
+        "--detection",
+        type=Path,
+        metavar="CONFIG.yaml",
+        help="a config file whose 'detection' block sets how the avalanches of traces are "
+        "found (default: the detector's defaults)",
+    )
     parser.add_argument("--warn-fraction", type=float, help="mass-balance warning level")
     parser.add_argument("--error-fraction", type=float, help="mass-balance error limit")
     parser.set_defaults(run=run)
@@ -51,11 +58,12 @@ def _dataset_folders(folders: list[Path]) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..domain import Entry, build_catalog
+    from ..domain import SOURCE_TRACES, Entry, build_catalog
     from ..errors import InputError
-    from ..io.logs import load_dataset
+    from ..io.logs import dataset_source, load_dataset
     from ..science.censoring import UNKNOWN, run_ends
     from ..science.thickness import mass_balance, mass_balance_problems
+    from ..traces import load_traces_dataset
 
     limits = {
         k: v
@@ -69,11 +77,16 @@ def run(args: argparse.Namespace) -> int:
         print(error.render(), file=sys.stderr)
         status = 1
 
+    detection = _detection_settings(args.detection)
     datasets = _dataset_folders(list(args.folders))
     loaded = []
     for folder in datasets:
         try:
-            dataset = load_dataset(folder)
+            dataset = (
+                load_traces_dataset(folder, detection)
+                if dataset_source(folder)[0] == SOURCE_TRACES
+                else load_dataset(folder)
+            )
         except InputError as error:
             report(error)
             continue
@@ -91,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
             f"ok: {dataset.id}: {len(qc)} runs, {n_avalanches} avalanches; mass balance {grades}; "
             f"run ends {ended}"
         )
+        if dataset.detection is not None:
+            _report_detection(dataset)
         if UNKNOWN in ends.index:
             print(
                 f"warning: {dataset.id}: the end of {ends[UNKNOWN]} run(s) is unknown (no "
@@ -100,9 +115,35 @@ def run(args: argparse.Namespace) -> int:
     try:
         # Duplicates and references across every dataset that loaded.
         build_catalog(
-            [Entry(d.id, d.folder, d.metadata) for d in loaded],
+            [Entry(d.id, d.folder, d.metadata, d.source) for d in loaded],
             pool_duplicates=args.pool_duplicates,
         )
     except InputError as error:
         report(error)
     return status
+
+
+def _detection_settings(path: Path | None) -> dict | None:
+    if path is None:
+        return None
+    import yaml
+
+    return (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
+
+
+def _report_detection(dataset) -> None:
+    """Per run of a traces dataset: its events, its closure and the events the detector is
+    unsure of."""
+    detections, summary = dataset.detection
+    print(f"  {dataset.id}: avalanches detected from traces (run: events, closure, unsure)")
+    for row in summary.itertuples(index=False):
+        unsure = detections[(detections["run"] == row.run) & (detections["flags"] != "")]
+        listed = "; ".join(
+            f"#{int(e.avalanche)} at {e.onset_angle_deg:.2f} deg, {e.mass_g:.3g} g: {e.flags}"
+            for e in unsure.itertuples(index=False)
+        )
+        print(
+            f"    run {int(row.run)}: {int(row.n_events)} events, closure {row.closure_g:+.3g} g "
+            f"({100 * row.closure_fraction:+.2f} % of the pour), noise {row.noise_sd_g:.3g} g, "
+            f"drift {row.drift_g_per_min:+.3g} g/min; unsure: {listed or 'none'}"
+        )

@@ -446,3 +446,23 @@ def parse_avalanches(text: str, filename: str, metadata: dict) -> pd.DataFrame:
     if problems:
         raise InputError(problems, title=f"invalid {filename}")
     return frame
+
+
+def decimals(resolution: float) -> int:
+    """The decimals an instrument of this resolution prints (0.1 -> 1, 0.01 -> 2, 1 -> 0)."""
+    for n in range(10):
+        scaled = resolution * 10**n
+        if abs(scaled - round(scaled)) < 1e-9 * max(1.0, scaled):
+            return n
+    return 10
+
+
+def format_avalanches(events: pd.DataFrame, metadata: dict) -> str:
+    """avalanches.csv text; angles and masses printed to their instrument's decimals (the
+    metadata's resolutions), so that a written log reads as the instruments showed it."""
+    da = decimals(float(metadata.get("angle_resolution_deg") or 0.1))
+    dm = decimals(float(metadata.get("balance_resolution_g") or 0.1))
+    lines = [",".join(REQUIRED_COLUMNS)]
+    for run, event, angle, mass in events[list(REQUIRED_COLUMNS)].itertuples(index=False):
+        lines.append(f"{int(run)},{event},{float(angle):.{da}f},{float(mass):.{dm}f}")
+    return "\n".join(lines) + "\n"

@@ -11,7 +11,17 @@ from pathlib import Path
 from typing import Any
 
 from ..contracts import DATASETS
-from ..domain import EVENTS_FILE, METADATA_FILE, Catalog, Entry, build_catalog
+from ..domain import (
+    EVENTS_FILE,
+    METADATA_FILE,
+    RUNS_FILE,
+    SOURCE_EVENTS,
+    SOURCE_TRACES,
+    TRACES_DIR,
+    Catalog,
+    Entry,
+    build_catalog,
+)
 from ..errors import InputError, Problem
 from .metadata import parse_metadata, schema_defaults
 from .yamlsafe import MAX_METADATA_BYTES
@@ -31,17 +41,45 @@ class Dataset:
     metadata: dict
     events: Any  # pandas DataFrame: run, event, angle_deg, mass_g, then any extra columns
     sha256: dict[str, str] = field(default_factory=dict)
+    # "events" (avalanches.csv) or "traces" (runs.csv and traces/, the events detected)
+    source: str = SOURCE_EVENTS
+    # The file the event table was read from: avalanches.csv, or the detected table of traces.
+    events_path: Path | None = None
+    # A traces dataset's detections and run summary (science.detect), when detected here.
+    detection: Any = None
 
 
 def missing_file(path: Path) -> Problem:
     """A dataset folder lacks one of its two files (the same words wherever it is found)."""
     return Problem(
         str(path),
-        "missing: every dataset folder needs dataset.yaml and avalanches.csv",
-        "add the avalanche log, or remove the folder"
+        "missing: every dataset folder needs dataset.yaml and avalanches.csv (or, for a "
+        "dataset given as traces, runs.csv and traces/)",
+        "add the avalanche log (or the traces), or remove the folder"
         if path.name == EVENTS_FILE
         else f"add its metadata ({path.name}), or remove the folder",
     )
+
+
+def dataset_source(folder: Path) -> tuple[str | None, list[Problem]]:
+    """Whether a dataset folder gives its events as a table or as traces (and the problem when
+    it gives both or neither)."""
+    events = (folder / EVENTS_FILE).is_file()
+    traces = (folder / RUNS_FILE).is_file() or (folder / TRACES_DIR).is_dir()
+    if events and traces:
+        return None, [
+            Problem(
+                str(folder),
+                f"holds both {EVENTS_FILE} and traces ({RUNS_FILE}, {TRACES_DIR}/)",
+                f"keep one: {EVENTS_FILE} for weighed avalanches, or {RUNS_FILE} with "
+                f"{TRACES_DIR}/ for balance traces (the pipeline detects their avalanches)",
+            )
+        ]
+    if traces:
+        return SOURCE_TRACES, []
+    if events:
+        return SOURCE_EVENTS, []
+    return None, [missing_file(folder / EVENTS_FILE)]
 
 
 def _read_text(path: Path, problems: list[Problem], limit_bytes: int | None = None):
@@ -93,10 +131,19 @@ def dataset_id_problems(folder: str | Path) -> list[Problem]:
     ]
 
 
-def load_dataset(folder: str | Path) -> Dataset:
-    """Read and check <folder>/dataset.yaml and <folder>/avalanches.csv.
+def load_dataset(
+    folder: str | Path,
+    events_file: str | Path | None = None,
+    detected: tuple[str, Any] | None = None,
+) -> Dataset:
+    """Read and check <folder>/dataset.yaml and its events.
 
-    Raises one InputError with every problem of both files (the CSV is checked even when the
+    The events are <folder>/avalanches.csv, or for a dataset given as traces either
+    ``events_file`` (the event table the workflow detected from them) or ``detected``, the
+    text of the event table and the detections (``fakirplane.traces.load_traces_dataset``
+    detects them and calls this).
+
+    Raises one InputError with every problem of the files (the CSV is checked even when the
     metadata is broken, with the default balance resolution).
     """
     from .events import check_avalanches  # pandas: not needed to build the catalog
@@ -114,17 +161,33 @@ def load_dataset(folder: str | Path) -> Dataset:
         )
     problems = dataset_id_problems(folder.resolve() if folder.name in {"", "."} else folder)
     meta_text, meta_sha = _read_text(folder / METADATA_FILE, problems, MAX_METADATA_BYTES)
-    csv_text, csv_sha = _read_text(folder / EVENTS_FILE, problems, MAX_EVENTS_BYTES)
+    source, source_problems = dataset_source(folder)
+    problems += source_problems
     metadata = None
     if meta_text is not None:
         try:
             metadata = parse_metadata(meta_text, str(folder / METADATA_FILE))
         except InputError as error:
             problems += error.problems
+    events_path = Path(events_file) if events_file is not None else folder / EVENTS_FILE
+    csv_text = csv_sha = None
+    if detected is not None:
+        csv_text = detected[0]
+        csv_sha = hashlib.sha256(csv_text.encode("utf-8")).hexdigest()
+    elif source == SOURCE_TRACES and events_file is None:
+        problems.append(
+            Problem(
+                str(folder),
+                "a dataset given as traces has no event table until its avalanches are detected",
+                "run the workflow, or 'python -m fakirplane check' on the folder",
+            )
+        )
+    elif source is not None:
+        csv_text, csv_sha = _read_text(events_path, problems, MAX_EVENTS_BYTES)
     events = None
     if csv_text is not None:
         events, csv_problems = check_avalanches(
-            csv_text, str(folder / EVENTS_FILE), metadata or schema_defaults()
+            csv_text, str(events_path), metadata or schema_defaults()
         )
         problems += csv_problems
     if problems:
@@ -135,6 +198,9 @@ def load_dataset(folder: str | Path) -> Dataset:
         metadata=metadata,
         events=events,
         sha256={METADATA_FILE: meta_sha, EVENTS_FILE: csv_sha},
+        source=source,
+        events_path=events_path,
+        detection=detected[1] if detected is not None else None,
     )
 
 
@@ -230,14 +296,15 @@ def discover(
             problems.extend(id_problems)
             continue
         meta_path = folder / METADATA_FILE
-        if not (folder / EVENTS_FILE).is_file():
-            problems.append(missing_file(folder / EVENTS_FILE))
+        source, source_problems = dataset_source(folder)
+        problems.extend(source_problems)
         try:
             metadata = parse_metadata(_read_small(meta_path), str(meta_path))
         except InputError as error:
             problems.extend(error.problems)
             continue
-        entries[name] = Entry(name, folder, metadata)
+        if source is not None:
+            entries[name] = Entry(name, folder, metadata, source)
     if not entries and not problems:
         problems.append(
             Problem(

@@ -41,19 +41,12 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 import pandas as pd
 
-# The contract of one run's detected events (the detection table adds dataset and run).
-EVENT_COLUMNS = (
-    "avalanche",
-    "onset_time_s",
-    "onset_angle_deg",
-    "mass_g",
-    "mass_sd_g",
-    "peak_rate_g_s",
-    "plateau_s",
-    "flags",
-)
+from ..contracts import DETECTIONS, TRACE_RUNS
+
+# One run's detected events: the detections' columns but the run.
+EVENT_COLUMNS = DETECTIONS.columns[1:]
 # Flags of an event whose detection is less sure, in the order they are listed.
-FLAGS = ("small", "split", "merged", "unsettled", "near_noise")
+FLAGS = ("small", "split", "merged", "short", "unsettled", "near_noise")
 # A step within this many of its sd is near the balance's noise floor.
 NEAR_NOISE_SD = 5.0
 _MAD_TO_SD = 1.4826
@@ -66,7 +59,7 @@ class DetectorSettings:
     spike_window_samples: int = 5
     rate_window_s: float = 0.6
     rate_threshold_sd: float = 6.0
-    split_ratio: float = 0.3
+    split_ratio: float = 0.7
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
     min_step_g: float = 0.05
@@ -108,7 +101,12 @@ def noise_sd(mass_g: np.ndarray) -> float:
     d = np.diff(mass_g)
     if len(d) < 2:
         return 0.0
-    return float(_MAD_TO_SD * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0))
+    centre = np.median(d)
+    robust = _MAD_TO_SD * np.median(np.abs(d - centre))
+    # The median of a quantised reading's differences is itself quantised; the sd of the
+    # differences within 4 robust sd (steps and spikes left out) is not.
+    quiet = d[np.abs(d - centre) <= 4 * robust] if robust > 0 else d
+    return float(np.std(quiet) / math.sqrt(2.0)) if len(quiet) > 1 else float(robust)
 
 
 def _centred_rate(m: np.ndarray, half: int, dt: float) -> np.ndarray:
@@ -260,7 +258,15 @@ def detect_run(
             }
         )
     events.sort(key=lambda e: e["onset"])
-    return _masses(t, m_raw, angle, events, sigma, s, per_s, half)
+    # A step below min_step_g once the levels are known is no avalanche: drop the smallest and
+    # measure the levels again (its plateaus join), until none is left.
+    while True:
+        trial = [{**e, "flags": set(e["flags"])} for e in events]
+        result = _masses(t, m_raw, angle, trial, sigma, s, per_s, half)
+        masses = result.events["mass_g"].to_numpy(float)
+        if not len(masses) or masses.min() >= s.min_step_g:
+            return result
+        del events[int(np.argmin(masses))]
 
 
 def noise_sd_of(values: np.ndarray) -> float:
@@ -285,10 +291,17 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
         starts.append(begin)
         stops.append(finish)
     windows = []
-    for begin, finish in zip(starts, stops, strict=True):
-        settled = finish - begin >= s.min_plateau_s * per_s
-        if settled:
+    min_n = max(2, round(s.min_plateau_s * per_s))
+    for k, (begin, finish) in enumerate(zip(starts, stops, strict=True)):
+        flow_end = 0 if k == 0 else events[k - 1]["end"] + guard
+        if finish - begin >= min_n:
             windows.append((max(begin, finish - level_n), finish, True))
+        elif finish - flow_end >= min_n:
+            # The next avalanche came before settling_s had passed, but after the flow had
+            # stopped: the reading just before it, marked "short".
+            windows.append((finish - min_n, finish, True))
+            if k > 0:
+                events[k - 1]["flags"].add("short")
         else:
             lo = max(0, min(finish, n - 1))
             windows.append((lo, min(n, lo + 1), False))
@@ -319,7 +332,9 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
                 levels.append(e["level"] - slope * e["onset"])
                 tail = e["tail_rate"] * e["since_previous"] / 2
             else:
-                levels.append(float(np.median(m_raw[max(0, i - half) : i + half + 1])) - slope * t[i])
+                levels.append(
+                    float(np.median(m_raw[max(0, i - half) : i + half + 1])) - slope * t[i]
+                )
                 tail = 0.0
             level_sd.append(math.hypot(sigma, tail))
             level_t.append(float(t[i]))
@@ -364,3 +379,65 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
         outflow_sd_g=total_sd,
         sampling_hz=per_s,
     )
+
+
+RUN_SUMMARY_COLUMNS = TRACE_RUNS.columns
+DETECTION_COLUMNS = DETECTIONS.columns
+
+
+def detect_dataset(
+    runs: pd.DataFrame,
+    traces: dict[int, pd.DataFrame],
+    settings: DetectorSettings | None = None,
+    angle_resolution_deg: float = 0.01,
+    balance_resolution_g: float = 0.01,
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Every run of a dataset given as traces: (event table, detections, run summary).
+
+    The event table has the raw log's columns (run, event, angle_deg, mass_g): per run its
+    pour, the detected avalanches (onset angle and settled mass, to the instruments'
+    resolutions) and its residual, from runs.csv.  The detections hold every event's details
+    (``DETECTION_COLUMNS``); the summary, per run, the closure of the outflows and the residual
+    against the pour, and what the detector measured of the trace (``RUN_SUMMARY_COLUMNS``)."""
+    rows, details, summary = [], [], []
+    for run in runs.itertuples(index=False):
+        trace = traces[int(run.run)]
+        found = detect_run(
+            trace["time_s"].to_numpy(float),
+            trace["angle_deg"].to_numpy(float),
+            trace["mass_g"].to_numpy(float),
+            settings,
+        )
+        ev = found.events
+        rows.append((run.run, "pour", 0.0, run.pour_mass_g))
+        angles = np.round(ev["onset_angle_deg"].to_numpy(float) / angle_resolution_deg)
+        masses = np.round(ev["mass_g"].to_numpy(float) / balance_resolution_g)
+        for a, m in zip(angles * angle_resolution_deg, masses * balance_resolution_g, strict=True):
+            rows.append((run.run, "avalanche", float(a), float(m)))
+        rows.append((run.run, "residual", run.residual_angle_deg, run.residual_mass_g))
+        details.append(ev.assign(run=int(run.run)))
+        outflow = float(ev["mass_g"].sum())
+        closure = outflow + run.residual_mass_g - run.pour_mass_g
+        summary.append(
+            (
+                int(run.run),
+                len(ev),
+                int((ev["flags"] != "").sum()),
+                run.pour_mass_g,
+                outflow,
+                run.residual_mass_g,
+                closure,
+                closure / run.pour_mass_g if run.pour_mass_g > 0 else math.nan,
+                found.noise_sd_g,
+                found.drift_g_per_min,
+                found.sampling_hz,
+            )
+        )
+    events = pd.DataFrame(rows, columns=["run", "event", "angle_deg", "mass_g"])
+    events["run"] = events["run"].astype(int)
+    detections = (
+        pd.concat(details, ignore_index=True)[list(DETECTION_COLUMNS)]
+        if details
+        else pd.DataFrame(columns=list(DETECTION_COLUMNS))
+    )
+    return events, detections, pd.DataFrame(summary, columns=list(RUN_SUMMARY_COLUMNS))

@@ -136,7 +136,7 @@ def mass_balance(ds: Dataset, warn_fraction: float = 0.01, error_fraction: float
 
 def mass_balance_problems(ds: Dataset, qc: pd.DataFrame) -> list[Problem]:
     """The ``error`` rows of a QC table as Problems (for a script to raise InputError)."""
-    path = str(ds.folder / EVENTS_FILE)
+    path = str(ds.events_path or ds.folder / EVENTS_FILE)
     return [
         Problem(
             path,

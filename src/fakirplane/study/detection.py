@@ -13,7 +13,9 @@ from ..science.stats import Z95
 MATCH_TOLERANCE_S = 1.5
 
 
-def match_events(detected: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = MATCH_TOLERANCE_S):
+def match_events(
+    detected: pd.DataFrame, truth: pd.DataFrame, tolerance_s: float = MATCH_TOLERANCE_S
+):
     """Pairs of (detected row, true row) of one run, nearest onsets first, each used once.
 
     ``detected``: ``onset_time_s``; ``truth``: ``onset_time_s`` (the bench's trace truth).
@@ -65,11 +67,24 @@ def matched_table(detected: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
                 }
             )
         for i in extra:
-            rows.append({"run": run, "status": "false", "angle_deg": det["onset_angle_deg"][i],
-                         "mass_g": det["mass_g"][i], "flags": det["flags"][i]})
+            rows.append(
+                {
+                    "run": run,
+                    "status": "false",
+                    "angle_deg": det["onset_angle_deg"][i],
+                    "mass_g": det["mass_g"][i],
+                    "flags": det["flags"][i],
+                }
+            )
         for j in missed:
-            rows.append({"run": run, "status": "missed", "true_angle_deg": tru["onset_angle_deg"][j],
-                         "true_mass_g": tru["mass_g"][j]})
+            rows.append(
+                {
+                    "run": run,
+                    "status": "missed",
+                    "true_angle_deg": tru["onset_angle_deg"][j],
+                    "true_mass_g": tru["mass_g"][j],
+                }
+            )
     return pd.DataFrame(rows)
 
 

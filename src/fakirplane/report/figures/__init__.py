@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...domain import EVENTS_FILE, METADATA_FILE, Catalog
+from ...domain import Catalog
 from ...errors import InputError, Problem
 
 Files = Mapping[str, "str | list[str]"]
@@ -94,8 +94,8 @@ class Context:
         return self.series_with_grains([self.config["forest"]["reference_grain_diameter_mm"]])
 
     def raw_files(self, datasets: Iterable[str]) -> list[str]:
-        raw = Path(self.config["raw_data"])
-        return [str(raw / d / name) for d in datasets for name in (METADATA_FILE, EVENTS_FILE)]
+        """The raw files of these datasets (an event table's two, a traces dataset's all)."""
+        return [str(p) for d in datasets for p in self.catalog.entries[d].raw_files()]
 
 
 def series_files(series: Iterable[str], name: str) -> list[str]:

@@ -1,0 +1,352 @@
+"""A dataset given as traces: ``runs.csv`` (one row per pour) and ``traces/run_<n>.csv`` (the
+balance and the tilt against time), parsed and checked.
+
+The format is documented in raw_data/README.md.  Every problem of every file is reported at
+once, each with its file, its rows and the fix; a problem repeated on many rows is one message
+listing the first rows.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..domain import RUNS_FILE, TRACES_DIR
+from ..errors import Problem
+
+RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
+TRACE_COLUMNS = ("time_s", "angle_deg", "mass_g")
+TRACE_NAME = re.compile(r"^run_(\d+)\.csv$")
+# A trace of 10 Hz over a quarter of an hour is ~300 kB; 50 MB is a day at 100 Hz.
+MAX_TRACE_BYTES = 50_000_000
+MIN_TRACE_ROWS = 10
+# A time step this many times the trace's median step is a gap in the recording.
+GAP_FACTOR = 5.0
+# The tilt never goes back; an inclinometer's noise may, by less than this.
+ANGLE_DROP_TOLERANCE_DEG = 0.1
+# A trace ends this far below the angle runs.csv says the tilt reached: the recording stopped.
+SHORT_TRACE_TOLERANCE_DEG = 0.5
+# A reading stuck at its largest value for this long at the end, while runs.csv says more
+# flowed, is a balance over its range.
+FLAT_TOP_S = 2.0
+FLAT_TOP_SHORTFALL = 0.02  # of the pour
+SHOWN_ROWS = 5
+
+
+def _rows_text(lines: np.ndarray) -> str:
+    shown = ", ".join(str(int(x)) for x in lines[:SHOWN_ROWS])
+    more = f" and {len(lines) - SHOWN_ROWS} more" if len(lines) > SHOWN_ROWS else ""
+    return f"line{'s' if len(lines) > 1 else ''} {shown}{more}"
+
+
+def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], limit: int):
+    """The file's columns as floats (NaN where a cell is not a number), and the file line of
+    each row; None when the file cannot be read at all."""
+    if not path.is_file():
+        return None, None
+    size = path.stat().st_size
+    if size > limit:
+        problems.append(
+            Problem(str(path), f"file is {size} bytes (limit {limit})", "check the file")
+        )
+        return None, None
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError:
+        problems.append(Problem(str(path), "file is not UTF-8 text", "save it as UTF-8"))
+        return None, None
+    try:
+        frame = pd.read_csv(
+            io.StringIO(text), dtype=str, keep_default_na=False, skip_blank_lines=False
+        )
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as error:
+        problems.append(
+            Problem(
+                str(path),
+                f"cannot read the file as CSV: {str(error).strip()}",
+                "one header line, then comma-separated values with '.' as decimal point",
+            )
+        )
+        return None, None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        header = ",".join(frame.columns)
+        fix = "the first line names the columns: " + ",".join(columns)
+        if any(c.endswith("_kg") for c in frame.columns):
+            fix += " (masses in grams, not kilograms)"
+        elif len(frame.columns) == 1 and (";" in header or "\t" in header):
+            fix = "save the file as comma-separated values (',' between columns, '.' decimals)"
+        problems.append(
+            Problem(
+                str(path), f"missing column(s) {', '.join(missing)} (header: {header})", fix, line=1
+            )
+        )
+        return None, None
+    blank = (frame[list(columns)] == "").all(axis=1).to_numpy()
+    frame = frame[~blank]
+    lines = np.nonzero(~blank)[0] + 2  # the header is line 1
+    values = {}
+    for column in columns:
+        cells = frame[column].str.strip()
+        numbers = pd.to_numeric(cells, errors="coerce").to_numpy(float)
+        bad = ~np.isfinite(numbers)
+        if bad.any():
+            first = cells[bad].iloc[0]
+            what = "empty" if first == "" else f"'{first}'"
+            problems.append(
+                Problem(
+                    str(path),
+                    f"{int(bad.sum())} cell(s) not a finite number ({_rows_text(lines[bad])}; "
+                    f"the first is {what})",
+                    "write a plain number with '.' as decimal point in every cell; delete the "
+                    "rows of a missing reading",
+                    column=column,
+                )
+            )
+        values[column] = numbers
+    return values, lines
+
+
+def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
+    """runs.csv checked: run numbers unique integers >= 1, masses >= 0, the residual not above
+    the pour, angles in 0-90 degrees."""
+    if not path.is_file():
+        problems.append(
+            Problem(
+                str(path),
+                "missing: a dataset given as traces needs runs.csv beside traces/",
+                "add runs.csv (run, pour_mass_g, residual_mass_g, residual_angle_deg)",
+            )
+        )
+        return None
+    start = len(problems)
+    values, lines = _read_csv(path, RUNS_COLUMNS, problems, 1_000_000)
+    if values is None or len(problems) > start:
+        return None
+    runs = values["run"]
+    bad = (runs < 1) | (runs != np.round(runs))
+    if bad.any():
+        problems.append(
+            Problem(
+                str(path),
+                f"run numbers must be integers >= 1 ({_rows_text(lines[bad])})",
+                "number the runs 1, 2, 3, ...",
+                column="run",
+            )
+        )
+    seen, dupes = set(), []
+    for run, line in zip(runs, lines, strict=True):
+        if run in seen:
+            dupes.append(line)
+        seen.add(run)
+    if dupes:
+        problems.append(
+            Problem(
+                str(path),
+                f"run numbers repeated ({_rows_text(np.array(dupes))})",
+                "one row per run",
+                column="run",
+            )
+        )
+    for column in ("pour_mass_g", "residual_mass_g"):
+        bad = values[column] < 0
+        if bad.any():
+            problems.append(
+                Problem(
+                    str(path),
+                    f"negative mass ({_rows_text(lines[bad])})",
+                    "masses are weighed in grams, >= 0",
+                    column=column,
+                )
+            )
+    bad = values["residual_mass_g"] > values["pour_mass_g"]
+    if bad.any():
+        problems.append(
+            Problem(
+                str(path),
+                f"residual above the pour ({_rows_text(lines[bad])})",
+                "check the two masses of these runs",
+                column="residual_mass_g",
+            )
+        )
+    bad = (values["residual_angle_deg"] < 0) | (values["residual_angle_deg"] > 90)
+    if bad.any():
+        problems.append(
+            Problem(
+                str(path),
+                f"angle outside 0-90 degrees ({_rows_text(lines[bad])})",
+                "the angle the tilt reached, in degrees",
+                column="residual_angle_deg",
+            )
+        )
+    if len(problems) > start:
+        return None
+    frame = pd.DataFrame(values)
+    frame["run"] = frame["run"].astype(int)
+    return frame
+
+
+def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> list[Problem]:
+    """The problems of one parsed trace against its row of runs.csv."""
+    problems: list[Problem] = []
+    t, angle, mass = values["time_s"], values["angle_deg"], values["mass_g"]
+    if len(t) < MIN_TRACE_ROWS:
+        return [
+            Problem(path, f"only {len(t)} readings", f"a trace has at least {MIN_TRACE_ROWS} rows")
+        ]
+    dt = np.diff(t)
+    back = np.nonzero(dt <= 0)[0]
+    if len(back):
+        problems.append(
+            Problem(
+                path,
+                f"time does not increase ({_rows_text(lines[back + 1])})",
+                "one row per reading in the order taken; remove repeated rows",
+                column="time_s",
+            )
+        )
+    step = float(np.median(dt[dt > 0])) if (dt > 0).any() else 0.0
+    gaps = np.nonzero(dt > GAP_FACTOR * step)[0] if step > 0 else np.array([], int)
+    if len(gaps):
+        longest = float(dt[gaps].max())
+        problems.append(
+            Problem(
+                path,
+                f"gaps in the recording: {len(gaps)} step(s) longer than {GAP_FACTOR:g} x the "
+                f"sampling step of {step:.3g} s, the longest {longest:.3g} s "
+                f"({_rows_text(lines[gaps + 1])})",
+                "record without interruption; an avalanche during a gap cannot be placed",
+                column="time_s",
+            )
+        )
+    drop = np.maximum.accumulate(angle) - angle
+    falling = np.nonzero(drop > ANGLE_DROP_TOLERANCE_DEG)[0]
+    if len(falling):
+        problems.append(
+            Problem(
+                path,
+                f"the angle decreases, by up to {float(drop.max()):.3g} deg "
+                f"({_rows_text(lines[falling])})",
+                "the plane is only ever tilted up during a run; check the inclinometer's sign "
+                "and that the trace holds one run",
+                column="angle_deg",
+            )
+        )
+    expected = float(run["pour_mass_g"] - run["residual_mass_g"])
+    rise = float(mass.max() - mass[: max(1, len(mass) // 50)].mean())
+    if expected > 1.0 and rise < 0.02 * expected:
+        problems.append(
+            Problem(
+                path,
+                f"the balance rises by {rise:.4g} only, while runs.csv says "
+                f"{expected:.4g} g flowed off: the masses look like kilograms",
+                "write the balance readings in grams (x 1000)",
+                column="mass_g",
+            )
+        )
+    else:
+        top = float(mass.max())
+        flat = len(mass) - int(np.argmax(mass == top))
+        if (
+            step > 0
+            and flat * step >= FLAT_TOP_S
+            and np.all(mass[-flat:] == top)
+            and expected - top > FLAT_TOP_SHORTFALL * float(run["pour_mass_g"])
+        ):
+            problems.append(
+                Problem(
+                    path,
+                    f"the balance stays at {top:.6g} g for the last {flat * step:.3g} s while "
+                    f"runs.csv says {expected:.6g} g flowed off: the balance was over its range",
+                    "weigh with a balance of larger range (or empty the pan during the run)",
+                    column="mass_g",
+                    line=int(lines[-flat]),
+                )
+            )
+    reached = float(run["residual_angle_deg"])
+    if float(angle.max()) < reached - SHORT_TRACE_TOLERANCE_DEG:
+        problems.append(
+            Problem(
+                path,
+                f"the trace ends at {float(angle.max()):.4g} deg, but runs.csv says the tilt "
+                f"reached {reached:.4g} deg: the recording stopped before the run did",
+                "give the whole run's trace, or correct residual_angle_deg in runs.csv",
+                line=int(lines[-1]),
+            )
+        )
+    return problems
+
+
+def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str], list[Problem]]:
+    """runs.csv and traces/run_<n>.csv of a dataset folder, checked together.
+
+    Returns (runs, {run: trace frame}, {file name: SHA-256}, problems); the frames are None or
+    empty when there are problems."""
+    problems: list[Problem] = []
+    runs = read_runs(folder / RUNS_FILE, problems)
+    trace_dir = folder / TRACES_DIR
+    files: dict[int, Path] = {}
+    if not trace_dir.is_dir():
+        problems.append(
+            Problem(
+                str(trace_dir),
+                "missing: a dataset given as traces needs a traces/ folder",
+                "add traces/run_<n>.csv, one per row of runs.csv",
+            )
+        )
+    else:
+        for path in sorted(trace_dir.iterdir()):
+            match = TRACE_NAME.match(path.name)
+            if not match:
+                problems.append(
+                    Problem(
+                        str(path),
+                        "not a trace file name",
+                        "name each run's trace run_<n>.csv (n: its run in runs.csv), or move "
+                        "the file out of traces/",
+                    )
+                )
+                continue
+            files[int(match.group(1))] = path
+    digests: dict[str, str] = {}
+    traces: dict[int, pd.DataFrame] = {}
+    if runs is not None and trace_dir.is_dir():
+        listed = set(runs["run"])
+        for run in sorted(listed - set(files)):
+            problems.append(
+                Problem(
+                    str(folder / RUNS_FILE),
+                    f"run {run} has no trace (traces/run_{run}.csv)",
+                    "add its trace, or remove the run from runs.csv",
+                )
+            )
+        for run in sorted(set(files) - listed):
+            problems.append(
+                Problem(
+                    str(files[run]),
+                    f"run {run} is not in runs.csv",
+                    "add its pour and residual to runs.csv, or remove the trace",
+                )
+            )
+        by_run = runs.set_index("run")
+        for run in sorted(listed & set(files)):
+            path = files[run]
+            start = len(problems)
+            values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
+            if values is None or len(problems) > start:
+                continue
+            problems += check_trace(values, lines, by_run.loc[run], str(path))
+            traces[run] = pd.DataFrame(values)
+            digests[f"{TRACES_DIR}/{path.name}"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    if (folder / RUNS_FILE).is_file():
+        digests[RUNS_FILE] = hashlib.sha256((folder / RUNS_FILE).read_bytes()).hexdigest()
+    if problems:
+        return None, {}, digests, problems
+    return runs, traces, digests, []

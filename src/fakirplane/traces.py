@@ -1,0 +1,49 @@
+"""Datasets given as balance traces: read, their avalanches detected, loaded as any dataset.
+
+The one place that joins the trace files (``io.traces``), the detector (``science.detect``) and
+the loader (``io.logs``): the workflow's detect job and ``python -m fakirplane check`` call it,
+and the fits read the event table it writes, so that the fits never run the detector.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import InputError
+from .io.events import format_avalanches
+from .io.logs import Dataset, load_dataset
+from .io.metadata import parse_metadata
+from .io.traces import read_traces
+from .science.detect import DetectorSettings, detect_dataset
+
+
+def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Dataset:
+    """A dataset given as traces, its avalanches detected with the ``detection`` settings (the
+    config's ``detection`` block; None: the defaults).  ``Dataset.detection`` holds the
+    detections and the run summary; every problem of every file is one InputError."""
+    folder = Path(folder)
+    runs, traces, _, problems = read_traces(folder)
+    metadata = None
+    try:
+        metadata = parse_metadata(
+            (folder / "dataset.yaml").read_text(encoding="utf-8-sig"),
+            str(folder / "dataset.yaml"),
+        )
+    except (OSError, InputError):
+        pass  # load_dataset reports it, with the other problems of the folder
+    if problems or metadata is None:
+        try:
+            load_dataset(folder, detected=("", None))
+        except InputError as error:
+            problems = [*error.problems, *problems]
+        raise InputError(problems, title=f"cannot load dataset {folder}")
+    events, detections, summary = detect_dataset(
+        runs,
+        traces,
+        DetectorSettings.of(detection),
+        angle_resolution_deg=metadata["angle_resolution_deg"],
+        balance_resolution_g=metadata["balance_resolution_g"],
+    )
+    return load_dataset(
+        folder, detected=(format_avalanches(events, metadata), (detections, summary))
+    )
