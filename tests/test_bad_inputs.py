@@ -29,9 +29,11 @@ import pytest
 import yaml
 from conftest import REPO, copy_of_build, copy_repo, snakemake, workflow_env
 
+from fakirplane.domain import SOURCE_TRACES
 from fakirplane.errors import InputError
-from fakirplane.io.logs import discover, load_dataset
+from fakirplane.io.logs import dataset_source, discover, load_dataset
 from fakirplane.science.thickness import mass_balance, mass_balance_problems
+from fakirplane.traces import load_traces_dataset
 
 CORPUS = Path(__file__).resolve().parent / "bad_inputs"
 CASES = sorted(p.parent.name for p in CORPUS.glob("*/expect.yaml"))
@@ -115,8 +117,13 @@ def test_loader_rejects_case(case):
         catalog = discover(root, **(exp.get("config") or {}))
         assert exp["fails_at"] == "data", f"{case}: discovery accepted a case meant to fail there"
         for dataset_id in catalog.entries:
-            # as the data job does: load (raises), then refuse a mass balance that does not close
-            ds = load_dataset(root / dataset_id)
+            # as the data jobs do: load (detect, for traces; raises), then refuse a mass
+            # balance that does not close
+            folder = root / dataset_id
+            if dataset_source(folder)[0] == SOURCE_TRACES:
+                ds = load_traces_dataset(folder)
+            else:
+                ds = load_dataset(folder)
             problems = mass_balance_problems(ds, mass_balance(ds, **settings["mass_balance"]))
             if problems:
                 raise InputError(problems, title="mass balance does not close")
@@ -171,7 +178,10 @@ def test_workflow_rejects_case(case, corpus_runs):
         assert files_under(work / "logs") == []
     for dataset_id in exp.get("failing", []):
         series = series_of(raw, dataset_id, **(exp.get("config") or {}))
-        log = (work / "logs" / "series" / f"{series}.log").read_text(encoding="utf-8")
+        job_log = work / "logs" / "series" / f"{series}.log"
+        if dataset_source(raw / dataset_id)[0] == SOURCE_TRACES:  # refused by its detect job
+            job_log = work / "logs" / "detect" / series / f"{dataset_id}.log"
+        log = job_log.read_text(encoding="utf-8")
         for fragment in exp["fragments"]:
             assert fragment in log, f"{fragment!r} not in the job log:\n{log}"
         assert "Traceback" not in log

@@ -33,7 +33,7 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
         pass  # load_dataset reports it, with the other problems of the folder
     if problems or metadata is None:
         try:
-            load_dataset(folder, detected=("", None))
+            load_dataset(folder, detected=(None, None))
         except InputError as error:
             problems = [*error.problems, *problems]
         raise InputError(problems, title=f"cannot load dataset {folder}")

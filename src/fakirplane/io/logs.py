@@ -172,8 +172,10 @@ def load_dataset(
     events_path = Path(events_file) if events_file is not None else folder / EVENTS_FILE
     csv_text = csv_sha = None
     if detected is not None:
+        # (None, None): the traces could not be read; only the folder and metadata are checked.
         csv_text = detected[0]
-        csv_sha = hashlib.sha256(csv_text.encode("utf-8")).hexdigest()
+        if csv_text is not None:
+            csv_sha = hashlib.sha256(csv_text.encode("utf-8")).hexdigest()
     elif source == SOURCE_TRACES and events_file is None:
         problems.append(
             Problem(

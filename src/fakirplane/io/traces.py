@@ -338,11 +338,13 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str]
         by_run = runs.set_index("run")
         for run in sorted(listed & set(files)):
             path = files[run]
-            start = len(problems)
             values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
-            if values is None or len(problems) > start:
+            if values is None:
                 continue
-            problems += check_trace(values, lines, by_run.loc[run], str(path))
+            # The rows that are numbers are checked too: every problem of the file at once.
+            finite = np.all([np.isfinite(v) for v in values.values()], axis=0)
+            values = {k: v[finite] for k, v in values.items()}
+            problems += check_trace(values, lines[finite], by_run.loc[run], str(path))
             traces[run] = pd.DataFrame(values)
             digests[f"{TRACES_DIR}/{path.name}"] = hashlib.sha256(path.read_bytes()).hexdigest()
     if (folder / RUNS_FILE).is_file():

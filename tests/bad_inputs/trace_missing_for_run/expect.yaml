@@ -1,0 +1,8 @@
+about: runs.csv lists a run without a trace
+fails_at: data
+failing:
+- tr
+fragments:
+- runs.csv
+- run 2 has no trace (traces/run_2.csv)
+- add its trace
