@@ -76,7 +76,23 @@ def dataset_source(folder: Path) -> tuple[str | None, list[Problem]]:
             )
         ]
     if traces:
-        return SOURCE_TRACES, []
+        missing = [
+            folder / name
+            for name, there in (
+                (RUNS_FILE, (folder / RUNS_FILE).is_file()),
+                (TRACES_DIR, (folder / TRACES_DIR).is_dir()),
+            )
+            if not there
+        ]
+        return (None if missing else SOURCE_TRACES), [
+            Problem(
+                str(path),
+                f"missing: a dataset given as traces needs {RUNS_FILE} and {TRACES_DIR}/",
+                f"add {path.name} ({RUNS_FILE}: run, pour_mass_g, residual_mass_g, "
+                f"residual_angle_deg; {TRACES_DIR}/: run_<n>.csv per run), or remove the folder",
+            )
+            for path in missing
+        ]
     if events:
         return SOURCE_EVENTS, []
     return None, [missing_file(folder / EVENTS_FILE)]

@@ -49,6 +49,7 @@ EVENT_COLUMNS = DETECTIONS.columns[1:]
 FLAGS = ("small", "split", "merged", "short", "unsettled", "near_noise")
 # A step within this many of its sd is near the balance's noise floor.
 NEAR_NOISE_SD = 5.0
+CREEP_SD = False
 _MAD_TO_SD = 1.4826
 
 
@@ -194,10 +195,14 @@ def detect_run(
     per_s = 1.0 / dt
     m = _running_median(m_raw, s.spike_window_samples)
     angle = _running_median(np.asarray(angle_deg, float), s.spike_window_samples)
-    sigma = max(noise_sd(m_raw), 1e-9)
+    # A noiseless reading still has its last digit: its rounding error is the noise floor.
+    steps = np.abs(np.diff(m_raw))
+    quantum = float(steps[steps > 0].min()) if (steps > 0).any() else 1e-6
+    sigma = max(noise_sd(m_raw), quantum / math.sqrt(12.0))
     half = max(1, round(s.rate_window_s / 2 * per_s))
     rate = _centred_rate(m, half, dt)
-    rate_sd = max(noise_sd_of(rate), 1e-12)  # flows are a small part of a trace
+    # flows are a small part of a trace: the rate's robust sd is its noise
+    rate_sd = max(noise_sd_of(rate), quantum / math.sqrt(6.0) / (2 * half * dt))
     threshold = s.rate_threshold_sd * rate_sd
     kept = _rate_events(rate, threshold, s.split_ratio)
 
@@ -319,8 +324,14 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
     for k, (lo, hi, settled) in enumerate(windows):
         if settled:
             tw = t[lo:hi]
-            levels.append(float(np.mean(m_raw[lo:hi] - slope * tw)))
-            level_sd.append(sigma / math.sqrt(hi - lo))
+            mw = m_raw[lo:hi] - slope * tw
+            levels.append(float(np.mean(mw)))
+            # Grains still straggling in make the plateau creep: the level's sd takes in the
+            # creep across the window (its own slope beyond the noise), besides the noise.
+            tc = tw - tw.mean()
+            creep = float(tc @ (mw - mw.mean()) / (tc @ tc)) if hi - lo >= 3 else 0.0
+            spread = creep * (tw[-1] - tw[0]) / 2
+            level_sd.append(math.hypot(sigma / math.sqrt(hi - lo), spread))
             level_t.append(float(tw.mean()))
         else:
             # Not settled (the next avalanche started while this one still flowed): the level

@@ -1,7 +1,5 @@
 about: traces/ without runs.csv
-fails_at: data
-failing:
-- tr
+fails_at: parse
 fragments:
-- runs.csv
-- 'missing: a dataset given as traces needs runs.csv'
+- tr/runs.csv
+- 'missing: a dataset given as traces needs runs.csv and traces/'
