@@ -652,3 +652,15 @@ def test_batched_refits_flag_what_they_cannot_settle():
     x, ok = batch_fit.fit_weighted(params, data, np.vstack([weights[1], np.ones(6)]))
     assert ok.tolist() == [False, True]
     assert x[1] == pytest.approx([22.0, 40.0, math.log(0.7)], abs=1e-6)
+
+
+def test_a_step_far_out_in_log_lambda_is_an_invalid_region_not_a_crash():
+    """The optimiser may try log(lambda) = 1000 mm: exp overflows; the residual stays finite."""
+    from fakirplane.science.leastsq import make_params, residual
+
+    data = CurveData(
+        angle=np.array([30.0, 28.0, 26.0]), h=np.array([1.0, 2.0, 4.0]), law="hyperbolic"
+    )
+    params = make_params(25.0, 45.0, 1.0)
+    params["log_lambda_mm"].value = 1000.0
+    assert np.all(np.isfinite(residual(params, data)))

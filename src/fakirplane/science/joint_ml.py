@@ -58,6 +58,7 @@ from ..domain import CURVES, same_grain
 from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import law as law_mod
+from .intervals import exp_or_nan
 from .likelihood_solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
@@ -225,7 +226,7 @@ class SeriesML:
         ci = {
             "theta1": normal_interval(theta1, sds["theta1_deg"]),
             "theta2": normal_interval(theta2, sds["theta2_deg"]),
-            "lambda": tuple(math.exp(v) for v in normal_interval(log_lam, sds["log_lambda"])),
+            "lambda": tuple(exp_or_nan(v) for v in normal_interval(log_lam, sds["log_lambda"])),
         }
         if any("singular" in r or "converge" in r or "freedom" in r for r in reasons):
             unknown |= {"theta1", "theta2", "lambda"}

@@ -135,9 +135,9 @@ def as_arrays(angle_deg, h_mm, run, *others):
 def residual(params: Parameters, data: CurveData):
     """Angle residuals (deg) of the points of ``data``."""
     p = params.valuesdict()
-    model = law_mod.theta_from_h(
-        data.h, p["theta1_deg"], p["theta2_deg"], math.exp(p["log_lambda_mm"]), data.law
-    )
+    with np.errstate(over="ignore"):  # a step far out in log lambda: an invalid region
+        lam = float(np.exp(p["log_lambda_mm"]))
+    model = law_mod.theta_from_h(data.h, p["theta1_deg"], p["theta2_deg"], lam, data.law)
     r = np.asarray(data.angle - model, dtype=float)
     # A NaN would stop the optimiser; an invalid region is just very bad.
     return np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)

@@ -111,3 +111,134 @@ def detection_scores(table: pd.DataFrame) -> dict:
         "mass_rmse_g": float(np.sqrt(np.mean(mass_error**2))) if len(mass_error) else np.nan,
         "mass_coverage95": float(np.mean(np.abs(mass_error) <= Z95 * sd)) if len(sd) else np.nan,
     }
+
+
+# ----------------------------------------------------------------------------- the trade
+
+# The fitted parameters compared between a build from traces and one from the same runs'
+# event tables: (column stem, unit) of the fits table.
+COMPARED = (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm"))
+
+
+def bench_runs(calibration_path, only=None) -> list[tuple]:
+    """The calibration's datasets simulated once: [(dataset id, metadata, events, truth, seed)]
+    (the same runs serve the event tables and every traces condition)."""
+    from .. import bench
+
+    out = []
+    for did, params, seed in bench.load_config(calibration_path):
+        if only and did not in only:
+            continue
+        metadata, events, truth = bench.simulate_dataset(params, seed)
+        out.append((did, metadata, events, truth, seed))
+    return out
+
+
+def _as_dataset(did: str, metadata: dict, text: str):
+    """A Dataset from the texts of its two files, as the loader reads them from disk."""
+    from pathlib import Path
+
+    from .. import bench
+    from ..io.events import parse_avalanches
+    from ..io.logs import Dataset
+    from ..io.metadata import parse_metadata
+
+    md = parse_metadata(bench.format_metadata(metadata), f"{did}/dataset.yaml")
+    events = parse_avalanches(text, f"{did}/avalanches.csv", md)
+    return Dataset(id=did, folder=Path(did), metadata=md, events=events)
+
+
+def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]:
+    """The reported analysis (the likelihood's fits and the collapse) of in-memory datasets:
+    (fits table, collapse summary)."""
+    from .. import analysis
+    from ..domain import Entry, build_catalog
+
+    catalog = build_catalog(Entry(d.id, d.folder, d.metadata) for d in datasets.values())
+    table, summary, _ = analysis.reported(
+        catalog, datasets, method="covariance", seed=seed, compare_laws=False
+    )
+    return table, summary
+
+
+def event_table_datasets(runs: list[tuple]) -> dict:
+    """The simulated runs as their event tables (the bench's own avalanches.csv)."""
+    from .. import bench
+
+    return {
+        did: _as_dataset(did, metadata, bench.format_events(events, metadata))
+        for did, metadata, events, _, _ in runs
+    }
+
+
+def traces_condition(
+    runs: list[tuple], trace_options: dict | None, detection: dict | None
+) -> tuple[dict, pd.DataFrame, float]:
+    """The same runs recorded as traces under ``trace_options`` and detected with the
+    ``detection`` settings: (datasets from the detected event tables, the detections matched
+    to the traces' truth, the detector's median seconds per run)."""
+    import time
+
+    from ..bench.files import trace_metadata
+    from ..bench.traces import resolve_trace_options, simulate_traces
+    from ..io.events import format_avalanches
+    from ..science.detect import DetectorSettings, detect_dataset
+
+    options = resolve_trace_options(trace_options)
+    settings = DetectorSettings.of(detection)
+    datasets, matched, seconds = {}, [], []
+    for did, metadata, events, truth, seed in runs:
+        table, traces, trace_truth = simulate_traces(truth, events, options, seed)
+        meta = trace_metadata(metadata, options)
+        started = time.perf_counter()
+        detected, detections, _ = detect_dataset(
+            table,
+            traces,
+            settings,
+            angle_resolution_deg=meta["angle_resolution_deg"],
+            balance_resolution_g=meta["balance_resolution_g"],
+        )
+        seconds.append((time.perf_counter() - started) / max(1, len(traces)))
+        datasets[did] = _as_dataset(did, meta, format_avalanches(detected, meta))
+        matched.append(matched_table(detections, trace_truth).assign(dataset=did))
+    return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds))
+
+
+def downstream_effect(reference: tuple, traces: tuple) -> dict:
+    """How far the fits from traces fall from the fits of the same runs' event tables, in units
+    of the event tables' 95 % interval width: the median and largest |shift| / width over the
+    fit groups and curves of theta1, theta2 and lambda, and the collapse slope's."""
+    ref_fits, ref_summary = reference
+    fits, summary = traces
+    keys = ["dataset", "curve"]
+    a = ref_fits.set_index(keys)
+    b = fits.set_index(keys).reindex(a.index)
+    out = {}
+    for stem, unit in COMPARED:
+        width = (a[f"{stem}_hi_{unit}"] - a[f"{stem}_lo_{unit}"]).to_numpy(float)
+        shift = np.abs(b[f"{stem}_{unit}"] - a[f"{stem}_{unit}"]).to_numpy(float) / width
+        shift = shift[np.isfinite(shift)]
+        out[f"{stem}_shift_median"] = float(np.median(shift)) if len(shift) else np.nan
+        out[f"{stem}_shift_max"] = float(np.max(shift)) if len(shift) else np.nan
+    lo, hi = ref_summary["slope_ci95"]
+    out["slope_shift"] = abs(summary["slope"] - ref_summary["slope"]) / (hi - lo)
+    out["slope_events"] = float(ref_summary["slope"])
+    out["slope_traces"] = float(summary["slope"])
+    return out
+
+
+def condition_row(name: str, condition: dict, runs: list[tuple], reference: tuple) -> dict:
+    """One condition of the trade: its detection scores, cost and downstream effect."""
+    datasets, matched, seconds = traces_condition(
+        runs, condition.get("traces"), condition.get("detection")
+    )
+    scores = detection_scores(matched)
+    effect = downstream_effect(reference, reported_fits(datasets))
+    options = {**(condition.get("traces") or {}), **(condition.get("detection") or {})}
+    return {
+        "condition": name,
+        "changed": "; ".join(f"{k}={v:g}" for k, v in sorted(options.items())) or "defaults",
+        **scores,
+        "detect_ms_per_run": 1000 * seconds,
+        **effect,
+    }
