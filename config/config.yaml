@@ -198,3 +198,20 @@ study:
       planes: calibration
       runs: 16
       n_replicates: 200
+  # The trace detector's trade (fakirplane.study.detection): every dataset of the calibration
+  # recorded as balance traces under each condition (bench trace options, detector settings;
+  # the rest at their defaults), detected, scored against the traces' truth and fitted against
+  # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}}.
+  traces:
+    default: {}
+    rate_2hz: {traces: {sampling_hz: 2}}
+    rate_5hz: {traces: {sampling_hz: 5}}
+    rate_20hz: {traces: {sampling_hz: 20}}
+    noise_0.02g: {traces: {balance_noise_g: 0.02}}
+    noise_0.1g: {traces: {balance_noise_g: 0.1}}
+    noise_0.2g: {traces: {balance_noise_g: 0.2}}
+    threshold_4sd: {detection: {rate_threshold_sd: 4}}
+    threshold_9sd: {detection: {rate_threshold_sd: 9}}
+    settling_2s: {detection: {settling_s: 2}}
+    settling_10s: {detection: {settling_s: 10}}
+    noise_0.2g_threshold_4sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 4}}

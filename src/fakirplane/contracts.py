@@ -82,6 +82,38 @@ TRACE_RUNS = Table(
 )
 
 
+# The trace detector's trade (results/benchmarks/detection_trade.csv): per condition, the
+# detection scored against the traces' truth, its cost, and the shift of the reported fits
+# from the same runs' event tables (in units of their 95 % interval width).
+DETECTION_TRADE = Table(
+    "detection_trade",
+    (
+        "condition",
+        "changed",
+        "true_events",
+        "missed",
+        "false",
+        "missed_false_fraction",
+        "angle_bias_deg",
+        "angle_sd_deg",
+        "mass_bias_g",
+        "mass_rmse_g",
+        "mass_coverage95",
+        "detect_ms_per_run",
+        "theta1_shift_median",
+        "theta1_shift_max",
+        "theta2_shift_median",
+        "theta2_shift_max",
+        "lambda_shift_median",
+        "lambda_shift_max",
+        "slope_shift",
+        "slope_events",
+        "slope_traces",
+    ),
+    text_columns=("condition", "changed"),
+)
+
+
 # The raw log avalanches.csv (raw_data/README.md): these columns in any order, then any others.
 RAW_EVENTS = Table(
     "avalanches", ("run", "event", "angle_deg", "mass_g"), text_columns=("event",), open_ended=True

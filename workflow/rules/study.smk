@@ -10,6 +10,7 @@
 import sys
 
 from fakirplane.study import plan as study_mod
+from fakirplane.study import detection as study_detection
 from fakirplane.errors import InputError
 
 # The bench calibration: the configured file, else the workflow's own (config/bench/paper.yaml).
@@ -39,6 +40,9 @@ rule study:
         "results/benchmarks/speed_accuracy.pdf",
         "results/benchmarks/speed_accuracy.png",
         "results/benchmarks/collapse_estimators.csv",
+        "results/benchmarks/detection_trade.csv",
+        "results/benchmarks/detection_trade.pdf",
+        "results/benchmarks/detection_trade.png",
     # Light: on a cluster it runs on the submitting node.
     localrule: True
 
@@ -144,5 +148,54 @@ rule estimators_gather:
     resources:
         mem_mb=2000,
         runtime=10,
+    script:
+        "../scripts/study.py"
+
+
+# The trace detector's trade (study.detection): one job per condition, each recording the
+# calibration's runs as traces, detecting, scoring and fitting them beside the event tables.
+TRACE_CONDITIONS = or_stop(lambda: study_detection.trace_conditions(STUDY["traces"]))
+
+
+rule detection_condition:
+    input:
+        calibration=STUDY["calibration"],
+        code=code("study"),
+    output:
+        "results/study/detection/{condition}.csv",
+    log:
+        "logs/study/detection/{condition}.log",
+    benchmark:
+        "logs/benchmarks/study/detection/{condition}.tsv"
+    wildcard_constraints:
+        condition="|".join(map(re.escape, TRACE_CONDITIONS)),
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        condition=lambda w: TRACE_CONDITIONS[w.condition],
+    script:
+        "../scripts/study.py"
+
+
+rule detection_gather:
+    input:
+        rows=expand(
+            "results/study/detection/{condition}.csv", condition=TRACE_CONDITIONS
+        ),
+        code=code("study"),
+    output:
+        table="results/benchmarks/detection_trade.csv",
+        pdf="results/benchmarks/detection_trade.pdf",
+        png="results/benchmarks/detection_trade.png",
+    log:
+        "logs/study/detection_gather.log",
+    # Light: on a cluster it runs on the submitting node.
+    localrule: True
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
     script:
         "../scripts/study.py"

@@ -252,3 +252,8 @@ properties:
           the designs the estimators are scored on, by name: each a bench design plus noise
           options (fakirplane.study.designs: grains, planes, runs, slope, tau, scatter,
           scatter_correlation, bench, n_replicates, description)
+      traces:
+        type: [object, string]
+        description: >-
+          the trace detector's trade, by condition name: each {traces: bench trace options,
+          detection: detector settings} (fakirplane.study.detection.trace_conditions)

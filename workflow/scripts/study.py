@@ -8,7 +8,7 @@ import yaml
 
 from fakirplane import contracts
 from fakirplane.errors import InputError, Problem
-from fakirplane.io.files import read_table, write_table
+from fakirplane.io.files import read_table, save_figure, write_table
 from fakirplane.io.script import run_script
 from fakirplane.report.study_figure import write_speed_accuracy_figure
 from fakirplane.study.estimators import run_estimator_chunk, score_estimators
@@ -79,7 +79,35 @@ def estimators_gather(snakemake):
         log.info("%s", table.to_string(index=False))
 
 
+def detection_condition(snakemake):
+    from fakirplane.study import detection
+
+    name = snakemake.wildcards.condition
+    runs = detection.bench_runs(snakemake.input.calibration)
+    log.info("%s: %d datasets, the event tables' fits first", name, len(runs))
+    reference = detection.reported_fits(detection.event_table_datasets(runs))
+    row = detection.condition_row(name, snakemake.params.condition, runs, reference)
+    write_table(snakemake.output[0], detection.trade_table([row]), contracts.DETECTION_TRADE)
+
+
+def detection_gather(snakemake):
+    from fakirplane.report.study_figure import detection_trade_figure
+    from fakirplane.study import detection
+
+    rows = [read_table(p, contracts.DETECTION_TRADE) for p in snakemake.input.rows]
+    table = pd.concat(rows, ignore_index=True)
+    out = snakemake.output
+    write_table(
+        out.table, detection.trade_table(table.to_dict("records")), contracts.DETECTION_TRADE
+    )
+    save_figure(detection_trade_figure(table), out.pdf, out.png)
+    with pd.option_context("display.width", 250, "display.max_columns", 30):
+        log.info("%s", table.to_string(index=False))
+
+
 STEPS = {
+    "detection_condition": detection_condition,
+    "detection_gather": detection_gather,
     "study_chunk": chunk,
     "study_gather": gather,
     "estimators_chunk": estimators_chunk,

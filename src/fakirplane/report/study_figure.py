@@ -286,3 +286,57 @@ def write_speed_accuracy_figure(table_path, pdf_path, png_path, data_path) -> No
     fig, data = fig_speed_accuracy(read_table(table_path, SPEED_ACCURACY))
     save_figure(fig, pdf_path, png_path, rc=STYLE)
     write_table(data_path, data, FIGURE_DATA)
+
+
+def detection_trade_figure(table: pd.DataFrame) -> Figure:
+    """The trace detector's trade, one row per condition: (a) missed and false events, (b) the
+    onset angle's error (bias, and its sd as a bar), (c) the share of masses within their 95 %
+    interval, (d) the largest shift of the fits from the same runs' event tables, in units of
+    their 95 % interval; the detector's cost per run is in the row's label."""
+    y = np.arange(len(table))[::-1]
+    labels = [
+        f"{c}: {ch}, {ms:.1f} ms/run"
+        for c, ch, ms in zip(
+            table["condition"], table["changed"], table["detect_ms_per_run"], strict=True
+        )
+    ]
+    with figure_style():
+        fig = Figure(figsize=(7.0, 0.25 * len(table) + 1.6), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(1, 4, sharey=True)
+        ax = axes[0]
+        ax.barh(y, 100 * table["missed_false_fraction"], color=BLUE)
+        ax.axvline(1.0, color=GREY, lw=0.6, ls="--")
+        ax.set_xlabel("missed + false (%)")
+        ax.set_yticks(y, labels, fontsize=5)
+        ax = axes[1]
+        ax.errorbar(
+            table["angle_bias_deg"],
+            y,
+            xerr=table["angle_sd_deg"],
+            fmt="o",
+            ms=3,
+            color=BLACK,
+            lw=0.8,
+        )
+        ax.axvline(0.0, color=GREY, lw=0.6)
+        ax.set_xlabel("onset error (deg):\nbias and sd")
+        ax = axes[2]
+        ax.plot(100 * table["mass_coverage95"], y, "s", ms=3, color=VERMILLION)
+        ax.axvline(100 * CI_LEVEL, color=GREY, lw=0.6, ls="--")
+        ax.set_xlabel("masses within\n95 % interval (%)")
+        ax = axes[3]
+        for column, marker, colour, name in (
+            ("theta1_shift_max", "o", BLUE, "theta1"),
+            ("theta2_shift_max", "^", VERMILLION, "theta2"),
+            ("lambda_shift_max", "s", GREEN, "lambda"),
+            ("slope_shift", "D", BLACK, "slope"),
+        ):
+            ax.plot(table[column], y, marker, ms=3, color=colour, label=name, mfc="none")
+        ax.axvline(1 / 3, color=GREY, lw=0.6, ls="--")
+        ax.set_xlabel("largest shift of the fits\n(95 % interval widths)")
+        ax.legend(fontsize=5, loc="lower right")
+        for a in axes:
+            pin_ticks(a)
+            a.tick_params(labelsize=5)
+    return fig

@@ -242,3 +242,56 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
         "detect_ms_per_run": 1000 * seconds,
         **effect,
     }
+
+
+def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> dict:
+    """The trade's conditions checked: {name: {"traces": options, "detection": settings}};
+    every problem at once."""
+    from dataclasses import fields
+
+    from ..bench.traces import resolve_trace_options
+    from ..errors import InputError, Problem
+    from ..science.detect import DetectorSettings
+
+    known = {f.name for f in fields(DetectorSettings)}
+    problems, out = [], {}
+    if not isinstance(conditions, dict) or not conditions:
+        raise InputError(
+            [Problem(source, "must map condition names to conditions", "e.g. default: {}")]
+        )
+    for name, condition in conditions.items():
+        where = f"{source}.{name}"
+        condition = condition or {}
+        if not isinstance(condition, dict) or set(condition) - {"traces", "detection"}:
+            problems.append(
+                Problem(
+                    where,
+                    "a condition holds 'traces' and/or 'detection' mappings only",
+                    "e.g. {traces: {sampling_hz: 5}, detection: {rate_threshold_sd: 4}}",
+                )
+            )
+            continue
+        try:
+            resolve_trace_options(condition.get("traces"), where)
+        except InputError as error:
+            problems += error.problems
+        for key in sorted(set(condition.get("detection") or {}) - known):
+            problems.append(
+                Problem(
+                    where, f"unknown detector setting '{key}'", "known: " + ", ".join(sorted(known))
+                )
+            )
+        out[str(name)] = {
+            "traces": dict(condition.get("traces") or {}),
+            "detection": dict(condition.get("detection") or {}),
+        }
+    if problems:
+        raise InputError(problems, title="invalid trace-study conditions")
+    return out
+
+
+def trade_table(rows: list[dict]) -> pd.DataFrame:
+    """The trade's table (``contracts.DETECTION_TRADE``), in the conditions' order."""
+    from ..contracts import DETECTION_TRADE
+
+    return pd.DataFrame(rows)[list(DETECTION_TRADE.columns)]

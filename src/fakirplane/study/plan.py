@@ -157,6 +157,8 @@ DEFAULT_CONFIG = {
         "method": "covariance",
     },
     "designs": {"default": {}},
+    # The trace detector's trade (study.detection): conditions by name.
+    "traces": {"default": {}},
 }
 
 
