@@ -69,6 +69,8 @@ properties:
       level_window_s: {type: number, exclusiveMinimum: 0, description: longest stretch of a plateau averaged for its level (s)}
       min_plateau_s: {type: number, exclusiveMinimum: 0, description: a shorter settled plateau is not settled (s)}
       onset_window_s: {type: number, exclusiveMinimum: 0, description: reading before a rate peak fitted for the onset (s)}
+      rise_window_s: {type: number, exclusiveMinimum: 0, description: a rate peak reached more slowly than this is no avalanche front (s)}
+      tail_fraction: {type: number, minimum: 0, maximum: 1, description: after a flow a new rate peak must exceed this fraction of its peak, fading over settling_s}
   likelihood:
     type: object
     additionalProperties: false

@@ -211,7 +211,9 @@ def simulate_run_trace(
         n = int(math.ceil(m * o["straggler_fraction"] / o["straggler_mass_g"]))
         if n == 0:
             continue
-        delay = np.minimum(rng.exponential(o["straggler_time_s"], n), 5 * o["straggler_time_s"])
+        # exponential delays truncated at 5 mean delays (drawn within, not piled up at the cap)
+        u = rng.random(n)
+        delay = -o["straggler_time_s"] * np.log1p(-u * (1.0 - math.exp(-5.0)))
         arrive = np.sort(onset + o["flow_time_s"] + delay)
         grain = m * o["straggler_fraction"] / n
         collected += grain * np.searchsorted(arrive, time, side="right")

@@ -18,6 +18,11 @@ sits on a plateau, up to noise, a slow drift and straggling grains.  The detecto
    difference of the means over ``step_window_s`` after and before each sample, above
    ``step_threshold_sd`` times its own noise and above ``min_step_g``, away from the flows found
    in 3 (an avalanche's settling and stragglers are not a new avalanche).  Marked ``small``.
+   A rate peak the rate climbs to more slowly than ``rise_window_s`` is no avalanche: an
+   avalanche's front reaches the plane's edge at once, while the pan settling back after a
+   large outflow, with stragglers on it, makes slow crests; and after a large outflow a new
+   peak must also stand above ``tail_fraction`` of its peak rate, fading over ``settling_s``
+   (a large avalanche's stragglers trickle at a rate a small restart cannot be told from).
 5. **Onset.** The start of the mass step, not its end: a continuous two-segment line (the level
    or the previous flow's tail, then the rise) fitted to the despiked reading just before the
    rate peak; the onset is its break.  The onset angle is the despiked tilt at that time.
@@ -68,6 +73,8 @@ class DetectorSettings:
     level_window_s: float = 10.0
     min_plateau_s: float = 1.0
     onset_window_s: float = 2.0
+    rise_window_s: float = 1.5
+    tail_fraction: float = 0.005
 
     @classmethod
     def of(cls, options: dict | None) -> DetectorSettings:
@@ -151,16 +158,45 @@ def _hinge(t: np.ndarray, m: np.ndarray) -> tuple[float, float, float]:
     return onset, float(level + before * (onset - candidates[k])), float(before)
 
 
-def _rate_events(rate: np.ndarray, threshold: float, split_ratio: float):
+def _rise(rate: np.ndarray, peak: int, since: int) -> int:
+    """Samples the rate took to climb to a peak: from the last sample (after ``since``) still
+    below a fifth of the way up from the lowest rate before it."""
+    before = rate[since : peak + 1]
+    low = float(before.min())
+    under = np.nonzero(before < low + 0.2 * (rate[peak] - low))[0]
+    return len(before) - 1 - int(under[-1]) if len(under) else len(before) - 1
+
+
+def _rate_events(
+    rate: np.ndarray,
+    threshold: float,
+    split_ratio: float,
+    rise_samples: int | None = None,
+    tail: tuple[float, float] | None = None,
+):
     """The avalanches seen in the rate: per avalanche its peak index, whether a second peak was
     merged into it, the index where its flow ends and the dip index before it (None for the
-    first of a flow)."""
+    first of a flow).  A peak the rate climbs to in more than ``rise_samples`` is no avalanche
+    front (an avalanche's outflow jumps up: its front reaches the plane's edge at once).
+    ``tail``: (fraction, samples): a peak below that fraction of the previous peak, fading
+    with that time constant, is part of the previous outflow's tail."""
     from scipy.signal import find_peaks
 
     peaks, _ = find_peaks(rate, height=threshold, prominence=threshold)
     kept: list[dict] = []
     for p in peaks:
         p = int(p)
+        if (
+            rise_samples is not None
+            and _rise(rate, p, kept[-1]["peak"] if kept else 0) > rise_samples
+        ):
+            continue  # a slow crest (the pan settling back, stragglers): no avalanche front
+        if kept and tail is not None:
+            # Below the tail a large outflow trails (its stragglers, the pan settling): a
+            # fraction of the previous peak, fading over the settling time.
+            q = kept[-1]["peak"]
+            if rate[p] < threshold + tail[0] * rate[q] * math.exp(-(p - q) / tail[1]):
+                continue
         if kept:
             q = kept[-1]["peak"]
             dip = q + int(np.argmin(rate[q : p + 1]))
@@ -201,10 +237,19 @@ def detect_run(
     sigma = max(noise_sd(m_raw), quantum / math.sqrt(12.0))
     half = max(1, round(s.rate_window_s / 2 * per_s))
     rate = _centred_rate(m, half, dt)
-    # flows are a small part of a trace: the rate's robust sd is its noise
-    rate_sd = max(noise_sd_of(rate), quantum / math.sqrt(6.0) / (2 * half * dt))
+    # The rate's noise: its sd where the trace is quiet (within 4 sd of the raw reading's rate
+    # noise; flows are a small part of a trace). Not its median absolute deviation: a running
+    # median holds the reading still for several samples, so most of its differences are 0.
+    raw_rate_sd = sigma * math.sqrt(2.0) / (2 * half * dt)
+    quiet = rate[np.abs(rate) <= 4 * raw_rate_sd]
+    rate_sd = max(
+        float(np.std(quiet)) if len(quiet) > 1 else raw_rate_sd,
+        quantum / (2 * half * dt) / math.sqrt(6.0),
+    )
     threshold = s.rate_threshold_sd * rate_sd
-    kept = _rate_events(rate, threshold, s.split_ratio)
+    window = round(s.rise_window_s * per_s)
+    tail = (s.tail_fraction, max(1.0, s.settling_s * per_s))
+    kept = _rate_events(rate, threshold, s.split_ratio, max(2 * half + 2, window), tail)
 
     # Onsets of the avalanches seen in the rate: the break of the reading before the rate peak,
     # from the previous flow's dip when two follow each other.
