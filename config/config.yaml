@@ -23,7 +23,7 @@ mass_balance:
 # avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
 # docs/detection.md for which setting to change when.
 detection:
-  rate_threshold_sd: 6.0   # a rate peak above this many noise sd is an avalanche
+  rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
   split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
   settling_s: 5.0          # wait after a flow before the balance is read as settled (s)
   min_step_g: 0.05         # smallest avalanche kept (g)
@@ -211,7 +211,9 @@ study:
     noise_0.1g: {traces: {balance_noise_g: 0.1}}
     noise_0.2g: {traces: {balance_noise_g: 0.2}}
     threshold_4sd: {detection: {rate_threshold_sd: 4}}
+    threshold_6sd: {detection: {rate_threshold_sd: 6}}
     threshold_9sd: {detection: {rate_threshold_sd: 9}}
     settling_2s: {detection: {settling_s: 2}}
     settling_10s: {detection: {settling_s: 10}}
-    noise_0.2g_threshold_4sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 4}}
+    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
+    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}

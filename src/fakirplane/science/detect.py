@@ -64,7 +64,7 @@ class DetectorSettings:
 
     spike_window_samples: int = 5
     rate_window_s: float = 0.6
-    rate_threshold_sd: float = 6.0
+    rate_threshold_sd: float = 5.0
     split_ratio: float = 0.7
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
