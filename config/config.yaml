@@ -201,9 +201,11 @@ study:
   # The trace detector's trade (fakirplane.study.detection): every dataset of the calibration
   # recorded as balance traces under each condition (bench trace options, detector settings;
   # the rest at their defaults), detected, scored against the traces' truth and fitted against
-  # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}}.
+  # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}};
+  # perfect: true fits the traces' true events instead of the detected ones.
   traces:
     default: {}
+    perfect_detection: {perfect: true}   # a control: the fits of the traces' own true events
     rate_2hz: {traces: {sampling_hz: 2}}
     rate_5hz: {traces: {sampling_hz: 5}}
     rate_20hz: {traces: {sampling_hz: 20}}
@@ -215,5 +217,7 @@ study:
     threshold_9sd: {detection: {rate_threshold_sd: 9}}
     settling_2s: {detection: {settling_s: 2}}
     settling_10s: {detection: {settling_s: 10}}
+    slow_pan_3s: {traces: {settling_time_s: 3}}
+    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
     noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
     rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}

@@ -171,12 +171,29 @@ def event_table_datasets(runs: list[tuple]) -> dict:
     }
 
 
+def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> pd.DataFrame:
+    """The event table a perfect detector would write: the traces' true onset angles and masses,
+    to the traces' resolutions (a control: what the traces differ by from the event table)."""
+    from ..io.events import decimals
+
+    da, dm = decimals(meta["angle_resolution_deg"]), decimals(meta["balance_resolution_g"])
+    rows = []
+    for r in runs.itertuples(index=False):
+        rows.append((r.run, "pour", 0.0, r.pour_mass_g))
+        own = trace_truth[trace_truth["run"] == r.run]
+        for angle, mass in zip(own["onset_angle_deg"], own["mass_g"], strict=True):
+            rows.append((r.run, "avalanche", round(float(angle), da), round(float(mass), dm)))
+        rows.append((r.run, "residual", r.residual_angle_deg, r.residual_mass_g))
+    return pd.DataFrame(rows, columns=["run", "event", "angle_deg", "mass_g"])
+
+
 def traces_condition(
-    runs: list[tuple], trace_options: dict | None, detection: dict | None
+    runs: list[tuple], trace_options: dict | None, detection: dict | None, perfect: bool = False
 ) -> tuple[dict, pd.DataFrame, float]:
     """The same runs recorded as traces under ``trace_options`` and detected with the
     ``detection`` settings: (datasets from the detected event tables, the detections matched
-    to the traces' truth, the detector's median seconds per run)."""
+    to the traces' truth, the detector's median seconds per run).  ``perfect``: the datasets
+    hold the traces' true events instead (the detector still runs, for its scores)."""
     import time
 
     from ..bench.files import trace_metadata
@@ -199,6 +216,8 @@ def traces_condition(
             balance_resolution_g=meta["balance_resolution_g"],
         )
         seconds.append((time.perf_counter() - started) / max(1, len(traces)))
+        if perfect:
+            detected = truth_events(table, trace_truth, meta)
         datasets[did] = _as_dataset(did, meta, format_avalanches(detected, meta))
         matched.append(matched_table(detections, trace_truth).assign(dataset=did))
     return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds))
@@ -230,14 +249,18 @@ def downstream_effect(reference: tuple, traces: tuple) -> dict:
 def condition_row(name: str, condition: dict, runs: list[tuple], reference: tuple) -> dict:
     """One condition of the trade: its detection scores, cost and downstream effect."""
     datasets, matched, seconds = traces_condition(
-        runs, condition.get("traces"), condition.get("detection")
+        runs, condition.get("traces"), condition.get("detection"), condition.get("perfect", False)
     )
     scores = detection_scores(matched)
     effect = downstream_effect(reference, reported_fits(datasets))
     options = {**(condition.get("traces") or {}), **(condition.get("detection") or {})}
     return {
         "condition": name,
-        "changed": "; ".join(f"{k}={v:g}" for k, v in sorted(options.items())) or "defaults",
+        "changed": "; ".join(
+            [f"{k}={v:g}" for k, v in sorted(options.items())]
+            + (["fits of the traces' true events"] if condition.get("perfect") else [])
+        )
+        or "defaults",
         **scores,
         "detect_ms_per_run": 1000 * seconds,
         **effect,
@@ -262,11 +285,12 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
     for name, condition in conditions.items():
         where = f"{source}.{name}"
         condition = condition or {}
-        if not isinstance(condition, dict) or set(condition) - {"traces", "detection"}:
+        if not isinstance(condition, dict) or set(condition) - {"traces", "detection", "perfect"}:
             problems.append(
                 Problem(
                     where,
-                    "a condition holds 'traces' and/or 'detection' mappings only",
+                    "a condition holds 'traces' and 'detection' mappings and 'perfect' (true: "
+                    "fit the traces' true events) only",
                     "e.g. {traces: {sampling_hz: 5}, detection: {rate_threshold_sd: 4}}",
                 )
             )
@@ -284,6 +308,7 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
         out[str(name)] = {
             "traces": dict(condition.get("traces") or {}),
             "detection": dict(condition.get("detection") or {}),
+            "perfect": bool(condition.get("perfect", False)),
         }
     if problems:
         raise InputError(problems, title="invalid trace-study conditions")
