@@ -295,13 +295,11 @@ def detection_trade_figure(table: pd.DataFrame) -> Figure:
     their 95 % interval; the detector's cost per run is in the row's label."""
     y = np.arange(len(table))[::-1]
     labels = [
-        f"{c}: {ch}, {ms:.1f} ms/run"
-        for c, ch, ms in zip(
-            table["condition"], table["changed"], table["detect_ms_per_run"], strict=True
-        )
+        f"{c}, {ms:.1f} ms/run"
+        for c, ms in zip(table["condition"], table["detect_ms_per_run"], strict=True)
     ]
     with figure_style():
-        fig = Figure(figsize=(7.0, 0.25 * len(table) + 1.6), layout="constrained")
+        fig = Figure(figsize=(7.0, 0.18 * len(table) + 1.2), layout="constrained")
         FigureCanvasAgg(fig)
         axes = fig.subplots(1, 4, sharey=True)
         ax = axes[0]
@@ -334,9 +332,11 @@ def detection_trade_figure(table: pd.DataFrame) -> Figure:
         ):
             ax.plot(table[column], y, marker, ms=3, color=colour, label=name, mfc="none")
         ax.axvline(1 / 3, color=GREY, lw=0.6, ls="--")
+        ax.set_xscale("log")
         ax.set_xlabel("largest shift of the fits\n(95 % interval widths)")
         ax.legend(fontsize=5, loc="lower right")
         for a in axes:
             pin_ticks(a)
             a.tick_params(labelsize=5)
+            a.xaxis.label.set_fontsize(6)
     return fig
