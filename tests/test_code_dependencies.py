@@ -95,6 +95,13 @@ def test_every_job_lists_exactly_the_modules_its_script_imports(tmp_path):
     from conftest import copy_repo
 
     work = copy_repo(tmp_path / "w")
+    # One dataset given as traces, so that the detect stage's jobs are planned too.
+    from fakirplane import bench
+
+    for name in ("avalanches.csv", "truth.json"):
+        (work / "raw_data/dg0.75_bottom" / name).unlink()
+    paper = work / "config/bench/paper.yaml"
+    bench.generate(paper, work / "raw_data", ["dg0.75_bottom"], traces={})
     scripts = rule_scripts(work)
     checked = set()
     scenario = next(

@@ -267,10 +267,18 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     assert "published" not in filled  # the workflow's own config/published.yaml
     # The study's and the planner's sizes and scenarios describe the bundled data: a project
     # names its own (the study reads its keys with defaults, so a project may leave it out).
-    skipped = ("validate", "published", "study", "planning", "figures")
+    skipped = ("validate", "published", "study", "planning", "figures", "detection")
     assert {k: v for k, v in main.items() if k not in skipped} == {
-        k: v for k, v in filled.items() if k not in ("validate", "planning", "figures")
+        k: v for k, v in filled.items() if k not in ("validate", "planning", "figures", "detection")
     }
+    # The detector's settings: science.detect declares their defaults, config.yaml's values.
+    from dataclasses import asdict
+
+    from fakirplane.science.detect import DetectorSettings
+
+    assert filled["detection"] == {}
+    defaults = asdict(DetectorSettings())
+    assert main["detection"] and all(defaults[k] == v for k, v in main["detection"].items())
     # The figures' options: each figure's module declares their defaults, config.yaml's values.
     from fakirplane.report.figures import figure_options
 

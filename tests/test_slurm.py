@@ -41,6 +41,8 @@ FAST_STUDY = {
             "n_replicates": 2,
         }
     },
+    # ...and the trace detector's trade at its default condition only.
+    "traces": {"default": {}},
 }
 CONFIG = SMALL_RUN
 # This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps

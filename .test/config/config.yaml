@@ -21,6 +21,15 @@ mass_balance:
   warn_fraction: 0.01   # closure |outflow + residual - pour| / pour above this: warning in qc.csv
   error_fraction: 0.05  # above this: the dataset is rejected
 
+# Datasets given as balance traces (runs.csv + traces/, raw_data/README.md): how their
+# avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
+# docs/detection.md for which setting to change when.
+detection:
+  rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
+  split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
+  settling_s: 5.0          # wait after a flow before the balance is read as settled (s)
+  min_step_g: 0.05         # smallest avalanche kept (g)
+
 # The likelihood of each series makes the reported fits (fits.csv, the figures, the collapse).
 likelihood:
   packing_fraction_sd: stated   # stated: dataset.yaml's value as known, estimated where absent; estimate: always
@@ -190,3 +199,26 @@ study:
       planes: calibration
       runs: 16
       n_replicates: 200
+  # The trace detector's trade (fakirplane.study.detection): every dataset of the calibration
+  # recorded as balance traces under each condition (bench trace options, detector settings;
+  # the rest at their defaults), detected, scored against the traces' truth and fitted against
+  # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}};
+  # perfect: true fits the traces' true events instead of the detected ones.
+  traces:
+    default: {}
+    perfect_detection: {perfect: true}   # a control: the fits of the traces' own true events
+    rate_2hz: {traces: {sampling_hz: 2}}
+    rate_5hz: {traces: {sampling_hz: 5}}
+    rate_20hz: {traces: {sampling_hz: 20}}
+    noise_0.02g: {traces: {balance_noise_g: 0.02}}
+    noise_0.1g: {traces: {balance_noise_g: 0.1}}
+    noise_0.2g: {traces: {balance_noise_g: 0.2}}
+    threshold_4sd: {detection: {rate_threshold_sd: 4}}
+    threshold_6sd: {detection: {rate_threshold_sd: 6}}
+    threshold_9sd: {detection: {rate_threshold_sd: 9}}
+    settling_2s: {detection: {settling_s: 2}}
+    settling_10s: {detection: {settling_s: 10}}
+    slow_pan_3s: {traces: {settling_time_s: 3}}
+    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
+    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
+    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}

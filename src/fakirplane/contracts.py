@@ -99,7 +99,7 @@ DETECTION_TRADE = Table(
         "mass_bias_g",
         "mass_rmse_g",
         "mass_coverage95",
-        "detect_ms_per_run",
+        "detect_seconds_per_run",
         "theta1_shift_median",
         "theta1_shift_max",
         "theta2_shift_median",

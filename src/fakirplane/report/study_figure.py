@@ -295,8 +295,8 @@ def detection_trade_figure(table: pd.DataFrame) -> Figure:
     their 95 % interval; the detector's cost per run is in the row's label."""
     y = np.arange(len(table))[::-1]
     labels = [
-        f"{c}, {ms:.1f} ms/run"
-        for c, ms in zip(table["condition"], table["detect_ms_per_run"], strict=True)
+        f"{c}, {1000 * seconds:.1f} ms/run"
+        for c, seconds in zip(table["condition"], table["detect_seconds_per_run"], strict=True)
     ]
     with figure_style():
         fig = Figure(figsize=(7.0, 0.18 * len(table) + 1.2), layout="constrained")

@@ -44,6 +44,16 @@ def match_events(
     )
 
 
+def _true(truth: pd.DataFrame, k: int) -> dict:
+    return {"true_angle_deg": truth["onset_angle_deg"][k], "true_mass_g": truth["mass_g"][k]}
+
+
+def _found(detected: pd.DataFrame, k: int) -> dict:
+    return {c: detected[c][k] for c in ("mass_g", "mass_sd_g", "flags")} | {
+        "angle_deg": detected["onset_angle_deg"][k]
+    }
+
+
 def matched_table(detected: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
     """Every true and detected avalanche of a set of runs, side by side (``run`` in both):
     columns run, matched, missed, false, the true and detected onset angle and mass, the mass
@@ -53,38 +63,12 @@ def matched_table(detected: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
         det = detected[detected["run"] == run].reset_index(drop=True)
         tru = truth[truth["run"] == run].reset_index(drop=True)
         pairs, extra, missed = match_events(det, tru)
-        for i, j in pairs:
-            rows.append(
-                {
-                    "run": run,
-                    "status": "matched",
-                    "true_angle_deg": tru["onset_angle_deg"][j],
-                    "angle_deg": det["onset_angle_deg"][i],
-                    "true_mass_g": tru["mass_g"][j],
-                    "mass_g": det["mass_g"][i],
-                    "mass_sd_g": det["mass_sd_g"][i],
-                    "flags": det["flags"][i],
-                }
-            )
-        for i in extra:
-            rows.append(
-                {
-                    "run": run,
-                    "status": "false",
-                    "angle_deg": det["onset_angle_deg"][i],
-                    "mass_g": det["mass_g"][i],
-                    "flags": det["flags"][i],
-                }
-            )
-        for j in missed:
-            rows.append(
-                {
-                    "run": run,
-                    "status": "missed",
-                    "true_angle_deg": tru["onset_angle_deg"][j],
-                    "true_mass_g": tru["mass_g"][j],
-                }
-            )
+
+        rows += [
+            {"run": run, "status": "matched", **_true(tru, j), **_found(det, i)} for i, j in pairs
+        ]
+        rows += [{"run": run, "status": "false", **_found(det, i)} for i in extra]
+        rows += [{"run": run, "status": "missed", **_true(tru, j)} for j in missed]
     return pd.DataFrame(rows)
 
 
@@ -262,7 +246,7 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
         )
         or "defaults",
         **scores,
-        "detect_ms_per_run": 1000 * seconds,
+        "detect_seconds_per_run": seconds,
         **effect,
     }
 
