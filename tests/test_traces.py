@@ -141,14 +141,54 @@ def test_ideal_trace_gives_exact_events():
 
 
 def test_no_avalanche_spikes_and_drift_alone_give_no_event():
-    trace, _ = _one_run([], spikes_per_avalanche=3.0, drift_g_per_min=0.05, balance_noise_g=0.05)
-    # spikes on a flat trace: add some by hand (the bench puts them in flows only)
+    trace, _ = _one_run([], drift_g_per_min=0.05, balance_noise_g=0.05)
+    # impact spikes on a flat trace (the bench puts them in flows only): added by hand
     mass = trace["mass_g"].to_numpy().copy()
     mass[[500, 900, 1500]] += [0.8, 1.5, 0.6]
-    trace = trace.assign(mass_g=mass)
-    result = _detect(trace)
+    result = _detect(trace.assign(mass_g=mass))
     assert result.events.empty
-    assert abs(result.outflow_g) < 0.1
+    assert result.noise_sd_g == pytest.approx(0.05, rel=0.1)
+
+
+def _synthetic(steps, hz=10.0, noise=0.0, seconds=120.0, seed=3):
+    """A trace by hand: tilt 0.1 deg/s after 10 s, exponential outflows (onset, mass, time
+    constant; 0: a jump) read to 0.01 g."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, 1.0 / hz)
+    mass = np.zeros_like(t)
+    for onset, grams, tau in steps:
+        after = t >= onset
+        mass[after] += grams * (1 - np.exp(-(t[after] - onset) / tau)) if tau else grams
+    mass = np.round((mass + noise * rng.standard_normal(len(t))) / 0.01) * 0.01
+    angle = np.maximum(0.0, (t - 10.0) * 0.1)
+    return detect_run(t, angle, mass, resolution_g=0.01).events
+
+
+@pytest.mark.parametrize("hz", [2.0, 10.0])
+def test_a_jump_between_two_samples_starts_where_it_jumps(hz):
+    """A step faster than the rate window: its rise lies after the centred rate's peak."""
+    found = _synthetic([(50.05, 5.0, 0), (100.05, 3.0, 0)], hz=hz)
+    np.testing.assert_allclose(found["onset_time_s"], [50.05, 100.05], atol=0.25)
+    np.testing.assert_allclose(found["mass_g"], [5.0, 3.0], atol=0.02)
+
+
+def test_two_avalanches_a_second_apart_keep_their_own_masses():
+    found = _synthetic([(40.0, 5.0, 0.2), (41.0, 3.0, 0.2)], noise=0.01)
+    np.testing.assert_allclose(found["onset_time_s"], [40.0, 41.0], atol=0.2)
+    np.testing.assert_allclose(found["mass_g"], [5.0, 3.0], atol=0.1)
+
+
+def test_a_quiet_balance_repeating_its_last_digit_keeps_its_noise_level():
+    """Most differences 0: the noise is not taken from the avalanches' jumps."""
+    found = _synthetic([(30.0, 40.0, 0.3), (60.0, 10.0, 0.3), (90.0, 2.0, 0.3)], noise=0.004)
+    np.testing.assert_allclose(found["mass_g"], [40.0, 10.0, 2.0], atol=0.02)
+    assert (found["mass_sd_g"] < 0.01).all()
+    assert (found["flags"] == "").all()
+
+
+def test_one_clean_jump_is_not_marked_merged():
+    found = _synthetic([(50.0, 40.0, 0)], noise=0.02)
+    assert len(found) == 1 and found["flags"][0] == ""
 
 
 def test_two_avalanches_in_quick_succession_are_split():
@@ -243,3 +283,99 @@ def test_traces_dataset_in_a_build(built_repo, tmp_path):
     slope = [json.loads((d / "results/collapse.json").read_text()) for d in (built_repo, work)]
     width = slope[0]["slope_ci95"][1] - slope[0]["slope_ci95"][0]
     assert abs(slope[1]["slope"] - slope[0]["slope"]) <= width / 3
+
+
+# ------------------------------------------------------------------------- the trace files
+
+
+def _trace_folder(root, runs="run,pour_mass_g,residual_mass_g,residual_angle_deg\n1,100,40,30\n"):
+    """A dataset folder given as traces (runs.csv and traces/), from the corpus's valid trace."""
+    source = REPO / "tests/bad_inputs/trace_gap/tr"
+    folder = root / "tr"
+    (folder / "traces").mkdir(parents=True)
+    (folder / "dataset.yaml").write_bytes((source / "dataset.yaml").read_bytes())
+    (folder / "runs.csv").write_text(runs)
+    return folder
+
+
+def _good_trace() -> str:
+    t = np.arange(61) / 2.0
+    a = np.minimum(t, 30.0)
+    m = 20.0 * sum((a >= x).astype(float) for x in (22, 25, 28))
+    rows = [f"{x:.1f},{y:.2f},{z:.2f}" for x, y, z in zip(t, a, m, strict=True)]
+    return "time_s,angle_deg,mass_g\n" + "\n".join(rows) + "\n"
+
+
+def _problems(folder) -> str:
+    from fakirplane.io.traces import read_traces
+
+    return "\n".join(p.render() for p in read_traces(folder)[3])
+
+
+def test_trace_file_oddities_are_problems_not_crashes(tmp_path):
+    from fakirplane.traces import load_traces_dataset
+
+    # a column named twice
+    folder = _trace_folder(tmp_path / "a")
+    (folder / "traces/run_1.csv").write_text(
+        _good_trace().replace("mass_g\n", "mass_g, mass_g\n", 1)
+    )
+    assert "column(s) named twice: mass_g" in _problems(folder)
+    # a folder named like a trace, and two traces of one run
+    folder = _trace_folder(
+        tmp_path / "b",
+        "run,pour_mass_g,residual_mass_g,residual_angle_deg\n1,100,40,30\n2,100,40,30\n",
+    )
+    (folder / "traces/run_1.csv").write_text(_good_trace())
+    (folder / "traces/run_01.csv").write_text(_good_trace())
+    (folder / "traces/run_2.csv").mkdir()
+    (folder / "traces/run_2.csv/x").write_text("")
+    text = _problems(folder)
+    assert "run_2.csv: named as a trace but not a file" in text
+    assert "a second trace of run 1" in text
+    with pytest.raises(Exception) as caught:
+        load_traces_dataset(folder)
+    assert type(caught.value).__name__ == "InputError"
+    # runs.csv: every problem at once, and no overflow on a huge run number
+    folder = _trace_folder(
+        tmp_path / "c",
+        "run,pour_mass_g,residual_mass_g,residual_angle_deg\n"
+        "1.5,100,40,30\nx,100,40,30\n3,-5,0,30\n4,100,40,100\n4,100,40,30\n1e30,1,0,1\n",
+    )
+    text = _problems(folder)
+    for fragment in (
+        "not a finite number",
+        "integers from 1 to",
+        "negative mass",
+        "outside 0-90",
+        "run numbers repeated",
+    ):
+        assert fragment in text, text
+    assert "-9223372036854775808" not in text
+
+
+def test_a_trailing_comma_on_every_row_is_read_as_an_empty_column(tmp_path):
+    from fakirplane.io.traces import read_traces
+
+    folder = _trace_folder(tmp_path)
+    body = _good_trace().replace("\n", ",\n")
+    (folder / "traces/run_1.csv").write_text(body)
+    runs, traces, _, problems = read_traces(folder)
+    assert problems == []
+    assert len(traces[1]) == 61 and traces[1]["mass_g"].max() == 60.0
+
+
+def test_a_traces_dataset_is_identified_by_its_raw_files(tmp_path):
+    from fakirplane.io.logs import dataset_row
+    from fakirplane.io.traces import traces_digest
+    from fakirplane.traces import load_traces_dataset
+
+    bench.generate(PAPER, tmp_path, ["dg0.75_bottom"], traces={})
+    folder = tmp_path / "dg0.75_bottom"
+    row = dataset_row(load_traces_dataset(folder))
+    assert row["avalanches_csv_sha256"] == traces_digest(folder)
+    trace = folder / "traces/run_3.csv"
+    before = traces_digest(folder)
+    data = trace.read_bytes()  # the last reading's last digit, changed
+    trace.write_bytes(data[:-2] + (b"1" if data[-2:-1] == b"0" else b"0") + b"\n")
+    assert traces_digest(folder) != before

@@ -210,6 +210,11 @@ def load_dataset(
         problems += csv_problems
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
+    if source == SOURCE_TRACES:
+        # A dataset given as traces is identified by its raw files, not the detected table.
+        from .traces import traces_digest
+
+        csv_sha = traces_digest(folder)
     return Dataset(
         id=folder.name,
         folder=folder,
@@ -240,6 +245,7 @@ def dataset_row(dataset: Dataset) -> dict:
         "n_runs": int(events["run"].nunique()),
         "n_avalanches": int((events["event"] == "avalanche").sum()),
         "dataset_yaml_sha256": dataset.sha256[METADATA_FILE],
+        # a traces dataset's: the digest of runs.csv and its traces (io.traces.traces_digest)
         "avalanches_csv_sha256": dataset.sha256[EVENTS_FILE],
     }
 

@@ -36,6 +36,7 @@ SHORT_TRACE_TOLERANCE_DEG = 0.5
 FLAT_TOP_S = 2.0
 FLAT_TOP_SHORTFALL = 0.02  # of the pour
 SHOWN_ROWS = 5
+MAX_RUN = 1_000_000
 
 
 def _rows_text(lines: np.ndarray) -> str:
@@ -63,7 +64,11 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
         return None, None
     try:
         frame = pd.read_csv(
-            io.StringIO(text), dtype=str, keep_default_na=False, skip_blank_lines=False
+            io.StringIO(text),
+            dtype=str,
+            keep_default_na=False,
+            skip_blank_lines=False,
+            index_col=False,  # a trailing comma on every row is an empty column, not an index
         )
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as error:
         problems.append(
@@ -75,6 +80,17 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
         )
         return None, None
     frame.columns = [str(c).strip() for c in frame.columns]
+    repeated = sorted({c for c in frame.columns if list(frame.columns).count(c) > 1})
+    if repeated:
+        problems.append(
+            Problem(
+                str(path),
+                f"column(s) named twice: {', '.join(repeated)}",
+                "keep one column of each name",
+                line=1,
+            )
+        )
+        return None, None
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         header = ",".join(frame.columns)
@@ -128,15 +144,19 @@ def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
         return None
     start = len(problems)
     values, lines = _read_csv(path, RUNS_COLUMNS, problems, 1_000_000)
-    if values is None or len(problems) > start:
+    if values is None:
         return None
+    # The rows that are numbers are checked too: every problem of the file at once.
+    finite = np.all([np.isfinite(v) for v in values.values()], axis=0)
+    values = {k: v[finite] for k, v in values.items()}
+    lines = lines[finite]
     runs = values["run"]
-    bad = (runs < 1) | (runs != np.round(runs))
+    bad = (runs < 1) | (runs != np.round(runs)) | (runs > MAX_RUN)
     if bad.any():
         problems.append(
             Problem(
                 str(path),
-                f"run numbers must be integers >= 1 ({_rows_text(lines[bad])})",
+                f"run numbers must be integers from 1 to {MAX_RUN} ({_rows_text(lines[bad])})",
                 "number the runs 1, 2, 3, ...",
                 column="run",
             )
@@ -314,7 +334,26 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str]
                     )
                 )
                 continue
-            files[int(match.group(1))] = path
+            if not path.is_file():
+                problems.append(
+                    Problem(
+                        str(path),
+                        "named as a trace but not a file",
+                        "a run's trace is a CSV file; move the folder out of traces/",
+                    )
+                )
+                continue
+            run = int(match.group(1))
+            if run in files:
+                problems.append(
+                    Problem(
+                        str(path),
+                        f"a second trace of run {run} (beside {files[run].name})",
+                        "keep one trace per run",
+                    )
+                )
+                continue
+            files[run] = path
     digests: dict[str, str] = {}
     traces: dict[int, pd.DataFrame] = {}
     if runs is not None and trace_dir.is_dir():
@@ -352,3 +391,16 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str]
     if problems:
         return None, {}, digests, problems
     return runs, traces, digests, []
+
+
+def traces_digest(folder: Path) -> str:
+    """One SHA-256 of a traces dataset's raw files (runs.csv and every traces/run_<n>.csv):
+    of the lines '<name> <SHA-256 of its bytes>', in name order, so that it identifies exactly
+    the traces analysed."""
+    files = [folder / RUNS_FILE, *sorted((folder / TRACES_DIR).glob("run_*.csv"))]
+    lines = [
+        f"{p.relative_to(folder).as_posix()} {hashlib.sha256(p.read_bytes()).hexdigest()}"
+        for p in files
+        if p.is_file()
+    ]
+    return hashlib.sha256("\n".join(lines).encode("utf-8")).hexdigest()

@@ -56,6 +56,8 @@ FLAGS = ("small", "split", "merged", "short", "unsettled", "near_noise")
 NEAR_NOISE_SD = 5.0
 CREEP_SD = False
 _MAD_TO_SD = 1.4826
+# Settings that may be 0 (every other one must be > 0).
+_MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction"}
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,39 @@ class DetectorSettings:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def problems(cls, options: dict | None, source: str) -> list:
+        """What is wrong with a mapping of settings (unknown keys, values out of range), as the
+        config schema checks the workflow's ``detection`` block."""
+        from ..errors import Problem
+
+        known = {f.name: f.default for f in fields(cls)}
+        out = []
+        for key, value in (options or {}).items():
+            if key not in known:
+                out.append(
+                    Problem(
+                        source, f"unknown detector setting '{key}'", "known: " + ", ".join(known)
+                    )
+                )
+                continue
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            ok = number and math.isfinite(value) and value >= (0 if key in _MAY_BE_ZERO else 1e-12)
+            if key == "spike_window_samples":
+                ok = ok and float(value).is_integer() and value >= 1
+            if key in ("split_ratio", "tail_fraction"):
+                ok = ok and value <= 1
+            if not ok:
+                out.append(
+                    Problem(
+                        source,
+                        f"detector setting '{key}' = {value!r} is out of range",
+                        f"a number like its default, {known[key]}",
+                        column=key,
+                    )
+                )
+        return out
+
 
 @dataclass(frozen=True)
 class RunDetection:
@@ -104,7 +139,7 @@ def _running_median(x: np.ndarray, width: int) -> np.ndarray:
     return median_filter(x, size=width, mode="nearest") if width > 1 else x.copy()
 
 
-def noise_sd(mass_g: np.ndarray) -> float:
+def noise_sd(mass_g: np.ndarray, resolution_g: float = 0.0) -> float:
     """The white-noise sd of a reading, from its first differences (robust to steps)."""
     d = np.diff(mass_g)
     if len(d) < 2:
@@ -112,8 +147,10 @@ def noise_sd(mass_g: np.ndarray) -> float:
     centre = np.median(d)
     robust = _MAD_TO_SD * np.median(np.abs(d - centre))
     # The median of a quantised reading's differences is itself quantised; the sd of the
-    # differences within 4 robust sd (steps and spikes left out) is not.
-    quiet = d[np.abs(d - centre) <= 4 * robust] if robust > 0 else d
+    # differences within 4 robust sd (steps and spikes left out) is not.  A reading that mostly
+    # repeats its last digit has no robust spread: its differences within 4 digits count.
+    spread = robust if robust > 0 else resolution_g
+    quiet = d[np.abs(d - centre) <= 4 * spread] if spread > 0 else d
     return float(np.std(quiet) / math.sqrt(2.0)) if len(quiet) > 1 else float(robust)
 
 
@@ -173,13 +210,15 @@ def _rate_events(
     split_ratio: float,
     rise_samples: int | None = None,
     tail: tuple[float, float] | None = None,
+    same_front: int = 0,
 ):
     """The avalanches seen in the rate: per avalanche its peak index, whether a second peak was
     merged into it, the index where its flow ends and the dip index before it (None for the
     first of a flow).  A peak the rate climbs to in more than ``rise_samples`` is no avalanche
     front (an avalanche's outflow jumps up: its front reaches the plane's edge at once).
     ``tail``: (fraction, samples): a peak below that fraction of the previous peak, fading
-    with that time constant, is part of the previous outflow's tail."""
+    with that time constant, is part of the previous outflow's tail; a peak within
+    ``same_front`` samples of the previous one is the same front."""
     from scipy.signal import find_peaks
 
     peaks, _ = find_peaks(rate, height=threshold, prominence=threshold)
@@ -197,6 +236,11 @@ def _rate_events(
             q = kept[-1]["peak"]
             if rate[p] < threshold + tail[0] * rate[q] * math.exp(-(p - q) / tail[1]):
                 continue
+        if kept and p - kept[-1]["peak"] <= same_front:
+            # two crests of one front (noise on the rate's flat top): keep the higher
+            if rate[p] > rate[kept[-1]["peak"]]:
+                kept[-1]["peak"] = p
+            continue
         if kept:
             q = kept[-1]["peak"]
             dip = q + int(np.argmin(rate[q : p + 1]))
@@ -221,8 +265,10 @@ def detect_run(
     angle_deg: np.ndarray,
     mass_g: np.ndarray,
     settings: DetectorSettings | None = None,
+    resolution_g: float | None = None,
 ) -> RunDetection:
-    """The avalanches of one run's trace (time increasing, equal steps up to jitter)."""
+    """The avalanches of one run's trace (time increasing, equal steps up to jitter);
+    ``resolution_g``: the balance's last digit (None: the smallest change of the reading)."""
     s = settings or DetectorSettings()
     t = np.asarray(time_s, float)
     m_raw = np.asarray(mass_g, float)
@@ -232,9 +278,12 @@ def detect_run(
     m = _running_median(m_raw, s.spike_window_samples)
     angle = _running_median(np.asarray(angle_deg, float), s.spike_window_samples)
     # A noiseless reading still has its last digit: its rounding error is the noise floor.
-    steps = np.abs(np.diff(m_raw))
-    quantum = float(steps[steps > 0].min()) if (steps > 0).any() else 1e-6
-    sigma = max(noise_sd(m_raw), quantum / math.sqrt(12.0))
+    if resolution_g:
+        quantum = float(resolution_g)
+    else:
+        steps = np.abs(np.diff(m_raw))
+        quantum = float(steps[steps > 0].min()) if (steps > 0).any() else 1e-6
+    sigma = max(noise_sd(m_raw, quantum), quantum / math.sqrt(12.0))
     half = max(1, round(s.rate_window_s / 2 * per_s))
     rate = _centred_rate(m, half, dt)
     # The rate's noise: its sd where the trace is quiet (within 4 sd of the raw reading's rate
@@ -249,7 +298,9 @@ def detect_run(
     threshold = s.rate_threshold_sd * rate_sd
     window = round(s.rise_window_s * per_s)
     tail = (s.tail_fraction, max(1.0, s.settling_s * per_s))
-    kept = _rate_events(rate, threshold, s.split_ratio, max(2 * half + 2, window), tail)
+    kept = _rate_events(
+        rate, threshold, s.split_ratio, max(2 * half + 2, window), tail, same_front=2 * half
+    )
 
     # Onsets of the avalanches seen in the rate: the break of the reading before the rate peak,
     # from the previous flow's dip when two follow each other.
@@ -260,8 +311,9 @@ def detect_run(
         if e["dip"] is None:
             lo = max(0, p - onset_window)
         else:
-            lo = max(0, e["dip"] - 2 * half)
-        hi = min(p + 1, n)
+            lo = max(0, e["dip"])
+        # The rate is centred: a fast jump's rise may lie up to half a window after its peak.
+        hi = min(p + half + 1, n)
         onset, level, tail_rate = _hinge(t[lo:hi], m[lo:hi])
         flags = {"merged"} if e["merged"] else set()
         if e["dip"] is not None:
@@ -294,7 +346,8 @@ def detect_run(
     candidates = np.where(busy | np.isnan(step), -np.inf, step)
     small_peaks, _ = find_peaks(candidates, height=step_threshold, distance=width)
     for p in small_peaks:
-        lo, hi = max(0, p - width), min(n, p + width)
+        # up to the step's middle (the statistic's peak): the break is then its start
+        lo, hi = max(0, p - width), min(n, p + 1)
         onset, level, _ = _hinge(t[lo:hi], m[lo:hi])
         events.append(
             {
@@ -463,6 +516,7 @@ def detect_dataset(
             trace["angle_deg"].to_numpy(float),
             trace["mass_g"].to_numpy(float),
             settings,
+            resolution_g=balance_resolution_g,
         )
         ev = found.events
         rows.append((run.run, "pour", 0.0, run.pour_mass_g))

@@ -254,13 +254,10 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
 def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> dict:
     """The trade's conditions checked: {name: {"traces": options, "detection": settings}};
     every problem at once."""
-    from dataclasses import fields
-
     from ..bench.traces import resolve_trace_options
     from ..errors import InputError, Problem
     from ..science.detect import DetectorSettings
 
-    known = {f.name for f in fields(DetectorSettings)}
     problems, out = [], {}
     if not isinstance(conditions, dict) or not conditions:
         raise InputError(
@@ -283,12 +280,7 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
             resolve_trace_options(condition.get("traces"), where)
         except InputError as error:
             problems += error.problems
-        for key in sorted(set(condition.get("detection") or {}) - known):
-            problems.append(
-                Problem(
-                    where, f"unknown detector setting '{key}'", "known: " + ", ".join(sorted(known))
-                )
-            )
+        problems += DetectorSettings.problems(condition.get("detection"), where)
         out[str(name)] = {
             "traces": dict(condition.get("traces") or {}),
             "detection": dict(condition.get("detection") or {}),
