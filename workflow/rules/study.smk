@@ -7,11 +7,8 @@
 # One job per chunk of replicates of one (method, setting); chunks hold
 # max(chunk_size, n_replicates / max_chunks) replicates, so a large study stays a few hundred jobs.
 # The helpers live in fakirplane.study.plan (study_plan, chunk_paths, chunk_runtime_minutes).
-import sys
-
 from fakirplane.study import plan as study_mod
 from fakirplane.study import detection as study_detection
-from fakirplane.errors import InputError
 
 # The bench calibration: the configured file, else the workflow's own (config/bench/paper.yaml).
 _study_config = dict(config.get("study", {}))
@@ -19,17 +16,9 @@ _study_config["calibration"] = user_or_workflow_file(
     _study_config.get("calibration"), "config/bench/paper.yaml"
 )
 STUDY = study_mod.study_config(_study_config)
-try:
-    STUDY_PLAN = study_mod.study_plan(STUDY)
-except InputError as error:
-    print(error.render(), file=sys.stderr)
-    sys.exit(1)
+STUDY_PLAN = or_stop(lambda: study_mod.study_plan(STUDY))
 STUDY_ENTRIES = {(e["method"], e["setting_wildcard"]): e for e in STUDY_PLAN}
-try:
-    ESTIMATOR_PLAN = study_mod.estimator_plan(STUDY)
-except InputError as error:
-    print(error.render(), file=sys.stderr)
-    sys.exit(1)
+ESTIMATOR_PLAN = or_stop(lambda: study_mod.estimator_plan(STUDY))
 ESTIMATOR_CASES = ESTIMATOR_PLAN["cases"]
 
 
