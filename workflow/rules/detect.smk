@@ -34,7 +34,12 @@ rule detect_figure:
         runs=detected_file("runs.csv"),
         code=code("detect_figure"),
     output:
-        png="results/figures/traces/{series}/{dataset}.png",
+        png=report(
+            "results/figures/traces/{series}/{dataset}.png",
+            caption="../report/traces.rst",
+            category="Traces",
+            subcategory="{dataset}",
+        ),
     log:
         "logs/detect_figure/{series}/{dataset}.log",
     threads: 1
