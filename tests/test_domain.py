@@ -117,3 +117,25 @@ def test_one_parser_reads_every_yes_no_cell():
         assert parse_flag(empty) is None, empty
         assert parse_flag(empty, missing=True) is True
         assert parse_flag(empty, missing=False) is False
+
+
+def test_read_table_types_the_flag_columns_of_a_contract(tmp_path):
+    """A contract's yes/no columns come back as booleans (an empty cell NA), whatever words
+    wrote them; other columns are left as they are."""
+    import pandas as pd
+
+    from fakirplane.contracts import VALIDATION
+    from fakirplane.io.files import read_table
+
+    columns = list(VALIDATION.columns)
+    rows = [dict.fromkeys(columns, 1.0) for _ in range(4)]
+    for row, flag in zip(rows, ["True", "False", "", "yes"], strict=True):
+        row.update(quantity="q", source="s", unit="deg", paper_method_pass=flag)
+        row["pass"] = "no" if flag == "yes" else flag
+    path = tmp_path / "validation.csv"
+    pd.DataFrame(rows, columns=columns).to_csv(path, index=False)
+    table = read_table(path, VALIDATION)
+    assert str(table["pass"].dtype) == "boolean"
+    assert table["paper_method_pass"].tolist() == [True, False, pd.NA, True]
+    assert table["pass"].tolist() == [True, False, pd.NA, False]
+    assert table["quantity"].tolist() == ["q"] * 4

@@ -26,7 +26,9 @@ class Table:
     """One table: its columns in order, which of them hold text, and its float format.
 
     ``open_ended`` tables may carry further columns after the contracted ones (the points table
-    keeps the extra columns of a raw log; the fits table its diagnostics).
+    keeps the extra columns of a raw log; the fits table its diagnostics). ``flag_columns`` are
+    yes/no columns: ``io.files.read_table`` reads them as booleans (pandas' nullable
+    ``boolean``, an empty cell NA), with ``domain.parse_flag``, so no reader parses them again.
     """
 
     name: str
@@ -34,6 +36,7 @@ class Table:
     text_columns: tuple[str, ...] = ()
     float_format: str = FLOAT_FORMAT
     open_ended: bool = False
+    flag_columns: tuple[str, ...] = ()
 
     def missing(self, present: Iterable[str]) -> list[str]:
         present = set(present)
@@ -182,10 +185,19 @@ FITS = Table(
     ),
     text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method"),
     open_ended=True,
+    flag_columns=(
+        "identified",
+        "is_fakir",
+    ),
 )
 # The paper's least-squares fits, beside the reported ones: the same columns.
 FITS_TWO_STAGE = Table(
-    "fits_two_stage", FITS.columns, FITS.text_columns, FITS.float_format, open_ended=True
+    "fits_two_stage",
+    FITS.columns,
+    FITS.text_columns,
+    FITS.float_format,
+    open_ended=True,
+    flag_columns=FITS.flag_columns,
 )
 FITS_DIAGNOSTICS = (
     "law",
@@ -231,6 +243,7 @@ COLLAPSE_POINTS = Table(
         "identified",
     ),
     text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method"),
+    flag_columns=("identified",),
 )
 
 CRITICAL_HEIGHT = Table(
@@ -262,6 +275,7 @@ CRITICAL_HEIGHT = Table(
         "h_c_scaling_over_d",
     ),
     text_columns=("dataset", "reference_dataset", "curve"),
+    flag_columns=("crossover",),
 )
 
 MODEL_COMPARISON = Table(
@@ -281,6 +295,10 @@ MODEL_COMPARISON = Table(
         "identified",
     ),
     text_columns=("dataset", "curve", "law"),
+    flag_columns=(
+        "preferred",
+        "identified",
+    ),
 )
 
 MODEL_RESIDUALS = Table(
@@ -316,6 +334,7 @@ DATASETS = Table(
         "dataset_yaml_sha256",
         "avalanches_csv_sha256",
     ),
+    flag_columns=("synthetic",),
 )
 
 VALIDATION = Table(
@@ -335,6 +354,10 @@ VALIDATION = Table(
         "paper_method_pass",
     ),
     text_columns=("quantity", "source", "unit"),
+    flag_columns=(
+        "pass",
+        "paper_method_pass",
+    ),
 )
 
 # The numbers behind a figure, one row per plotted value (see fakirplane.report).
@@ -375,6 +398,7 @@ FIGURE_DATA = Table(
         "y_quantity",
     ),
     float_format=PLOTTED_FLOAT_FORMAT,
+    flag_columns=("identified",),
 )
 
 # Fig. 8 (a forest scenario): h/d_g against theta without and with the forest, per curve.
@@ -420,6 +444,7 @@ STUDY_RECORDS = Table(
         "error",
         "design",
     ),
+    flag_columns=("identified",),
 )
 
 SPEED_ACCURACY = Table(

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..contracts import JSON_DIGITS, Table
+from ..domain import parse_flag
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -81,6 +82,10 @@ def read_table(path: str | os.PathLike, table: Table | None = None) -> pd.DataFr
         missing = table.missing(frame.columns)
         if missing and len(frame.columns):
             raise ValueError(f"{path}: not a {table.name} table, missing {', '.join(missing)}")
+        for column in table.flag_columns:
+            if column in frame.columns:
+                flags = [parse_flag(v, missing=None) for v in frame[column]]
+                frame[column] = pd.array(flags, dtype="boolean")
     return frame
 
 
