@@ -28,7 +28,8 @@ class Table:
     ``open_ended`` tables may carry further columns after the contracted ones (the points table
     keeps the extra columns of a raw log; the fits table its diagnostics). ``flag_columns`` are
     yes/no columns: ``io.files.read_table`` reads them as booleans (pandas' nullable
-    ``boolean``, an empty cell NA), with ``domain.parse_flag``, so a table read from disk has booleans whatever words wrote them.
+    ``boolean``, an empty cell NA) with ``domain.parse_flag``, so that a table read from disk
+    has booleans whatever words wrote them.
     """
 
     name: str
