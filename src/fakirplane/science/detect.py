@@ -272,11 +272,32 @@ def detect_run(
     s = settings or DetectorSettings()
     t = np.asarray(time_s, float)
     m_raw = np.asarray(mass_g, float)
-    n = len(t)
-    dt = float(np.median(np.diff(t))) if n > 1 else 1.0
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     per_s = 1.0 / dt
     m = _running_median(m_raw, s.spike_window_samples)
     angle = _running_median(np.asarray(angle_deg, float), s.spike_window_samples)
+    sigma, half, rate, threshold = _noise_and_rate(m_raw, m, s, dt, resolution_g)
+    window = round(s.rise_window_s * per_s)
+    tail = (s.tail_fraction, max(1.0, s.settling_s * per_s))
+    kept = _rate_events(
+        rate, threshold, s.split_ratio, max(2 * half + 2, window), tail, same_front=2 * half
+    )
+    events = _rate_onsets(t, m, rate, kept, half, max(4, round(s.onset_window_s * per_s)))
+    events += _small_steps(t, m, rate, events, sigma, s, per_s)
+    events.sort(key=lambda e: e["onset"])
+    # A step below min_step_g once the levels are known is no avalanche: drop the smallest and
+    # measure the levels again (its plateaus join), until none is left.
+    while True:
+        trial = [{**e, "flags": set(e["flags"])} for e in events]
+        result = _masses(t, m_raw, angle, trial, sigma, s, per_s, half)
+        masses = result.events["mass_g"].to_numpy(float)
+        if not len(masses) or masses.min() >= s.min_step_g:
+            return result
+        del events[int(np.argmin(masses))]
+
+
+def _noise_and_rate(m_raw, m, s: DetectorSettings, dt: float, resolution_g):
+    """(the reading's noise sd, the rate's half window in samples, the rate, its threshold)."""
     # A noiseless reading still has its last digit: its rounding error is the noise floor.
     if resolution_g:
         quantum = float(resolution_g)
@@ -284,6 +305,7 @@ def detect_run(
         steps = np.abs(np.diff(m_raw))
         quantum = float(steps[steps > 0].min()) if (steps > 0).any() else 1e-6
     sigma = max(noise_sd(m_raw, quantum), quantum / math.sqrt(12.0))
+    per_s = 1.0 / dt
     half = max(1, round(s.rate_window_s / 2 * per_s))
     rate = _centred_rate(m, half, dt)
     # The rate's noise: its sd where the trace is quiet (within 4 sd of the raw reading's rate
@@ -295,23 +317,17 @@ def detect_run(
         float(np.std(quiet)) if len(quiet) > 1 else raw_rate_sd,
         quantum / (2 * half * dt) / math.sqrt(6.0),
     )
-    threshold = s.rate_threshold_sd * rate_sd
-    window = round(s.rise_window_s * per_s)
-    tail = (s.tail_fraction, max(1.0, s.settling_s * per_s))
-    kept = _rate_events(
-        rate, threshold, s.split_ratio, max(2 * half + 2, window), tail, same_front=2 * half
-    )
+    return sigma, half, rate, s.rate_threshold_sd * rate_sd
 
-    # Onsets of the avalanches seen in the rate: the break of the reading before the rate peak,
-    # from the previous flow's dip when two follow each other.
-    onset_window = max(4, round(s.onset_window_s * per_s))
-    events = []
+
+def _rate_onsets(t, m, rate, kept: list[dict], half: int, onset_window: int) -> list[dict]:
+    """The avalanches seen in the rate with their onsets: the break of the reading before the
+    rate peak, from the previous flow's dip when two follow each other."""
+    n = len(t)
+    events: list[dict] = []
     for e in kept:
         p = e["peak"]
-        if e["dip"] is None:
-            lo = max(0, p - onset_window)
-        else:
-            lo = max(0, e["dip"])
+        lo = max(0, p - onset_window) if e["dip"] is None else max(0, e["dip"])
         # The rate is centred: a fast jump's rise may lie up to half a window after its peak.
         hi = min(p + half + 1, n)
         onset, level, tail_rate = _hinge(t[lo:hi], m[lo:hi])
@@ -330,26 +346,30 @@ def detect_run(
                 "since_previous": onset - events[-1]["onset"] if events else math.inf,
             }
         )
+    return events
 
-    # Small avalanches: plateau steps away from the flows.
+
+def _small_steps(t, m, rate, events, sigma: float, s: DetectorSettings, per_s: float):
+    """The small avalanches: plateau steps away from the flows already found."""
+    from scipy.signal import find_peaks
+
+    n = len(t)
     width = max(2, round(s.step_window_s * per_s))
     step = _step_statistic(m, width)
-    step_sd = sigma * math.sqrt(2.0 / width)
-    step_threshold = max(s.step_threshold_sd * step_sd, s.min_step_g)
+    step_threshold = max(s.step_threshold_sd * sigma * math.sqrt(2.0 / width), s.min_step_g)
     busy = np.zeros(n, bool)
     settle = round(s.settling_s * per_s)
     for e in events:
         start = max(0, int(np.searchsorted(t, e["onset"])) - width)
         busy[start : min(n, e["end"] + settle + width)] = True
-    from scipy.signal import find_peaks
-
     candidates = np.where(busy | np.isnan(step), -np.inf, step)
-    small_peaks, _ = find_peaks(candidates, height=step_threshold, distance=width)
-    for p in small_peaks:
+    peaks, _ = find_peaks(candidates, height=step_threshold, distance=width)
+    found = []
+    for p in peaks:
         # up to the step's middle (the statistic's peak): the break is then its start
         lo, hi = max(0, p - width), min(n, p + 1)
         onset, level, _ = _hinge(t[lo:hi], m[lo:hi])
-        events.append(
+        found.append(
             {
                 "onset": onset,
                 "peak": float(rate[p]),
@@ -360,16 +380,7 @@ def detect_run(
                 "since_previous": math.inf,
             }
         )
-    events.sort(key=lambda e: e["onset"])
-    # A step below min_step_g once the levels are known is no avalanche: drop the smallest and
-    # measure the levels again (its plateaus join), until none is left.
-    while True:
-        trial = [{**e, "flags": set(e["flags"])} for e in events]
-        result = _masses(t, m_raw, angle, trial, sigma, s, per_s, half)
-        masses = result.events["mass_g"].to_numpy(float)
-        if not len(masses) or masses.min() >= s.min_step_g:
-            return result
-        del events[int(np.argmin(masses))]
+    return found
 
 
 def noise_sd_of(values: np.ndarray) -> float:
@@ -381,76 +392,9 @@ def noise_sd_of(values: np.ndarray) -> float:
 
 def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) -> RunDetection:
     """Settled levels between the onsets, the drift, and each event's mass and sd."""
-    n = len(t)
-    guard = half + 1
-    settle = round(s.settling_s * per_s)
-    level_n = max(2, round(s.level_window_s * per_s))
-    onsets_idx = [int(np.searchsorted(t, e["onset"])) for e in events]
-    # Plateau k: before event k (k = 0..K-1) and after the last event (k = K).
-    starts, stops = [], []
-    for k in range(len(events) + 1):
-        begin = 0 if k == 0 else events[k - 1]["end"] + settle
-        finish = onsets_idx[k] - guard if k < len(events) else n
-        starts.append(begin)
-        stops.append(finish)
-    windows = []
-    min_n = max(2, round(s.min_plateau_s * per_s))
-    for k, (begin, finish) in enumerate(zip(starts, stops, strict=True)):
-        flow_end = 0 if k == 0 else events[k - 1]["end"] + guard
-        if finish - begin >= min_n:
-            windows.append((max(begin, finish - level_n), finish, True))
-        elif finish - flow_end >= min_n:
-            # The next avalanche came before settling_s had passed, but after the flow had
-            # stopped: the reading just before it, marked "short".
-            windows.append((finish - min_n, finish, True))
-            if k > 0:
-                events[k - 1]["flags"].add("short")
-        else:
-            lo = max(0, min(finish, n - 1))
-            windows.append((lo, min(n, lo + 1), False))
-    # Drift: one slope within every settled window (each with its own level).
-    num = den = 0.0
-    for lo, hi, settled in windows:
-        if settled and hi - lo >= 3:
-            tw, mw = t[lo:hi], m_raw[lo:hi]
-            tc = tw - tw.mean()
-            num += float(tc @ (mw - mw.mean()))
-            den += float(tc @ tc)
-    slope = num / den if den > 0 else 0.0
-    slope_sd = sigma / math.sqrt(den) if den > 0 else 0.0
-    levels, level_sd, level_t = [], [], []
-    for k, (lo, hi, settled) in enumerate(windows):
-        if settled:
-            tw = t[lo:hi]
-            mw = m_raw[lo:hi] - slope * tw
-            levels.append(float(np.mean(mw)))
-            # Grains still straggling in make the plateau creep: the level's sd takes in the
-            # creep across the window (its own slope beyond the noise), besides the noise.
-            tc = tw - tw.mean()
-            creep = float(tc @ (mw - mw.mean()) / (tc @ tc)) if hi - lo >= 3 else 0.0
-            spread = creep * (tw[-1] - tw[0]) / 2
-            level_sd.append(math.hypot(sigma / math.sqrt(hi - lo), spread))
-            level_t.append(float(tw.mean()))
-        else:
-            # Not settled (the next avalanche started while this one still flowed): the level
-            # is the reading at the next onset; the mass still under way there is at most the
-            # tail's rate for as long as the first has flowed, half of it taken as the sd.
-            e = events[k] if k < len(events) else None
-            i = min(max(onsets_idx[k] if k < len(events) else n - 1, 0), n - 1)
-            if e is not None and math.isfinite(e["since_previous"]):
-                levels.append(e["level"] - slope * e["onset"])
-                tail = e["tail_rate"] * e["since_previous"] / 2
-            else:
-                levels.append(
-                    float(np.median(m_raw[max(0, i - half) : i + half + 1])) - slope * t[i]
-                )
-                tail = 0.0
-            level_sd.append(math.hypot(sigma, tail))
-            level_t.append(float(t[i]))
-            if k > 0:
-                events[k - 1]["flags"].add("unsettled")
-            if k < len(events):
-                events[k]["flags"].add("unsettled")
+    starts, stops, windows = _plateaus(t, events, s, per_s, half)
+    slope, slope_sd = _drift(t, m_raw, windows, sigma)
+    levels, level_sd, level_t = _levels(t, m_raw, events, windows, slope, sigma, half)
     rows = []
     for k, e in enumerate(events):
         mass = levels[k + 1] - levels[k]
@@ -478,16 +422,95 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
     # The tilt never goes back: an onset angle below the previous one is the inclinometer's
     # noise, so the angles are made non-decreasing.
     table["onset_angle_deg"] = np.maximum.accumulate(table["onset_angle_deg"].to_numpy(float))
-    total = levels[-1] - levels[0]
-    total_sd = math.hypot(level_sd[0], level_sd[-1])
     return RunDetection(
         events=table,
         noise_sd_g=sigma,
         drift_g_per_min=slope * 60.0,
-        outflow_g=total,
-        outflow_sd_g=total_sd,
+        outflow_g=levels[-1] - levels[0],
+        outflow_sd_g=math.hypot(level_sd[0], level_sd[-1]),
         sampling_hz=per_s,
     )
+
+
+def _plateaus(t, events, s: DetectorSettings, per_s: float, half: int):
+    """Plateau k lies before event k (k = 0..K-1) and after the last event (k = K): its first
+    settled and its last sample, and the window its level is read over, (lo, hi, settled)."""
+    n = len(t)
+    guard = half + 1
+    settle = round(s.settling_s * per_s)
+    level_n = max(2, round(s.level_window_s * per_s))
+    onsets_idx = [int(np.searchsorted(t, e["onset"])) for e in events]
+    starts, stops = [], []
+    for k in range(len(events) + 1):
+        starts.append(0 if k == 0 else events[k - 1]["end"] + settle)
+        stops.append(onsets_idx[k] - guard if k < len(events) else n)
+    windows = []
+    min_n = max(2, round(s.min_plateau_s * per_s))
+    for k, (begin, finish) in enumerate(zip(starts, stops, strict=True)):
+        flow_end = 0 if k == 0 else events[k - 1]["end"] + guard
+        if finish - begin >= min_n:
+            windows.append((max(begin, finish - level_n), finish, True))
+        elif finish - flow_end >= min_n:
+            # The next avalanche came before settling_s had passed, but after the flow had
+            # stopped: the reading just before it, marked "short".
+            windows.append((finish - min_n, finish, True))
+            if k > 0:
+                events[k - 1]["flags"].add("short")
+        else:
+            lo = max(0, min(finish, n - 1))
+            windows.append((lo, min(n, lo + 1), False))
+    return starts, stops, windows
+
+
+def _drift(t, m_raw, windows, sigma: float) -> tuple[float, float]:
+    """One slope within every settled window (each with its own level), and its sd."""
+    num = den = 0.0
+    for lo, hi, settled in windows:
+        if settled and hi - lo >= 3:
+            tw, mw = t[lo:hi], m_raw[lo:hi]
+            tc = tw - tw.mean()
+            num += float(tc @ (mw - mw.mean()))
+            den += float(tc @ tc)
+    if den <= 0:
+        return 0.0, 0.0
+    return num / den, sigma / math.sqrt(den)
+
+
+def _levels(t, m_raw, events, windows, slope: float, sigma: float, half: int):
+    """Each plateau's level (drift removed), its sd and its time."""
+    n = len(t)
+    levels, level_sd, level_t = [], [], []
+    for k, (lo, hi, settled) in enumerate(windows):
+        if settled:
+            tw = t[lo:hi]
+            mw = m_raw[lo:hi] - slope * tw
+            levels.append(float(np.mean(mw)))
+            # Grains still straggling in make the plateau creep: the level's sd takes in the
+            # creep across the window (its own slope beyond the noise), besides the noise.
+            tc = tw - tw.mean()
+            creep = float(tc @ (mw - mw.mean()) / (tc @ tc)) if hi - lo >= 3 else 0.0
+            spread = creep * (tw[-1] - tw[0]) / 2
+            level_sd.append(math.hypot(sigma / math.sqrt(hi - lo), spread))
+            level_t.append(float(tw.mean()))
+            continue
+        # Not settled (the next avalanche started while this one still flowed): the level is
+        # the reading at the next onset; the mass still under way there is at most the tail's
+        # rate for as long as the first has flowed, half of it taken as the sd.
+        e = events[k] if k < len(events) else None
+        i = min(max(int(np.searchsorted(t, e["onset"])) if e is not None else n - 1, 0), n - 1)
+        if e is not None and math.isfinite(e["since_previous"]):
+            levels.append(e["level"] - slope * e["onset"])
+            tail = e["tail_rate"] * e["since_previous"] / 2
+        else:
+            levels.append(float(np.median(m_raw[max(0, i - half) : i + half + 1])) - slope * t[i])
+            tail = 0.0
+        level_sd.append(math.hypot(sigma, tail))
+        level_t.append(float(t[i]))
+        if k > 0:
+            events[k - 1]["flags"].add("unsettled")
+        if e is not None:
+            e["flags"].add("unsettled")
+    return levels, level_sd, level_t
 
 
 RUN_SUMMARY_COLUMNS = TRACE_RUNS.columns
