@@ -309,7 +309,7 @@ def _good_trace() -> str:
 def _problems(folder) -> str:
     from fakirplane.io.traces import read_traces
 
-    return "\n".join(p.render() for p in read_traces(folder)[3])
+    return "\n".join(p.render() for p in read_traces(folder)[2])
 
 
 def test_trace_file_oddities_are_problems_not_crashes(tmp_path):
@@ -360,7 +360,7 @@ def test_a_trailing_comma_on_every_row_is_read_as_an_empty_column(tmp_path):
     folder = _trace_folder(tmp_path)
     body = _good_trace().replace("\n", ",\n")
     (folder / "traces/run_1.csv").write_text(body)
-    runs, traces, _, problems = read_traces(folder)
+    runs, traces, problems = read_traces(folder)
     assert problems == []
     assert len(traces[1]) == 61 and traces[1]["mass_g"].max() == 60.0
 
@@ -379,3 +379,18 @@ def test_a_traces_dataset_is_identified_by_its_raw_files(tmp_path):
     data = trace.read_bytes()  # the last reading's last digit, changed
     trace.write_bytes(data[:-2] + (b"1" if data[-2:-1] == b"0" else b"0") + b"\n")
     assert traces_digest(folder) != before
+
+
+def test_check_refuses_unknown_detector_settings(tmp_path):
+    config = tmp_path / "config.yaml"
+    config.write_text("detection:\n  rate_threshold: 5\n  split_ratio: 2\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fakirplane", "check", "--detection", str(config), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 1
+    assert "unknown detector setting 'rate_threshold'" in proc.stderr
+    assert "'split_ratio' = 2 is out of range" in proc.stderr
+    assert "Traceback" not in proc.stderr

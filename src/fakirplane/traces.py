@@ -12,7 +12,6 @@ from pathlib import Path
 from .errors import InputError
 from .io.events import format_avalanches
 from .io.logs import Dataset, load_dataset
-from .io.metadata import parse_metadata
 from .io.traces import read_traces
 from .science.detect import DetectorSettings, detect_dataset
 
@@ -22,25 +21,17 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
     config's ``detection`` block; None: the defaults).  ``Dataset.detection`` holds the
     detections and the run summary; every problem of every file is one InputError."""
     folder = Path(folder)
-    runs, traces, _, problems = read_traces(folder)
-    metadata = None
+    runs, traces, problems = read_traces(folder)
     try:
-        metadata = parse_metadata(
-            (folder / "dataset.yaml").read_text(encoding="utf-8-sig"),
-            str(folder / "dataset.yaml"),
-        )
-    except (OSError, InputError):
-        pass  # load_dataset reports it, with the other problems of the folder
-    if problems or metadata is None:
-        try:
-            load_dataset(folder, detected=(None, None))
-        except InputError as error:
-            problems = [*error.problems, *problems]
+        metadata = load_dataset(folder, detected=(None, None)).metadata  # folder and metadata
+    except InputError as error:
+        problems = [*error.problems, *problems]
+    if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
     events, detections, summary = detect_dataset(
         runs,
         traces,
-        DetectorSettings.of(detection),
+        DetectorSettings.of(detection, "the detection settings"),
         angle_resolution_deg=metadata["angle_resolution_deg"],
         balance_resolution_g=metadata["balance_resolution_g"],
     )

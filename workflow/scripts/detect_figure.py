@@ -12,7 +12,7 @@ from fakirplane.report.detect_figure import fig_traces
 
 def main(snakemake):
     folder = Path(snakemake.input.metadata).parent
-    _, traces, _, _ = read_traces(folder)
+    _, traces, _ = read_traces(folder)
     fig = fig_traces(
         folder.name,
         traces,

@@ -13,9 +13,10 @@ from ..domain import RUNS_FILE, TRACES_DIR
 from ..io.events import decimals
 from ..io.events import format_avalanches as format_events
 from ..io.files import plain_json_value
+from ..io.traces import RUNS_COLUMNS, TRACE_COLUMNS
 from .params import load_config
 from .simulate import simulate_dataset
-from .traces import RUNS_COLUMNS, TRACE_COLUMNS, resolve_trace_options, simulate_traces
+from .traces import resolve_trace_options, simulate_traces
 
 # truth.json: fixed precision, stable text.
 TRUTH_DIGITS = 10

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError, Problem
+from ..io.traces import RUNS_COLUMNS
 
 TRACE_DEFAULTS = {
     "sampling_hz": 10.0,
@@ -76,8 +77,6 @@ _MAY_BE_ZERO = {
     "lead_s",
     "tail_s",
 }
-TRACE_COLUMNS = ("time_s", "angle_deg", "mass_g")
-RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
 TRACE_TRUTH_COLUMNS = (
     "run",
     "avalanche",

@@ -77,7 +77,11 @@ def run(args: argparse.Namespace) -> int:
         print(error.render(), file=sys.stderr)
         status = 1
 
-    detection = _detection_settings(args.detection)
+    try:
+        detection = _detection_settings(args.detection)
+    except InputError as error:
+        print(error.render(), file=sys.stderr)
+        return 1
     datasets = _dataset_folders(list(args.folders))
     loaded = []
     for folder in datasets:
@@ -124,11 +128,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _detection_settings(path: Path | None) -> dict | None:
+    """The 'detection' block of a config file, checked (an InputError names what is wrong)."""
     if path is None:
         return None
     import yaml
 
-    return (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
+    from ..science.detect import DetectorSettings
+
+    options = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
+    DetectorSettings.of(options, f"{path} (detection)")
+    return options
 
 
 def _report_detection(dataset) -> None:

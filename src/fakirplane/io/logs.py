@@ -188,10 +188,8 @@ def load_dataset(
     events_path = Path(events_file) if events_file is not None else folder / EVENTS_FILE
     csv_text = csv_sha = None
     if detected is not None:
-        # (None, None): the traces could not be read; only the folder and metadata are checked.
+        # (None, None): only the folder and the metadata are checked.
         csv_text = detected[0]
-        if csv_text is not None:
-            csv_sha = hashlib.sha256(csv_text.encode("utf-8")).hexdigest()
     elif source == SOURCE_TRACES and events_file is None:
         problems.append(
             Problem(
@@ -210,7 +208,7 @@ def load_dataset(
         problems += csv_problems
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
-    if source == SOURCE_TRACES:
+    if source == SOURCE_TRACES and events is not None:
         # A dataset given as traces is identified by its raw files, not the detected table.
         from .traces import traces_digest
 

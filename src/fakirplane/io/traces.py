@@ -46,8 +46,9 @@ def _rows_text(lines: np.ndarray) -> str:
 
 
 def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], limit: int):
-    """The file's columns as floats (NaN where a cell is not a number), and the file line of
-    each row; None when the file cannot be read at all."""
+    """The file's columns as floats and the file line of each row, the rows whose cells are all
+    numbers (every other row reported, so that the rest is checked too); None when the file
+    cannot be read at all."""
     if not path.is_file():
         return None, None
     size = path.stat().st_size
@@ -127,7 +128,8 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
                 )
             )
         values[column] = numbers
-    return values, lines
+    finite = np.all([np.isfinite(v) for v in values.values()], axis=0)
+    return {k: v[finite] for k, v in values.items()}, lines[finite]
 
 
 def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
@@ -146,10 +148,6 @@ def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
     values, lines = _read_csv(path, RUNS_COLUMNS, problems, 1_000_000)
     if values is None:
         return None
-    # The rows that are numbers are checked too: every problem of the file at once.
-    finite = np.all([np.isfinite(v) for v in values.values()], axis=0)
-    values = {k: v[finite] for k, v in values.items()}
-    lines = lines[finite]
     runs = values["run"]
     bad = (runs < 1) | (runs != np.round(runs)) | (runs > MAX_RUN)
     if bad.any():
@@ -304,11 +302,11 @@ def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> l
     return problems
 
 
-def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str], list[Problem]]:
+def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
     """runs.csv and traces/run_<n>.csv of a dataset folder, checked together.
 
-    Returns (runs, {run: trace frame}, {file name: SHA-256}, problems); the frames are None or
-    empty when there are problems."""
+    Returns (runs, {run: trace frame}, problems); the frames are None or empty when there are
+    problems.  ``traces_digest`` identifies the files."""
     problems: list[Problem] = []
     runs = read_runs(folder / RUNS_FILE, problems)
     trace_dir = folder / TRACES_DIR
@@ -354,7 +352,6 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str]
                 )
                 continue
             files[run] = path
-    digests: dict[str, str] = {}
     traces: dict[int, pd.DataFrame] = {}
     if runs is not None and trace_dir.is_dir():
         listed = set(runs["run"])
@@ -380,17 +377,11 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, dict[str, str]
             values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
             if values is None:
                 continue
-            # The rows that are numbers are checked too: every problem of the file at once.
-            finite = np.all([np.isfinite(v) for v in values.values()], axis=0)
-            values = {k: v[finite] for k, v in values.items()}
-            problems += check_trace(values, lines[finite], by_run.loc[run], str(path))
+            problems += check_trace(values, lines, by_run.loc[run], str(path))
             traces[run] = pd.DataFrame(values)
-            digests[f"{TRACES_DIR}/{path.name}"] = hashlib.sha256(path.read_bytes()).hexdigest()
-    if (folder / RUNS_FILE).is_file():
-        digests[RUNS_FILE] = hashlib.sha256((folder / RUNS_FILE).read_bytes()).hexdigest()
     if problems:
-        return None, {}, digests, problems
-    return runs, traces, digests, []
+        return None, {}, problems
+    return runs, traces, []
 
 
 def traces_digest(folder: Path) -> str:

@@ -6,8 +6,9 @@ sits on a plateau, up to noise, a slow drift and straggling grains.  The detecto
 
 1. **Despike.** A running median of ``spike_window_samples`` samples removes the single-sample
    impacts of clumps (a median keeps ramps and steps where they are).
-2. **Noise.** The balance's white-noise sd from the first differences of the raw reading
-   (median absolute deviation, so steps and spikes do not count).
+2. **Noise.** The balance's white-noise sd from the first differences of the raw reading,
+   those within 4 robust sd of their median (within 4 digits of the balance when most are 0),
+   so that steps and spikes do not count; the rate's noise is its sd where the trace is quiet.
 3. **Avalanches seen in the rate.** The outflow rate is the centred difference of the despiked
    reading over ``rate_window_s``.  Every peak of the rate above ``rate_threshold_sd`` times its
    noise, and as prominent, is an avalanche.  **Two avalanches in quick succession** are split
@@ -24,8 +25,10 @@ sits on a plateau, up to noise, a slow drift and straggling grains.  The detecto
    peak must also stand above ``tail_fraction`` of its peak rate, fading over ``settling_s``
    (a large avalanche's stragglers trickle at a rate a small restart cannot be told from).
 5. **Onset.** The start of the mass step, not its end: a continuous two-segment line (the level
-   or the previous flow's tail, then the rise) fitted to the despiked reading just before the
-   rate peak; the onset is its break.  The onset angle is the despiked tilt at that time.
+   or the previous flow's tail, then the rise) fitted to the despiked reading up to half a rate
+   window past the rate peak (from the dip, for the second of two in quick succession; up to
+   its middle, for a small step); the onset is its break.  The onset angle is the despiked
+   tilt at that time.
 6. **Masses.** The settled level before each onset is the mean of the raw reading over the last
    ``level_window_s`` of its plateau, the plateau beginning ``settling_s`` after the previous
    flow has ended; the last level is the trace's end.  A common linear drift is fitted within
@@ -41,12 +44,13 @@ Everything here is arrays in, a table out: no files.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pandas as pd
 
-from ..contracts import DETECTIONS, TRACE_RUNS
+from ..contracts import DETECTIONS, RAW_EVENTS, TRACE_RUNS
+from ..errors import InputError, Problem
 
 # One run's detected events: the detections' columns but the run.
 EVENT_COLUMNS = DETECTIONS.columns[1:]
@@ -54,7 +58,6 @@ EVENT_COLUMNS = DETECTIONS.columns[1:]
 FLAGS = ("small", "split", "merged", "short", "unsettled", "near_noise")
 # A step within this many of its sd is near the balance's noise floor.
 NEAR_NOISE_SD = 5.0
-CREEP_SD = False
 _MAD_TO_SD = 1.4826
 # Settings that may be 0 (every other one must be > 0).
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction"}
@@ -62,7 +65,7 @@ _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction"}
 
 @dataclass(frozen=True)
 class DetectorSettings:
-    """The detector's settings; the config's ``detection`` block, with the schema's defaults."""
+    """The detector's settings: the config's ``detection`` block; its defaults live here."""
 
     spike_window_samples: int = 5
     rate_window_s: float = 0.6
@@ -79,19 +82,18 @@ class DetectorSettings:
     tail_fraction: float = 0.005
 
     @classmethod
-    def of(cls, options: dict | None) -> DetectorSettings:
-        known = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in (options or {}).items() if k in known})
-
-    def as_dict(self) -> dict:
-        return asdict(self)
+    def of(cls, options: dict | None, source: str = "detection settings") -> DetectorSettings:
+        """The settings of a mapping, the others at their defaults; one InputError naming every
+        unknown key and value out of range."""
+        problems = cls.problems(options, source)
+        if problems:
+            raise InputError(problems, title="invalid detector settings")
+        return cls(**dict(options or {}))
 
     @classmethod
-    def problems(cls, options: dict | None, source: str) -> list:
+    def problems(cls, options: dict | None, source: str) -> list[Problem]:
         """What is wrong with a mapping of settings (unknown keys, values out of range), as the
         config schema checks the workflow's ``detection`` block."""
-        from ..errors import Problem
-
         known = {f.name: f.default for f in fields(cls)}
         out = []
         for key, value in (options or {}).items():
@@ -127,8 +129,6 @@ class RunDetection:
     events: pd.DataFrame
     noise_sd_g: float
     drift_g_per_min: float
-    outflow_g: float
-    outflow_sd_g: float
     sampling_hz: float
 
 
@@ -208,9 +208,9 @@ def _rate_events(
     rate: np.ndarray,
     threshold: float,
     split_ratio: float,
-    rise_samples: int | None = None,
-    tail: tuple[float, float] | None = None,
-    same_front: int = 0,
+    rise_samples: int,
+    tail: tuple[float, float],
+    same_front: int,
 ):
     """The avalanches seen in the rate: per avalanche its peak index, whether a second peak was
     merged into it, the index where its flow ends and the dip index before it (None for the
@@ -225,12 +225,9 @@ def _rate_events(
     kept: list[dict] = []
     for p in peaks:
         p = int(p)
-        if (
-            rise_samples is not None
-            and _rise(rate, p, kept[-1]["peak"] if kept else 0) > rise_samples
-        ):
+        if _rise(rate, p, kept[-1]["peak"] if kept else 0) > rise_samples:
             continue  # a slow crest (the pan settling back, stragglers): no avalanche front
-        if kept and tail is not None:
+        if kept:
             # Below the tail a large outflow trails (its stragglers, the pan settling): a
             # fraction of the previous peak, fading over the settling time.
             q = kept[-1]["peak"]
@@ -383,13 +380,6 @@ def _small_steps(t, m, rate, events, sigma: float, s: DetectorSettings, per_s: f
     return found
 
 
-def noise_sd_of(values: np.ndarray) -> float:
-    """A robust sd of values (median absolute deviation)."""
-    if len(values) < 2:
-        return 0.0
-    return float(_MAD_TO_SD * np.median(np.abs(values - np.median(values))))
-
-
 def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) -> RunDetection:
     """Settled levels between the onsets, the drift, and each event's mass and sd."""
     starts, stops, windows = _plateaus(t, events, s, per_s, half)
@@ -426,8 +416,6 @@ def _masses(t, m_raw, angle, events, sigma, s: DetectorSettings, per_s, half) ->
         events=table,
         noise_sd_g=sigma,
         drift_g_per_min=slope * 60.0,
-        outflow_g=levels[-1] - levels[0],
-        outflow_sd_g=math.hypot(level_sd[0], level_sd[-1]),
         sampling_hz=per_s,
     )
 
@@ -513,8 +501,28 @@ def _levels(t, m_raw, events, windows, slope: float, sigma: float, half: int):
     return levels, level_sd, level_t
 
 
-RUN_SUMMARY_COLUMNS = TRACE_RUNS.columns
-DETECTION_COLUMNS = DETECTIONS.columns
+def event_table(
+    runs: pd.DataFrame,
+    avalanches: dict[int, tuple[np.ndarray, np.ndarray]],
+    angle_resolution_deg: float,
+    balance_resolution_g: float,
+) -> pd.DataFrame:
+    """The event table (the raw log's columns) of a dataset given as traces: per run of
+    ``runs`` (runs.csv) its pour, its avalanches (``avalanches[run]``: onset angles and masses,
+    read to the instruments' resolutions) and its residual."""
+    rows = []
+    for run in runs.itertuples(index=False):
+        angles, masses = avalanches[int(run.run)]
+        angles = np.round(np.asarray(angles, float) / angle_resolution_deg) * angle_resolution_deg
+        masses = np.round(np.asarray(masses, float) / balance_resolution_g) * balance_resolution_g
+        rows.append((run.run, "pour", 0.0, run.pour_mass_g))
+        rows += [
+            (run.run, "avalanche", float(a), float(m)) for a, m in zip(angles, masses, strict=True)
+        ]
+        rows.append((run.run, "residual", run.residual_angle_deg, run.residual_mass_g))
+    events = pd.DataFrame(rows, columns=list(RAW_EVENTS.columns))
+    events["run"] = events["run"].astype(int)
+    return events
 
 
 def detect_dataset(
@@ -528,10 +536,11 @@ def detect_dataset(
 
     The event table has the raw log's columns (run, event, angle_deg, mass_g): per run its
     pour, the detected avalanches (onset angle and settled mass, to the instruments'
-    resolutions) and its residual, from runs.csv.  The detections hold every event's details
-    (``DETECTION_COLUMNS``); the summary, per run, the closure of the outflows and the residual
-    against the pour, and what the detector measured of the trace (``RUN_SUMMARY_COLUMNS``)."""
-    rows, details, summary = [], [], []
+    resolutions) and its residual, from runs.csv (``event_table``).  The detections hold every
+    event's details (``contracts.DETECTIONS``); the summary, per run, the closure of the
+    outflows and the residual against the pour, and what the detector measured of the trace
+    (``contracts.TRACE_RUNS``)."""
+    avalanches, details, summary = {}, [], []
     for run in runs.itertuples(index=False):
         trace = traces[int(run.run)]
         found = detect_run(
@@ -542,12 +551,7 @@ def detect_dataset(
             resolution_g=balance_resolution_g,
         )
         ev = found.events
-        rows.append((run.run, "pour", 0.0, run.pour_mass_g))
-        angles = np.round(ev["onset_angle_deg"].to_numpy(float) / angle_resolution_deg)
-        masses = np.round(ev["mass_g"].to_numpy(float) / balance_resolution_g)
-        for a, m in zip(angles * angle_resolution_deg, masses * balance_resolution_g, strict=True):
-            rows.append((run.run, "avalanche", float(a), float(m)))
-        rows.append((run.run, "residual", run.residual_angle_deg, run.residual_mass_g))
+        avalanches[int(run.run)] = (ev["onset_angle_deg"], ev["mass_g"])
         details.append(ev.assign(run=int(run.run)))
         outflow = float(ev["mass_g"].sum())
         closure = outflow + run.residual_mass_g - run.pour_mass_g
@@ -566,11 +570,10 @@ def detect_dataset(
                 found.sampling_hz,
             )
         )
-    events = pd.DataFrame(rows, columns=["run", "event", "angle_deg", "mass_g"])
-    events["run"] = events["run"].astype(int)
+    events = event_table(runs, avalanches, angle_resolution_deg, balance_resolution_g)
     detections = (
-        pd.concat(details, ignore_index=True)[list(DETECTION_COLUMNS)]
+        pd.concat(details, ignore_index=True)[list(DETECTIONS.columns)]
         if details
-        else pd.DataFrame(columns=list(DETECTION_COLUMNS))
+        else pd.DataFrame(columns=list(DETECTIONS.columns))
     )
-    return events, detections, pd.DataFrame(summary, columns=list(RUN_SUMMARY_COLUMNS))
+    return events, detections, pd.DataFrame(summary, columns=list(TRACE_RUNS.columns))

@@ -118,20 +118,6 @@ def bench_runs(calibration_path, only=None) -> list[tuple]:
     return out
 
 
-def _as_dataset(did: str, metadata: dict, text: str):
-    """A Dataset from the texts of its two files, as the loader reads them from disk."""
-    from pathlib import Path
-
-    from .. import bench
-    from ..io.events import parse_avalanches
-    from ..io.logs import Dataset
-    from ..io.metadata import parse_metadata
-
-    md = parse_metadata(bench.format_metadata(metadata), f"{did}/dataset.yaml")
-    events = parse_avalanches(text, f"{did}/avalanches.csv", md)
-    return Dataset(id=did, folder=Path(did), metadata=md, events=events)
-
-
 def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]:
     """The reported analysis (the likelihood's fits and the collapse) of in-memory datasets:
     (fits table, collapse summary)."""
@@ -148,9 +134,10 @@ def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]
 def event_table_datasets(runs: list[tuple]) -> dict:
     """The simulated runs as their event tables (the bench's own avalanches.csv)."""
     from .. import bench
+    from .replicates import dataset_from_texts
 
     return {
-        did: _as_dataset(did, metadata, bench.format_events(events, metadata))
+        did: dataset_from_texts(did, metadata, bench.format_events(events, metadata))
         for did, metadata, events, _, _ in runs
     }
 
@@ -158,17 +145,14 @@ def event_table_datasets(runs: list[tuple]) -> dict:
 def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> pd.DataFrame:
     """The event table a perfect detector would write: the traces' true onset angles and masses,
     to the traces' resolutions (a control: what the traces differ by from the event table)."""
-    from ..io.events import decimals
+    from ..science.detect import event_table
 
-    da, dm = decimals(meta["angle_resolution_deg"]), decimals(meta["balance_resolution_g"])
-    rows = []
-    for r in runs.itertuples(index=False):
-        rows.append((r.run, "pour", 0.0, r.pour_mass_g))
-        own = trace_truth[trace_truth["run"] == r.run]
-        for angle, mass in zip(own["onset_angle_deg"], own["mass_g"], strict=True):
-            rows.append((r.run, "avalanche", round(float(angle), da), round(float(mass), dm)))
-        rows.append((r.run, "residual", r.residual_angle_deg, r.residual_mass_g))
-    return pd.DataFrame(rows, columns=["run", "event", "angle_deg", "mass_g"])
+    avalanches = {
+        int(run): (own["onset_angle_deg"], own["mass_g"]) for run, own in trace_truth.groupby("run")
+    }
+    for run in runs["run"]:
+        avalanches.setdefault(int(run), ((), ()))
+    return event_table(runs, avalanches, meta["angle_resolution_deg"], meta["balance_resolution_g"])
 
 
 def traces_condition(
@@ -184,6 +168,7 @@ def traces_condition(
     from ..bench.traces import resolve_trace_options, simulate_traces
     from ..io.events import format_avalanches
     from ..science.detect import DetectorSettings, detect_dataset
+    from .replicates import dataset_from_texts
 
     options = resolve_trace_options(trace_options)
     settings = DetectorSettings.of(detection)
@@ -202,7 +187,7 @@ def traces_condition(
         seconds.append((time.perf_counter() - started) / max(1, len(traces)))
         if perfect:
             detected = truth_events(table, trace_truth, meta)
-        datasets[did] = _as_dataset(did, meta, format_avalanches(detected, meta))
+        datasets[did] = dataset_from_texts(did, meta, format_avalanches(detected, meta))
         matched.append(matched_table(detections, trace_truth).assign(dataset=did))
     return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds))
 

@@ -210,18 +210,26 @@ def simulate_replicate(truth: dict) -> tuple[dict, dict]:
     what the loader would make of the same files on disk.
     """
     from .. import bench
-    from ..io.events import parse_avalanches
-    from ..io.logs import Dataset
-    from ..io.metadata import parse_metadata
 
     datasets, truths = {}, {}
     for did, params, seed in replicate_datasets(truth):
         meta, events, btruth = bench.simulate_dataset(params, seed)
-        md = parse_metadata(bench.format_metadata(meta), f"{did}/dataset.yaml")
-        ev = parse_avalanches(bench.format_events(events, meta), f"{did}/avalanches.csv", md)
-        datasets[did] = Dataset(id=did, folder=Path(did), metadata=md, events=ev)
+        datasets[did] = dataset_from_texts(did, meta, bench.format_events(events, meta))
         truths[did] = btruth
     return datasets, truths
+
+
+def dataset_from_texts(did: str, metadata: dict, events_text: str):
+    """A ``Dataset`` of simulated metadata and an event table's text, through the raw-file
+    formats and their parsers: what the loader would make of the same files on disk."""
+    from .. import bench
+    from ..io.events import parse_avalanches
+    from ..io.logs import Dataset
+    from ..io.metadata import parse_metadata
+
+    md = parse_metadata(bench.format_metadata(metadata), f"{did}/dataset.yaml")
+    events = parse_avalanches(events_text, f"{did}/avalanches.csv", md)
+    return Dataset(id=did, folder=Path(did), metadata=md, events=events)
 
 
 def _record(**values) -> dict:
