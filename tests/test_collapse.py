@@ -332,9 +332,14 @@ def test_collapse_slope_recovered_on_the_bench(study):
     assert hc.loc[~hc["crossover"], "h_c_mm"].isna().all()
 
 
+def _catalog_and_points(datasets):
+    catalog = build_catalog(Entry(i, Path(i), md) for i, md, _ in datasets)
+    return catalog, {i: pts for i, _, pts in datasets}
+
+
 def test_joint_fit_recovers_the_slope(study):
     datasets, _, _ = study
-    joint = joint_fit([(md, pts) for _, md, pts in datasets])
+    joint = joint_fit(*_catalog_and_points(datasets))
     assert joint["identified"], joint["reasons"]
     assert abs(joint["slope"] / SLOPE - 1) < 0.05, joint
     lo, hi = joint["slope_ci95"]
@@ -347,9 +352,17 @@ def test_joint_fit_recovers_the_slope(study):
 
 def test_joint_fit_needs_a_bottom_plane(study):
     datasets, _, _ = study
-    fakir_only = [(md, pts) for i, md, pts in datasets if md.get("nail_spacing_mm") is not None]
-    with pytest.raises(InputError, match="no plane without nails"):
-        joint_fit(fakir_only[:2])
+    # Fakir planes alone have no reference: the catalog refuses them before any fit.
+    fakir_only = [d for d in datasets if d[1].get("nail_spacing_mm") is not None]
+    with pytest.raises(InputError, match="has no reference"):
+        _catalog_and_points(fakir_only[:2])
+    # A bottom plane without stop points leaves its series' stop curve without a reference.
+    catalog, points = _catalog_and_points(datasets)
+    bottom = next(i for i, md, _ in datasets if md.get("nail_spacing_mm") is None)
+    points[bottom] = points[bottom][points[bottom]["curve"] == "start"]
+    grain = catalog.entries[bottom].grain_diameter_mm
+    with pytest.raises(InputError, match=f"no plane without nails for d_g = {grain:g} mm, stop"):
+        joint_fit(catalog, points)
 
 
 def test_shared_reference_correlation_is_propagated(study):

@@ -213,8 +213,9 @@ def test_nothing_to_fit_is_a_clear_error():
 def test_a_fakir_plane_without_its_bottom_is_a_clear_error(replicate):
     _, _, planes = replicate
     fakir_only = [p for p in planes if p.x > 0]
-    with pytest.raises(InputError, match="no plane without nails"):
+    with pytest.raises(InputError, match="has no reference") as caught:
         fit_joint_ml(fakir_only)
+    assert caught.value.title == "missing bottom reference"
 
 
 # A fakir plane whose forest lifts the start curve above the stop curve's theta2: nearly every

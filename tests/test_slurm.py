@@ -103,8 +103,9 @@ def process_name(pid: int) -> str | None:
     return fields["Name"].strip()
 
 
-def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
-    """snakemake through the SLURM profile, killed outright past limit_s; (process, seconds)."""
+def start_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
+    """snakemake through the SLURM profile, started and not waited on, killed outright past
+    limit_s: (process, its start time)."""
     command = [
         "timeout",
         "-s",
@@ -122,8 +123,27 @@ def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     ]
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0"}
     started = time.monotonic()
-    proc = subprocess.run(command, cwd=workdir, capture_output=True, text=True, env=env)
-    return proc, time.monotonic() - started
+    proc = subprocess.Popen(
+        command,
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    return proc, started
+
+
+def finish_on_slurm(proc: subprocess.Popen, started: float):
+    """Wait for a run of start_on_slurm: (completed process, seconds since it started)."""
+    stdout, stderr = proc.communicate()
+    done = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+    return done, time.monotonic() - started
+
+
+def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
+    """snakemake through the SLURM profile, killed outright past limit_s; (process, seconds)."""
+    return finish_on_slurm(*start_on_slurm(workdir, *args, limit_s=limit_s))
 
 
 def copy_with_fast_study(dest: Path) -> Path:
@@ -180,14 +200,19 @@ def test_daemons_run_under_their_recorded_pids(slurm_cluster):
 
 def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     local = copy_with_fast_study(tmp_path / "local")
+    cluster = copy_with_fast_study(tmp_path / "cluster")
     # The study target joins the run once the workflow has it.
     with_study = has_rule(local, "study")
     targets = [TARGET, "study"] if with_study else [TARGET]
-    proc = run_snakemake(local, *targets, *CONFIG)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-
-    cluster = copy_with_fast_study(tmp_path / "cluster")
-    proc, seconds = run_on_slurm(cluster, *targets, *CONFIG)
+    # The local run goes while the cluster run waits on SLURM's queue and its status polls.
+    on_cluster = start_on_slurm(cluster, *targets, *CONFIG)
+    try:
+        proc = run_snakemake(local, *targets, *CONFIG)
+    except BaseException:
+        on_cluster[0].kill()
+        raise
+    local_proc, (proc, seconds) = proc, finish_on_slurm(*on_cluster)
+    assert local_proc.returncode == 0, local_proc.stderr[-3000:]
     assert proc.returncode == 0, (
         f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
     )

@@ -234,6 +234,12 @@ class Catalog:
                 return series
         raise KeyError(group)
 
+    def series_by_grain(self) -> list[str]:
+        """The series in the order of their grain sizes (their ids sort as text: dg10 < dg2)."""
+        return sorted(
+            self.series, key=lambda s: self.group_entry(self.series[s][0]).grain_diameter_mm
+        )
+
     def series_datasets(self, series: str) -> list[str]:
         """Every dataset of a series, group by group."""
         return [d for g in self.series[series] for d in self.groups[g]]
@@ -249,6 +255,12 @@ class Catalog:
     def group_metadata(self, group: str) -> dict[str, dict]:
         """{dataset id: metadata} of one group's datasets."""
         return {d: self.entries[d].metadata for d in self.groups[group]}
+
+
+def catalog_of(datasets: Iterable, pool_duplicates: bool = False) -> Catalog:
+    """The catalog of datasets in memory (objects with ``id``, ``folder`` and ``metadata``, as
+    the loader and the bench make them): their groups, series and bottom references."""
+    return build_catalog((Entry(d.id, d.folder, d.metadata) for d in datasets), pool_duplicates)
 
 
 def group_id(dataset_ids: Iterable[str]) -> str:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 
-from ..domain import forest_abscissa, same_grain
+from ..domain import Catalog, forest_abscissa
 from ..errors import InputError, Problem
 from . import law as law_mod
 from .fits import fit_bottom, fit_fakir
@@ -14,16 +16,30 @@ from .leastsq import ANGLE_MAX_DEG, INVALID_RESIDUAL_DEG, Parameters, least_squa
 from .stats import t_quantile
 
 
-def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop")) -> dict:
+class Part(NamedTuple):
+    """One plane's points of one curve: whether it is a fakir plane (the catalog's word), its
+    forest abscissa x = D d_g / Delta^2, angles (deg) and thicknesses (mm)."""
+
+    fakir: bool
+    x: float
+    angle_deg: np.ndarray
+    h_mm: np.ndarray
+
+
+def joint_fit(
+    catalog: Catalog, points: Mapping, law: str = "hyperbolic", curves=("start", "stop")
+) -> dict:
     """One least-squares fit over every point of every dataset.
 
-    Parameters: theta1_inf, theta2 and lambda per (grain size, curve), shared by all planes of
-    that grain size, and one slope: tan(theta1(Delta)) = tan(theta1_inf) + slope * D d_g / Delta^2.
-    ``datasets`` is a list of (metadata, points) pairs.  Starting values come from the two-stage
-    procedure.  Returns the slope with its 95% CI (t, residual scale) and a per-group table.
+    Parameters: theta1_inf, theta2 and lambda per (grain size, curve), shared by the planes of
+    one series of the catalog (a bottom group and the fakir groups it is the reference of), and
+    one slope: tan(theta1(Delta)) = tan(theta1_inf) + slope * D d_g / Delta^2.  ``points``:
+    {dataset id: points table} of the catalog's datasets.  Starting values come from the
+    two-stage procedure.  Returns the slope with its 95% CI (t, residual scale) and a per-group
+    table.
     """
     law_mod._check_law(law)
-    groups = _points_by_grain_and_curve(datasets, curves)
+    groups = _points_by_series_and_curve(catalog, points, curves)
     _require_bottom_planes(groups)
     keys = sorted(groups)
     params, slope0 = _two_stage_start(groups, keys, law)
@@ -46,7 +62,7 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
         "slope_two_stage_start": slope0,
         "n_points": int(n),
         "n_params": int(k),
-        "n_datasets": len(datasets),
+        "n_datasets": len(points),
         "chisqr": float(res.chisqr),
         "aic": float(res.aic),
         "bic": float(res.bic),
@@ -57,27 +73,34 @@ def joint_fit(datasets: list, law: str = "hyperbolic", curves=("start", "stop"))
     }
 
 
-def _points_by_grain_and_curve(datasets: list, curves) -> dict:
-    """The points of every plane, keyed by (grain size in mm, curve): a list of (x, angles in
-    deg, thicknesses in mm) per plane, x its forest abscissa D d_g / Delta^2 (0 without nails).
+def _points_by_series_and_curve(catalog: Catalog, points: Mapping, curves) -> dict:
+    """The points of every plane, keyed by (grain size in mm, curve): a list of ``Part`` per
+    dataset, in the order of the dataset ids.
 
-    Equal grain sizes (``same_grain``) share the key of the first one met, so that the planes of
-    one grain size share its theta1_inf, theta2 and lambda.
+    The planes of one series of the catalog share its key (its bottom group's grain size), so
+    that they share its theta1_inf, theta2 and lambda.
     """
-    groups = {}  # (d_key, curve) -> list of (x, angle, h)
-    grains = []
-    for meta, pts in datasets:
-        d = float(meta["grain_diameter_mm"])
-        key = next((g for g in grains if same_grain(g, d)), None)
-        if key is None:
-            grains.append(d)
-            key = d
-        x = forest_abscissa(meta.get("nail_diameter_mm"), meta.get("nail_spacing_mm"), d)
+    groups = {}  # (grain of the series, curve) -> [Part]
+    for did in sorted(points):
+        entry = catalog.entries[did]
+        group = catalog.group_of(did)
+        bottom = catalog.series[catalog.series_of(group)][0]
+        key = catalog.group_entry(bottom).grain_diameter_mm
+        meta = entry.metadata
+        x = forest_abscissa(
+            meta.get("nail_diameter_mm"), meta.get("nail_spacing_mm"), entry.grain_diameter_mm
+        )
+        pts = points[did]
         for curve in curves:
             sel = pts[pts["curve"] == curve]
             if len(sel):
                 groups.setdefault((key, curve), []).append(
-                    (x, sel["angle_deg"].to_numpy(float), sel["h_mm"].to_numpy(float))
+                    Part(
+                        catalog.is_fakir_group(group),
+                        x,
+                        sel["angle_deg"].to_numpy(float),
+                        sel["h_mm"].to_numpy(float),
+                    )
                 )
     return groups
 
@@ -85,9 +108,7 @@ def _points_by_grain_and_curve(datasets: list, curves) -> dict:
 def _require_bottom_planes(groups: dict) -> None:
     """Refuse a (grain size, curve) without a plane without nails: theta1_inf is measured there."""
     missing = [
-        f"d_g = {k[0]:g} mm, {k[1]}"
-        for k, parts in groups.items()
-        if not any(x == 0.0 for x, _, _ in parts)
+        f"d_g = {k[0]:g} mm, {k[1]}" for k, parts in groups.items() if all(p.fakir for p in parts)
     ]
     if missing:
         raise InputError(
@@ -114,13 +135,13 @@ def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[Parameters, fl
     xs, ys = [], []
     for gi, key in enumerate(keys):
         parts = groups[key]
-        bottom = [p for p in parts if p[0] == 0.0]
-        a = np.concatenate([p[1] for p in bottom])
-        h = np.concatenate([p[2] for p in bottom])
+        bottom = [p for p in parts if not p.fakir]
+        a = np.concatenate([p.angle_deg for p in bottom])
+        h = np.concatenate([p.h_mm for p in bottom])
         b = fit_bottom(a, h, law=law)
         t1inf = math.tan(math.radians(b.values["theta1_deg"]))
-        for x, ang, hh in parts:
-            if x > 0:
+        for fakir, x, ang, hh in parts:
+            if fakir:
                 fk = fit_fakir(ang, hh, b.values["theta2_deg"], b.values["lambda_mm"], law=law)
                 xs.append(x)
                 ys.append(math.tan(math.radians(fk.values["theta1_deg"])) - t1inf)
@@ -139,7 +160,7 @@ def _joint_residuals_deg(v: dict, groups: dict, keys: list, law: str) -> np.ndar
     a non-finite residual is replaced by INVALID_RESIDUAL_DEG so the solver backs away."""
     out = []
     for gi, key in enumerate(keys):
-        for x, ang, hh in groups[key]:
+        for _, x, ang, hh in groups[key]:
             t1 = law_mod.theta1_on_plane_deg(v[f"t1_{gi}"], v["slope"] * x)
             model = law_mod.theta_from_h(hh, t1, v[f"t2_{gi}"], math.exp(v[f"ll_{gi}"]), law)
             out.append(ang - model)

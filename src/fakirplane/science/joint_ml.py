@@ -51,10 +51,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from ..domain import CURVES, same_grain
+from ..domain import CURVES, Catalog, Entry, build_catalog, same_grain
 from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import law as law_mod
@@ -93,6 +94,7 @@ __all__ = [
     "fit_joint_ml",
     "fit_series_ml",
     "plane_data",
+    "planes_catalog",
     "series_planes",
 ]
 
@@ -408,17 +410,34 @@ def _unfitted(design: Design, law: str) -> SeriesML:
     )
 
 
-def series_planes(planes: list[PlaneData]) -> list[list[PlaneData]]:
-    """The planes grouped by grain size (each a series), in the order of their grain sizes, each
-    series in the order ``fit_series_ml`` fits it."""
-    grains: list[float] = []
-    for p in planes:
-        if not any(same_grain(g, p.grain_diameter_mm) for g in grains):
-            grains.append(p.grain_diameter_mm)
+def series_planes(planes: list[PlaneData], catalog: Catalog | None = None) -> list[list[PlaneData]]:
+    """The planes of each series of the catalog (a bottom group and the fakir groups it is the
+    reference of), in the order of their grain sizes, each series in the order
+    ``fit_series_ml`` fits it.  A plane's ``plane`` is its group in ``catalog``; None: the
+    catalog of the planes' own grain sizes and nails."""
+    catalog = catalog or planes_catalog(planes)
+    by_group = {p.plane: p for p in planes}
     return [
-        canonical_order([p for p in planes if same_grain(p.grain_diameter_mm, g)])
-        for g in sorted(grains)
+        canonical_order([by_group[g] for g in catalog.series[s] if g in by_group])
+        for s in catalog.series_by_grain()
     ]
+
+
+def planes_catalog(planes: list[PlaneData]) -> Catalog:
+    """The catalog of planes given without one: each plane a group of its own, linked to the
+    bottom of its grain size by the catalog's rule (``domain.build_catalog``)."""
+    return build_catalog(
+        Entry(
+            p.plane,
+            Path(p.plane),
+            {
+                "grain_diameter_mm": p.grain_diameter_mm,
+                "nail_diameter_mm": p.nail_diameter_mm,
+                "nail_spacing_mm": p.nail_spacing_mm,
+            },
+        )
+        for p in planes
+    )
 
 
 def canonical_order(planes: list[PlaneData]) -> list[PlaneData]:
@@ -427,34 +446,17 @@ def canonical_order(planes: list[PlaneData]) -> list[PlaneData]:
     return sorted(planes, key=lambda p: (p.x > 0, p.plane))
 
 
-def fit_joint_ml(planes: list[PlaneData], law: str = "hyperbolic", **options) -> list[SeriesML]:
-    """Every series of a list of planes fitted by its likelihood: one SeriesML per grain size."""
-    _check_series_list(planes)
-    return [fit_series_ml(group, law=law, **options) for group in series_planes(planes)]
-
-
-def _check_series_list(planes: list[PlaneData]) -> None:
+def fit_joint_ml(
+    planes: list[PlaneData], law: str = "hyperbolic", catalog: Catalog | None = None, **options
+) -> list[SeriesML]:
+    """Every series of a list of planes fitted by its likelihood: one SeriesML per series of
+    ``catalog`` (None: the planes' own, ``planes_catalog``), in the order of their grain sizes."""
     if not planes or all(len(p.points) == 0 for p in planes):
         raise InputError(
             [Problem("datasets", "no points to fit", "give at least one dataset with avalanches")],
             title="nothing to fit",
         )
-    missing = [
-        f"d_g = {group[0].grain_diameter_mm:g} mm"
-        for group in series_planes(planes)
-        if not any(p.x == 0 for p in group)
-    ]
-    if missing:
-        raise InputError(
-            [
-                Problem(
-                    "datasets",
-                    "no plane without nails for " + "; ".join(missing),
-                    "add the bottom dataset of each grain size",
-                )
-            ],
-            title="missing bottom reference",
-        )
+    return [fit_series_ml(group, law=law, **options) for group in series_planes(planes, catalog)]
 
 
 def collapse_inputs(fits: list[SeriesML]):

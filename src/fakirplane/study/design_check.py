@@ -104,6 +104,7 @@ def _truth_theta1(design: Design, grain, plane, curve, scatter) -> float:
 
 def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
     """Simulate and analyse one replicate: its records (``contracts.PLANNING_RECORDS``)."""
+    from ..domain import catalog_of
     from ..science.censoring import run_ends
     from ..science.collapse_gls import REPORTED_INTERVAL, REPORTED_STRUCTURE, collapse_gls
     from ..science.joint_ml import collapse_inputs, fit_joint_ml, plane_data
@@ -124,7 +125,7 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
             )
             for d in ids
         ]
-        fits = fit_joint_ml(planes, law=design.law)
+        fits = fit_joint_ml(planes, law=design.law, catalog=catalog_of(datasets.values()))
         keys, x, y, cov = collapse_inputs(fits)
         collapse = collapse_gls(
             x,

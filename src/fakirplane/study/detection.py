@@ -122,9 +122,9 @@ def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]
     """The reported analysis (the likelihood's fits and the collapse) of in-memory datasets:
     (fits table, collapse summary)."""
     from .. import analysis
-    from ..domain import Entry, build_catalog
+    from ..domain import catalog_of
 
-    catalog = build_catalog(Entry(d.id, d.folder, d.metadata) for d in datasets.values())
+    catalog = catalog_of(datasets.values())
     table, summary, _ = analysis.reported(
         catalog, datasets, method="covariance", seed=seed, compare_laws=False
     )

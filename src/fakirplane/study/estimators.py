@@ -157,7 +157,7 @@ def run_estimators(
     """Simulate one replicate of a design and analyse it as the workflow does: its records
     (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method."""
     from .. import analysis
-    from ..domain import Entry, build_catalog
+    from ..domain import catalog_of
     from ..science.collapse import collapse_points, collapse_summary
 
     truth = replicate_truth(calibration, replicate, seed, design=design)
@@ -184,7 +184,7 @@ def run_estimators(
 
     started = time.perf_counter()
     try:
-        catalog = build_catalog(Entry(d.id, d.folder, d.metadata) for d in datasets.values())
+        catalog = catalog_of(datasets.values())
         table, summary, bundles = analysis.reported(
             catalog, datasets, method=method, seed=truth["seed"], compare_laws=False
         )

@@ -353,7 +353,7 @@ def run_replicate(
     handle is one record with the error message, counted as failed by ``score``.
     """
     from .. import analysis
-    from ..domain import Entry, build_catalog
+    from ..domain import catalog_of
     from ..science.thickness import thickness_points
 
     truth = replicate_truth(calibration, replicate, seed)
@@ -369,7 +369,7 @@ def run_replicate(
     try:
         # The thickness inference is part of the analysis' cost, so it is inside the timing.
         points = {did: thickness_points(ds) for did, ds in datasets.items()}
-        catalog = build_catalog(Entry(d.id, d.folder, d.metadata) for d in datasets.values())
+        catalog = catalog_of(datasets.values())
         table, summary = analysis.two_stage(
             catalog, points, method=method, seed=truth["seed"], **opts
         )
@@ -384,7 +384,7 @@ def run_replicate(
         started = time.perf_counter()
         try:
             points = {did: thickness_points(ds) for did, ds in datasets.items()}
-            result = joint_fit([(metas[d], points[d]) for d in sorted(metas)])
+            result = joint_fit(catalog_of(datasets.values()), points)
             seconds = time.perf_counter() - started
             for row in joint_records(result, truth):
                 out.append(_record(**base, estimator="joint", seconds=seconds, n_datasets=n, **row))
