@@ -16,6 +16,7 @@ from conftest import REPO, copy_of_build, run_snakemake
 
 from fakirplane import bench
 from fakirplane.bench.traces import resolve_trace_options, simulate_run_trace, simulate_traces
+from fakirplane.io.traces import read_traces
 from fakirplane.science.detect import DetectorSettings, detect_run
 from fakirplane.study.detection import detection_scores, matched_table
 
@@ -86,6 +87,34 @@ def test_trace_bench_is_reproducible_and_leaves_event_tables_alone(tmp_path):
     np.testing.assert_allclose(runs["pour_mass_g"].to_numpy(), pours)
 
 
+def test_two_logs_of_a_run_are_joined_on_the_balance_clock(tmp_path):
+    """The bench's inclinometer writing its own log at 1 Hz beside the 10 Hz balance: two files
+    per run, joined on the balance's times (the tilt interpolated between its readings), and the
+    detector scores as it does on one file."""
+    bench.generate(PAPER, tmp_path, ["dg0.75_bottom"], traces={"tilt_log_hz": 1})
+    folder = tmp_path / "dg0.75_bottom"
+    names = sorted(p.name for p in (folder / "traces").iterdir())
+    assert len(names) == 32 and names[:2] == ["run_10_balance.csv", "run_10_tilt.csv"]
+    balance = pd.read_csv(folder / "traces/run_1_balance.csv")
+    tilt = pd.read_csv(folder / "traces/run_1_tilt.csv")
+    assert list(balance.columns) == ["time_s", "mass_g"]
+    assert list(tilt.columns) == ["time_s", "angle_deg"]
+    assert 9.9 < len(balance) / len(tilt) <= 10
+    assert tilt["time_s"].iloc[-1] == balance["time_s"].iloc[-1]
+    runs, traces, problems = read_traces(folder)
+    assert problems == [] and sorted(traces) == sorted(runs["run"])
+    joined = traces[1]
+    np.testing.assert_array_equal(joined["mass_g"], balance["mass_g"])
+    at = np.searchsorted(joined["time_s"].to_numpy(), tilt["time_s"].to_numpy())
+    np.testing.assert_allclose(joined["angle_deg"].to_numpy()[at], tilt["angle_deg"], atol=1e-9)
+    truth = pd.read_csv(folder / "truth_traces.csv")
+    scores = detection_scores(matched_table(detect_all(traces), truth))
+    assert scores["true_events"] > 200
+    assert scores["missed_false_fraction"] <= 0.025, scores
+    assert abs(scores["angle_bias_deg"]) <= 0.02, scores
+    assert scores["angle_sd_deg"] <= 0.05, scores
+
+
 def test_trace_options_are_checked():
     from fakirplane.errors import InputError
 
@@ -95,6 +124,8 @@ def test_trace_options_are_checked():
     assert "unknown trace option 'noise'" in text
     assert "'sampling_hz' must be a number > 0" in text
     assert "'balance_noise_g' must be a number >= 0" in text
+    with pytest.raises(InputError, match="'tilt_log_hz' \\(3\\) must divide sampling_hz \\(10\\)"):
+        resolve_trace_options({"tilt_log_hz": 3})
 
 
 # ---------------------------------------------------------------------------- the detector

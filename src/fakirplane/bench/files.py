@@ -13,10 +13,10 @@ from ..domain import RUNS_FILE, TRACES_DIR
 from ..io.events import decimals
 from ..io.events import format_avalanches as format_events
 from ..io.files import plain_json_value
-from ..io.traces import RUNS_COLUMNS, TRACE_COLUMNS
+from ..io.traces import BALANCE_COLUMNS, RUNS_COLUMNS, TILT_COLUMNS, TRACE_COLUMNS
 from .params import load_config
 from .simulate import simulate_dataset
-from .traces import resolve_trace_options, simulate_traces
+from .traces import resolve_trace_options, simulate_traces, tilt_log_rows
 
 # truth.json: fixed precision, stable text.
 TRUTH_DIGITS = 10
@@ -90,19 +90,36 @@ def write_dataset(folder, metadata: dict, events: pd.DataFrame, truth: dict) -> 
         (folder / name).write_bytes(text.encode("utf-8"))
 
 
-def format_trace(trace: pd.DataFrame, options: dict) -> str:
-    """traces/run_<n>.csv text: time to the sampling's decimals, angle and mass to the
-    instruments' (a reading of -0 prints as 0)."""
+def format_trace(trace: pd.DataFrame, options: dict, columns=TRACE_COLUMNS) -> str:
+    """traces/run_<n>.csv text (or a log of some of its ``columns``): time to the sampling's
+    decimals, angle and mass to the instruments' (a reading of -0 prints as 0)."""
     dt = decimals(1.0 / options["sampling_hz"])
-    dt = min(max(dt, 1), 4)
-    da = decimals(options["angle_resolution_deg"])
-    dm = decimals(options["balance_resolution_g"])
-    t = trace["time_s"].to_numpy(float)
-    a = np.round(trace["angle_deg"].to_numpy(float), da) + 0.0
-    m = np.round(trace["mass_g"].to_numpy(float), dm) + 0.0
-    lines = [",".join(TRACE_COLUMNS)]
-    lines += [f"{x:.{dt}f},{y:.{da}f},{z:.{dm}f}" for x, y, z in zip(t, a, m, strict=True)]
+    places = {
+        "time_s": min(max(dt, 1), 4),
+        "angle_deg": decimals(options["angle_resolution_deg"]),
+        "mass_g": decimals(options["balance_resolution_g"]),
+    }
+    cells = []
+    for c in columns:
+        values = trace[c].to_numpy(float)
+        if c != "time_s":  # the time as sampled; the readings to their instruments' digits
+            values = np.round(values, places[c]) + 0.0
+        cells.append([f"{v:.{places[c]}f}" for v in values])
+    lines = [",".join(columns)] + [",".join(row) for row in zip(*cells, strict=True)]
     return "\n".join(lines) + "\n"
+
+
+def format_trace_files(run: int, trace: pd.DataFrame, options: dict) -> dict[str, str]:
+    """{path under the dataset: text} of one run's trace: traces/run_<n>.csv, or with
+    ``tilt_log_hz`` the balance's and the inclinometer's logs (run_<n>_balance.csv and
+    run_<n>_tilt.csv)."""
+    if not options["tilt_log_hz"]:
+        return {f"{TRACES_DIR}/run_{run}.csv": format_trace(trace, options)}
+    tilt = trace.iloc[tilt_log_rows(len(trace), options)]
+    return {
+        f"{TRACES_DIR}/run_{run}_balance.csv": format_trace(trace, options, BALANCE_COLUMNS),
+        f"{TRACES_DIR}/run_{run}_tilt.csv": format_trace(tilt, options, TILT_COLUMNS),
+    }
 
 
 def trace_metadata(metadata: dict, options: dict) -> dict:
@@ -143,7 +160,7 @@ def write_trace_dataset(
         "truth_traces.csv": trace_truth.to_csv(index=False, float_format="%.10g"),
     }
     for run, trace in traces.items():
-        texts[f"{TRACES_DIR}/run_{run}.csv"] = format_trace(trace, options)
+        texts.update(format_trace_files(run, trace, options))
     for name, text in texts.items():
         (folder / name).write_bytes(text.encode("utf-8"))
 

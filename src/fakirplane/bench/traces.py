@@ -6,7 +6,9 @@ What is simulated, per run (one pour), on one time axis sampled at ``sampling_hz
 - **Tilt.** The motor holds the plane flat for ``lead_s``, then tilts it at ``tilt_rate_deg_s``,
   pausing now and then (pauses of mean ``pause_time_s`` at ``pause_rate_per_min`` per minute of
   tilting), up to the angle the run reached; the inclinometer adds white noise
-  (``angle_noise_deg``) and reads to ``angle_resolution_deg``.
+  (``angle_noise_deg``) and reads to ``angle_resolution_deg``.  With ``tilt_log_hz`` > 0 the
+  inclinometer writes a log of its own at that rate, on the balance's clock (the trace's angle
+  is then the one interpolated from it, as the reader of the two logs has it).
 - **Avalanches.** Avalanche k starts when the tilt reaches its angle, but never before the
   previous one has flowed off and ``restart_gap_s`` has passed (a layer set off again at the
   same angle restarts once the plane has drained): its true onset angle is then the tilt at that
@@ -61,6 +63,9 @@ TRACE_DEFAULTS = {
     "angle_resolution_deg": 0.01,
     "lead_s": 10.0,
     "tail_s": 15.0,
+    # 0: one file per run; else the inclinometer writes its own log at this rate (on the
+    # balance's clock, every sampling_hz / tilt_log_hz-th reading), beside the balance's.
+    "tilt_log_hz": 0.0,
 }
 # Options that may be zero (an ideal instrument); every other one must be > 0.
 _MAY_BE_ZERO = {
@@ -76,6 +81,7 @@ _MAY_BE_ZERO = {
     "angle_noise_deg",
     "lead_s",
     "tail_s",
+    "tilt_log_hz",
 }
 TRACE_TRUTH_COLUMNS = (
     "run",
@@ -112,9 +118,27 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
         problems.append(
             Problem(source, "trace option 'straggler_fraction' must be below 0.5", "e.g. 0.01")
         )
+    log_hz = resolved["tilt_log_hz"]
+    every = resolved["sampling_hz"] / log_hz if not problems and log_hz > 0 else 1.0
+    if every < 1 or abs(every - round(every)) > 1e-9:
+        problems.append(
+            Problem(
+                source,
+                f"trace option 'tilt_log_hz' ({resolved['tilt_log_hz']:g}) must divide "
+                f"sampling_hz ({resolved['sampling_hz']:g})",
+                "e.g. tilt_log_hz: 1 or 2 for a balance sampled at 10 Hz",
+            )
+        )
     if problems:
         raise InputError(problems, title="invalid trace options")
     return {k: float(v) for k, v in resolved.items()}
+
+
+def tilt_log_rows(n_readings: int, options: dict) -> np.ndarray:
+    """The readings of a trace the inclinometer's own log holds (``tilt_log_hz``): every
+    sampling_hz / tilt_log_hz-th one, and the last, so that the log spans the balance's."""
+    every = round(options["sampling_hz"] / options["tilt_log_hz"])
+    return np.unique(np.r_[np.arange(0, n_readings, every), n_readings - 1])
 
 
 def _quantised(values: np.ndarray, resolution: float) -> np.ndarray:
@@ -269,6 +293,12 @@ def simulate_traces(
         final_angle = float(residual["angle_deg"].iloc[0])
         runs.append((int(run), pour, float(residual["mass_g"].iloc[0]), final_angle))
         trace, run_truth = simulate_run_trace(table[table["run"] == run], final_angle, o, rng)
+        if o["tilt_log_hz"] > 0:
+            # The tilt at each weighing as a reader of the two logs has it: interpolated.
+            rows = tilt_log_rows(len(trace), o)
+            time = trace["time_s"].to_numpy(float)
+            at_rows = trace["angle_deg"].to_numpy(float)[rows]
+            trace["angle_deg"] = np.interp(time, time[rows], at_rows)
         traces[int(run)] = trace
         truths.append(run_truth.assign(run=int(run)))
     runs_table = pd.DataFrame(runs, columns=list(RUNS_COLUMNS))

@@ -21,7 +21,11 @@ from ..errors import Problem
 
 RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
 TRACE_COLUMNS = ("time_s", "angle_deg", "mass_g")
-TRACE_NAME = re.compile(r"^run_(\d+)\.csv$")
+# A run may instead be given as the two instruments' own logs, on the same clock.
+BALANCE_COLUMNS = ("time_s", "mass_g")
+TILT_COLUMNS = ("time_s", "angle_deg")
+ONE_FILE, BALANCE, TILT = "trace", "balance", "tilt"
+TRACE_NAME = re.compile(r"^run_(\d+)(?:_(balance|tilt))?\.csv$")
 # A trace of 10 Hz over a quarter of an hour is ~300 kB; 50 MB is a day at 100 Hz.
 MAX_TRACE_BYTES = 50_000_000
 MIN_TRACE_ROWS = 10
@@ -213,12 +217,25 @@ def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
 
 def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> list[Problem]:
     """The problems of one parsed trace against its row of runs.csv."""
-    problems: list[Problem] = []
     t, angle, mass = values["time_s"], values["angle_deg"], values["mass_g"]
     if len(t) < MIN_TRACE_ROWS:
         return [
             Problem(path, f"only {len(t)} readings", f"a trace has at least {MIN_TRACE_ROWS} rows")
         ]
+    problems = _check_times(t, lines, path)
+    problems += _check_angles(angle, lines, path)
+    problems += _check_masses(t, mass, lines, run, path)
+    return problems + _check_reach(angle, lines, run, path)
+
+
+def _sampling_step(t: np.ndarray) -> float:
+    dt = np.diff(t)
+    return float(np.median(dt[dt > 0])) if (dt > 0).any() else 0.0
+
+
+def _check_times(t: np.ndarray, lines: np.ndarray, path: str) -> list[Problem]:
+    """Time increasing, without gaps."""
+    problems: list[Problem] = []
     dt = np.diff(t)
     back = np.nonzero(dt <= 0)[0]
     if len(back):
@@ -230,7 +247,7 @@ def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> l
                 column="time_s",
             )
         )
-    step = float(np.median(dt[dt > 0])) if (dt > 0).any() else 0.0
+    step = _sampling_step(t)
     gaps = np.nonzero(dt > GAP_FACTOR * step)[0] if step > 0 else np.array([], int)
     if len(gaps):
         longest = float(dt[gaps].max())
@@ -244,23 +261,35 @@ def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> l
                 column="time_s",
             )
         )
+    return problems
+
+
+def _check_angles(angle: np.ndarray, lines: np.ndarray, path: str) -> list[Problem]:
+    """The tilt never goes back (beyond the inclinometer's noise)."""
     drop = np.maximum.accumulate(angle) - angle
     falling = np.nonzero(drop > ANGLE_DROP_TOLERANCE_DEG)[0]
-    if len(falling):
-        problems.append(
-            Problem(
-                path,
-                f"the angle decreases, by up to {float(drop.max()):.3g} deg "
-                f"({_rows_text(lines[falling])})",
-                "the plane is only ever tilted up during a run; check the inclinometer's sign "
-                "and that the trace holds one run",
-                column="angle_deg",
-            )
+    if not len(falling):
+        return []
+    return [
+        Problem(
+            path,
+            f"the angle decreases, by up to {float(drop.max()):.3g} deg "
+            f"({_rows_text(lines[falling])})",
+            "the plane is only ever tilted up during a run; check the inclinometer's sign "
+            "and that the trace holds one run",
+            column="angle_deg",
         )
+    ]
+
+
+def _check_masses(
+    t: np.ndarray, mass: np.ndarray, lines: np.ndarray, run: pd.Series, path: str
+) -> list[Problem]:
+    """Grams, not kilograms; not a balance stuck at the top of its range."""
     expected = float(run["pour_mass_g"] - run["residual_mass_g"])
     rise = float(mass.max() - mass[: max(1, len(mass) // 50)].mean())
     if expected > 1.0 and rise < 0.02 * expected:
-        problems.append(
+        return [
             Problem(
                 path,
                 f"the balance rises by {rise:.4g} only, while runs.csv says "
@@ -268,49 +297,107 @@ def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> l
                 "write the balance readings in grams (x 1000)",
                 column="mass_g",
             )
-        )
-    else:
-        top = float(mass.max())
-        flat = len(mass) - int(np.argmax(mass == top))
-        if (
-            step > 0
-            and flat * step >= FLAT_TOP_S
-            and np.all(mass[-flat:] == top)
-            and expected - top > FLAT_TOP_SHORTFALL * float(run["pour_mass_g"])
-        ):
-            problems.append(
-                Problem(
-                    path,
-                    f"the balance stays at {top:.6g} g for the last {flat * step:.3g} s while "
-                    f"runs.csv says {expected:.6g} g flowed off: the balance was over its range",
-                    "weigh with a balance of larger range (or empty the pan during the run)",
-                    column="mass_g",
-                    line=int(lines[-flat]),
-                )
-            )
-    reached = float(run["residual_angle_deg"])
-    if float(angle.max()) < reached - SHORT_TRACE_TOLERANCE_DEG:
-        problems.append(
+        ]
+    step = _sampling_step(t)
+    top = float(mass.max())
+    flat = len(mass) - int(np.argmax(mass == top))
+    if (
+        step > 0
+        and flat * step >= FLAT_TOP_S
+        and np.all(mass[-flat:] == top)
+        and expected - top > FLAT_TOP_SHORTFALL * float(run["pour_mass_g"])
+    ):
+        return [
             Problem(
                 path,
-                f"the trace ends at {float(angle.max()):.4g} deg, but runs.csv says the tilt "
-                f"reached {reached:.4g} deg: the recording stopped before the run did",
-                "give the whole run's trace, or correct residual_angle_deg in runs.csv",
-                line=int(lines[-1]),
+                f"the balance stays at {top:.6g} g for the last {flat * step:.3g} s while "
+                f"runs.csv says {expected:.6g} g flowed off: the balance was over its range",
+                "weigh with a balance of larger range (or empty the pan during the run)",
+                column="mass_g",
+                line=int(lines[-flat]),
+            )
+        ]
+    return []
+
+
+def _check_reach(angle: np.ndarray, lines: np.ndarray, run: pd.Series, path: str) -> list:
+    """The recording lasts as long as the run: up to the angle runs.csv says it reached."""
+    reached = float(run["residual_angle_deg"])
+    if float(angle.max()) >= reached - SHORT_TRACE_TOLERANCE_DEG:
+        return []
+    return [
+        Problem(
+            path,
+            f"the trace ends at {float(angle.max()):.4g} deg, but runs.csv says the tilt "
+            f"reached {reached:.4g} deg: the recording stopped before the run did",
+            "give the whole run's trace, or correct residual_angle_deg in runs.csv",
+            line=int(lines[-1]),
+        )
+    ]
+
+
+def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem]):
+    """A run given as two logs, the balance's (time_s, mass_g) and the inclinometer's (time_s,
+    angle_deg) on the same clock, checked each and joined on the balance's times: the tilt at
+    every weighing, interpolated linearly between the inclinometer's readings (it needs to
+    cover the balance's whole span).  The trace frame, or None when there are problems."""
+    balance_path, tilt_path = str(paths[BALANCE]), str(paths[TILT])
+    start = len(problems)
+    balance, balance_lines = _read_csv(paths[BALANCE], BALANCE_COLUMNS, problems, MAX_TRACE_BYTES)
+    tilt, tilt_lines = _read_csv(paths[TILT], TILT_COLUMNS, problems, MAX_TRACE_BYTES)
+    if balance is None or tilt is None:
+        return None
+    t, mass = balance["time_s"], balance["mass_g"]
+    tilt_t, angle = tilt["time_s"], tilt["angle_deg"]
+    if len(t) < MIN_TRACE_ROWS:
+        problems.append(
+            Problem(
+                balance_path,
+                f"only {len(t)} readings",
+                f"a balance log has at least {MIN_TRACE_ROWS} rows",
             )
         )
-    return problems
+    else:
+        problems += _check_times(t, balance_lines, balance_path)
+        problems += _check_masses(t, mass, balance_lines, run, balance_path)
+    if len(tilt_t) < 2:
+        problems.append(
+            Problem(tilt_path, f"only {len(tilt_t)} readings", "a tilt log has at least 2 rows")
+        )
+    else:
+        problems += _check_times(tilt_t, tilt_lines, tilt_path)
+        problems += _check_angles(angle, tilt_lines, tilt_path)
+        problems += _check_reach(angle, tilt_lines, run, tilt_path)
+    if len(problems) > start:
+        return None
+    outside = np.nonzero((t < tilt_t[0]) | (t > tilt_t[-1]))[0]
+    if len(outside):
+        problems.append(
+            Problem(
+                balance_path,
+                f"{len(outside)} weighing(s) outside the span of the tilt log "
+                f"{paths[TILT].name} ({tilt_t[0]:.6g}-{tilt_t[-1]:.6g} s): "
+                f"{_rows_text(balance_lines[outside])}",
+                "record the tilt over the whole run, on the same clock as the balance",
+                column="time_s",
+            )
+        )
+        return None
+    return pd.DataFrame({"time_s": t, "angle_deg": np.interp(t, tilt_t, angle), "mass_g": mass})
 
 
 def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
-    """runs.csv and traces/run_<n>.csv of a dataset folder, checked together.
+    """runs.csv and the traces/ of a dataset folder, checked together.  A run's trace is one
+    file, traces/run_<n>.csv (time_s, angle_deg, mass_g), or the two instruments' logs on one
+    clock, traces/run_<n>_balance.csv (time_s, mass_g) and traces/run_<n>_tilt.csv (time_s,
+    angle_deg), joined on the balance's times (``joined_logs``).
 
     Returns (runs, {run: trace frame}, problems); the frames are None or empty when there are
     problems.  ``traces_digest`` identifies the files."""
     problems: list[Problem] = []
     runs = read_runs(folder / RUNS_FILE, problems)
     trace_dir = folder / TRACES_DIR
-    files: dict[int, Path] = {}
+    files: dict[int, dict[str, Path]] = {}
     if not trace_dir.is_dir():
         problems.append(
             Problem(
@@ -320,38 +407,7 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
             )
         )
     else:
-        for path in sorted(trace_dir.iterdir()):
-            match = TRACE_NAME.match(path.name)
-            if not match:
-                problems.append(
-                    Problem(
-                        str(path),
-                        "not a trace file name",
-                        "name each run's trace run_<n>.csv (n: its run in runs.csv), or move "
-                        "the file out of traces/",
-                    )
-                )
-                continue
-            if not path.is_file():
-                problems.append(
-                    Problem(
-                        str(path),
-                        "named as a trace but not a file",
-                        "a run's trace is a CSV file; move the folder out of traces/",
-                    )
-                )
-                continue
-            run = int(match.group(1))
-            if run in files:
-                problems.append(
-                    Problem(
-                        str(path),
-                        f"a second trace of run {run} (beside {files[run].name})",
-                        "keep one trace per run",
-                    )
-                )
-                continue
-            files[run] = path
+        files = _trace_files(trace_dir, problems)
     traces: dict[int, pd.DataFrame] = {}
     if runs is not None and trace_dir.is_dir():
         listed = set(runs["run"])
@@ -359,21 +415,29 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
             problems.append(
                 Problem(
                     str(folder / RUNS_FILE),
-                    f"run {run} has no trace (traces/run_{run}.csv)",
+                    f"run {run} has no trace (traces/run_{run}.csv, or run_{run}_balance.csv "
+                    f"and run_{run}_tilt.csv)",
                     "add its trace, or remove the run from runs.csv",
                 )
             )
         for run in sorted(set(files) - listed):
             problems.append(
                 Problem(
-                    str(files[run]),
+                    str(next(iter(files[run].values()))),
                     f"run {run} is not in runs.csv",
                     "add its pour and residual to runs.csv, or remove the trace",
                 )
             )
         by_run = runs.set_index("run")
         for run in sorted(listed & set(files)):
-            path = files[run]
+            paths = files[run]
+            if ONE_FILE not in paths:
+                if BALANCE in paths and TILT in paths:
+                    joined = joined_logs(paths, by_run.loc[run], problems)
+                    if joined is not None:
+                        traces[run] = joined
+                continue
+            path = paths[ONE_FILE]
             values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
             if values is None:
                 continue
@@ -384,8 +448,71 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
     return runs, traces, []
 
 
+def _trace_files(trace_dir: Path, problems: list[Problem]) -> dict[int, dict[str, Path]]:
+    """{run: {kind: path}} of traces/: each run's one trace, or its balance and tilt logs (every
+    misnamed, repeated, mixed or unpaired file reported)."""
+    files: dict[int, dict[str, Path]] = {}
+    for path in sorted(trace_dir.iterdir()):
+        match = TRACE_NAME.match(path.name)
+        if not match:
+            problems.append(
+                Problem(
+                    str(path),
+                    "not a trace file name",
+                    "name each run's trace run_<n>.csv (n: its run in runs.csv), or its two "
+                    "logs run_<n>_balance.csv and run_<n>_tilt.csv; or move the file out of "
+                    "traces/",
+                )
+            )
+            continue
+        if not path.is_file():
+            problems.append(
+                Problem(
+                    str(path),
+                    "named as a trace but not a file",
+                    "a run's trace is a CSV file; move the folder out of traces/",
+                )
+            )
+            continue
+        run, kind = int(match.group(1)), match.group(2) or ONE_FILE
+        own = files.setdefault(run, {})
+        if kind in own:
+            problems.append(
+                Problem(
+                    str(path),
+                    f"a second {'trace' if kind == ONE_FILE else kind + ' log'} of run {run} "
+                    f"(beside {own[kind].name})",
+                    "keep one trace per run",
+                )
+            )
+            continue
+        own[kind] = path
+    for run, own in sorted(files.items()):
+        if ONE_FILE in own and len(own) > 1:
+            logs = ", ".join(own[k].name for k in (BALANCE, TILT) if k in own)
+            problems.append(
+                Problem(
+                    str(own[ONE_FILE]),
+                    f"run {run} is given both as one trace and as separate logs ({logs})",
+                    "keep one form: the one trace, or the balance and tilt logs",
+                )
+            )
+        elif ONE_FILE not in own:
+            have, lack = (BALANCE, TILT) if BALANCE in own else (TILT, BALANCE)
+            if lack not in own:
+                problems.append(
+                    Problem(
+                        str(own[have]),
+                        f"the {have} log of run {run} has no {lack} log beside it "
+                        f"(traces/run_{run}_{lack}.csv)",
+                        f"add the run's {lack} log, or give the run as one trace run_{run}.csv",
+                    )
+                )
+    return files
+
+
 def traces_digest(folder: Path) -> str:
-    """One SHA-256 of a traces dataset's raw files (runs.csv and every traces/run_<n>.csv):
+    """One SHA-256 of a traces dataset's raw files (runs.csv and every traces/run_*.csv):
     of the lines '<name> <SHA-256 of its bytes>', in name order, so that it identifies exactly
     the traces analysed."""
     files = [folder / RUNS_FILE, *sorted((folder / TRACES_DIR).glob("run_*.csv"))]
