@@ -363,6 +363,9 @@ def test_joint_fit_needs_a_bottom_plane(study):
     grain = catalog.entries[bottom].grain_diameter_mm
     with pytest.raises(InputError, match=f"no plane without nails for d_g = {grain:g} mm, stop"):
         joint_fit(catalog, points)
+    # Points of a dataset the catalog does not hold: refused, not a KeyError.
+    with pytest.raises(InputError, match="dataset 'ghost' is not in the catalog"):
+        joint_fit(catalog, {**points, "ghost": points[bottom]})
 
 
 def test_shared_reference_correlation_is_propagated(study):

@@ -70,6 +70,12 @@ def test_each_fakir_group_is_linked_once_to_its_bottom_reference():
     assert catalog.groups_with_grain(0.75) == ["b075", "f075", "f075wide"]
 
 
+def test_series_come_in_the_order_of_their_grain_sizes_not_of_their_ids():
+    catalog = build_catalog([entry("b10", 10.0), entry("b2", 2.0), entry("b05", 0.5)])
+    assert sorted(catalog.series) == ["dg0.5", "dg10", "dg2"]  # ids sort as text
+    assert catalog.series_by_grain() == ["dg0.5", "dg2", "dg10"]
+
+
 def test_a_fakir_plane_without_reference_is_named_with_the_sizes_available():
     with pytest.raises(InputError) as err:
         build_catalog([entry("b05", 0.5), entry("b075", 0.75), entry("f", 0.9, spacing=7.07)])

@@ -17,7 +17,14 @@ from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
 from fakirplane.science.censoring import DRAINED, TILT_LIMIT, UNKNOWN, run_ends, with_run_ends
 from fakirplane.science.collapse_gls import collapse_gls
-from fakirplane.science.joint_ml import collapse_inputs, fit_joint_ml, fit_series_ml, plane_data
+from fakirplane.science.joint_ml import (
+    collapse_inputs,
+    fit_joint_ml,
+    fit_series_ml,
+    plane_data,
+    planes_catalog,
+    series_planes,
+)
 from fakirplane.science.thickness import mass_balance, thickness_points
 from fakirplane.study import replicates
 from fakirplane.study.crlb import slope_crlb_sd
@@ -208,6 +215,31 @@ def test_nothing_to_fit_is_a_clear_error():
         fit_joint_ml([plane_data("x", meta, empty)])
     with pytest.raises(InputError, match="no points"):
         fit_joint_ml([])
+
+
+def test_the_planes_of_a_series_are_the_catalogs(replicate):
+    """Planes are grouped by the catalog's series (a bottom group and the fakir groups linked to
+    it), bottom first, series in grain order, whether the catalog is given or made of the planes;
+    planes the catalog does not know, or named twice, are refused."""
+    _, _, planes = replicate
+    own = series_planes(planes)
+    assert [s[0].grain_diameter_mm for s in own] == sorted({p.grain_diameter_mm for p in planes})
+    assert all(s[0].x == 0 and all(p.x > 0 for p in s[1:]) for s in own)
+    catalog = planes_catalog(planes)
+    assert series_planes(planes, catalog) == own
+    # A catalog holding more series than the planes given: only those with planes.
+    assert series_planes([p for s in own[:1] for p in s], catalog) == own[:1]
+    renamed = [dataclasses.replace(planes[0], plane="elsewhere"), *planes[1:]]
+    with pytest.raises(InputError, match="plane 'elsewhere' is no fit group of the catalog"):
+        series_planes(renamed, catalog)
+    with pytest.raises(InputError, match=f"plane '{planes[0].plane}' given twice"):
+        series_planes([planes[0], *planes], catalog)
+    with pytest.raises(InputError, match=f"plane '{planes[0].plane}' given twice"):
+        series_planes([planes[0], *planes])
+    bottom = next(p for p in planes if p.x == 0)
+    with pytest.raises(InputError, match="share grain_diameter_mm") as caught:
+        series_planes([*planes, dataclasses.replace(bottom, plane="second_bottom")])
+    assert all(q.file == "planes" and "pool_duplicates" not in q.fix for q in caught.value.problems)
 
 
 def test_a_fakir_plane_without_its_bottom_is_a_clear_error(replicate):

@@ -105,7 +105,8 @@ def process_name(pid: int) -> str | None:
 
 def start_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     """snakemake through the SLURM profile, started and not waited on, killed outright past
-    limit_s: (process, its start time)."""
+    limit_s; its output goes to files beside workdir (a pipe nobody reads would fill and stall
+    it).  Returns (process, its start time)."""
     command = [
         "timeout",
         "-s",
@@ -123,22 +124,34 @@ def start_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     ]
     env = {**os.environ, "SOURCE_DATE_EPOCH": "0"}
     started = time.monotonic()
-    proc = subprocess.Popen(
-        command,
-        cwd=workdir,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    with open(workdir.parent / f"{workdir.name}.out", "w") as out:
+        with open(workdir.parent / f"{workdir.name}.err", "w") as err:
+            proc = subprocess.Popen(
+                command, cwd=workdir, stdout=out, stderr=err, text=True, env=env
+            )
+    proc.workdir = workdir
     return proc, started
 
 
 def finish_on_slurm(proc: subprocess.Popen, started: float):
     """Wait for a run of start_on_slurm: (completed process, seconds since it started)."""
-    stdout, stderr = proc.communicate()
+    proc.wait()
+    workdir = proc.workdir
+    stdout = (workdir.parent / f"{workdir.name}.out").read_text()
+    stderr = (workdir.parent / f"{workdir.name}.err").read_text()
     done = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
     return done, time.monotonic() - started
+
+
+def stop_on_slurm(proc: subprocess.Popen) -> None:
+    """End a run of start_on_slurm early: SIGTERM (timeout passes it on to Snakemake, which
+    cancels its SLURM jobs), SIGKILL if it does not stop."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
@@ -209,10 +222,12 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     try:
         proc = run_snakemake(local, *targets, *CONFIG)
     except BaseException:
-        on_cluster[0].kill()
+        stop_on_slurm(on_cluster[0])
         raise
-    local_proc, (proc, seconds) = proc, finish_on_slurm(*on_cluster)
-    assert local_proc.returncode == 0, local_proc.stderr[-3000:]
+    if proc.returncode != 0:
+        stop_on_slurm(on_cluster[0])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    proc, seconds = finish_on_slurm(*on_cluster)
     assert proc.returncode == 0, (
         f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
     )

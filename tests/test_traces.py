@@ -4,6 +4,7 @@ the edges, the check command, and a traces dataset in a build beside event table
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import re
 import subprocess
@@ -383,6 +384,26 @@ def test_trace_file_oddities_are_problems_not_crashes(tmp_path):
     ):
         assert fragment in text, text
     assert "-9223372036854775808" not in text
+
+
+def test_two_logs_oddities_are_named_by_file(tmp_path):
+    good = pd.read_csv(io.StringIO(_good_trace()))
+    # a tilt log of three readings: a straight ramp between them is no tilt record
+    folder = _trace_folder(tmp_path / "a")
+    good[["time_s", "mass_g"]].to_csv(folder / "traces/run_1_balance.csv", index=False)
+    good[["time_s", "angle_deg"]].iloc[[0, 30, 60]].to_csv(
+        folder / "traces/run_1_tilt.csv", index=False
+    )
+    assert "run_1_tilt.csv: only 3 readings" in _problems(folder)
+    # a run's logs, but run 2 is not in runs.csv: both files are named
+    folder = _trace_folder(tmp_path / "b")
+    for run in (1, 2):
+        good[["time_s", "mass_g"]].to_csv(folder / f"traces/run_{run}_balance.csv", index=False)
+        good[["time_s", "angle_deg"]].to_csv(folder / f"traces/run_{run}_tilt.csv", index=False)
+    text = _problems(folder)
+    assert "run_2_balance.csv" in text and "run_2_tilt.csv" in text, text
+    assert "run 2 is not in runs.csv" in text
+    assert "run 1 has no trace" in _problems(_trace_folder(tmp_path / "c"))
 
 
 def test_a_trailing_comma_on_every_row_is_read_as_an_empty_column(tmp_path):

@@ -222,3 +222,4 @@ study:
     slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
     noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
     rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}
+    tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError, Problem
-from ..io.traces import RUNS_COLUMNS
+from ..io.traces import RUNS_COLUMNS, tilt_at
 
 TRACE_DEFAULTS = {
     "sampling_hz": 10.0,
@@ -298,7 +298,7 @@ def simulate_traces(
             rows = tilt_log_rows(len(trace), o)
             time = trace["time_s"].to_numpy(float)
             at_rows = trace["angle_deg"].to_numpy(float)[rows]
-            trace["angle_deg"] = np.interp(time, time[rows], at_rows)
+            trace["angle_deg"] = tilt_at(time, time[rows], at_rows)
         traces[int(run)] = trace
         truths.append(run_truth.assign(run=int(run)))
     runs_table = pd.DataFrame(runs, columns=list(RUNS_COLUMNS))

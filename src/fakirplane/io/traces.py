@@ -360,14 +360,18 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
     else:
         problems += _check_times(t, balance_lines, balance_path)
         problems += _check_masses(t, mass, balance_lines, run, balance_path)
-    if len(tilt_t) < 2:
+    if len(tilt_t) < MIN_TRACE_ROWS:
         problems.append(
-            Problem(tilt_path, f"only {len(tilt_t)} readings", "a tilt log has at least 2 rows")
+            Problem(
+                tilt_path,
+                f"only {len(tilt_t)} readings",
+                f"a tilt log has at least {MIN_TRACE_ROWS} rows: the tilt between two readings is "
+                "taken as straight",
+            )
         )
     else:
         problems += _check_times(tilt_t, tilt_lines, tilt_path)
         problems += _check_angles(angle, tilt_lines, tilt_path)
-        problems += _check_reach(angle, tilt_lines, run, tilt_path)
     if len(problems) > start:
         return None
     outside = np.nonzero((t < tilt_t[0]) | (t > tilt_t[-1]))[0]
@@ -383,7 +387,19 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
             )
         )
         return None
-    return pd.DataFrame({"time_s": t, "angle_deg": np.interp(t, tilt_t, angle), "mass_g": mass})
+    joined = tilt_at(t, tilt_t, angle)
+    # What the analysis sees is the joined trace: it must reach the angle the run reached (a
+    # balance log that stopped early, beside a tilt log that went on, is a short trace).
+    problems += _check_reach(joined, balance_lines, run, balance_path)
+    if len(problems) > start:
+        return None
+    return pd.DataFrame({"time_s": t, "angle_deg": joined, "mass_g": mass})
+
+
+def tilt_at(time_s: np.ndarray, tilt_time_s: np.ndarray, tilt_deg: np.ndarray) -> np.ndarray:
+    """The tilt at each of the balance's times, from the tilt log's readings on the same clock:
+    linear between the two readings around it (the one home of this join, the bench's too)."""
+    return np.interp(time_s, tilt_time_s, tilt_deg)
 
 
 def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
@@ -423,7 +439,7 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
         for run in sorted(set(files) - listed):
             problems.append(
                 Problem(
-                    str(next(iter(files[run].values()))),
+                    ", ".join(str(p) for p in files[run].values()),
                     f"run {run} is not in runs.csv",
                     "add its pour and residual to runs.csv, or remove the trace",
                 )

@@ -80,6 +80,17 @@ def _points_by_series_and_curve(catalog: Catalog, points: Mapping, curves) -> di
     The planes of one series of the catalog share its key (its bottom group's grain size), so
     that they share its theta1_inf, theta2 and lambda.
     """
+    unknown = sorted(set(points) - set(catalog.entries))
+    if unknown:
+        raise InputError(
+            [
+                Problem(
+                    "points", f"dataset '{did}' is not in the catalog", "fit the catalog's datasets"
+                )
+                for did in unknown
+            ],
+            title="points and catalog disagree",
+        )
     groups = {}  # (grain of the series, curve) -> [Part]
     for did in sorted(points):
         entry = catalog.entries[did]

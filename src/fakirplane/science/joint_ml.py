@@ -412,32 +412,69 @@ def _unfitted(design: Design, law: str) -> SeriesML:
 
 def series_planes(planes: list[PlaneData], catalog: Catalog | None = None) -> list[list[PlaneData]]:
     """The planes of each series of the catalog (a bottom group and the fakir groups it is the
-    reference of), in the order of their grain sizes, each series in the order
-    ``fit_series_ml`` fits it.  A plane's ``plane`` is its group in ``catalog``; None: the
+    reference of) that has planes here, in the order of their grain sizes, each series in the
+    order ``fit_series_ml`` fits it.  A plane's ``plane`` is its group in ``catalog``; None: the
     catalog of the planes' own grain sizes and nails."""
     catalog = catalog or planes_catalog(planes)
-    by_group = {p.plane: p for p in planes}
-    return [
-        canonical_order([by_group[g] for g in catalog.series[s] if g in by_group])
-        for s in catalog.series_by_grain()
-    ]
+    by_group = _planes_by_group(planes, catalog)
+    out = []
+    for series in catalog.series_by_grain():
+        own = [by_group[g] for g in catalog.series[series] if g in by_group]
+        if own:
+            out.append(canonical_order(own))
+    return out
+
+
+def _planes_by_group(planes: list[PlaneData], catalog: Catalog) -> dict[str, PlaneData]:
+    """{group: plane}, refusing a plane named twice or named as no group of the catalog."""
+    problems, by_group = [], {}
+    for p in planes:
+        if p.plane in by_group:
+            problems.append(Problem(p.source, f"plane '{p.plane}' given twice", _PLANES_FIX))
+        elif p.plane not in catalog.groups:
+            problems.append(
+                Problem(p.source, f"plane '{p.plane}' is no fit group of the catalog", _PLANES_FIX)
+            )
+        by_group.setdefault(p.plane, p)
+    if problems:
+        raise InputError(problems, title="planes and catalog disagree")
+    return by_group
+
+
+_PLANES_FIX = (
+    "give each plane once, named as its fit group (a dataset id, or pooled ids joined by '+')"
+)
 
 
 def planes_catalog(planes: list[PlaneData]) -> Catalog:
     """The catalog of planes given without one: each plane a group of its own, linked to the
-    bottom of its grain size by the catalog's rule (``domain.build_catalog``)."""
-    return build_catalog(
-        Entry(
-            p.plane,
-            Path(p.plane),
-            {
-                "grain_diameter_mm": p.grain_diameter_mm,
-                "nail_diameter_mm": p.nail_diameter_mm,
-                "nail_spacing_mm": p.nail_spacing_mm,
-            },
+    bottom of its grain size by the catalog's rule (``domain.build_catalog``); its refusals are
+    reported in terms of the planes."""
+    names = [p.plane for p in planes]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise InputError(
+            [Problem("planes", f"plane '{n}' given twice", _PLANES_FIX) for n in repeated],
+            title="planes and catalog disagree",
         )
-        for p in planes
-    )
+    try:
+        return build_catalog(
+            Entry(
+                p.plane,
+                Path(p.plane),
+                {
+                    "grain_diameter_mm": p.grain_diameter_mm,
+                    "nail_diameter_mm": p.nail_diameter_mm,
+                    "nail_spacing_mm": p.nail_spacing_mm,
+                },
+            )
+            for p in planes
+        )
+    except InputError as error:
+        fix = "give one plane without nails of each grain size that has fakir planes"
+        raise InputError(
+            [Problem("planes", q.message, fix) for q in error.problems], title=error.title
+        ) from None
 
 
 def canonical_order(planes: list[PlaneData]) -> list[PlaneData]:
