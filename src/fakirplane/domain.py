@@ -90,8 +90,16 @@ def is_fakir_spacing(nail_spacing_mm) -> bool:
 
 
 def is_fakir(metadata: Mapping) -> bool:
-    """True when a dataset's metadata (or a table row) describes a plane with nails."""
-    return is_fakir_spacing(metadata.get("nail_spacing_mm"))
+    """True when a dataset's metadata (or a table row) describes a plane with nails: a row's
+    ``is_fakir`` column where it has one (the catalog's word, carried forward by the tables),
+    else its nail spacing."""
+    flag = parse_flag(metadata.get("is_fakir"))
+    return flag if flag is not None else is_fakir_spacing(metadata.get("nail_spacing_mm"))
+
+
+def fakir_rows(table) -> list[bool]:
+    """``is_fakir`` of every row of a table (a DataFrame): the mask of its fakir planes."""
+    return [is_fakir(row) for row in table.to_dict("records")]
 
 
 def obstacles_per_mm2(spacing_mm: float, lattice: str = "square") -> float:

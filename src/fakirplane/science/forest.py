@@ -33,8 +33,8 @@ from __future__ import annotations
 import math
 
 from ..domain import (
+    fakir_rows,
     forest_abscissa,
-    is_fakir_spacing,
     obstacles_per_mm2,
     parse_flag,
     same_grain,
@@ -373,10 +373,11 @@ def scenario_result(
 
 
 def _bare_rows(fits):
-    """The rows of the planes without nails (every row when the table has no nail column)."""
-    if "nail_spacing_mm" not in fits:
+    """The rows of the planes without nails (``domain.is_fakir``: the table's is_fakir column,
+    else its nail spacing; every row when it has neither)."""
+    if "is_fakir" not in fits and "nail_spacing_mm" not in fits:
         return fits
-    return fits[~fits["nail_spacing_mm"].map(is_fakir_spacing).astype(bool)]
+    return fits[[not f for f in fakir_rows(fits)]]
 
 
 def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
@@ -390,9 +391,10 @@ def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
         fix = f"use one of: {available}"
         problem = Problem(where, f"no dataset {dataset_id!r}", fix, None, "dataset")
         raise InputError([problem], title="unknown dataset")
-    spacing = rows.get("nail_spacing_mm")
-    if spacing is not None and spacing.map(is_fakir_spacing).any():
-        spacing_mm = float(spacing[spacing.map(is_fakir_spacing)].iloc[0])
+    fakir = fakir_rows(rows)
+    if any(fakir):
+        spacing = rows.get("nail_spacing_mm")
+        spacing_mm = math.nan if spacing is None else float(spacing[fakir].iloc[0])
         message = (
             f"dataset {dataset_id!r} is a plane with nails (spacing {spacing_mm:g} mm); the "
             "calculator needs the bare bottom"
