@@ -1,6 +1,7 @@
 # Stage "detect": the avalanches of every dataset given as balance traces (runs.csv and
-# traces/: one file or a balance and a tilt log per run), written as the event table the fits read, and a figure per dataset to
-# check them by eye. A dataset given as avalanches.csv has no job here.
+# traces/: one file, or a balance and a tilt log, per run), written as the event table the fits
+# read, and a figure per dataset to check them by eye. A dataset given as avalanches.csv has no
+# job here.
 
 
 rule detect:
