@@ -148,6 +148,24 @@ def test_detector_finds_the_bench_avalanches(dataset_id):
     assert scores["mass_coverage95"] >= 0.9, scores
 
 
+def test_the_trade_isolates_the_detectors_part_of_the_shift():
+    """A trade row on one grain size's three bench datasets: the traces' own event table holds
+    their true events at the event table's resolution, and the detected events' fits lie closer
+    to it than to the bench's event table (whose runs the traces record differently)."""
+    from fakirplane.study import detection as trade
+
+    runs = trade.bench_runs(PAPER, only=["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"])
+    reference = trade.reported_fits(trade.event_table_datasets(runs))
+    _, _, _, own = trade.traces_condition(runs[:1], None, None)
+    angles = own["dg0.75_bottom"].events["angle_deg"].to_numpy(float)
+    np.testing.assert_allclose(angles, np.round(angles, 1), atol=1e-9)  # the event table's 0.1
+    row = trade.condition_row("default", {}, runs, reference)
+    own_shifts = [row[f"{p}_shift_own_max"] for p in ("theta1", "theta2", "lambda")]
+    shifts = [row[f"{p}_shift_max"] for p in ("theta1", "theta2", "lambda")]
+    assert max(own_shifts) < 1 / 3, row
+    assert sum(own_shifts) < sum(shifts), row
+
+
 def _one_run(avalanches, final_deg=40.0, **options):
     o = resolve_trace_options({**IDEAL, **options})
     table = pd.DataFrame(avalanches, columns=["angle_deg", "collected_g"])

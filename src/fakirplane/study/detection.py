@@ -144,7 +144,8 @@ def event_table_datasets(runs: list[tuple]) -> dict:
 
 def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> pd.DataFrame:
     """The event table a perfect detector would write: the traces' true onset angles and masses,
-    to the traces' resolutions (a control: what the traces differ by from the event table)."""
+    to the resolutions of ``meta`` (the traces', for the perfect-detection control; the event
+    table's, for the traces' own event table: what cutting them by hand without error gives)."""
     from ..science.detect import event_table
 
     avalanches = {
@@ -155,13 +156,25 @@ def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> p
     return event_table(runs, avalanches, meta["angle_resolution_deg"], meta["balance_resolution_g"])
 
 
+def own_event_table_dataset(did, metadata, runs, trace_truth):
+    """The traces' true events as the dataset's event table holds its events (``metadata``:
+    the event table's, its resolutions): the reference that isolates the detector's own effect
+    from how the traces' runs differ from the event table's."""
+    from ..io.events import format_avalanches
+    from .replicates import dataset_from_texts
+
+    table = truth_events(runs, trace_truth, metadata)
+    return dataset_from_texts(did, metadata, format_avalanches(table, metadata))
+
+
 def traces_condition(
     runs: list[tuple], trace_options: dict | None, detection: dict | None, perfect: bool = False
-) -> tuple[dict, pd.DataFrame, float]:
+) -> tuple[dict, pd.DataFrame, float, dict]:
     """The same runs recorded as traces under ``trace_options`` and detected with the
     ``detection`` settings: (datasets from the detected event tables, the detections matched
-    to the traces' truth, the detector's median seconds per run).  ``perfect``: the datasets
-    hold the traces' true events instead (the detector still runs, for its scores)."""
+    to the traces' truth, the detector's median seconds per run, the traces' own event tables
+    (``own_event_table_dataset``)).  ``perfect``: the datasets hold the traces' true events
+    instead (the detector still runs, for its scores)."""
     import time
 
     from ..bench.files import trace_metadata
@@ -172,7 +185,7 @@ def traces_condition(
 
     options = resolve_trace_options(trace_options)
     settings = DetectorSettings.of(detection)
-    datasets, matched, seconds = {}, [], []
+    datasets, matched, seconds, own = {}, [], [], {}
     for did, metadata, events, truth, seed in runs:
         table, traces, trace_truth = simulate_traces(truth, events, options, seed)
         meta = trace_metadata(metadata, options)
@@ -188,8 +201,9 @@ def traces_condition(
         if perfect:
             detected = truth_events(table, trace_truth, meta)
         datasets[did] = dataset_from_texts(did, meta, format_avalanches(detected, meta))
+        own[did] = own_event_table_dataset(did, metadata, table, trace_truth)
         matched.append(matched_table(detections, trace_truth).assign(dataset=did))
-    return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds))
+    return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds)), own
 
 
 def downstream_effect(reference: tuple, traces: tuple) -> dict:
@@ -217,11 +231,19 @@ def downstream_effect(reference: tuple, traces: tuple) -> dict:
 
 def condition_row(name: str, condition: dict, runs: list[tuple], reference: tuple) -> dict:
     """One condition of the trade: its detection scores, cost and downstream effect."""
-    datasets, matched, seconds = traces_condition(
+    datasets, matched, seconds, own = traces_condition(
         runs, condition.get("traces"), condition.get("detection"), condition.get("perfect", False)
     )
     scores = detection_scores(matched)
-    effect = downstream_effect(reference, reported_fits(datasets))
+    fits = reported_fits(datasets)
+    effect = downstream_effect(reference, fits)
+    against_own = downstream_effect(reported_fits(own), fits)
+    own_columns = {
+        "theta1_shift_own_max": against_own["theta1_shift_max"],
+        "theta2_shift_own_max": against_own["theta2_shift_max"],
+        "lambda_shift_own_max": against_own["lambda_shift_max"],
+        "slope_shift_own": against_own["slope_shift"],
+    }
     options = {**(condition.get("traces") or {}), **(condition.get("detection") or {})}
     return {
         "condition": name,
@@ -233,6 +255,7 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
         **scores,
         "detect_seconds_per_run": seconds,
         **effect,
+        **own_columns,
     }
 
 
