@@ -7,10 +7,12 @@ import pytest
 from fakirplane.domain import (
     Entry,
     Plane,
+    bottom_rows,
     build_catalog,
     forest_abscissa,
     is_fakir,
     is_fakir_spacing,
+    parse_flag,
     same_grain,
 )
 from fakirplane.errors import InputError
@@ -68,6 +70,34 @@ def test_each_fakir_group_is_linked_once_to_its_bottom_reference():
     assert catalog.reference == {"f075": "b075", "f075wide": "b075"}
     assert catalog.bottom_groups() == ["b05", "b075"]
     assert catalog.groups_with_grain(0.75) == ["b075", "f075", "f075wide"]
+
+
+def test_a_rows_is_fakir_column_is_the_word_and_the_spacing_only_its_fallback():
+    import numpy as np
+    import pandas as pd
+
+    # the column wins, whatever the spacing says
+    assert is_fakir({"is_fakir": False, "nail_spacing_mm": 7.07}) is False
+    assert is_fakir({"is_fakir": np.True_, "nail_spacing_mm": float("nan")}) is True
+    assert is_fakir({"is_fakir": "True", "nail_spacing_mm": None}) is True
+    assert is_fakir({"is_fakir": 1.0, "nail_spacing_mm": None}) is True
+    # an empty cell (None, NaN, pandas' NA) falls back to the spacing, as metadata does
+    for empty in (None, float("nan"), pd.NA):
+        assert is_fakir({"is_fakir": empty, "nail_spacing_mm": 7.07}) is True
+        assert is_fakir({"is_fakir": empty, "nail_spacing_mm": float("nan")}) is False
+    assert is_fakir({"nail_spacing_mm": 14.14}) and not is_fakir({"nail_spacing_mm": None})
+    assert parse_flag(0.0) is False and parse_flag(2.0) is None
+    table = pd.DataFrame(
+        {
+            "dataset": list("abc"),
+            "nail_spacing_mm": [7.07, None, 7.07],
+            "is_fakir": [False, pd.NA, True],
+        },
+        index=[10, 3, 7],
+    )
+    assert list(bottom_rows(table)["dataset"]) == ["a", "b"]
+    # an empty table keeps its columns
+    assert list(bottom_rows(table.iloc[:0]).columns) == ["dataset", "nail_spacing_mm", "is_fakir"]
 
 
 def test_series_come_in_the_order_of_their_grain_sizes_not_of_their_ids():

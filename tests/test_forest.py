@@ -401,6 +401,14 @@ def test_bottom_from_fits():
         forest.bottom_from_fits(fits_table(), "nope")
     with pytest.raises(InputError, match="plane with nails"):
         forest.bottom_from_fits(fits_table(), "nails7")
+    # an empty fits table: the readable refusal, not a KeyError
+    with pytest.raises(InputError, match="use one of: none"):
+        forest.bottom_from_fits(fits_table().iloc[:0], "bare")
+    # the table's is_fakir column is the plane's kind: a row it marks fakir is refused as such
+    marked = fits_table().assign(is_fakir=lambda t: t["dataset"] != "bare")
+    marked.loc[marked["dataset"] == "bare", "is_fakir"] = True
+    with pytest.raises(InputError, match="'bare' is a plane with nails; the calculator"):
+        forest.bottom_from_fits(marked, "bare")
 
 
 def test_reference_dataset_picks_the_bare_plane_at_that_grain_size():

@@ -8,6 +8,7 @@ profiles/slurm; the only extra flags are the ones a cluster without slurmdbd nee
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -150,7 +151,9 @@ def stop_on_slurm(proc: subprocess.Popen) -> None:
     try:
         proc.wait(timeout=60)
     except subprocess.TimeoutExpired:
-        proc.kill()
+        # timeout leads its own process group (it was not run --foreground): SIGKILL cannot be
+        # passed on, so it goes to the whole group, Snakemake included.
+        os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
 
 

@@ -149,20 +149,21 @@ def test_detector_finds_the_bench_avalanches(dataset_id):
 
 
 def test_the_trade_isolates_the_detectors_part_of_the_shift():
-    """A trade row on one grain size's three bench datasets: the traces' own event table holds
-    their true events at the event table's resolution, and the detected events' fits lie closer
-    to it than to the bench's event table (whose runs the traces record differently)."""
+    """Trade rows on one grain size's three bench datasets: the detector's own part of the shift
+    is measured against the fits of the traces' true events (zero for the perfect-detection
+    control, which fits those very events), and is smaller than the shift from the bench's event
+    tables, whose runs the traces record differently."""
     from fakirplane.study import detection as trade
 
     runs = trade.bench_runs(PAPER, only=["dg0.75_bottom", "dg0.75_D2_S14.14", "dg0.75_D2_S7.07"])
     reference = trade.reported_fits(trade.event_table_datasets(runs))
-    _, _, _, own = trade.traces_condition(runs[:1], None, None)
-    angles = own["dg0.75_bottom"].events["angle_deg"].to_numpy(float)
-    np.testing.assert_allclose(angles, np.round(angles, 1), atol=1e-9)  # the event table's 0.1
+    own = ("theta1_shift_own_max", "theta2_shift_own_max", "lambda_shift_own_max")
+    perfect = trade.condition_row("perfect", {"perfect": True}, runs, reference)
+    assert [perfect[c] for c in own] == [0.0, 0.0, 0.0] and perfect["slope_shift_own"] == 0.0
     row = trade.condition_row("default", {}, runs, reference)
-    own_shifts = [row[f"{p}_shift_own_max"] for p in ("theta1", "theta2", "lambda")]
+    own_shifts = [row[c] for c in own]
     shifts = [row[f"{p}_shift_max"] for p in ("theta1", "theta2", "lambda")]
-    assert max(own_shifts) < 1 / 3, row
+    assert 0 < max(own_shifts) < 1 / 3, row
     assert sum(own_shifts) < sum(shifts), row
 
 

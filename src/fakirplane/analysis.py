@@ -15,7 +15,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-from .domain import CURVES, Catalog
+from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
 from .science.censoring import run_ends, with_run_ends
@@ -321,7 +321,7 @@ def bottom_groups(fits: pd.DataFrame) -> list[dict]:
     priors), from the fits table."""
     rows = []
     for r in fits.to_dict("records"):
-        if bool(r.get("is_fakir")):
+        if is_fakir(r):
             continue
         rows.append(
             {

@@ -113,8 +113,8 @@ DETECTION_TRADE = Table(
         "slope_shift",
         "slope_events",
         "slope_traces",
-        # the same shifts against the traces' own true events, cut as an event table at its
-        # resolution: the detector's own part of the shifts above
+        # the same shifts against the fits of the traces' true events (the same metadata): the
+        # detector's own part of the shifts above
         "theta1_shift_own_max",
         "theta2_shift_own_max",
         "lambda_shift_own_max",

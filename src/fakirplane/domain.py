@@ -61,6 +61,8 @@ def parse_flag(value, missing=None):
         return value
     if value is None:
         return missing
+    if isinstance(value, float) and value in (0.0, 1.0):
+        return value == 1.0  # a 1/0 column with blanks reads as floats
     # numpy's booleans and integers print as the words; NaN, pandas' NA and blanks as none
     text = str(value).strip().lower()
     if text in YES_WORDS:
@@ -98,8 +100,14 @@ def is_fakir(metadata: Mapping) -> bool:
 
 
 def fakir_rows(table) -> list[bool]:
-    """``is_fakir`` of every row of a table (a DataFrame): the mask of its fakir planes."""
+    """``is_fakir`` of every row of a table (a DataFrame), in order."""
     return [is_fakir(row) for row in table.to_dict("records")]
+
+
+def bottom_rows(table):
+    """The rows of a table (a DataFrame) on planes without nails, all its columns kept (an
+    empty table too: a boolean list would select columns instead)."""
+    return table.iloc[[i for i, fakir in enumerate(fakir_rows(table)) if not fakir]]
 
 
 def obstacles_per_mm2(spacing_mm: float, lattice: str = "square") -> float:

@@ -10,7 +10,7 @@ import pandas as pd
 import yaml
 
 from .contracts import VALIDATION
-from .domain import is_fakir_spacing, same_grain
+from .domain import bottom_rows, is_fakir, same_grain
 from .errors import InputError, Problem
 from .science.stats import Z95
 
@@ -27,7 +27,7 @@ def _fit_row(fits: pd.DataFrame, sel: dict) -> pd.Series | None:
             row["grain_diameter_mm"], sel["grain_diameter_mm"]
         ):
             continue
-        fakir = is_fakir_spacing(row["nail_spacing_mm"])
+        fakir = is_fakir(row)
         if sel.get("plane") == "bottom":
             if not fakir:
                 return row
@@ -67,7 +67,7 @@ def _reproduce(entry: dict, fits: pd.DataFrame, collapse: dict) -> tuple[float, 
                 return _num(item[sel["key"]]), _num(ci[0]), _num(ci[1])
         return nan, nan, nan
     if kind == "mean_difference":
-        bottom = fits[[not is_fakir_spacing(s) for s in fits["nail_spacing_mm"]]]
+        bottom = bottom_rows(fits)
         col = sel["column"]
         wide = bottom.pivot_table(index="grain_diameter_mm", columns="curve", values=col)
         if not {"start", "stop"} <= set(wide.columns):

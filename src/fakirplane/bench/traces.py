@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError, Problem
-from ..io.traces import RUNS_COLUMNS, tilt_at
+from ..io.traces import MIN_TRACE_ROWS, RUNS_COLUMNS, tilt_at
 
 TRACE_DEFAULTS = {
     "sampling_hz": 10.0,
@@ -92,6 +92,8 @@ TRACE_TRUTH_COLUMNS = (
     "mass_g",
     "delayed",
 )
+# The slowest tilt log the bench writes: a run of the bench lasts minutes, so 10 readings or more.
+MIN_TILT_LOG_HZ = 0.1
 # A tag of the traces' random stream, so that it never coincides with the event table's.
 _STREAM_TAG = 0x7452  # "tR"
 
@@ -119,6 +121,15 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
             Problem(source, "trace option 'straggler_fraction' must be below 0.5", "e.g. 0.01")
         )
     log_hz = resolved["tilt_log_hz"]
+    if 0 < log_hz < MIN_TILT_LOG_HZ:
+        problems.append(
+            Problem(
+                source,
+                f"trace option 'tilt_log_hz' ({log_hz:g}) must be 0 or at least "
+                f"{MIN_TILT_LOG_HZ:g}: a reader needs {MIN_TRACE_ROWS} tilt readings per run",
+                "e.g. tilt_log_hz: 1",
+            )
+        )
     every = resolved["sampling_hz"] / log_hz if not problems and log_hz > 0 else 1.0
     if every < 1 or abs(every - round(every)) > 1e-9:
         problems.append(

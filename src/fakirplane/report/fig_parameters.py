@@ -13,7 +13,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..domain import CURVES, fakir_rows
+from ..domain import CURVES, bottom_rows
 from .style import (
     BLACK,
     BLUE,
@@ -56,7 +56,7 @@ def fig3(fits: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     hollow grey symbol with no bar. The line lambda = d_g is drawn in (b).
     """
     require_fits(fits)
-    bottom = fits[[not f for f in fakir_rows(fits)]]
+    bottom = bottom_rows(fits)
     bottom = bottom.assign(_grain=pd.to_numeric(bottom["grain_diameter_mm"], errors="coerce"))
     bottom = bottom.sort_values(["_grain", "curve", "dataset"], kind="mergesort")
     grains = bottom["_grain"].to_numpy(dtype=float)

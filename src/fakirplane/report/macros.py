@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..domain import fakir_rows, same_grain
+from ..domain import bottom_rows, same_grain
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from .latex import (
@@ -112,7 +112,7 @@ class Results:
     @cached_property
     def bottom(self) -> pd.DataFrame:
         """The fits on planes without nails."""
-        return self.fits[[not f for f in fakir_rows(self.fits)]]
+        return bottom_rows(self.fits)
 
     def bottom_tan(self, column: str) -> np.ndarray:
         return np.tan(np.radians(self.bottom[column].to_numpy(float)))

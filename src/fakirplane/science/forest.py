@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 
 from ..domain import (
+    bottom_rows,
     fakir_rows,
     forest_abscissa,
     obstacles_per_mm2,
@@ -377,7 +378,7 @@ def _bare_rows(fits):
     else its nail spacing; every row when it has neither)."""
     if "is_fakir" not in fits and "nail_spacing_mm" not in fits:
         return fits
-    return fits[[not f for f in fakir_rows(fits)]]
+    return bottom_rows(fits)
 
 
 def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
@@ -395,9 +396,10 @@ def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
     if any(fakir):
         spacing = rows.get("nail_spacing_mm")
         spacing_mm = math.nan if spacing is None else float(spacing[fakir].iloc[0])
+        which = f" (spacing {spacing_mm:g} mm)" if math.isfinite(spacing_mm) else ""
         message = (
-            f"dataset {dataset_id!r} is a plane with nails (spacing {spacing_mm:g} mm); the "
-            "calculator needs the bare bottom"
+            f"dataset {dataset_id!r} is a plane with nails{which}; the calculator needs the "
+            "bare bottom"
         )
         problem = Problem(
             where, message, f"use a plane without nails: {available}", None, "dataset"

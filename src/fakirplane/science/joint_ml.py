@@ -471,9 +471,16 @@ def planes_catalog(planes: list[PlaneData]) -> Catalog:
             for p in planes
         )
     except InputError as error:
-        fix = "give one plane without nails of each grain size that has fakir planes"
+        # The catalog's fixes speak of folders and the config's options: say it of planes.
+        fixes = {
+            "missing bottom reference": "give a plane without nails of each grain size that has "
+            "fakir planes",
+            "duplicate datasets": "give each grain size's plane once (fit the pooled points "
+            "of a plane as one PlaneData)",
+        }
         raise InputError(
-            [Problem("planes", q.message, fix) for q in error.problems], title=error.title
+            [Problem("planes", q.message, fixes.get(error.title, q.fix)) for q in error.problems],
+            title=error.title,
         ) from None
 
 

@@ -144,8 +144,8 @@ def event_table_datasets(runs: list[tuple]) -> dict:
 
 def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> pd.DataFrame:
     """The event table a perfect detector would write: the traces' true onset angles and masses,
-    to the resolutions of ``meta`` (the traces', for the perfect-detection control; the event
-    table's, for the traces' own event table: what cutting them by hand without error gives)."""
+    to the traces' resolutions (the perfect-detection control, and the reference of the
+    detector's own effect)."""
     from ..science.detect import event_table
 
     avalanches = {
@@ -156,25 +156,15 @@ def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> p
     return event_table(runs, avalanches, meta["angle_resolution_deg"], meta["balance_resolution_g"])
 
 
-def own_event_table_dataset(did, metadata, runs, trace_truth):
-    """The traces' true events as the dataset's event table holds its events (``metadata``:
-    the event table's, its resolutions): the reference that isolates the detector's own effect
-    from how the traces' runs differ from the event table's."""
-    from ..io.events import format_avalanches
-    from .replicates import dataset_from_texts
-
-    table = truth_events(runs, trace_truth, metadata)
-    return dataset_from_texts(did, metadata, format_avalanches(table, metadata))
-
-
 def traces_condition(
     runs: list[tuple], trace_options: dict | None, detection: dict | None, perfect: bool = False
 ) -> tuple[dict, pd.DataFrame, float, dict]:
     """The same runs recorded as traces under ``trace_options`` and detected with the
     ``detection`` settings: (datasets from the detected event tables, the detections matched
-    to the traces' truth, the detector's median seconds per run, the traces' own event tables
-    (``own_event_table_dataset``)).  ``perfect``: the datasets hold the traces' true events
-    instead (the detector still runs, for its scores)."""
+    to the traces' truth, the detector's median seconds per run, datasets of the traces' true
+    events with the same metadata: what a detector without error would give, the reference of
+    the detector's own effect).  ``perfect``: the datasets hold the traces' true events instead
+    (the detector still runs, for its scores)."""
     import time
 
     from ..bench.files import trace_metadata
@@ -198,10 +188,13 @@ def traces_condition(
             balance_resolution_g=meta["balance_resolution_g"],
         )
         seconds.append((time.perf_counter() - started) / max(1, len(traces)))
-        if perfect:
-            detected = truth_events(table, trace_truth, meta)
-        datasets[did] = dataset_from_texts(did, meta, format_avalanches(detected, meta))
-        own[did] = own_event_table_dataset(did, metadata, table, trace_truth)
+        true_events = truth_events(table, trace_truth, meta)
+        own[did] = dataset_from_texts(did, meta, format_avalanches(true_events, meta))
+        datasets[did] = (
+            own[did]
+            if perfect
+            else dataset_from_texts(did, meta, format_avalanches(detected, meta))
+        )
         matched.append(matched_table(detections, trace_truth).assign(dataset=did))
     return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds)), own
 
