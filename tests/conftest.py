@@ -12,7 +12,15 @@ import tempfile
 from pathlib import Path
 
 import pytest
-import snakemake_process
+
+from fakirplane.parallel import limit_blas_threads
+
+# One BLAS thread per test process, as the command line and Snakemake's jobs have: two workers
+# each starting a BLAS thread per core made a 400 x 400 collapse 30 times slower (13 s against
+# 0.4 s, two processes at once on the 2-core machine). Before numpy is first imported.
+limit_blas_threads()
+
+import snakemake_process  # noqa: E402  (imports Snakemake, and numpy with it)
 
 REPO = Path(__file__).resolve().parents[1]
 COPIED = [
