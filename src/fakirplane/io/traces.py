@@ -219,13 +219,15 @@ def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> l
     """The problems of one parsed trace against its row of runs.csv."""
     t, angle, mass = values["time_s"], values["angle_deg"], values["mass_g"]
     if len(t) < MIN_TRACE_ROWS:
-        return [
-            Problem(path, f"only {len(t)} readings", f"a trace has at least {MIN_TRACE_ROWS} rows")
-        ]
+        return [_too_few(len(t), path, "a trace")]
     problems = _check_times(t, lines, path)
     problems += _check_angles(angle, lines, path)
     problems += _check_masses(t, mass, lines, run, path)
     return problems + _check_reach(angle, lines, run, path)
+
+
+def _too_few(n: int, path: str, what: str, why: str = "") -> Problem:
+    return Problem(path, f"only {n} readings", f"{what} has at least {MIN_TRACE_ROWS} rows{why}")
 
 
 def _sampling_step(t: np.ndarray) -> float:
@@ -350,25 +352,13 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
     t, mass = balance["time_s"], balance["mass_g"]
     tilt_t, angle = tilt["time_s"], tilt["angle_deg"]
     if len(t) < MIN_TRACE_ROWS:
-        problems.append(
-            Problem(
-                balance_path,
-                f"only {len(t)} readings",
-                f"a balance log has at least {MIN_TRACE_ROWS} rows",
-            )
-        )
+        problems.append(_too_few(len(t), balance_path, "a balance log"))
     else:
         problems += _check_times(t, balance_lines, balance_path)
         problems += _check_masses(t, mass, balance_lines, run, balance_path)
     if len(tilt_t) < MIN_TRACE_ROWS:
-        problems.append(
-            Problem(
-                tilt_path,
-                f"only {len(tilt_t)} readings",
-                f"a tilt log has at least {MIN_TRACE_ROWS} rows: the tilt between two readings is "
-                "taken as straight",
-            )
-        )
+        why = ": the tilt between two readings is taken as straight"
+        problems.append(_too_few(len(tilt_t), tilt_path, "a tilt log", why))
     else:
         problems += _check_times(tilt_t, tilt_lines, tilt_path)
         problems += _check_angles(angle, tilt_lines, tilt_path)

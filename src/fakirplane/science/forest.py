@@ -373,21 +373,13 @@ def scenario_result(
 # --------------------------------------------------------- The bare bottom, from the fits table
 
 
-def _bare_rows(fits):
-    """The rows of the planes without nails (``domain.is_fakir``: the table's is_fakir column,
-    else its nail spacing; every row when it has neither)."""
-    if "is_fakir" not in fits and "nail_spacing_mm" not in fits:
-        return fits
-    return bottom_rows(fits)
-
-
 def bottom_from_fits(fits, dataset_id: str, where: str = "fits table") -> dict:
     """The bottom parameters of one plane without obstacles, from a fits table (DataFrame).
 
     Raises InputError when the dataset is absent, has obstacles, or lacks a curve.
     """
     rows = fits[fits["dataset"].astype(str) == str(dataset_id)]
-    available = ", ".join(sorted(set(_bare_rows(fits)["dataset"].astype(str)))) or "none"
+    available = ", ".join(sorted(set(bottom_rows(fits)["dataset"].astype(str)))) or "none"
     if rows.empty:
         fix = f"use one of: {available}"
         problem = Problem(where, f"no dataset {dataset_id!r}", fix, None, "dataset")
@@ -433,7 +425,7 @@ def reference_dataset(fits, grain_diameter_mm: float, where: str = "fits table")
 
     Raises InputError naming the grain sizes that do have a bare-bottom fit.
     """
-    bare = _bare_rows(fits)
+    bare = bottom_rows(fits)
     grains = bare["grain_diameter_mm"].astype(float)
     match = bare[grains.map(lambda g: same_grain(g, grain_diameter_mm)).astype(bool)]
     if match.empty:

@@ -416,7 +416,14 @@ def series_planes(planes: list[PlaneData], catalog: Catalog | None = None) -> li
     order ``fit_series_ml`` fits it.  A plane's ``plane`` is its group in ``catalog``; None: the
     catalog of the planes' own grain sizes and nails."""
     catalog = catalog or planes_catalog(planes)
-    by_group = _planes_by_group(planes, catalog)
+    problems = _named_twice(planes) + [
+        Problem(p.source, f"plane '{p.plane}' is no fit group of the catalog", _PLANES_FIX)
+        for p in planes
+        if p.plane not in catalog.groups
+    ]
+    if problems:
+        raise InputError(problems, title="planes and catalog disagree")
+    by_group = {p.plane: p for p in planes}
     out = []
     for series in catalog.series_by_grain():
         own = [by_group[g] for g in catalog.series[series] if g in by_group]
@@ -425,20 +432,15 @@ def series_planes(planes: list[PlaneData], catalog: Catalog | None = None) -> li
     return out
 
 
-def _planes_by_group(planes: list[PlaneData], catalog: Catalog) -> dict[str, PlaneData]:
-    """{group: plane}, refusing a plane named twice or named as no group of the catalog."""
-    problems, by_group = [], {}
+def _named_twice(planes: list[PlaneData]) -> list[Problem]:
+    """A problem for every plane whose name an earlier plane has."""
+    seen: set[str] = set()
+    problems = []
     for p in planes:
-        if p.plane in by_group:
+        if p.plane in seen:
             problems.append(Problem(p.source, f"plane '{p.plane}' given twice", _PLANES_FIX))
-        elif p.plane not in catalog.groups:
-            problems.append(
-                Problem(p.source, f"plane '{p.plane}' is no fit group of the catalog", _PLANES_FIX)
-            )
-        by_group.setdefault(p.plane, p)
-    if problems:
-        raise InputError(problems, title="planes and catalog disagree")
-    return by_group
+        seen.add(p.plane)
+    return problems
 
 
 _PLANES_FIX = (
@@ -450,13 +452,9 @@ def planes_catalog(planes: list[PlaneData]) -> Catalog:
     """The catalog of planes given without one: each plane a group of its own, linked to the
     bottom of its grain size by the catalog's rule (``domain.build_catalog``); its refusals are
     reported in terms of the planes."""
-    names = [p.plane for p in planes]
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise InputError(
-            [Problem("planes", f"plane '{n}' given twice", _PLANES_FIX) for n in repeated],
-            title="planes and catalog disagree",
-        )
+    twice = _named_twice(planes)  # in terms of planes, not of the catalog's dataset ids
+    if twice:
+        raise InputError(twice, title="planes and catalog disagree")
     try:
         return build_catalog(
             Entry(

@@ -200,9 +200,10 @@ def traces_condition(
 
 
 def downstream_effect(reference: tuple, traces: tuple) -> dict:
-    """How far the fits from traces fall from the fits of the same runs' event tables, in units
-    of the event tables' 95 % interval width: the median and largest |shift| / width over the
-    fit groups and curves of theta1, theta2 and lambda, and the collapse slope's."""
+    """How far the fits from traces fall from the reference's fits (the same runs' event tables,
+    or the traces' true events), in units of the reference's 95 % interval width: the median and
+    largest |shift| / width over the fit groups and curves of theta1, theta2 and lambda, and the
+    collapse slope's."""
     ref_fits, ref_summary = reference
     fits, summary = traces
     keys = ["dataset", "curve"]
@@ -230,7 +231,8 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
     scores = detection_scores(matched)
     fits = reported_fits(datasets)
     effect = downstream_effect(reference, fits)
-    against_own = downstream_effect(reported_fits(own), fits)
+    # The perfect-detection control's datasets are its own reference: fitted once.
+    against_own = downstream_effect(fits if condition.get("perfect") else reported_fits(own), fits)
     own_columns = {
         "theta1_shift_own_max": against_own["theta1_shift_max"],
         "theta2_shift_own_max": against_own["theta2_shift_max"],
