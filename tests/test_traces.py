@@ -112,7 +112,10 @@ def test_two_logs_of_a_run_are_joined_on_the_balance_clock(tmp_path):
     scores = detection_scores(matched_table(detect_all(traces), truth))
     assert scores["true_events"] > 200
     assert scores["missed_false_fraction"] <= 0.025, scores
-    assert abs(scores["angle_bias_deg"]) <= 0.02, scores
+    # An onset is where the held tilt stops, and the straight line between the 1 Hz readings
+    # either side of that corner passes 0.1 deg/s x 1 s / 6 = 0.017 deg below it on average:
+    # early by that more than with the tilt at every weighing (docs/detection.md).
+    assert -0.035 <= scores["angle_bias_deg"] <= -0.01, scores
     assert scores["angle_sd_deg"] <= 0.05, scores
 
 
@@ -252,6 +255,29 @@ def test_two_avalanches_in_quick_succession_are_split():
     np.testing.assert_allclose(found["onset_time_s"], truth["onset_time_s"], atol=0.2)
     np.testing.assert_allclose(found["mass_g"], truth["mass_g"], atol=0.5)
     assert all("split" in f for f in found["flags"])
+
+
+def test_a_held_tilt_keeps_a_restart_at_its_angle_and_a_moving_one_records_it_later():
+    """With the motor holding through the flow (the default), a restart at the angle the layer
+    was set off at keeps that angle; tilting on, it comes a flow and a gap later, by the tilt
+    rate times that time."""
+    held_trace, held = _one_run([(30.0, 20.0), (30.0, 8.0)], pause_rate_per_min=0)
+    _, moving = _one_run([(30.0, 20.0), (30.0, 8.0)], pause_rate_per_min=0, tilt_hold_s=0)
+    o = resolve_trace_options(IDEAL)
+    wait_s = o["flow_time_s"] + o["restart_gap_s"]
+    for truth in (held, moving):
+        assert truth["delayed"].tolist() == [False, True]
+        assert truth["onset_time_s"][1] - truth["onset_time_s"][0] == pytest.approx(wait_s)
+    np.testing.assert_allclose(held["onset_angle_deg"], [30.0, 30.0], atol=1e-9)
+    assert moving["onset_angle_deg"][1] - moving["onset_angle_deg"][0] == pytest.approx(
+        o["tilt_rate_deg_s"] * wait_s
+    )
+    # the trace's own tilt is flat over both holds (one an onset) and tilts on after them
+    t, angle = held_trace["time_s"].to_numpy(), held_trace["angle_deg"].to_numpy()
+    end = held["onset_time_s"][1] + o["tilt_hold_s"]
+    hold = (t > held["onset_time_s"][0]) & (t < end)
+    assert np.ptp(angle[hold]) == pytest.approx(0.0, abs=0.011)
+    assert angle[np.searchsorted(t, end + 2.0)] == pytest.approx(30.2, abs=0.011)
 
 
 def test_a_shallow_second_peak_is_merged_and_marked():

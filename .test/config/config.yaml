@@ -223,3 +223,5 @@ study:
     noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
     rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}
     tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated
+    tilt_on_during_flow: {traces: {tilt_hold_s: 0}}   # the motor tilts on while the plane flows
+    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true}   # its control

@@ -11,9 +11,12 @@ What is simulated, per run (one pour), on one time axis sampled at ``sampling_hz
   is then the one interpolated from it, as the reader of the two logs has it).
 - **Avalanches.** Avalanche k starts when the tilt reaches its angle, but never before the
   previous one has flowed off and ``restart_gap_s`` has passed (a layer set off again at the
-  same angle restarts once the plane has drained): its true onset angle is then the tilt at that
-  later time, and the trace's truth records it.  Its outflow rate jumps at onset and decays
-  exponentially, 95 % of its mass gone within ``flow_time_s``.
+  same angle restarts once the plane has drained).  The motor holds the tilt for
+  ``tilt_hold_s`` from each onset, by default until such a restart could come, so that a
+  restart keeps the angle the event table gives it; with a shorter hold the tilt goes on and
+  the restart's true onset angle is the tilt at that later time.  The trace's truth records
+  it.  Its outflow rate jumps at onset and decays exponentially, 95 % of its mass gone within
+  ``flow_time_s``.
 - **Balance.** The pan reads the mass collected so far (the mass in free fall is compensated by
   the momentum of the stream), plus an impact overshoot (``impact_s`` times the outflow rate)
   that settles with the time constant ``settling_time_s``, single-sample impact spikes of clumps
@@ -51,6 +54,9 @@ TRACE_DEFAULTS = {
     "impact_s": 0.05,
     "flow_time_s": 2.0,
     "restart_gap_s": 0.5,
+    # The motor holds the tilt this long from an outflow's onset (0: it tilts on while the plane
+    # flows); by default until a restart could come, so restarts keep their angle.
+    "tilt_hold_s": 2.5,
     "spikes_per_avalanche": 1.0,
     "spike_mass_g": 0.5,
     "straggler_fraction": 0.01,
@@ -73,6 +79,7 @@ _MAY_BE_ZERO = {
     "drift_g_per_min",
     "impact_s",
     "restart_gap_s",
+    "tilt_hold_s",
     "spikes_per_avalanche",
     "spike_mass_g",
     "straggler_fraction",
@@ -178,6 +185,20 @@ def _tilt_knots(final_angle_deg: float, o: dict, rng) -> tuple[np.ndarray, np.nd
     return np.array(times), np.array(angles)
 
 
+def _held(knots: tuple[np.ndarray, np.ndarray], at_s: float, hold_s: float):
+    """The tilt knots with the tilt held for ``hold_s`` from time ``at_s`` (later knots move on
+    by as much)."""
+    times, angles = knots
+    if hold_s <= 0:
+        return knots
+    angle = float(np.interp(at_s, times, angles))
+    before = times < at_s
+    return (
+        np.concatenate([times[before], [at_s, at_s + hold_s], times[~before] + hold_s]),
+        np.concatenate([angles[before], [angle, angle], angles[~before]]),
+    )
+
+
 def _time_at(angle_deg: float, knots: tuple[np.ndarray, np.ndarray]) -> float:
     """The first time the tilt reaches an angle (the start of a pause at that angle)."""
     times, angles = knots
@@ -220,6 +241,7 @@ def simulate_run_trace(
         delayed.append(t < ready)
         onsets.append(max(t, ready))
         ready = onsets[-1] + o["flow_time_s"] + o["restart_gap_s"]
+        knots = _held(knots, onsets[-1], o["tilt_hold_s"])
     onsets = np.array(onsets)
     end = (
         max(knots[0][-1], ready)
