@@ -112,9 +112,9 @@ def test_two_logs_of_a_run_are_joined_on_the_balance_clock(tmp_path):
     scores = detection_scores(matched_table(detect_all(traces), truth))
     assert scores["true_events"] > 200
     assert scores["missed_false_fraction"] <= 0.025, scores
-    # An onset is where the held tilt stops, and the straight line between the 1 Hz readings
-    # either side of that corner passes 0.1 deg/s x 1 s / 6 = 0.017 deg below it on average:
-    # early by that more than with the tilt at every weighing (docs/detection.md).
+    # An onset is where the tilt stops for its hold, and the straight line between the 1 Hz
+    # readings either side of that corner passes below it (0.1 deg/s x 1 s / 6 = 0.017 deg on
+    # average): earlier than with the tilt at every weighing (docs/detection.md).
     assert -0.035 <= scores["angle_bias_deg"] <= -0.01, scores
     assert scores["angle_sd_deg"] <= 0.05, scores
 
@@ -278,6 +278,40 @@ def test_a_held_tilt_keeps_a_restart_at_its_angle_and_a_moving_one_records_it_la
     hold = (t > held["onset_time_s"][0]) & (t < end)
     assert np.ptp(angle[hold]) == pytest.approx(0.0, abs=0.011)
     assert angle[np.searchsorted(t, end + 2.0)] == pytest.approx(30.2, abs=0.011)
+
+
+def test_a_hold_keeps_the_tilt_still_for_its_time_and_a_pause_under_way_counts_to_it():
+    from fakirplane.bench.traces import _held, _time_at
+
+    # flat to 10 s, 0.1 deg/s to 20 s (1 deg), a pause to 25 s, then on to 2 deg at 35 s
+    knots = (np.array([0.0, 10.0, 20.0, 25.0, 35.0]), np.array([0.0, 0.0, 1.0, 1.0, 2.0]))
+
+    def still_s(k, at_s):  # how long the tilt stays at its angle from at_s
+        return _time_at(np.interp(at_s, *k) + 1e-9, k) - at_s
+
+    def check(k):
+        assert (np.diff(k[0]) >= 0).all() and (np.diff(k[1]) >= 0).all()
+
+    mid_ramp = _held(knots, 15.0, 2.5)  # moving: still for the hold, everything after 2.5 s on
+    check(mid_ramp)
+    assert still_s(mid_ramp, 15.0) == pytest.approx(2.5)
+    assert _time_at(2.0, mid_ramp) == pytest.approx(37.5)
+    in_pause = _held(knots, 21.0, 2.5)  # the pause covers it: nothing changes
+    np.testing.assert_array_equal(in_pause[0], knots[0])
+    late_in_pause = _held(knots, 24.0, 2.5)  # 1 s of pause left: 1.5 s of tilting lost
+    check(late_in_pause)
+    assert still_s(late_in_pause, 24.0) == pytest.approx(2.5)
+    assert _time_at(2.0, late_in_pause) == pytest.approx(36.5)
+    after_the_end = _held(knots, 40.0, 2.5)  # at the final angle: still, as it was
+    assert np.interp([40.0, 42.5, 50.0], *after_the_end).tolist() == [2.0, 2.0, 2.0]
+    assert _held(knots, 15.0, 0.0) is knots
+
+
+def test_restarts_in_a_row_keep_their_angle_and_are_all_marked_delayed():
+    _, truth = _one_run([(30.0, 20.0), (30.0, 8.0), (30.0, 3.0), (31.0, 5.0)])
+    assert truth["delayed"].tolist() == [False, True, True, False]
+    np.testing.assert_allclose(truth["onset_angle_deg"], [30.0, 30.0, 30.0, 31.0], atol=1e-9)
+    np.testing.assert_allclose(np.diff(truth["onset_time_s"])[:2], [2.5, 2.5])
 
 
 def test_a_shallow_second_peak_is_merged_and_marked():

@@ -11,8 +11,9 @@ What is simulated, per run (one pour), on one time axis sampled at ``sampling_hz
   is then the one interpolated from it, as the reader of the two logs has it).
 - **Avalanches.** Avalanche k starts when the tilt reaches its angle, but never before the
   previous one has flowed off and ``restart_gap_s`` has passed (a layer set off again at the
-  same angle restarts once the plane has drained).  The motor holds the tilt for
-  ``tilt_hold_s`` from each onset, by default until such a restart could come, so that a
+  same angle restarts once the plane has drained).  The motor keeps the tilt still for
+  ``tilt_hold_s`` from each onset (a pause under way counts to it), by default
+  ``flow_time_s + restart_gap_s``, until such a restart could come, so that a
   restart keeps the angle the event table gives it; with a shorter hold the tilt goes on and
   the restart's true onset angle is the tilt at that later time.  The trace's truth records
   it.  Its outflow rate jumps at onset and decays exponentially, 95 % of its mass gone within
@@ -55,8 +56,9 @@ TRACE_DEFAULTS = {
     "flow_time_s": 2.0,
     "restart_gap_s": 0.5,
     # The motor holds the tilt this long from an outflow's onset (0: it tilts on while the plane
-    # flows); by default until a restart could come, so restarts keep their angle.
-    "tilt_hold_s": 2.5,
+    # flows); None: flow_time_s + restart_gap_s, until a restart could come, so restarts keep
+    # their angle.
+    "tilt_hold_s": None,
     "spikes_per_avalanche": 1.0,
     "spike_mass_g": 0.5,
     "straggler_fraction": 0.01,
@@ -115,6 +117,8 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
             problems.append(Problem(source, f"unknown trace option '{key}'", f"known: {known}"))
     resolved = {**TRACE_DEFAULTS, **{k: v for k, v in options.items() if k in TRACE_DEFAULTS}}
     for key, value in resolved.items():
+        if value is None and TRACE_DEFAULTS[key] is None:
+            continue  # a default worked out from the other options, below
         ok = (
             isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
         )
@@ -149,6 +153,8 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
         )
     if problems:
         raise InputError(problems, title="invalid trace options")
+    if resolved["tilt_hold_s"] is None:
+        resolved["tilt_hold_s"] = resolved["flow_time_s"] + resolved["restart_gap_s"]
     return {k: float(v) for k, v in resolved.items()}
 
 
@@ -186,15 +192,23 @@ def _tilt_knots(final_angle_deg: float, o: dict, rng) -> tuple[np.ndarray, np.nd
 
 
 def _held(knots: tuple[np.ndarray, np.ndarray], at_s: float, hold_s: float):
-    """The tilt knots with the tilt held for ``hold_s`` from time ``at_s`` (later knots move on
-    by as much)."""
+    """The tilt knots with the tilt still from ``at_s`` to ``at_s + hold_s`` at least.  A pause
+    already under way counts to the hold: the tilt resumes where the old schedule would have
+    moved on, later by the tilting time the hold took, and everything after moves on by that
+    much."""
     times, angles = knots
     if hold_s <= 0:
         return knots
     angle = float(np.interp(at_s, times, angles))
-    before = times < at_s
+    # the end of the flat stretch the tilt is on at at_s (at_s itself when it is moving)
+    flat = (times >= at_s) & (angles == angle)
+    resume_s = max(at_s, float(times[flat].max())) if flat.any() else at_s
+    lost_s = at_s + hold_s - resume_s
+    if lost_s <= 0:
+        return knots
+    before = times <= resume_s
     return (
-        np.concatenate([times[before], [at_s, at_s + hold_s], times[~before] + hold_s]),
+        np.concatenate([times[before], [resume_s, resume_s + lost_s], times[~before] + lost_s]),
         np.concatenate([angles[before], [angle, angle], angles[~before]]),
     )
 
@@ -238,7 +252,9 @@ def simulate_run_trace(
     ready = 0.0
     for angle in angles:
         t = _time_at(angle, knots)
-        delayed.append(t < ready)
+        # A tie counts as delayed: the tilt reaching the angle as the wait ends, to rounding (the
+        # hold's angle is interpolated, so the tilt may pass the restart's angle 1e-14 s late).
+        delayed.append(t < ready + 1e-9)
         onsets.append(max(t, ready))
         ready = onsets[-1] + o["flow_time_s"] + o["restart_gap_s"]
         knots = _held(knots, onsets[-1], o["tilt_hold_s"])
