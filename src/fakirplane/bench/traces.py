@@ -191,18 +191,21 @@ def _tilt_knots(final_angle_deg: float, o: dict, rng) -> tuple[np.ndarray, np.nd
     return np.array(times), np.array(angles)
 
 
-def _held(knots: tuple[np.ndarray, np.ndarray], at_s: float, hold_s: float):
+def _held(
+    knots: tuple[np.ndarray, np.ndarray], at_s: float, hold_s: float, angle_deg: float | None = None
+):
     """The tilt knots with the tilt still from ``at_s`` to ``at_s + hold_s`` at least.  A pause
     already under way counts to the hold: the tilt resumes where the old schedule would have
     moved on, later by the tilting time the hold took, and everything after moves on by that
-    much."""
+    much.  ``angle_deg``: the tilt at ``at_s`` when it is known exactly (an onset reached at its
+    angle), so that the held knots carry that angle, not its interpolation to the last bit."""
     times, angles = knots
     if hold_s <= 0:
         return knots
-    angle = float(np.interp(at_s, times, angles))
+    angle = float(np.interp(at_s, times, angles)) if angle_deg is None else float(angle_deg)
     # the end of the flat stretch the tilt is on at at_s (at_s itself when it is moving)
     flat = (times >= at_s) & (angles == angle)
-    resume_s = max(at_s, float(times[flat].max())) if flat.any() else at_s
+    resume_s = float(times[flat].max()) if flat.any() else at_s
     lost_s = at_s + hold_s - resume_s
     if lost_s <= 0:
         return knots
@@ -252,12 +255,12 @@ def simulate_run_trace(
     ready = 0.0
     for angle in angles:
         t = _time_at(angle, knots)
-        # A tie counts as delayed: the tilt reaching the angle as the wait ends, to rounding (the
-        # hold's angle is interpolated, so the tilt may pass the restart's angle 1e-14 s late).
-        delayed.append(t < ready + 1e-9)
+        delayed.append(t < ready)
         onsets.append(max(t, ready))
         ready = onsets[-1] + o["flow_time_s"] + o["restart_gap_s"]
-        knots = _held(knots, onsets[-1], o["tilt_hold_s"])
+        # Held at the onset's own angle when the tilt reached it then, so that a restart at
+        # that angle finds the hold's knot exactly.
+        knots = _held(knots, onsets[-1], o["tilt_hold_s"], None if delayed[-1] else angle)
     onsets = np.array(onsets)
     end = (
         max(knots[0][-1], ready)
