@@ -585,6 +585,73 @@ def test_exact_jacobian_reaches_the_finite_difference_optimum():
     assert exact.chisqr == pytest.approx(numeric.chisqr, rel=1e-9)
 
 
+def _fakir_curve(seed, noise_deg):
+    """theta1 fitted alone on points of a fakir-like curve, theta2 and lambda held: (params at
+    the optimum, the data)."""
+    from fakirplane.science.leastsq import make_params
+
+    rng = np.random.default_rng(seed)
+    h = rng.uniform(0.3, 9.0, 40)
+    angle = law.theta_from_h(h, 27.0, 44.0, 0.8) + noise_deg * rng.standard_normal(h.size)
+    data = CurveData(h, angle, "hyperbolic")
+    res = minimize(make_params(26.0, 44.0, 0.8, False, False), data)
+    return res.params, data
+
+
+def _refit_derivative(params, data, name, step):
+    """d theta1 / d (held parameter) by central differences of two refits."""
+    est = []
+    for sign in (1, -1):
+        moved = params.copy()
+        moved[name].value += sign * step
+        est.append(minimize(moved, data).params["theta1_deg"].value)
+    return (est[0] - est[1]) / (2 * step)
+
+
+@pytest.mark.parametrize(("noise_deg", "rel"), [(0.0, 1e-6), (0.4, 0.03)])
+def test_optimum_sensitivity_is_the_derivative_of_the_refit(noise_deg, rel):
+    """The linearised sensitivity of the fitted theta1 to the held theta2 and log lambda is the
+    derivative of the refitted optimum: exact on points on the curve (Gauss-Newton drops only
+    the residuals' curvature term), within 3 % at 0.4 deg of scatter."""
+    from fakirplane.science.leastsq import optimum_sensitivity
+
+    params, data = _fakir_curve(5, noise_deg)
+    held = ["theta2_deg", "log_lambda_mm"]
+    derivs = optimum_sensitivity(params, data, held)
+    assert derivs.shape == (1, 2)
+    for j, name in enumerate(held):
+        numeric = _refit_derivative(params, data, name, 1e-4)
+        assert derivs[0, j] == pytest.approx(numeric, rel=rel)
+        assert derivs[0, j] < 0  # a higher theta2 or a longer lambda leaves less for theta1
+
+
+def test_optimum_sensitivity_of_an_unidentified_optimum_is_nan():
+    from fakirplane.science.leastsq import make_params, optimum_sensitivity
+
+    # theta1 weighs nothing at h = 0 (the curve is at theta2 whatever theta1)
+    data = CurveData(np.zeros(5), np.full(5, 40.0), "hyperbolic")
+    params = make_params(25.0, 40.0, 0.8, False, False)
+    assert np.isnan(optimum_sensitivity(params, data, ["theta2_deg"])).all()
+
+
+def test_a_known_sigma_rescales_the_covariance_without_moving_the_optimum():
+    from fakirplane.science.leastsq import make_params, with_covariance
+
+    a, h, _ = scattered_points(7)
+    data = CurveData(h, a, "hyperbolic")
+    start = fits.start_values(a, h)
+    res = minimize(make_params(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"]), data)
+    known = CurveData(h, a, "hyperbolic", sigma_deg=0.25)
+    refit = minimize(res.params, known)
+    scaled = with_covariance(res, 0.25)
+    # the refit stops within its tolerance of the optimum: its Jacobian differs by ~1e-6
+    np.testing.assert_allclose(scaled.covar, refit.covar, rtol=1e-5)
+    variance = res.chisqr / (a.size - 3)
+    np.testing.assert_allclose(scaled.covar, res.covar * 0.25**2 / variance, rtol=1e-12)
+    assert scaled.params.valuesdict() == res.params.valuesdict()
+    assert res.params["theta1_deg"].stderr != scaled.params["theta1_deg"].stderr  # a copy
+
+
 @pytest.mark.parametrize(("curve", "free_shape"), [("start", 3), ("stop", 3), ("start", 1)])
 def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
     """The run bootstrap's refits all at once (batch_fit) and one at a time (leastsq.minimize

@@ -480,3 +480,16 @@ def test_the_jacobian_cases_between_them_hold_every_kind_of_term():
     for params in JACOBIAN_CASES.values():
         seen |= set(np.unique(_design_of(params, 11).kind).tolist())
     assert seen == set(Term)
+
+
+def test_a_start_is_clamped_against_the_previous_start_of_its_own_run():
+    """The previous avalanche of a start is the run's, wherever the run's rows lie in the table
+    (interleaved runs, a run's first start has none)."""
+    from fakirplane.science.likelihood_terms import _previous_in_run
+
+    runs = np.array(["1", "2", "1", "3", "2", "1"])
+    angle = np.array([20.0, 21.0, 22.0, 23.0, 24.0, 25.0])
+    np.testing.assert_array_equal(
+        _previous_in_run(runs, angle), [np.nan, np.nan, 20.0, np.nan, 21.0, 22.0]
+    )
+    assert _previous_in_run(runs[:0], angle[:0]).size == 0

@@ -57,14 +57,27 @@ def run_ends(ds: Dataset) -> pd.DataFrame:
 def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:
     """The QC table of one dataset with each run's end; a run whose end the log does not tell
     is a warning (its censoring cannot enter the fits)."""
-    out = qc.drop(columns=[c for c in RUN_ENDS if c in qc.columns]).merge(
-        ends, on="run", how="left"
-    )
-    out["run_end"] = out["run_end"].fillna(UNKNOWN)
-    unknown = out["run_end"] == UNKNOWN
-    out.loc[unknown & (out["status"] == "ok"), "status"] = "warning"
-    out.loc[unknown, "message"] = out.loc[unknown, "message"] + (
+    out = qc.drop(columns=[c for c in RUN_ENDS if c in qc.columns]).reset_index(drop=True)
+    # A left join on the run (one row of ``ends`` per run), in arrays: this runs once per
+    # dataset of every study replicate.
+    row_of = {run: i for i, run in enumerate(ends["run"].to_numpy())}
+    rows = np.array([row_of.get(run, -1) for run in out["run"].to_numpy()], dtype=int)
+    found = rows >= 0
+    for name in RUN_ENDS[:-1]:
+        values = np.full(rows.size, math.nan)
+        values[found] = ends[name].to_numpy(float)[rows[found]]
+        out[name] = values
+    end = np.full(rows.size, UNKNOWN, dtype=object)
+    end[found] = ends["run_end"].to_numpy(object)[rows[found]]
+    end[pd.isna(end)] = UNKNOWN
+    out["run_end"] = end
+    unknown = end == UNKNOWN
+    status = out["status"].to_numpy(object).copy()
+    status[unknown & (status == "ok")] = "warning"
+    message = out["message"].to_numpy(object).copy()
+    message[unknown] = message[unknown] + (
         "; end of the run unknown (no max_tilt_deg in dataset.yaml, or no residual angle): "
         "a layer left at rest at the tilt limit is fitted as if it had never been tilted"
     )
+    out["status"], out["message"] = status, message
     return out

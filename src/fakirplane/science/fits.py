@@ -66,7 +66,9 @@ from .leastsq import (
     CurveData,
     make_params,
     minimize,
+    optimum_sensitivity,
     point_values,
+    with_covariance,
 )
 from .run_level import RunLevelError, add_run_level, run_level_error, widen
 
@@ -176,7 +178,7 @@ def _fit_with_sigma(params, pts: FitInput, law: str, dof: int, with_run_level: b
     sigma = max(independent, pts.sigma_floor_deg)
     data = CurveData(pts.h, pts.angle, law, sigma)
     if sigma != raw:
-        res = minimize(res.params, data)  # the same optimum, its covariance at sigma
+        res = with_covariance(res, sigma)  # the same optimum, its covariance at sigma
     return data, res, run, independent < pts.sigma_floor_deg
 
 
@@ -363,7 +365,8 @@ def fit_fakir(
 
     If ``reference`` (the bottom fit's ``to_dict()``) is given, its uncertainty on theta2 and
     lambda (with their correlation) is propagated into theta1's CI by the linearised sensitivity
-    d theta1 / d(theta2, log lambda), and the reference CIs are carried into the result.  The
+    d theta1 / d(theta2, log lambda) of the optimum (``leastsq.optimum_sensitivity``), and the
+    reference CIs are carried into the result.  The
     other keywords are those of ``fit_bottom``.
     """
     pts = fit_input(angle_deg, h_mm, run, h_rel_sd_run, angle_resolution_deg, curve, source)
@@ -387,19 +390,10 @@ def fit_fakir(
         out.sd.update(theta2_deg=s2, log_lambda=sl)
         return out
     rho = rho if np.isfinite(rho) else 0.0
-    # Sensitivity of the fitted theta1 to the fixed parameters, by central differences over
-    # one reference sd (a small fixed step if that sd is zero).
     base = out.values["theta1_deg"]
-    derivs = []
-    for d2, dl in ((s2 or 1e-3, 0.0), (0.0, sl or 1e-3)):
-        est = []
-        for sign in (1, -1):
-            p = make_params(
-                base, theta2_deg + sign * d2, lambda_mm * math.exp(sign * dl), False, False
-            )
-            est.append(minimize(p, out.data).params["theta1_deg"].value)
-        derivs.append((est[0] - est[1]) / (2.0 * (d2 or dl)))
-    out.dtheta1_dtheta2, out.dtheta1_dlog_lambda = derivs
+    optimum = make_params(base, theta2_deg, lambda_mm, False, False)
+    derivs = optimum_sensitivity(optimum, out.data, ["theta2_deg", "log_lambda_mm"])[0]
+    out.dtheta1_dtheta2, out.dtheta1_dlog_lambda = (float(d) for d in derivs)
     g2, gl = derivs[0] * s2, derivs[1] * sl  # theta1 shift per one sd of each
     var_ref = g2 * g2 + gl * gl + 2 * rho * g2 * gl
     out.ci["theta1"] = widen(out.ci["theta1"], base, var_ref)

@@ -131,13 +131,15 @@ def bottom_fraction(h_mm, lambda_mm, law: str = "hyperbolic"):
             f = lam / (lam + h)
         else:
             f = np.exp(-(h / lam))
+        if np.all((h > 0.0) & (h < np.inf) & (lam >= 0.0) & (lam < np.inf)):
+            return np.asarray(f)  # no limit to take (the fits' every call)
         # h = 0 is theta2 whatever lambda (0/0 when lambda = 0 too); h = inf is theta1.
         f = np.where(h == 0.0, 1.0, f)
-        f = np.where(np.isposinf(h) & (lam >= 0), 0.0, f)
+        f = np.where((h == np.inf) & (lam >= 0), 0.0, f)
         # lambda = inf: the bottom weighs at every finite h (inf/inf would be NaN); h = inf
         # and lambda = inf together are undetermined.
-        f = np.where(np.isposinf(lam) & np.isfinite(h), 1.0, f)
-        f = np.where(np.isposinf(lam) & np.isposinf(h), np.nan, f)
+        f = np.where((lam == np.inf) & np.isfinite(h), 1.0, f)
+        f = np.where((lam == np.inf) & (h == np.inf), np.nan, f)
         f = np.where((h < 0) | (lam < 0) | np.isnan(h) | np.isnan(lam), np.nan, f)
     return f
 

@@ -231,19 +231,56 @@ def least_squares(
             )
     r = evaluate(out.x)
     result = Result(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
-    dof = r.size - len(free)
-    jac = np.asarray(out.jac, dtype=float)
-    result.jac = jac
-    if dof > 0 and np.all(np.isfinite(jac)):
-        jtj = jac.T @ jac
-        if np.linalg.matrix_rank(jtj) == len(free):
-            variance = result.chisqr / dof if sigma is None else sigma**2
-            covar = np.linalg.inv(jtj) * variance
-            if np.all(np.isfinite(covar)) and np.all(np.diag(covar) > 0):
-                result.covar = covar
-                for i, name in enumerate(free):
-                    params[name].stderr = float(math.sqrt(covar[i, i]))
-    return result
+    result.jac = np.asarray(out.jac, dtype=float)
+    return with_covariance(result, sigma)
+
+
+def with_covariance(result: Result, sigma: float | None = None) -> Result:
+    """``result`` with the covariance of its free parameters, (J^T J)^-1 times the residual
+    variance (chi2 / (n - p), or sigma^2 when given), from its Jacobian at the optimum; none (and
+    no standard errors) when J^T J is singular or no degree of freedom is left.  A new result:
+    the optimum is the same whatever sigma, so a known sigma needs no refit."""
+    params = result.params.copy()
+    out = Result(
+        params, result.residual, result.success, result.message, result.nfev, result.var_names
+    )
+    out.jac = result.jac
+    free = result.var_names
+    for name in free:
+        params[name].stderr = None
+    dof = out.ndata - len(free)
+    jac = out.jac
+    if jac is None or dof <= 0 or not np.all(np.isfinite(jac)):
+        return out
+    jtj = jac.T @ jac
+    if np.linalg.matrix_rank(jtj) == len(free):
+        variance = out.chisqr / dof if sigma is None else sigma**2
+        covar = np.linalg.inv(jtj) * variance
+        if np.all(np.isfinite(covar)) and np.all(np.diag(covar) > 0):
+            out.covar = covar
+            for i, name in enumerate(free):
+                params[name].stderr = float(math.sqrt(covar[i, i]))
+    return out
+
+
+def optimum_sensitivity(params: Parameters, data: CurveData, held: list[str]) -> np.ndarray:
+    """d (free parameters at the optimum ``params``) / d (held parameters), rows in
+    ``params.free()`` order, columns in ``held``'s: the implicit derivative of the normal
+    equations J^T r = 0, linearised as the covariance is (Gauss-Newton:
+    -(J_f^T J_f)^-1 J_f^T J_h, from the law's exact gradient).  NaN where J_f^T J_f is
+    singular."""
+    free = params.free()
+    every = params.copy()
+    for name in held:
+        every[name].vary = True
+    columns = every.free()
+    jac = residual_jacobian(every, data)
+    jf = jac[:, [columns.index(k) for k in free]]
+    jh = jac[:, [columns.index(k) for k in held]]
+    jtj = jf.T @ jf
+    if np.linalg.matrix_rank(jtj) < len(free):
+        return np.full((len(free), len(held)), math.nan)
+    return -np.linalg.solve(jtj, jf.T @ jh)
 
 
 def minimize(params: Parameters, data: CurveData, xtol: float = 1e-10) -> Result:

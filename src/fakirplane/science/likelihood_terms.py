@@ -106,17 +106,17 @@ def _curve_terms(p: PlaneData, curve: str, clamp: bool) -> dict:
     """The likelihood terms of one curve of one plane: angle, h, the thickness that flowed
     (stop points: the layer before the avalanche), run label and kind."""
     pts = p.points
-    sel = pts[pts["curve"] == curve]
-    h = sel["h_mm"].to_numpy(float)
-    angle = sel["angle_deg"].to_numpy(float)
-    runs = sel["run"].astype(str).to_numpy()
+    curves = pts["curve"].to_numpy()
+    every_run = pts["run"].astype(str).to_numpy()
+    chosen = curves == curve
+    h = pts["h_mm"].to_numpy(float)[chosen]
+    angle = pts["angle_deg"].to_numpy(float)[chosen]
+    runs = every_run[chosen]
     if curve == "start":
         # A start at (or one reading above) the previous avalanche's angle: the layer's own
         # trigger lay below the angle already reached (left-censored).
-        prev = sel.groupby(sel["run"].astype(str), sort=False)["angle_deg"].shift(1)
-        clamped = prev.notna().to_numpy() & (
-            angle <= prev.to_numpy(float) + 1.5 * p.angle_resolution_deg
-        )
+        prev = _previous_in_run(runs, angle)
+        clamped = ~np.isnan(prev) & (angle <= prev + 1.5 * p.angle_resolution_deg)
         kind = np.where(clamped & clamp, Term.START_CLAMPED, Term.START).astype(int)
         other = np.full(h.size, np.nan)
         if p.run_ends is not None and len(p.run_ends):
@@ -128,11 +128,32 @@ def _curve_terms(p: PlaneData, curve: str, clamp: bool) -> dict:
             other = np.concatenate([other, np.full(len(ends), np.nan)])
     else:
         kind = np.where(h > 0, Term.STOP, Term.DRAINED).astype(int)
-        starts = pts[pts["curve"] == "start"]
-        before = starts.set_index([starts["run"].astype(str), "avalanche"])["h_mm"]
-        keys = list(zip(sel["run"].astype(str), sel["avalanche"], strict=True))
-        other = before.reindex(keys).to_numpy(float)  # the thickness that flowed
+        avalanche = pts["avalanche"].to_numpy()
+        started = curves == "start"
+        before = dict(
+            zip(
+                zip(every_run[started], avalanche[started], strict=True),
+                pts["h_mm"].to_numpy(float)[started],
+                strict=True,
+            )
+        )
+        keys = zip(runs, avalanche[chosen], strict=True)
+        # the thickness that flowed: the layer before the same run's avalanche
+        other = np.array([before.get(k, np.nan) for k in keys], dtype=float)
     return {"angle": angle, "h": h, "run": runs, "kind": kind, "other": other}
+
+
+def _previous_in_run(runs: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Each value's predecessor among the earlier rows of the same run (NaN for a run's first)."""
+    codes = np.unique(runs, return_inverse=True)[1].ravel()
+    order = np.argsort(codes, kind="stable")
+    shifted = np.full(values.size, np.nan)
+    if values.size:
+        same = codes[order][1:] == codes[order][:-1]
+        shifted[1:] = np.where(same, values[order][:-1], np.nan)
+    out = np.empty(values.size)
+    out[order] = shifted
+    return out
 
 
 def _n_exact(terms: dict) -> int:
