@@ -244,15 +244,24 @@ def collapse_gls(
     profile interval, the reduced chi-square against the first stage's errors alone, and the
     counts.
     """
+    return collapse_gls_intervals(x, y, cov, planes, structure, (interval,))[interval]
+
+
+def collapse_gls_intervals(
+    x, y, cov, planes=None, structure: str = "correlated", intervals=INTERVALS
+) -> dict[str, dict]:
+    """``collapse_gls`` for each of ``intervals`` on one fit of the structure's scatter (the
+    slope, tau and rho do not depend on the interval): {interval: result}."""
     if structure not in STRUCTURES:
         raise ValueError(f"unknown structure {structure!r}; expected one of {STRUCTURES}")
-    if interval not in INTERVALS:
-        raise ValueError(f"unknown interval {interval!r}; expected one of {INTERVALS}")
+    for interval in intervals:
+        if interval not in INTERVALS:
+            raise ValueError(f"unknown interval {interval!r}; expected one of {INTERVALS}")
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
     planes = list(range(y.size)) if planes is None else list(planes)
     n, k = y.size, len(set(planes))
     if n == 0:
-        return _empty(structure, interval)
+        return {interval: _empty(structure, interval) for interval in intervals}
     model = _Model(x, y, cov, _same_plane(planes))
     scale = float(np.median(np.diag(cov))) if np.all(np.isfinite(np.diag(cov))) else 1.0
     scale = scale if scale > 0 else 1.0
@@ -260,41 +269,45 @@ def collapse_gls(
     if scatter_estimated:
         tau2, rho, best = _fit_variance(model.reml, structure, scale)
     else:
-        # Too few planes to tell their scatter from the line: none is assumed, and said.
-        tau2, rho, interval = 0.0, 0.0, "wald"
+        tau2, rho = 0.0, 0.0
         best = float(model.reml(np.zeros(1), 0.0)[0])
     slope, xmx, rmr, _ = model.gls(tau2, rho)
     sd = math.sqrt(1.0 / xmx)
     q = rmr / (n - 1) if n > 1 else math.nan
-    if interval == "wald":
-        half = Z95 * sd
-        ci = [slope - half, slope + half]
-        reported_sd = sd
-    elif interval == "hksj":
-        reported_sd = sd * math.sqrt(q) if n > 1 else math.nan
-        half = t_quantile(k - 1) * reported_sd if k > 1 else math.nan
-        ci = [slope - half, slope + half]
-    else:
-        ci = list(_profile_interval(model, slope, sd, rho, scale))
-        reported_sd = (ci[1] - ci[0]) / (2 * Z95) if all(map(math.isfinite, ci)) else math.nan
     tau_ci = _tau_interval(model, tau2, rho, best, scale) if scatter_estimated else [0.0, math.nan]
     chi2 = model.gls(0.0, 0.0)[2]
-    return {
-        "slope": slope,
-        "slope_sd": reported_sd,
-        "slope_ci95": ci,
-        "slope_sd_gls": sd,
-        "hksj_scale": q,
-        "tau": math.sqrt(tau2),
-        "tau_ci95": tau_ci,
-        "rho": rho,
-        "chi2_reduced": chi2 / (n - 1) if n > 1 else math.nan,
-        "n_points": int(n),
-        "n_planes": int(k),
-        "structure": structure,
-        "interval": interval,
-        "scatter_estimated": bool(scatter_estimated),
-    }
+    out = {}
+    for asked in intervals:
+        # Too few planes to tell their scatter from the line: none is assumed, and said.
+        interval = asked if scatter_estimated else "wald"
+        if interval == "wald":
+            half = Z95 * sd
+            ci = [slope - half, slope + half]
+            reported_sd = sd
+        elif interval == "hksj":
+            reported_sd = sd * math.sqrt(q) if n > 1 else math.nan
+            half = t_quantile(k - 1) * reported_sd if k > 1 else math.nan
+            ci = [slope - half, slope + half]
+        else:
+            ci = list(_profile_interval(model, slope, sd, rho, scale))
+            reported_sd = (ci[1] - ci[0]) / (2 * Z95) if all(map(math.isfinite, ci)) else math.nan
+        out[asked] = {
+            "slope": slope,
+            "slope_sd": reported_sd,
+            "slope_ci95": ci,
+            "slope_sd_gls": sd,
+            "hksj_scale": q,
+            "tau": math.sqrt(tau2),
+            "tau_ci95": list(tau_ci),
+            "rho": rho,
+            "chi2_reduced": chi2 / (n - 1) if n > 1 else math.nan,
+            "n_points": int(n),
+            "n_planes": int(k),
+            "structure": structure,
+            "interval": interval,
+            "scatter_estimated": bool(scatter_estimated),
+        }
+    return out
 
 
 def _tau_interval(model: _Model, tau2: float, rho: float, best: float, scale: float):

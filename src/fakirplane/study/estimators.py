@@ -38,7 +38,7 @@ from ..science.collapse_gls import (
     REPORTED_INTERVAL,
     REPORTED_STRUCTURE,
     STRUCTURES,
-    collapse_gls,
+    collapse_gls_intervals,
 )
 from ..science.stats import Z95, coverage_interval
 from .crlb import slope_crlb_sd
@@ -124,31 +124,36 @@ def _variant_rows(bundles, truth) -> list[dict]:
     keys, x, y, cov = collapse_inputs(bundles)
     planes = [k[0] for k in keys]
     out = []
-    for structure, interval in VARIANTS:
-        label = variant_label(structure, interval)
-        if label == REPORTED_SETTING:
+    for structure in STRUCTURES:
+        asked = [
+            i for s, i in VARIANTS if s == structure and variant_label(s, i) != REPORTED_SETTING
+        ]
+        if not asked:
             continue
         started = time.perf_counter()
-        fit = collapse_gls(x, y, cov, planes=planes, structure=structure, interval=interval)
-        out.append(
-            (
-                label,
-                time.perf_counter() - started,
-                {
-                    "parameter": "collapse_slope",
-                    "dataset": "",
-                    "curve": "",
-                    "grain_diameter_mm": math.nan,
-                    "truth": truth["collapse_slope"],
-                    "estimate": fit["slope"],
-                    "lo": fit["slope_ci95"][0],
-                    "hi": fit["slope_ci95"][1],
-                    "identified": bool(np.isfinite(fit["slope"])),
-                    "sd": fit["slope_sd"],
-                },
-            )
-        )
+        # one fit of the structure's scatter serves each of its intervals
+        fits = collapse_gls_intervals(x, y, cov, planes, structure, asked)
+        seconds = time.perf_counter() - started  # each interval is charged the whole fit
+        out += [
+            (variant_label(structure, interval), seconds, _variant_row(fits[interval], truth))
+            for interval in asked
+        ]
     return out
+
+
+def _variant_row(fit: dict, truth: dict) -> dict:
+    return {
+        "parameter": "collapse_slope",
+        "dataset": "",
+        "curve": "",
+        "grain_diameter_mm": math.nan,
+        "truth": truth["collapse_slope"],
+        "estimate": fit["slope"],
+        "lo": fit["slope_ci95"][0],
+        "hi": fit["slope_ci95"][1],
+        "identified": bool(np.isfinite(fit["slope"])),
+        "sd": fit["slope_sd"],
+    }
 
 
 def run_estimators(
