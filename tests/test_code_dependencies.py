@@ -133,15 +133,26 @@ def key(job: dict) -> tuple[str, str]:
     return job["rule"], job["wildcards"]
 
 
+@pytest.fixture(scope="module")
+def built_dag(built_repo, tmp_path_factory) -> list[dict]:
+    """Every job of the default build, as a forced dry run of a copy of the build plans it (the
+    same for each edited module: planned once)."""
+    work = copy_of_build(built_repo, tmp_path_factory.mktemp("dag") / "w")
+    everything = run_snakemake(work, "--dry-run", "--forceall")
+    assert everything.returncode == 0, everything.stderr[-3000:]
+    scripts = rule_scripts(work)
+    return [j for j in jobs_of(everything.stdout) if j["rule"] in scripts]
+
+
 @pytest.mark.parametrize("module", EDITED)
-def test_editing_a_module_plans_exactly_the_jobs_that_import_it(built_repo, tmp_path, module):
+def test_editing_a_module_plans_exactly_the_jobs_that_import_it(
+    built_repo, built_dag, tmp_path, module
+):
     """Planned after the edit: the jobs importing the module, and the jobs downstream of them
     (their inputs are remade); nothing else."""
     work = copy_of_build(built_repo, tmp_path / "w")
     scripts = rule_scripts(work)
-    everything = run_snakemake(work, "--dry-run", "--forceall")
-    assert everything.returncode == 0, everything.stderr[-3000:]
-    dag = [j for j in jobs_of(everything.stdout) if j["rule"] in scripts]
+    dag = built_dag
     importers = {key(j) for j in dag if module in expected_code(work, scripts, j)}
     assert importers
     downstream, remade = set(), set()

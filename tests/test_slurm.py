@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -131,17 +132,25 @@ def start_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
                 command, cwd=workdir, stdout=out, stderr=err, text=True, env=env
             )
     proc.workdir = workdir
+    # When it ended, whenever it is waited on (a run may be waited on long after it ended).
+    proc.ended = []
+    threading.Thread(
+        target=lambda: proc.ended.append((proc.wait(), time.monotonic())[1]), daemon=True
+    ).start()
     return proc, started
 
 
 def finish_on_slurm(proc: subprocess.Popen, started: float):
-    """Wait for a run of start_on_slurm: (completed process, seconds since it started)."""
+    """Wait for a run of start_on_slurm: (completed process, seconds from its start to its
+    end)."""
     proc.wait()
+    while not proc.ended:  # the waiting thread records the end just after wait() returns
+        time.sleep(0.01)
     workdir = proc.workdir
     stdout = (workdir.parent / f"{workdir.name}.out").read_text()
     stderr = (workdir.parent / f"{workdir.name}.err").read_text()
     done = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
-    return done, time.monotonic() - started
+    return done, proc.ended[0] - started
 
 
 def stop_on_slurm(proc: subprocess.Popen) -> None:
@@ -214,7 +223,29 @@ def test_daemons_run_under_their_recorded_pids(slurm_cluster):
     assert nodes.stdout.split() == ["localhost", "idle"], nodes.stdout + nodes.stderr
 
 
-def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
+FAILING_TARGET = "results/series/dg0.75/points.csv"
+FAILING_LIMIT_S = 300
+
+
+@pytest.fixture(scope="module")
+def failing_run(slurm_cluster, tmp_path_factory):
+    """A run through SLURM whose only job fails (a mass that is not a number, caught by the
+    series job, not at parse time), started and not waited on: its waits on the plugin's status
+    polls overlap the next test's runs instead of idling a core on their own.  Yields
+    (process, start time); ended early if a test stops before it is waited on."""
+    work = copy_repo(tmp_path_factory.mktemp("failing") / "broken")
+    events = work / "raw_data" / DATASETS[0] / "avalanches.csv"
+    lines = events.read_text().splitlines()
+    run, event, angle, _mass = lines[2].split(",")[:4]
+    lines[2] = f"{run},{event},{angle},not-a-mass"
+    events.write_text("\n".join(lines) + "\n")
+    started = start_on_slurm(work, FAILING_TARGET, *CONFIG, limit_s=FAILING_LIMIT_S)
+    yield started
+    if started[0].poll() is None:
+        stop_on_slurm(started[0])
+
+
+def test_slurm_run_equals_local_run(slurm_cluster, failing_run, tmp_path):
     local = copy_with_fast_study(tmp_path / "local")
     cluster = copy_with_fast_study(tmp_path / "cluster")
     # The study target joins the run once the workflow has it.
@@ -257,22 +288,14 @@ def test_slurm_run_equals_local_run(slurm_cluster, tmp_path):
     assert differing == [], f"SLURM outputs differ from the local run: {differing}"
 
 
-def test_failing_job_is_reported_not_waited_on(slurm_cluster, tmp_path):
-    work = copy_repo(tmp_path / "broken")
-    events = work / "raw_data" / DATASETS[0] / "avalanches.csv"
-    lines = events.read_text().splitlines()
-    run, event, angle, _mass = lines[2].split(",")[:4]
-    lines[2] = f"{run},{event},{angle},not-a-mass"  # caught by the series job, not at parse time
-    events.write_text("\n".join(lines) + "\n")
-    target = "results/series/dg0.75/points.csv"
-
-    limit_s = 300
-    proc, seconds = run_on_slurm(work, target, *CONFIG, limit_s=limit_s)
+def test_failing_job_is_reported_not_waited_on(failing_run):
+    proc, seconds = finish_on_slurm(*failing_run)
+    work = failing_run[0].workdir
     log = proc.stdout + proc.stderr
     assert proc.returncode not in (0, 124, 137, -9), f"exit {proc.returncode}\n{log[-3000:]}"
-    assert seconds < limit_s - 10
+    assert seconds < FAILING_LIMIT_S - 10
     assert len(submitted_lines(log)) == 1, log[-3000:]
     assert "Error in group series" in log or "Error in rule fits" in log, log[-3000:]
     # The loader's readable message reaches the user through the failed job's log.
     assert "not-a-mass" in log or "mass_g" in log, log[-3000:]
-    assert not (work / ".test" / target).exists()
+    assert not (work / ".test" / FAILING_TARGET).exists()
