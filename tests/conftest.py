@@ -206,6 +206,9 @@ def pytest_collection_modifyitems(config, items):
             if name in getattr(item, "fixturenames", ()):
                 item.add_marker(pytest.mark.xdist_group(name))
                 break
+    # The long tests first (xdist hands out the tests outside a group in this order), so the
+    # suite does not end on one of them with the other worker idle.
+    items.sort(key=lambda item: not any(item.get_closest_marker(m) for m in ("slow", "e2e")))
 
 
 def readme_blocks() -> list[tuple[str, str, str]]:

@@ -375,6 +375,7 @@ def test_hksj_scales_the_gls_sd_and_uses_t_with_planes_minus_one_dof():
     assert half == pytest.approx(stats.t.ppf(0.975, 5) * out["slope_sd"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
     """The design the bench once never simulated: three grain sizes, two sparse fakir planes,
     7 runs a dataset, each plane off the collapse line by one offset shared by its start and
