@@ -134,18 +134,17 @@ def start_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
     proc.workdir = workdir
     # When it ended, whenever it is waited on (a run may be waited on long after it ended).
     proc.ended = []
-    threading.Thread(
+    proc.waiter = threading.Thread(
         target=lambda: proc.ended.append((proc.wait(), time.monotonic())[1]), daemon=True
-    ).start()
+    )
+    proc.waiter.start()
     return proc, started
 
 
 def finish_on_slurm(proc: subprocess.Popen, started: float):
     """Wait for a run of start_on_slurm: (completed process, seconds from its start to its
     end)."""
-    proc.wait()
-    while not proc.ended:  # the waiting thread records the end just after wait() returns
-        time.sleep(0.01)
+    proc.waiter.join()  # it records the end once the process has ended
     workdir = proc.workdir
     stdout = (workdir.parent / f"{workdir.name}.out").read_text()
     stderr = (workdir.parent / f"{workdir.name}.err").read_text()
@@ -164,11 +163,6 @@ def stop_on_slurm(proc: subprocess.Popen) -> None:
         # passed on, so it goes to the whole group, Snakemake included.
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-
-
-def run_on_slurm(workdir: Path, *args: str, limit_s: int = RUN_LIMIT_S):
-    """snakemake through the SLURM profile, killed outright past limit_s; (process, seconds)."""
-    return finish_on_slurm(*start_on_slurm(workdir, *args, limit_s=limit_s))
 
 
 def copy_with_fast_study(dest: Path) -> Path:

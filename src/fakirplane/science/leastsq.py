@@ -8,6 +8,7 @@ avalanche triggers or stops, not in the weighed thickness.  lambda is fitted thr
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable
@@ -232,35 +233,39 @@ def least_squares(
     r = evaluate(out.x)
     result = Result(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
     result.jac = np.asarray(out.jac, dtype=float)
-    return with_covariance(result, sigma)
+    _set_covariance(result, sigma)  # its own result: no copy needed
+    return result
 
 
 def with_covariance(result: Result, sigma: float | None = None) -> Result:
-    """``result`` with the covariance of its free parameters, (J^T J)^-1 times the residual
-    variance (chi2 / (n - p), or sigma^2 when given), from its Jacobian at the optimum; none (and
-    no standard errors) when J^T J is singular or no degree of freedom is left.  A new result:
-    the optimum is the same whatever sigma, so a known sigma needs no refit."""
-    params = result.params.copy()
-    out = Result(
-        params, result.residual, result.success, result.message, result.nfev, result.var_names
-    )
-    out.jac = result.jac
+    """A copy of ``result`` with the covariance of its free parameters at ``sigma``
+    (``least_squares``'s rule): the optimum is the same whatever sigma, so a known sigma needs no
+    refit."""
+    out = dataclasses.replace(result, params=result.params.copy(), covar=None)
+    _set_covariance(out, sigma)
+    return out
+
+
+def _set_covariance(result: Result, sigma: float | None) -> None:
+    """The covariance of the free parameters, (J^T J)^-1 times the residual variance
+    (chi2 / (n - p), or sigma^2 when given), from the Jacobian at the optimum, with their
+    standard errors; none when J^T J is singular or no degree of freedom is left."""
     free = result.var_names
     for name in free:
-        params[name].stderr = None
-    dof = out.ndata - len(free)
-    jac = out.jac
+        result.params[name].stderr = None
+    result.covar = None
+    dof = result.ndata - len(free)
+    jac = result.jac
     if jac is None or dof <= 0 or not np.all(np.isfinite(jac)):
-        return out
+        return
     jtj = jac.T @ jac
     if np.linalg.matrix_rank(jtj) == len(free):
-        variance = out.chisqr / dof if sigma is None else sigma**2
+        variance = result.chisqr / dof if sigma is None else sigma**2
         covar = np.linalg.inv(jtj) * variance
         if np.all(np.isfinite(covar)) and np.all(np.diag(covar) > 0):
-            out.covar = covar
+            result.covar = covar
             for i, name in enumerate(free):
-                params[name].stderr = float(math.sqrt(covar[i, i]))
-    return out
+                result.params[name].stderr = float(math.sqrt(covar[i, i]))
 
 
 def optimum_sensitivity(params: Parameters, data: CurveData, held: list[str]) -> np.ndarray:
