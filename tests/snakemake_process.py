@@ -3,48 +3,57 @@
 A test starts Snakemake a hundred-odd times; a fresh interpreter spends about 1.5 s of CPU
 importing Snakemake and its plugins before it reads the Snakefile (a dry run of the bundled
 build: 2.4 s as a new process, 0.8 s forked). ``run`` forks a child of a server process
-(multiprocessing's forkserver) that has imported them once, and in the child does what a new
+(multiprocessing's forkserver) that has imported them once and collected the plugin registries
+(tests/snakemake_preload.py), and in the child does what a new
 ``snakemake`` process would: its own session, working directory, environment and import path,
 ``sys.argv``, and stdout/stderr into files; then ``snakemake.cli.main``. The fakirplane package is
 never imported by the server, so each run imports the copy's own sources (PYTHONPATH), as a
 new process does. The jobs Snakemake starts are new processes as always.
 
-This module is imported by the server and its children: it imports nothing heavy itself.
+This module is imported by the tests and the runs they fork: it imports nothing heavy itself.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
-# Imported once by the server: Snakemake, the plugins its registries collect at
-# every start, and the libraries they import.
-PRELOAD = (
-    "snakemake.cli",
-    "snakemake.api",
-    "snakemake.scheduling.job_scheduler",
-    "snakemake.persistence",
-    "snakemake_executor_plugin_slurm",
-    "pandas",
-    "numpy",
-    "yaml",
-    "jsonschema",
-)
-
 _context = None
+_starting = threading.Lock()  # the bad-input corpus starts its runs from two threads
 
 
 def _server():
     global _context
-    if _context is None:
-        _context = multiprocessing.get_context("forkserver")
-        _context.set_forkserver_preload([*PRELOAD, __name__])
+    with _starting:
+        if _context is None:
+            _context = _start_server()
     return _context
+
+
+def _start_server():
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["snakemake_preload"])
+    # The server is a new interpreter, and Python 3.11's does not take this process's sys.path:
+    # it finds snakemake_preload beside this file through PYTHONPATH, set for its start only.
+    # (A preload module it cannot import is skipped without a word.)
+    saved = os.environ.get("PYTHONPATH")
+    here = str(Path(__file__).resolve().parent)
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (here, saved) if p)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        if saved is None:
+            del os.environ["PYTHONPATH"]
+        else:
+            os.environ["PYTHONPATH"] = saved
+    return context
 
 
 def _child(args: list[str], cwd: str, env: dict[str, str], out: str, err: str) -> None:

@@ -32,6 +32,7 @@ from conftest import REPO, copy_of_build, copy_repo, snakemake, workflow_env
 from fakirplane.domain import SOURCE_TRACES
 from fakirplane.errors import InputError
 from fakirplane.io.logs import dataset_source, discover, load_dataset
+from fakirplane.report.figures import paper_figures
 from fakirplane.science.thickness import mass_balance, mass_balance_problems
 from fakirplane.traces import load_traces_dataset
 
@@ -329,12 +330,16 @@ def test_huge_bad_log_gives_a_bounded_message(tmp_path):
 # valid but hostile metadata text: printed literally in the LaTeX tables and the manuscript
 # --------------------------------------------------------------------------------------------
 
+MANUSCRIPT = "results/manuscript/manuscript.pdf"
 HOSTILE = r"Hostile: 50% & $5 #1 a_b {x} ~y ^z \input{/etc/hostname} \textbf{bold}"
 
 
 @pytest.mark.e2e
 @pytest.mark.slow
 def test_hostile_description_is_printed_literally(built_repo, tmp_path):
+    """The description reaches the datasets table and the manuscript, not the figures: after
+    the edit, the jobs up to the tables run, the figures are marked up to date (--touch: no
+    figure shows a description) and the manuscript job compiles the new table."""
     work = copy_of_build(built_repo, tmp_path / "build")
     meta = work / "raw_data" / "dg0.75_bottom" / "dataset.yaml"
     lines = meta.read_text(encoding="utf-8").splitlines(keepends=True)
@@ -347,18 +352,26 @@ def test_hostile_description_is_printed_literally(built_repo, tmp_path):
     meta.write_text("".join(lines), encoding="utf-8")
     assert yaml.safe_load(meta.read_text(encoding="utf-8"))["description"] == HOSTILE
 
-    proc = run_workflow(work, "--cores", "2", timeout=900)
+    table = "results/tex/datasets_table.tex"
+    proc = run_workflow(work, "--cores", "2", table, timeout=900)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
     assert "Traceback" not in proc.stdout + proc.stderr
-    tex = (work / "results" / "tex" / "datasets_table.tex").read_text(encoding="utf-8")
+    tex = (work / table).read_text(encoding="utf-8")
     assert HOSTILE not in tex
     assert r"50\% \& \$5 \#1 a\_b \{x\}" in tex
     assert r"\textbackslash{}input\{/etc/hostname\}" in tex
     assert r"\textbackslash{}textbf\{bold\}" in tex
 
-    pdf = work / "results" / "manuscript" / "manuscript.pdf"
     if not (shutil.which("latexmk") and shutil.which("pdftotext")):
         pytest.skip("no TeX or pdftotext: the LaTeX source was checked, the PDF was not built")
+    figures = [f"results/figures/{name}.pdf" for name in paper_figures()]
+    for args in (["--touch", *figures], [MANUSCRIPT]):
+        proc = run_workflow(work, "--cores", "2", *args, timeout=900)
+        output = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "Traceback" not in output, output[-4000:]
+    # compiled again with the new table, and only that
+    assert "rule manuscript:" in output and "rule figure:" not in output, output[-4000:]
+    pdf = work / MANUSCRIPT
     text = subprocess.run(
         ["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
     ).stdout
