@@ -20,7 +20,14 @@ from fakirplane.parallel import limit_blas_threads
 # 0.4 s, two processes at once on the 2-core machine). Before numpy is first imported.
 limit_blas_threads()
 
-import snakemake_process  # noqa: E402  (imports Snakemake, and numpy with it)
+# Python's bytecode cache on for every process the tests start, as on a default install (an
+# environment may turn it off with PYTHONDONTWRITEBYTECODE): the jobs of a build in a copy then
+# compile the copy's package once, not each job anew. __pycache__/ is ignored everywhere
+# (.gitignore, the copies, the checkout's watch); the module project turns it off again, so
+# that it only reads the checkout.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+
+import snakemake_process  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 COPIED = [
