@@ -1,8 +1,9 @@
 """Snakemake's command line run in a forked process that has imported Snakemake already.
 
-A test starts Snakemake a hundred-odd times; a fresh interpreter spends about 1.5 s of CPU
-importing Snakemake and its plugins before it reads the Snakefile (a dry run of the bundled
-build: 2.4 s as a new process, 0.8 s forked). ``run`` forks a child of a server process
+A test starts Snakemake a hundred-odd times; a fresh interpreter spends about 1.4 s of CPU
+importing Snakemake, its plugins and what they import, and collecting the plugins, before it
+reads the Snakefile (a dry run of the bundled build: 1.8 s of CPU as a new process, 0.6 s
+forked). ``run`` forks a child of a server process
 (multiprocessing's forkserver) that has imported them once and collected the plugin registries
 (tests/snakemake_preload.py), and in the child does what a new
 ``snakemake`` process would: its own session, working directory, environment and import path,
