@@ -1,7 +1,7 @@
 # The small end-to-end configuration (Snakemake's .test convention): the three datasets of one
 # grain size, no validation against the paper, no manuscript. From the repository's root:
 #   .venv/bin/snakemake --directory .test --cores 2
-# builds into .test/results/ in about 15 s. The tests run it wherever every dataset is not needed.
+# builds into .test/results/ in about 13 s. The tests run it wherever every dataset is not needed.
 # Paths are relative to .test/, the working directory of such a run.
 
 # Folder holding one sub-folder per dataset (dataset.yaml + avalanches.csv). Never written to.
