@@ -1,9 +1,11 @@
 """What the fork server of tests/snakemake_process.py does once, before it forks any run:
 import Snakemake, its plugins and the libraries they import, and collect the plugin registries.
 
-A registry collects its plugins on first use by scanning every module on sys.path (about 0.15 s
-of CPU a run); a forked run finds them collected. Only third-party code is imported here: the
-fakirplane package of each run is imported by the run itself, from its own copy.
+A registry collects its plugins on first use by scanning every module on sys.path; a forked run
+finds them collected. On a dry run of the bundled build that saves 0.13 s of CPU, and the imports
+of what every run imports besides another 0.09 (0.83 -> 0.61 s, medians of 5). Only third-party
+code is imported here: the fakirplane package of each run is imported by the run itself, from its
+own copy.
 """
 
 import importlib
