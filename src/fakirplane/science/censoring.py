@@ -63,7 +63,7 @@ def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:
     row_of = {run: i for i, run in enumerate(ends["run"].to_numpy())}
     rows = np.array([row_of.get(run, -1) for run in out["run"].to_numpy()], dtype=int)
     found = rows >= 0
-    for name in RUN_ENDS[:-1]:
+    for name in (c for c in RUN_ENDS if c != "run_end"):  # the numbers; the label below
         values = np.full(rows.size, math.nan)
         values[found] = ends[name].to_numpy(float)[rows[found]]
         out[name] = values
