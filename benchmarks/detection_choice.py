@@ -1,7 +1,7 @@
 """The trace detector against a generic change-point segmentation, on the same bench traces.
 
-The project's detector (science/detect.py: a running median, the outflow rate's peaks with
-scipy.signal.find_peaks, plateau steps, hinge onsets) against ruptures' kernel change-point
+The project's detector (science/detection/detector.py: a running median, the outflow rate's peaks
+with scipy.signal.find_peaks, plateau steps, hinge onsets) against ruptures' kernel change-point
 detection with the linear kernel (the L2 cost of a piecewise-constant mean; PELT search) on the
 despiked reading, its segments' level steps above 0.05 g taken as avalanches and steps less than
 1.5 s apart (one ramp cut in pieces) merged. Printed per dataset and method: the cost per run,
@@ -24,7 +24,7 @@ import pandas as pd
 
 from fakirplane import bench
 from fakirplane.bench.traces import simulate_traces
-from fakirplane.science.detect import _running_median, detect_run, noise_sd
+from fakirplane.science.detection.detector import _running_median, detect_run, noise_sd
 from fakirplane.study.detection import detection_scores, matched_table
 
 REPO = Path(__file__).resolve().parents[1]

@@ -59,8 +59,8 @@ def bundled_planes():
 
     from fakirplane import analysis
     from fakirplane.io.logs import discover, load_dataset
-    from fakirplane.science.censoring import run_ends, with_run_ends
-    from fakirplane.science.thickness import mass_balance, thickness_points
+    from fakirplane.science.likelihood.censoring import run_ends, with_run_ends
+    from fakirplane.science.thickness.weighings import mass_balance, thickness_points
 
     config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
     catalog = discover(str(ROOT / config["raw_data"]))
@@ -80,7 +80,7 @@ def bundled_planes():
 
 
 def time_likelihood(repeats: int) -> tuple[list[float], float]:
-    from fakirplane.science.joint_ml import collapse_inputs, fit_series_ml
+    from fakirplane.science.likelihood.series import collapse_inputs, fit_series_ml
 
     planes, law = bundled_planes()
     times, slope = [], None

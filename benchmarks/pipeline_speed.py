@@ -48,7 +48,7 @@ ONE_PROCESS_SCRIPT = textwrap.dedent(
     import yaml
     from fakirplane import analysis
     from fakirplane.io.logs import discover, load_dataset
-    from fakirplane.science.thickness import thickness_points
+    from fakirplane.science.thickness.weighings import thickness_points
 
     started = time.perf_counter()
     config = yaml.safe_load(open("config/config.yaml"))

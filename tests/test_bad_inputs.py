@@ -33,7 +33,7 @@ from fakirplane.domain import SOURCE_TRACES
 from fakirplane.errors import InputError
 from fakirplane.io.logs import dataset_source, discover, load_dataset
 from fakirplane.report.figures import paper_figures
-from fakirplane.science.thickness import mass_balance, mass_balance_problems
+from fakirplane.science.thickness.weighings import mass_balance, mass_balance_problems
 from fakirplane.traces import load_traces_dataset
 
 CORPUS = Path(__file__).resolve().parent / "bad_inputs"

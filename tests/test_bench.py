@@ -17,7 +17,7 @@ from fakirplane.cli import main as cli_main
 from fakirplane.errors import InputError
 from fakirplane.io.logs import Dataset, load_dataset
 from fakirplane.science.law import theta_from_h
-from fakirplane.science.thickness import mass_balance, thickness_points
+from fakirplane.science.thickness.weighings import mass_balance, thickness_points
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = REPO / "config" / "bench" / "paper.yaml"

@@ -13,9 +13,10 @@ from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
-from fakirplane.science import collapse, critical
-from fakirplane.science.joint import joint_fit
-from fakirplane.science.thickness import thickness_points
+from fakirplane.science.collapse import critical
+from fakirplane.science.collapse import weighted_line as collapse
+from fakirplane.science.thickness.weighings import thickness_points
+from fakirplane.study.joint_least_squares import joint_fit
 
 
 def _row(

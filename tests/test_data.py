@@ -1,4 +1,5 @@
-"""Loader, schema, mass balance and thickness inference (fakirplane.io, science.thickness)."""
+"""Loader, schema, mass balance and thickness inference (fakirplane.io,
+science.thickness.weighings)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,11 @@ from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset, datasets_table, load_dataset
 from fakirplane.io.metadata import parse_metadata
-from fakirplane.science.thickness import mass_balance, mass_balance_problems, thickness_points
+from fakirplane.science.thickness.weighings import (
+    mass_balance,
+    mass_balance_problems,
+    thickness_points,
+)
 
 CASES = Path(__file__).parent / "cases" / "loader"
 

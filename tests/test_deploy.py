@@ -271,10 +271,11 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     assert {k: v for k, v in main.items() if k not in skipped} == {
         k: v for k, v in filled.items() if k not in ("validate", "planning", "figures", "detection")
     }
-    # The detector's settings: science.detect declares their defaults, config.yaml's values.
+    # The detector's settings: science.detection.detector declares their defaults, config.yaml's
+    # values.
     from dataclasses import asdict
 
-    from fakirplane.science.detect import DetectorSettings
+    from fakirplane.science.detection.detector import DetectorSettings
 
     assert filled["detection"] == {}
     defaults = asdict(DetectorSettings())

@@ -628,7 +628,7 @@ def test_every_registered_figure_is_declared_lightly():
             spec = figure(name)
             assert spec.caption and callable(spec.draw), name
             assert hasattr(contracts, spec.data), name
-        heavy = ("scipy", "matplotlib", "fakirplane.science.fits", "fakirplane.analysis")
+        heavy = ("scipy", "matplotlib", "fakirplane.science.curves.fits", "fakirplane.analysis")
         print(sorted(m for m in sys.modules if m.split(".")[0] in heavy or m in heavy))
     """
     done = subprocess.run(

@@ -14,10 +14,11 @@ from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
-from fakirplane.science import fits, law
-from fakirplane.science.leastsq import PARAMS, CurveData, minimize
-from fakirplane.science.model_comparison import compare_laws
-from fakirplane.science.thickness import thickness_points
+from fakirplane.science import law
+from fakirplane.science.curves import fits
+from fakirplane.science.curves.least_squares import PARAMS, CurveData, minimize
+from fakirplane.science.curves.model_comparison import compare_laws
+from fakirplane.science.thickness.weighings import thickness_points
 
 # Truth deliberately unlike the paper: lambda/d_g = 1.5, another grain size and other angles.
 BOTTOM = {
@@ -180,8 +181,8 @@ def test_bootstrap_with_too_few_runs_reports_no_interval():
 def test_bootstrap_of_no_resamples_reports_no_interval():
     """The library takes any n_boot (the config's schema asks for 10 or more): none gives no
     spread, as a NaN interval, not an error."""
-    from fakirplane.science import intervals
-    from fakirplane.science.leastsq import make_params
+    from fakirplane.science.curves import intervals
+    from fakirplane.science.curves.least_squares import make_params
 
     a, h, r = scattered_points(9, n_runs=6, per_run=8)
     data = CurveData(h, a, "hyperbolic")
@@ -534,7 +535,7 @@ def test_points_table_fit_ignores_other_curve():
     "free", [("theta1_deg", "theta2_deg", "log_lambda_mm"), ("theta1_deg",), ("theta2_deg",)]
 )
 def test_residual_jacobian_matches_central_differences(curve_law, free):
-    from fakirplane.science.leastsq import make_params, residual, residual_jacobian
+    from fakirplane.science.curves.least_squares import make_params, residual, residual_jacobian
 
     rng = np.random.default_rng(3)
     h = np.concatenate([[0.0], rng.uniform(0.05, 8.0, 30), [40.0]])
@@ -554,7 +555,7 @@ def test_residual_jacobian_matches_central_differences(curve_law, free):
 
 
 def test_residual_jacobian_is_zero_where_the_law_is_undefined():
-    from fakirplane.science.leastsq import (
+    from fakirplane.science.curves.least_squares import (
         INVALID_RESIDUAL_DEG,
         make_params,
         residual,
@@ -571,7 +572,7 @@ def test_residual_jacobian_is_zero_where_the_law_is_undefined():
 def test_exact_jacobian_reaches_the_finite_difference_optimum():
     """Levenberg-Marquardt on the exact Jacobian and trf on finite differences find the same
     optimum of a bench curve (within the tolerance of the fits, 1e-7 relative)."""
-    from fakirplane.science.leastsq import least_squares, make_params, residual
+    from fakirplane.science.curves.least_squares import least_squares, make_params, residual
 
     _, pts, _ = bench_points(BOTTOM, 11)
     sel = pts[pts["curve"] == "start"]
@@ -588,7 +589,7 @@ def test_exact_jacobian_reaches_the_finite_difference_optimum():
 def _fakir_curve(seed, noise_deg):
     """theta1 fitted alone on points of a fakir-like curve, theta2 and lambda held: (params at
     the optimum, the data)."""
-    from fakirplane.science.leastsq import make_params
+    from fakirplane.science.curves.least_squares import make_params
 
     rng = np.random.default_rng(seed)
     h = rng.uniform(0.3, 9.0, 40)
@@ -613,7 +614,7 @@ def test_optimum_sensitivity_is_the_derivative_of_the_refit(noise_deg, rel):
     """The linearised sensitivity of the fitted theta1 to the held theta2 and log lambda is the
     derivative of the refitted optimum: exact on points on the curve (Gauss-Newton drops only
     the residuals' curvature term), within 3 % at 0.4 deg of scatter."""
-    from fakirplane.science.leastsq import optimum_sensitivity
+    from fakirplane.science.curves.least_squares import optimum_sensitivity
 
     params, data = _fakir_curve(5, noise_deg)
     held = ["theta2_deg", "log_lambda_mm"]
@@ -626,7 +627,7 @@ def test_optimum_sensitivity_is_the_derivative_of_the_refit(noise_deg, rel):
 
 
 def test_optimum_sensitivity_of_an_unidentified_optimum_is_nan():
-    from fakirplane.science.leastsq import make_params, optimum_sensitivity
+    from fakirplane.science.curves.least_squares import make_params, optimum_sensitivity
 
     # theta1 weighs nothing at h = 0 (the curve is at theta2 whatever theta1)
     data = CurveData(np.zeros(5), np.full(5, 40.0), "hyperbolic")
@@ -635,7 +636,7 @@ def test_optimum_sensitivity_of_an_unidentified_optimum_is_nan():
 
 
 def test_a_known_sigma_rescales_the_covariance_without_moving_the_optimum():
-    from fakirplane.science.leastsq import make_params, with_covariance
+    from fakirplane.science.curves.least_squares import make_params, with_covariance
 
     a, h, _ = scattered_points(7)
     data = CurveData(h, a, "hyperbolic")
@@ -654,12 +655,12 @@ def test_a_known_sigma_rescales_the_covariance_without_moving_the_optimum():
 
 @pytest.mark.parametrize(("curve", "free_shape"), [("start", 3), ("stop", 3), ("start", 1)])
 def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
-    """The run bootstrap's refits all at once (batch_fit) and one at a time (leastsq.minimize
+    """The run bootstrap's refits all at once (batch_fit) and one at a time (least_squares.minimize
     on the resampled points) reach the same optima: within 1e-3 of the spread of the
     resamples, which is where MINPACK's own tolerance (ftol 1e-8) leaves a flat direction;
     and the same bootstrap sd within 1e-4 relative."""
-    from fakirplane.science import batch_fit, intervals
-    from fakirplane.science.leastsq import make_params
+    from fakirplane.science.curves import batch_fit, intervals
+    from fakirplane.science.curves.least_squares import make_params
 
     _, pts, _ = bench_points(BOTTOM, 5)
     sel = pts[pts["curve"] == curve]
@@ -702,8 +703,8 @@ def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
 def test_batched_refits_flag_what_they_cannot_settle():
     """A refit whose optimum lies beyond the bounds, or whose weights leave too few points
     for its free parameters, is flagged for the one-at-a-time fit, not returned as settled."""
-    from fakirplane.science import batch_fit
-    from fakirplane.science.leastsq import make_params
+    from fakirplane.science.curves import batch_fit
+    from fakirplane.science.curves.least_squares import make_params
 
     h = np.array([0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
     angle = law.theta_from_h(h, 22.0, 40.0, 0.7, "hyperbolic")
@@ -723,7 +724,7 @@ def test_batched_refits_flag_what_they_cannot_settle():
 
 def test_a_step_far_out_in_log_lambda_is_an_invalid_region_not_a_crash():
     """The optimiser may try log(lambda) = 1000 mm: exp overflows; the residual stays finite."""
-    from fakirplane.science.leastsq import make_params, residual
+    from fakirplane.science.curves.least_squares import make_params, residual
 
     data = CurveData(
         angle=np.array([30.0, 28.0, 26.0]), h=np.array([1.0, 2.0, 4.0]), law="hyperbolic"

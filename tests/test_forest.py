@@ -1,6 +1,6 @@
 """Forest design calculator: eqs. (3)-(6) against numbers worked out here with plain math.
 
-The physics is ``science.forest``, its text and JSON ``report.forest_text``, its figure
+The physics is ``science.forest.calculator``, its text and JSON ``report.forest_text``, its figure
 ``report.forest_figure`` and its command line ``python -m fakirplane forest`` (``cli.forest``).
 """
 
@@ -16,7 +16,8 @@ import pytest
 
 from fakirplane.errors import InputError
 from fakirplane.report import forest_figure, forest_text
-from fakirplane.science import critical, forest
+from fakirplane.science.collapse import critical
+from fakirplane.science.forest import calculator as forest
 
 Z = 1.959963984540054
 
@@ -101,7 +102,7 @@ def test_paper_dense_plane_matches_hand_computed_eqs_3_5_6():
 
 
 def test_critical_thickness_scalars_are_eqs_5_and_6():
-    # science.critical is the one home of h_c: eq. (6) and eq. (5), as used above.
+    # science.collapse.critical is the one home of h_c: eq. (6) and eq. (5), as used above.
     t1f = atan_deg(tan_deg(25.4) + 0.165)
     span = tan_deg(46.9) - tan_deg(t1f)
     assert critical.critical_thickness_eq6_mm(t1f, 46.9, 5.0, 0.03, 0.75) == pytest.approx(

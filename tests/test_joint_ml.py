@@ -15,9 +15,15 @@ from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
-from fakirplane.science.censoring import DRAINED, TILT_LIMIT, UNKNOWN, run_ends, with_run_ends
-from fakirplane.science.collapse_gls import collapse_gls
-from fakirplane.science.joint_ml import (
+from fakirplane.science.collapse.gls import collapse_gls
+from fakirplane.science.likelihood.censoring import (
+    DRAINED,
+    TILT_LIMIT,
+    UNKNOWN,
+    run_ends,
+    with_run_ends,
+)
+from fakirplane.science.likelihood.series import (
     collapse_inputs,
     fit_joint_ml,
     fit_series_ml,
@@ -25,7 +31,7 @@ from fakirplane.science.joint_ml import (
     planes_catalog,
     series_planes,
 )
-from fakirplane.science.thickness import mass_balance, thickness_points
+from fakirplane.science.thickness.weighings import mass_balance, thickness_points
 from fakirplane.study import replicates
 from fakirplane.study.crlb import slope_crlb_sd
 
@@ -383,7 +389,7 @@ def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
     series' likelihood, then GLS with correlated offsets and the HKSJ interval) covers the true
     slope at least 90 % of the time (the committed study's 200 replicates give the exact
     interval, results/benchmarks/collapse_estimators.csv)."""
-    from fakirplane.science.collapse_gls import REPORTED_INTERVAL, REPORTED_STRUCTURE
+    from fakirplane.science.collapse.gls import REPORTED_INTERVAL, REPORTED_STRUCTURE
     from fakirplane.study.designs import resolve_design
 
     config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
@@ -415,7 +421,7 @@ JACOBIAN_PLANES = (
 
 
 def _design_of(params, seed):
-    from fakirplane.science import likelihood_terms
+    from fakirplane.science.likelihood import terms as likelihood_terms
 
     planes = []
     for i, (label, geometry, dtt) in enumerate(JACOBIAN_PLANES):
@@ -452,7 +458,7 @@ def test_the_jacobian_is_the_derivative_of_every_kind_of_term(case):
     truncation pseudo-residuals, and the runs' random-effect penalties."""
     from scipy.optimize._numdiff import approx_derivative
 
-    from fakirplane.science import likelihood_solver
+    from fakirplane.science.likelihood import solver as likelihood_solver
 
     design = _design_of(JACOBIAN_CASES[case], 11)
     v = likelihood_solver.starts(design, "hyperbolic")
@@ -475,7 +481,7 @@ def test_the_jacobian_is_the_derivative_of_every_kind_of_term(case):
 
 
 def test_the_jacobian_cases_between_them_hold_every_kind_of_term():
-    from fakirplane.science.joint_ml import Term
+    from fakirplane.science.likelihood.series import Term
 
     seen = set()
     for params in JACOBIAN_CASES.values():
@@ -486,7 +492,7 @@ def test_the_jacobian_cases_between_them_hold_every_kind_of_term():
 def test_a_start_is_clamped_against_the_previous_start_of_its_own_run():
     """The previous avalanche of a start is the run's, wherever the run's rows lie in the table
     (interleaved runs, a run's first start has none)."""
-    from fakirplane.science.likelihood_terms import _previous_in_run
+    from fakirplane.science.likelihood.terms import _previous_in_run
 
     runs = np.array(["1", "2", "1", "3", "2", "1"])
     angle = np.array([20.0, 21.0, 22.0, 23.0, 24.0, 25.0])

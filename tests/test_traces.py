@@ -18,7 +18,7 @@ from conftest import REPO, copy_of_build, run_snakemake
 from fakirplane import bench
 from fakirplane.bench.traces import resolve_trace_options, simulate_run_trace, simulate_traces
 from fakirplane.io.traces import read_traces
-from fakirplane.science.detect import DetectorSettings, detect_run
+from fakirplane.science.detection.detector import DetectorSettings, detect_run
 from fakirplane.study.detection import detection_scores, matched_table
 
 PAPER = REPO / "config/bench/paper.yaml"

@@ -175,7 +175,7 @@ def test_duplicates_are_pooled_only_when_asked(tmp_path):
     fits = pd.read_csv(work / "results/tables/fits.csv")
     assert list(fits["dataset"].unique()) == ["dg0.75_bottom+dg0.75_bottom_repeat"]
     from fakirplane.io.logs import load_dataset
-    from fakirplane.science.thickness import thickness_points
+    from fakirplane.science.thickness.weighings import thickness_points
 
     single = thickness_points(load_dataset(work / "raw_data/dg0.75_bottom"))
     for curve in ("start", "stop"):
@@ -295,8 +295,8 @@ def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp
     """collapse.alpha of the config sets the eq. (6) scaling of the critical-height table and
     collapse.alpha_sd the interval of h_s (they once stopped at the script and the library's
     defaults were used instead); the exact crossover needs neither."""
-    from fakirplane.science.collapse import collapse_points, collapse_summary
-    from fakirplane.science.critical import critical_height
+    from fakirplane.science.collapse.critical import critical_height
+    from fakirplane.science.collapse.weighted_line import collapse_points, collapse_summary
 
     work = copy_repo(tmp_path / "w")
     extra = work / "alpha.yaml"

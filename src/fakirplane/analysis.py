@@ -18,8 +18,8 @@ import pandas as pd
 from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
-from .science.censoring import run_ends, with_run_ends
-from .science.thickness import (
+from .science.likelihood.censoring import run_ends, with_run_ends
+from .science.thickness.weighings import (
     mass_balance,
     mass_balance_problems,
     packing_rel_sd,
@@ -70,7 +70,7 @@ def fit_group(
     The angle resolution of the datasets' metadata floors the fits' residual sd.  A curve its
     points cannot fit is reported with its reason (``fits.fit_points_or_reason``).
     """
-    from .science.fits import fit_points_or_reason
+    from .science.curves.fits import fit_points_or_reason
 
     points = group_points(points, metadata)
     kwargs.setdefault("angle_resolution_deg", angle_resolution_deg(metadata))
@@ -98,7 +98,7 @@ def _group_identity(group, metadata, points, reference) -> dict:
 def group_packing_rel_sd(metadata: Mapping[str, dict]) -> float | None:
     """The relative packing sd a fit group's logs state: the largest, where every dataset of the
     group states one; None (estimated) where any does not."""
-    from .science.thickness import packing_rel_sd
+    from .science.thickness.weighings import packing_rel_sd
 
     values = [packing_rel_sd(m) for m in metadata.values()]
     return max(values) if all(math.isfinite(v) for v in values) else None
@@ -113,7 +113,7 @@ def series_planes(
 ) -> list:
     """The likelihood's planes of one series: one per fit group (pooled datasets as one plane,
     their runs named apart), with its run ends and the packing sd its logs state."""
-    from .science.joint_ml import PlaneData
+    from .science.likelihood.series import PlaneData
 
     planes = []
     for group, members in series_groups.items():
@@ -162,7 +162,7 @@ def compare_group_laws(
 ) -> list[dict]:
     """Both laws on each curve of one bottom group: the model-comparison rows, with each law's
     fitted values."""
-    from .science.model_comparison import compare_laws
+    from .science.curves.model_comparison import compare_laws
 
     rows = []
     for curve in CURVES:
@@ -196,13 +196,13 @@ def fit_series(
 
     ``series_groups``: {group: {"datasets": [ids], "reference": bottom group or None}} in the
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
-    ``packing_sd``: "stated" or "estimate" (``science.joint_ml.plane_data``); ``kwargs``: the
-    least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
+    ``packing_sd``: "stated" or "estimate" (``science.likelihood.series.plane_data``); ``kwargs``:
+    the least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
     laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
     least-squares fits use it.  Returns (points, qc, the series' results).
     """
-    from .science.joint_ml import fit_series_ml
+    from .science.likelihood.series import fit_series_ml
 
     problems, qc_tables, point_tables = [], [], {}
     for members in series_groups.values():
@@ -277,17 +277,17 @@ def collapse(
     """The collapse stage: (collapse points, collapse summary, critical height table).
 
     With ``inputs``, the likelihood's collapse inputs (``collapse_inputs``), the summary is the
-    reported GLS with the planes' scatter (``science.collapse_gls``); without, the paper's
-    weighted line through the fits' points (``science.collapse``).  ``gls``: its structure
-    and interval (``collapse_gls.collapse_summary_gls``)."""
-    from .science.collapse import collapse_points, collapse_summary
-    from .science.critical import critical_height
+    reported GLS with the planes' scatter (``science.collapse.gls``); without, the paper's
+    weighted line through the fits' points (``science.collapse.weighted_line``).  ``gls``: its
+    structure and interval (``gls.collapse_summary_gls``)."""
+    from .science.collapse.critical import critical_height
+    from .science.collapse.weighted_line import collapse_points, collapse_summary
 
     points = collapse_points(fits)
     if inputs is None:
         summary = collapse_summary(points, alpha=alpha, alpha_sd=alpha_sd)
     else:
-        from .science.collapse_gls import collapse_summary_gls
+        from .science.collapse.gls import collapse_summary_gls
 
         summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
     return points, summary, critical_height(fits, alpha=alpha)
@@ -308,7 +308,7 @@ def planner_priors(fits: pd.DataFrame, summary: Mapping) -> dict:
 def collapse_inputs(bundles) -> tuple:
     """The likelihood's collapse inputs of every series (their fits.json): keys (fakir group,
     curve), x, y and the block-diagonal cov(y) (the series are independent)."""
-    from .science.collapse_gls import stack_inputs
+    from .science.collapse.gls import stack_inputs
 
     return stack_inputs(
         tuple(b["likelihood"]["collapse_inputs"][k] for k in ("keys", "x", "y", "cov"))
@@ -391,7 +391,7 @@ def forest_scenario(
 ) -> dict:
     """One forest design scenario from the fitted results: the bottom of the reference grain size
     (its series' fits) and the collapse slope."""
-    from .science.forest import bottom_from_fits, reference_dataset, scenario_result
+    from .science.forest.calculator import bottom_from_fits, reference_dataset, scenario_result
 
     fits = fits_table(result for bundle in bundles for result in bundle["groups"].values())
     reference = reference_dataset(fits, reference_grain_mm)

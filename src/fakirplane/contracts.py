@@ -141,14 +141,15 @@ POINTS = Table(
         "h_sd_mm",
         "h_over_d",
         "h_over_d_sd",
-        # The relative sd of h shared by every point of the run (science.thickness).
+        # The relative sd of h shared by every point of the run (science.thickness.weighings).
         "h_rel_sd_run",
     ),
     text_columns=("dataset", "curve"),
     open_ended=True,
 )
 
-# The mass balance of each run (science.thickness), then how the run ended (science.censoring).
+# The mass balance of each run (science.thickness.weighings), then how the run ended
+# (science.likelihood.censoring).
 QC_MASS_BALANCE = (
     "dataset",
     "run",
@@ -159,7 +160,7 @@ QC_MASS_BALANCE = (
     "status",
     "message",
 )
-# How each run ended (science.censoring): the layer left, the angle the tilt reached, the
+# How each run ended (science.likelihood.censoring): the layer left, the angle the tilt reached, the
 # tilt's limit and whether the run stopped at it.
 RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end")
 QC = Table(
@@ -266,7 +267,7 @@ CRITICAL_HEIGHT = Table(
         "tan_theta2",
         "spacing2_over_D_dg",
         "alpha",
-        # The exact crossover of eq. (5) (science.critical), empty where there is none.
+        # The exact crossover of eq. (5) (science.collapse.critical), empty where there is none.
         "h_c_over_d",
         "h_c_over_d_lo",
         "h_c_over_d_hi",

@@ -1,8 +1,9 @@
 """Datasets given as balance traces: read, their avalanches detected, loaded as any dataset.
 
-The one place that joins the trace files (``io.traces``), the detector (``science.detect``) and
-the loader (``io.logs``): the workflow's detect job and ``python -m fakirplane check`` call it,
-and the fits read the event table it writes, so that the fits never run the detector.
+The one place that joins the trace files (``io.traces``), the detector
+(``science.detection.detector``) and the loader (``io.logs``): the workflow's detect job and
+``python -m fakirplane check`` call it, and the fits read the event table it writes, so that the
+fits never run the detector.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from .errors import InputError
 from .io.events import format_avalanches
 from .io.logs import Dataset, load_dataset
 from .io.traces import read_traces
-from .science.detect import DetectorSettings, detect_dataset
+from .science.detection.detector import DetectorSettings, detect_dataset
 
 
 def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Dataset:

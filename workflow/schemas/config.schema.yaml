@@ -55,7 +55,7 @@ properties:
     default: {}
     description: >-
       how the avalanches of a dataset given as balance traces are found; a key left out takes
-      its default from science/detect.py (DetectorSettings, the one home of these defaults;
+      its default from science/detection/detector.py (DetectorSettings, the one home of these defaults;
       docs/detection.md lists them)
     properties:
       spike_window_samples: {type: integer, minimum: 1, maximum: 51, description: running median against impact spikes (samples; odd)}

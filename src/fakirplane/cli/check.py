@@ -61,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
     from ..domain import SOURCE_TRACES, Entry, build_catalog
     from ..errors import InputError
     from ..io.logs import dataset_source, load_dataset
-    from ..science.censoring import UNKNOWN, run_ends
-    from ..science.thickness import mass_balance, mass_balance_problems
+    from ..science.likelihood.censoring import UNKNOWN, run_ends
+    from ..science.thickness.weighings import mass_balance, mass_balance_problems
     from ..traces import load_traces_dataset
 
     limits = {
@@ -133,7 +133,7 @@ def _detection_settings(path: Path | None) -> dict | None:
         return None
     import yaml
 
-    from ..science.detect import DetectorSettings
+    from ..science.detection.detector import DetectorSettings
 
     options = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
     DetectorSettings.of(options, f"{path} (detection)")

@@ -1,8 +1,8 @@
 """``python -m fakirplane forest``: the forest design calculator on the command line.
 
 Reads the bare-bottom fits and the collapse summary (or takes them as options), prints the
-report of ``science.forest.scenario_result`` as text or JSON, and writes the figure if asked.
-Exit codes: 0 success, 2 bad input (one message, no traceback).
+report of ``science.forest.calculator.scenario_result`` as text or JSON, and writes the figure if
+asked. Exit codes: 0 success, 2 bad input (one message, no traceback).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from ..domain import LATTICES
-from ..science.forest_inputs import CURVES  # light: no numpy behind it
+from ..science.forest.inputs import CURVES  # light: no numpy behind it
 
 BOTTOM_KEYS = ("theta1_deg", "theta2_deg", "lambda_mm")
 
@@ -199,7 +199,7 @@ def _read_bottom(path: Path, dataset_id: str) -> dict:
     import pandas as pd
 
     from ..io.files import read_table
-    from ..science.forest import bottom_from_fits
+    from ..science.forest.calculator import bottom_from_fits
 
     where = str(path)
     if not path.is_file():
@@ -253,7 +253,8 @@ def _command_line_problems(args: argparse.Namespace, given: int) -> list:
 
 
 def _inputs_from_args(args: argparse.Namespace) -> tuple[dict, dict, dict]:
-    """(scenario, bottom, collapse) of ``science.forest.scenario_result``, from the options."""
+    """(scenario, bottom, collapse) of ``science.forest.calculator.scenario_result``, from the
+    options."""
     from ..errors import InputError
 
     direct = {
@@ -290,7 +291,7 @@ def _inputs_from_args(args: argparse.Namespace) -> tuple[dict, dict, dict]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import InputError
-    from ..science.forest import scenario_result
+    from ..science.forest.calculator import scenario_result
 
     try:
         scenario, bottom, collapse = _inputs_from_args(args)

@@ -45,7 +45,8 @@ class Dataset:
     source: str = SOURCE_EVENTS
     # The file the event table was read from: avalanches.csv, or the detected table of traces.
     events_path: Path | None = None
-    # A traces dataset's detections and run summary (science.detect), when detected here.
+    # A traces dataset's detections and run summary (science.detection.detector), when detected
+    # here.
     detection: Any = None
 
 

@@ -57,7 +57,7 @@ def _check_collapse(points: pd.DataFrame) -> None:
         points,
         COLLAPSE_COLUMNS,
         "collapse points (results/tables/collapse_points.csv)",
-        "use the table of fakirplane.science.collapse.collapse_points",
+        "use the table of fakirplane.science.collapse.weighted_line.collapse_points",
     )
 
 

@@ -2,8 +2,8 @@
 Delta^2/(D d_g), with the scaling of eq. (6).
 
 Log-log: layers thinner than h_c are held mostly by the bottom, thicker ones by the forest.  A
-(grain size, plane, curve) without crossover (``science.critical``: the forest term is larger
-at every thickness) has no h_c to plot; it is marked on the bottom edge and said so in the
+(grain size, plane, curve) without crossover (``science.collapse.critical``: the forest term is
+larger at every thickness) has no h_c to plot; it is marked on the bottom edge and said so in the
 legend, never drawn at a number.
 """
 
@@ -50,7 +50,8 @@ HC_COLUMNS = (
     "curve",
     "h_c_over_d",
 )
-# Delta^2 / (D d_g): either name is accepted (science.critical.critical_height writes the second).
+# Delta^2 / (D d_g): either name is accepted (science.collapse.critical.critical_height writes the
+# second).
 HC_X_COLUMNS = ("delta2_over_D_dg", "spacing2_over_D_dg")
 NO_CROSSOVER_LABEL = "no crossover"
 UNBOUNDED_LABEL = "bound not reached"
@@ -180,7 +181,7 @@ def fig_hc(
     the bottom edge. h_over_d_max draws the thickest layer measured (None: not drawn).
     """
     what = "critical height table (results/tables/critical_height.csv)"
-    fix = "use the table of fakirplane.science.critical.critical_height"
+    fix = "use the table of fakirplane.science.collapse.critical.critical_height"
     require_columns(critical, HC_COLUMNS, what, fix)
     x_column = next((c for c in HC_X_COLUMNS if c in critical.columns), None)
     if x_column is None:

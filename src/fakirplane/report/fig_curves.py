@@ -72,7 +72,8 @@ def _points_frame(points: pd.DataFrame | Sequence[pd.DataFrame]) -> pd.DataFrame
         table,
         POINTS_DRAWN,
         "points table (results/series/<series>/points.csv)",
-        "use the points table of the fits stage (fakirplane.science.thickness.thickness_points)",
+        "use the points table of the fits stage"
+        " (fakirplane.science.thickness.weighings.thickness_points)",
     )
     return table
 

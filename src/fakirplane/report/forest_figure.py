@@ -1,7 +1,7 @@
 """The forest figure (the paper's Fig. 8 scenario): h/d_g against theta with and without a forest.
 
-Drawn from a result of ``science.forest.scenario_result`` (or the JSON it is saved as), panel (a)
-the starting curve and (b) the stopping curve, 8.6 cm wide.
+Drawn from a result of ``science.forest.calculator.scenario_result`` (or the JSON it is saved as),
+panel (a) the starting curve and (b) the stopping curve, 8.6 cm wide.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..science.forest import CURVES, PAPER_H_OVER_D_MAX
+from ..science.forest.calculator import CURVES, PAPER_H_OVER_D_MAX
 from ..science.law import theta_from_h
 
 

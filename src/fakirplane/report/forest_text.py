@@ -9,8 +9,8 @@ from __future__ import annotations
 import textwrap
 
 from ..io.files import json_text
-from ..science.critical import FOREST_EVERYWHERE, NO_FOREST_EFFECT, UNDETERMINED
-from ..science.forest import CURVES, PAPER_H_OVER_D_MAX, readable_number
+from ..science.collapse.critical import FOREST_EVERYWHERE, NO_FOREST_EFFECT, UNDETERMINED
+from ..science.forest.calculator import CURVES, PAPER_H_OVER_D_MAX, readable_number
 
 
 def result_to_json(result: dict) -> str:
@@ -33,7 +33,7 @@ def _fmt_cell(cell: dict, mark: str) -> str:
     return f"{prefix}{readable_number(cell['h_mm'])}{star}"
 
 
-# Why a curve has no critical thickness, by the regime of science.critical.
+# Why a curve has no critical thickness, by the regime of science.collapse.critical.
 _NO_CROSSOVER = {
     FOREST_EVERYWHERE: "no crossover: the forest term is at least the bottom term already at "
     "h = 0, so the forest dominates at every thickness",
@@ -118,7 +118,7 @@ def _tables(result: dict) -> list[str]:
 
 
 def format_text(result: dict) -> str:
-    """A human-readable report of ``science.forest.scenario_result``."""
+    """A human-readable report of ``science.forest.calculator.scenario_result``."""
     inp, forest = result["inputs"], result["forest"]
     lines = []
     if result["description"]:

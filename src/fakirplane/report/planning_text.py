@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import textwrap
 
-from ..science.forest import readable_number
+from ..science.forest.calculator import readable_number
 from .forest_text import result_to_json
 
 __all__ = ["format_text", "result_to_json"]

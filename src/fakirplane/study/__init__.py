@@ -17,13 +17,13 @@ calibration, so the coverage is not that of one lucky truth:
   exactly; a grain whose fakir theta1 would come within 4 deg of theta2 is drawn again.
 
 Each replicate is simulated with ``fakirplane.bench``, passed through the raw-file text format and
-``science.thickness.thickness_points`` (so the analysis sees exactly what it would read from disk),
-and analysed as the pipeline does: ``fits.fit_points`` on the bottom datasets, then on the fakir
-datasets with the bottom fit as reference, then ``collapse.collapse_points`` and
-``collapse.collapse_summary``; and by ``science.joint.joint_fit``.  The estimates are scored
-against the truth: bias, RMSE, coverage of the 95% intervals, mean interval width, and the seconds
-each dataset costs.  The fitted theta1, theta2 and lambda do not depend on the uncertainty method
-(it only sets the interval), so their bias and RMSE agree between methods run on the same
+``science.thickness.weighings.thickness_points`` (so the analysis sees exactly what it would read
+from disk), and analysed as the pipeline does: ``fits.fit_points`` on the bottom datasets, then on
+the fakir datasets with the bottom fit as reference, then ``collapse.collapse_points`` and
+``collapse.collapse_summary``; and by ``study.joint_least_squares.joint_fit``.  The estimates are
+scored against the truth: bias, RMSE, coverage of the 95% intervals, mean interval width, and the
+seconds each dataset costs.  The fitted theta1, theta2 and lambda do not depend on the uncertainty
+method (it only sets the interval), so their bias and RMSE agree between methods run on the same
 replicates; the collapse slope does, a little, because its fit weights each point by the propagated
 uncertainty of Delta tan(theta1).
 

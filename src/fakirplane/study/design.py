@@ -27,7 +27,7 @@ import numpy as np
 
 from ..domain import CURVES, forest_abscissa, grain_key, same_grain
 from ..errors import InputError, Problem
-from ..science.forest_inputs import GRAIN_MM_BOUNDS, finite_number
+from ..science.forest.inputs import GRAIN_MM_BOUNDS, finite_number
 from ..science.law import theta1_on_plane_deg
 
 # The bench's settings a design may change (scenario key -> virtual-bench parameter).

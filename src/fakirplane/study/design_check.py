@@ -6,8 +6,8 @@ A replicate is the design's datasets simulated with the priors as the truth, eac
 reported estimator models it); each replicate has its own seed (``replicates.replicate_seed``),
 so a replicate is the same whichever chunk of the study runs it.  Its logs go through the raw
 file format (``replicates.simulate_replicate``), the thickness inference, the run ends that carry
-the censoring at the tilt limit, then ``science.joint_ml``: the likelihood of every series
-(``fit_joint_ml``), and the collapse of ``science.collapse_gls`` with the structure and interval
+the censoring at the tilt limit, then ``science.likelihood.series``: the likelihood of every series
+(``fit_joint_ml``), and the collapse of ``science.collapse.gls`` with the structure and interval
 the pipeline reports, so that theta1(Delta) of every plane is scored too.
 
 ``score_check`` compares the replicates' errors with the fast answer: the RMSE with its 95 %
@@ -105,10 +105,10 @@ def _truth_theta1(design: Design, grain, plane, curve, scatter) -> float:
 def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
     """Simulate and analyse one replicate: its records (``contracts.PLANNING_RECORDS``)."""
     from ..domain import catalog_of
-    from ..science.censoring import run_ends
-    from ..science.collapse_gls import REPORTED_INTERVAL, REPORTED_STRUCTURE, collapse_gls
-    from ..science.joint_ml import collapse_inputs, fit_joint_ml, plane_data
-    from ..science.thickness import thickness_points
+    from ..science.collapse.gls import REPORTED_INTERVAL, REPORTED_STRUCTURE, collapse_gls
+    from ..science.likelihood.censoring import run_ends
+    from ..science.likelihood.series import collapse_inputs, fit_joint_ml, plane_data
+    from ..science.thickness.weighings import thickness_points
     from .replicates import simulate_replicate
 
     truths = replicate_truth_of(design, replicate, seed)

@@ -146,7 +146,7 @@ def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> p
     """The event table a perfect detector would write: the traces' true onset angles and masses,
     to the traces' resolutions (the perfect-detection control, and the reference of the
     detector's own effect)."""
-    from ..science.detect import event_table
+    from ..science.detection.detector import event_table
 
     avalanches = {
         int(run): (own["onset_angle_deg"], own["mass_g"]) for run, own in trace_truth.groupby("run")
@@ -170,7 +170,7 @@ def traces_condition(
     from ..bench.files import trace_metadata
     from ..bench.traces import resolve_trace_options, simulate_traces
     from ..io.events import format_avalanches
-    from ..science.detect import DetectorSettings, detect_dataset
+    from ..science.detection.detector import DetectorSettings, detect_dataset
     from .replicates import dataset_from_texts
 
     options = resolve_trace_options(trace_options)
@@ -259,7 +259,7 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
     every problem at once."""
     from ..bench.traces import resolve_trace_options
     from ..errors import InputError, Problem
-    from ..science.detect import DetectorSettings
+    from ..science.detection.detector import DetectorSettings
 
     problems, out = [], {}
     if not isinstance(conditions, dict) or not conditions:

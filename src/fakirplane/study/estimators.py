@@ -9,7 +9,7 @@ the truth, per design:
   results/tables/fits.csv, the collapse slope of results/collapse.json by the configured GLS
   (``setting``: its structure/interval), the scatter tau, and the packing sd where the logs do
   not state it; the collapse slope also by the other structures and intervals of
-  ``science.collapse_gls`` on the same first stage (their ``setting``), which is how the
+  ``science.collapse.gls`` on the same first stage (their ``setting``), which is how the
   reported one was chosen;
 - ``two_stage`` (the paper's procedure): its per-plane fits (results/tables/fits_two_stage.csv)
   and its weighted collapse (results/collapse_two_stage.json).
@@ -33,7 +33,7 @@ import pandas as pd
 
 from ..contracts import COLLAPSE_ESTIMATORS, STUDY_RECORDS
 from ..errors import InputError
-from ..science.collapse_gls import (
+from ..science.collapse.gls import (
     INTERVALS,
     REPORTED_INTERVAL,
     REPORTED_STRUCTURE,
@@ -163,7 +163,7 @@ def run_estimators(
     (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method."""
     from .. import analysis
     from ..domain import catalog_of
-    from ..science.collapse import collapse_points, collapse_summary
+    from ..science.collapse.weighted_line import collapse_points, collapse_summary
 
     truth = replicate_truth(calibration, replicate, seed, design=design)
     datasets, truths = simulate_replicate(truth)

@@ -12,8 +12,8 @@ exactly sd(1 run) / sqrt(N) for every parameter of the curves.
 
 Parameters: theta1_inf, theta2 and log lambda per (grain size, curve) on the plane without
 nails, and theta1(Delta) per (fakir plane, grain size, curve), the parameters of the reported
-estimator (``science.joint_ml``).  The collapse slope is its second step: the generalised least
-squares line through y = tan theta1(Delta) - tan theta1_inf against x = D d_g / Delta^2, with
+estimator (``science.likelihood.series``).  The collapse slope is its second step: the generalised
+least squares line through y = tan theta1(Delta) - tan theta1_inf against x = D d_g / Delta^2, with
 the planes scattered about the line by tau, var(slope) = 1 / (x' (C_y + tau^2 I)^-1 x).  With
 tau > 0 more runs cannot bring the slope's sd below tau / |x|: only more planes can.
 
@@ -39,7 +39,7 @@ from scipy import linalg
 
 from ..domain import CURVES, forest_abscissa
 from ..science import law as law_mod
-from ..science.critical import crossover_thickness
+from ..science.collapse.critical import crossover_thickness
 from ..science.law import theta1_on_plane_deg
 from ..science.stats import Z95
 from .crlb import bench_points, run_information
@@ -430,7 +430,8 @@ def _plane_problem(design, d, ri: RunInformation, curve, bottom) -> str | None:
 
 
 def _critical_row(rows, cov, index, keys, g, plane, c, p, t1p, x, problem):
-    """h_c of eq. (5) on one fakir plane and curve (science.critical), with its delta-method
+    """h_c of eq. (5) on one fakir plane and curve (science.collapse.critical), with its
+    delta-method
     sd; ``crossover: false`` where the forest term dominates at every thickness."""
 
     def h_c(values):

@@ -14,7 +14,7 @@ the expected Fisher information under the bench's noise model):
 - the slope's predicted sd against the runs per dataset, for the design and the best candidate
   of each kind, with the checked answer's points;
 - where the design or its priors leave the data's range (the forest calculator's check,
-  ``science.forest.range_check``), and what it cannot identify, in words.
+  ``science.forest.calculator.range_check``), and what it cannot identify, in words.
 
 With replicate records (``study.design_check``), the checked answer stands beside the fast one:
 RMSE and coverage per quantity, and how far the predicted sd lies from the RMSE.
@@ -32,13 +32,13 @@ import numpy as np
 import pandas as pd
 
 from ..domain import CURVES
-from ..science.forest import (
+from ..science.forest.calculator import (
     PAPER_D_OVER_D_RANGE,
     PAPER_GAP_OVER_D_RANGE,
     PAPER_H_OVER_D_MAX,
     range_check,
 )
-from ..science.forest_inputs import GRAIN_MM_BOUNDS
+from ..science.forest.inputs import GRAIN_MM_BOUNDS
 from .design import Design, dataset_label, plane_label, unmeasurable_planes
 from .design_check import KEY_COLUMNS, compare, quantity_key, score_check
 from .information import (
@@ -410,7 +410,7 @@ def checked_answer(design: Design, cache, records: pd.DataFrame) -> dict:
     with_sd = [r for r in rows if r["predicted_sd"] is not None]
     ratios = np.array([r["predicted_over_rmse"] for r in with_sd], float)
     return {
-        "estimator": "the likelihood of the whole experiment (science.joint_ml), reported",
+        "estimator": "the likelihood of the whole experiment (science.likelihood.series), reported",
         "n_replicates": int(records["replicate"].nunique()),
         "n_failed": int(records.loc[records["error"] != "", "replicate"].nunique()),
         "quantities": rows,

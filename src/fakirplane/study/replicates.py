@@ -14,10 +14,10 @@ from ..bench.params import scatter_offsets
 from ..contracts import STUDY_RECORDS
 from ..domain import forest_abscissa
 from ..errors import InputError
-from ..science.joint import joint_fit
 from ..science.law import theta1_on_plane_deg
 from .crlb import slope_crlb_sd
 from .designs import CALIBRATION, DEFAULT_DESIGN
+from .joint_least_squares import joint_fit
 from .plan import method_options, setting_label
 
 SCORED_PARAMETERS = ("theta1_deg", "theta2_deg", "lambda_mm", "collapse_slope")
@@ -354,7 +354,7 @@ def run_replicate(
     """
     from .. import analysis
     from ..domain import catalog_of
-    from ..science.thickness import thickness_points
+    from ..science.thickness.weighings import thickness_points
 
     truth = replicate_truth(calibration, replicate, seed)
     opts = method_options(method, setting)

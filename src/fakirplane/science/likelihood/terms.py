@@ -1,4 +1,5 @@
-"""The likelihood of a series (``science.joint_ml``, whose docstring describes the model): its
+"""The likelihood of a series (``science.likelihood.series``, whose docstring describes the model):
+its
 data per plane, the kinds of its terms, and the design that evaluates every term's residual and
 its exact Jacobian at a parameter vector."""
 
@@ -11,10 +12,10 @@ from enum import IntEnum
 import numpy as np
 from scipy import sparse, special
 
-from ..domain import forest_abscissa
-from . import identifiability as ident
-from . import law as law_mod
-from .thickness import packing_rel_sd
+from ...domain import forest_abscissa
+from .. import identifiability as ident
+from .. import law as law_mod
+from ..thickness.weighings import packing_rel_sd
 
 # Offset that keeps the Jacobian pseudo-residuals real (log |dtheta/dh| in deg/mm stays far
 # below it for any physical curve).

@@ -56,8 +56,8 @@ points: it is a property of the poured layer, shared by every point of a run.  T
 of two points i, j of one run is h_rel_sd_run^2 h_i h_j, and points of different runs are
 independent (the balance part, which also links points that share weighings, is a hundred times
 smaller and is treated as independent); the fits use it for the run-level term of their
-intervals (``science.fits``).  ``h_over_d`` = h / d_g, and ``h_over_d_sd`` = h_sd_mm / d_g (d_g is
-the scale, not a measured quantity with an error here).
+intervals (``science.curves.fits``).  ``h_over_d`` = h / d_g, and ``h_over_d_sd`` = h_sd_mm / d_g
+(d_g is the scale, not a measured quantity with an error here).
 """
 
 from __future__ import annotations
@@ -68,12 +68,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from ..contracts import POINTS, QC_MASS_BALANCE, RAW_EVENTS
-from ..domain import EVENTS_FILE
-from ..errors import Problem
+from ...contracts import POINTS, QC_MASS_BALANCE, RAW_EVENTS
+from ...domain import EVENTS_FILE
+from ...errors import Problem
 
 if TYPE_CHECKING:
-    from ..io.logs import Dataset
+    from ...io.logs import Dataset
 
 
 def _run_rows(events: pd.DataFrame):

@@ -54,9 +54,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..contracts import CRITICAL_HEIGHT
-from .collapse import FakirErrors, fakir_errors, fakir_rows_with_reference
-from .stats import Z95
+from ...contracts import CRITICAL_HEIGHT
+from ..stats import Z95
+from .weighted_line import FakirErrors, fakir_errors, fakir_rows_with_reference
 
 # What the two terms of eq. (5) do over all thicknesses.
 CROSSOVER = "crossover"

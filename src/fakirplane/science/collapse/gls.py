@@ -40,7 +40,7 @@ import math
 import numpy as np
 from scipy import optimize
 
-from .stats import Z95, t_quantile
+from ..stats import Z95, t_quantile
 
 STRUCTURES = ("independent", "shared", "correlated")
 # Below this many planes their scatter about the line is not estimated: tau is taken as 0 and the
@@ -380,7 +380,7 @@ def collapse_summary_gls(
     ``points``: the collapse points table (``contracts.COLLAPSE_POINTS``), whose ``identified``
     rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them.
     """
-    from .collapse import h_s_columns, power_law_fit
+    from .weighted_line import h_s_columns, power_law_fit
 
     index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
     use = points[points["identified"].astype(bool)] if "identified" in points else points

@@ -1,4 +1,4 @@
-"""What a least-squares curve fit (``science.fits``) can and cannot pin down: the thin-layer
+"""What a least-squares curve fit (``science.curves.fits``) can and cannot pin down: the thin-layer
 limit test (layers that never reach the thick-layer regime) and the reasons a parameter is
 reported not identified, its interval then unknown."""
 
@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 
-from . import identifiability as ident
-from .leastsq import ANGLE_MAX_DEG, INTERNAL, CurveData, Parameters, least_squares
-from .stats import CI_LEVEL, Z95, f_quantile
+from .. import identifiability as ident
+from ..stats import CI_LEVEL, Z95, f_quantile
+from .least_squares import ANGLE_MAX_DEG, INTERNAL, CurveData, Parameters, least_squares
 
 
 def thin_layer_limit_chisqr(angle_deg, h_mm) -> float:

@@ -49,8 +49,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 import pandas as pd
 
-from ..contracts import DETECTIONS, RAW_EVENTS, TRACE_RUNS
-from ..errors import InputError, Problem
+from ...contracts import DETECTIONS, RAW_EVENTS, TRACE_RUNS
+from ...errors import InputError, Problem
 
 # One run's detected events: the detections' columns but the run.
 EVENT_COLUMNS = DETECTIONS.columns[1:]

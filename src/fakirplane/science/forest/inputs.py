@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from ..domain import CURVES, LATTICES
-from ..errors import InputError, Problem
+from ...domain import CURVES, LATTICES
+from ...errors import InputError, Problem
 
 DEFAULT_ALPHA = 5.0
 DEFAULT_ALPHA_SD = 1.0

@@ -11,9 +11,9 @@ and the paper's collapse (its Fig. 6) measures alpha h_s = slope * d_g (slope ~ 
 
 The layer law (eq. 4) keeps theta2 and lambda of the bare bottom and uses theta1(forest).  The
 flowing thickness is h_s = (slope / alpha) d_g with alpha = 5 +- 1 (Albert et al. 1999).  The
-critical thickness above which the forest matters (``science.critical``) is the crossover of the
-bottom term of eq. (4) with the forest term of eq. (3), eq. (5) solved exactly, and its scaling
-form, eq. (6).  In both, theta1 is theta1(forest): tan theta2 - tan theta1(forest) is the
+critical thickness above which the forest matters (``science.collapse.critical``) is the crossover
+of the bottom term of eq. (4) with the forest term of eq. (3), eq. (5) solved exactly, and its
+scaling form, eq. (6).  In both, theta1 is theta1(forest): tan theta2 - tan theta1(forest) is the
 amplitude of the bottom term of eq. (4), as for the fitted planes.  When the forest term is at
 least the bottom term already at h = 0 (theta1(forest) >= theta2 is the extreme case), there is
 no crossover: the forest wins at every thickness, and the result says so instead of giving h_c.
@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 
-from ..domain import (
+from ...domain import (
     bottom_rows,
     fakir_rows,
     forest_abscissa,
@@ -40,11 +40,11 @@ from ..domain import (
     parse_flag,
     same_grain,
 )
-from ..errors import InputError, Problem
-from .critical import CROSSOVER, critical_thickness_eq6_mm, crossover_thickness
-from .forest_inputs import CURVES, DEFAULT_ALPHA, DEFAULT_ALPHA_SD, check_inputs, finite_number
-from .law import h_from_theta, theta1_on_plane_deg, theta_from_h
-from .stats import Z95
+from ...errors import InputError, Problem
+from ..collapse.critical import CROSSOVER, critical_thickness_eq6_mm, crossover_thickness
+from ..law import h_from_theta, theta1_on_plane_deg, theta_from_h
+from ..stats import Z95
+from .inputs import CURVES, DEFAULT_ALPHA, DEFAULT_ALPHA_SD, check_inputs, finite_number
 
 # Ranges covered by the paper's experiments (its set-up section), and by its thickness data.
 PAPER_D_OVER_D_RANGE = (1.5, 15.0)
@@ -52,7 +52,8 @@ PAPER_GAP_OVER_D_RANGE = (4.0, 100.0)
 PAPER_H_OVER_D_MAX = 20.0
 
 
-# --------------------- Eq. (3) and what a curve holds (h_c, eqs. (5) and (6): science.critical)
+# --------------------- Eq. (3) and what a curve holds (h_c, eqs. (5) and (6):
+# science.collapse.critical)
 
 
 def _crossover_at_slope(theta1_inf_deg, theta2_deg, lambda_mm, slope, x):

@@ -12,7 +12,7 @@
 - ``emcee``: the posterior by emcee, the noise level a nuisance parameter, seeded;
   equal-tailed 2.5-97.5% posterior quantiles.
 
-Every method works on a ``leastsq.CurveData``: its ``sigma_deg`` (the residual sd, floored at
+Every method works on a ``least_squares.CurveData``: its ``sigma_deg`` (the residual sd, floored at
 the angle reading's resolution by the caller) scales the covariance and the profile's threshold,
 and bounds the emcee noise level from below, so that data without scatter never give an
 interval narrower than the reading allows.
@@ -26,8 +26,9 @@ import warnings
 import numpy as np
 from scipy import optimize
 
+from ..stats import CI_LEVEL, Z95, f_quantile, t_quantile
 from . import batch_fit
-from .leastsq import (
+from .least_squares import (
     INTERNAL,
     INVALID_RESIDUAL_DEG,
     PARAMS,
@@ -35,7 +36,6 @@ from .leastsq import (
     minimize,
     residual,
 )
-from .stats import CI_LEVEL, Z95, f_quantile, t_quantile
 
 
 def exp_or_nan(v: float) -> float:

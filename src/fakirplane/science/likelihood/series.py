@@ -39,7 +39,7 @@ experiment is the product of its series' and each series is fitted on its own
 A curve the points cannot fit (fewer exact points than its parameters plus one, the rule of
 ``identifiability.too_few_points``) is left out with its reason, and so are the fakir curves of
 a bottom curve left out; every other plane and curve is fitted.  The collapse of the fakir
-planes' theta1 onto D d_g / Delta^2 is ``science.collapse_gls``.
+planes' theta1 onto D d_g / Delta^2 is ``science.collapse.gls``.
 
 The non-Gaussian terms (Jacobian, censoring) enter the least-squares solver as residuals
 r = sqrt(2 (c - log L)) with a constant c that keeps them real: their gradient is exact.
@@ -55,12 +55,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..domain import CURVES, Catalog, Entry, build_catalog, same_grain
-from ..errors import InputError, Problem
-from . import identifiability as ident
-from . import law as law_mod
-from .intervals import exp_or_nan
-from .likelihood_solver import (
+from ...domain import CURVES, Catalog, Entry, build_catalog, same_grain
+from ...errors import InputError, Problem
+from .. import identifiability as ident
+from .. import law as law_mod
+from ..curves.intervals import exp_or_nan
+from ..stats import Z95
+from .solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
     bounds,
@@ -70,7 +71,7 @@ from .likelihood_solver import (
     starts,
     update_sigma,
 )
-from .likelihood_terms import (
+from .terms import (
     MAX_ITERATIONS,
     PACKING_REL_SD_BOUNDS,
     PACKING_REL_SD_START,
@@ -80,9 +81,8 @@ from .likelihood_terms import (
     Term,
     plane_data,
 )
-from .stats import Z95
 
-# The likelihood's data and terms (likelihood_terms) and its solver (likelihood_solver) live
+# The likelihood's data and terms (likelihood.terms) and its solver (likelihood.solver) live
 # in their own modules; these are what callers use.
 __all__ = [
     "METHOD",
@@ -504,7 +504,7 @@ def fit_joint_ml(
 def collapse_inputs(fits: list[SeriesML]):
     """The collapse's inputs of several series: keys, x, y and the block-diagonal cov(y) (the
     series are independent)."""
-    from .collapse_gls import stack_inputs
+    from ..collapse.gls import stack_inputs
 
     return stack_inputs(fit.collapse_inputs() for fit in fits if fit.design.n_fakir)
 

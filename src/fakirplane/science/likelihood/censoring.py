@@ -9,11 +9,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from ..contracts import RUN_ENDS
-from .thickness import mm_per_g
+from ...contracts import RUN_ENDS
+from ..thickness.weighings import mm_per_g
 
 if TYPE_CHECKING:
-    from ..io.logs import Dataset
+    from ...io.logs import Dataset
 
 # run_end values: the layer held at the limit; the tilt ended below it; not known from the log.
 TILT_LIMIT, DRAINED, UNKNOWN = "tilt_limit", "drained", "unknown"

@@ -10,10 +10,15 @@ import numpy as np
 
 from ..domain import Catalog, forest_abscissa
 from ..errors import InputError, Problem
-from . import law as law_mod
-from .fits import fit_bottom, fit_fakir
-from .leastsq import ANGLE_MAX_DEG, INVALID_RESIDUAL_DEG, Parameters, least_squares
-from .stats import t_quantile
+from ..science import law as law_mod
+from ..science.curves.fits import fit_bottom, fit_fakir
+from ..science.curves.least_squares import (
+    ANGLE_MAX_DEG,
+    INVALID_RESIDUAL_DEG,
+    Parameters,
+    least_squares,
+)
+from ..science.stats import t_quantile
 
 
 class Part(NamedTuple):

@@ -1,4 +1,4 @@
-"""The points of one least-squares curve fit (``science.fits``), checked, and their starting
+"""The points of one least-squares curve fit (``science.curves.fits``), checked, and their starting
 values: thicknesses that are not finite or negative and drained points (h = 0) left out, the
 runs and the run-shared packing error carried along."""
 
@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, Problem
-from . import identifiability as ident
-from . import law as law_mod
-from .leastsq import ANGLE_MAX_DEG, as_arrays
+from ...errors import InputError, Problem
+from .. import identifiability as ident
+from .. import law as law_mod
+from .least_squares import ANGLE_MAX_DEG, as_arrays
 
 
 def start_values(angle_deg, h_mm, law: str = "hyperbolic") -> dict:

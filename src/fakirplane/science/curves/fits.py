@@ -55,14 +55,14 @@ import numpy as np
 if TYPE_CHECKING:
     import pandas as pd
 
-from ..contracts import FITS_DIAGNOSTICS
-from ..errors import InputError, Problem
-from . import identifiability as ident
+from ...contracts import FITS_DIAGNOSTICS
+from ...errors import InputError, Problem
+from .. import identifiability as ident
+from .. import law as law_mod
 from . import intervals
-from . import law as law_mod
-from .fit_checks import check_identifiability, thin_layer_limit_chisqr
-from .fit_input import FitInput, fit_input, start_values
-from .leastsq import (
+from .checks import check_identifiability, thin_layer_limit_chisqr
+from .inputs import FitInput, fit_input, start_values
+from .least_squares import (
     CurveData,
     make_params,
     minimize,
@@ -365,7 +365,7 @@ def fit_fakir(
 
     If ``reference`` (the bottom fit's ``to_dict()``) is given, its uncertainty on theta2 and
     lambda (with their correlation) is propagated into theta1's CI by the linearised sensitivity
-    d theta1 / d(theta2, log lambda) of the optimum (``leastsq.optimum_sensitivity``), and the
+    d theta1 / d(theta2, log lambda) of the optimum (``least_squares.optimum_sensitivity``), and the
     reference CIs are carried into the result.  The
     other keywords are those of ``fit_bottom``.
     """

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..contracts import MODEL_COMPARISON
-from . import law as law_mod
+from ...contracts import MODEL_COMPARISON
+from .. import law as law_mod
 from .fits import fit_bottom
 
 

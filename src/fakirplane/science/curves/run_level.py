@@ -1,5 +1,6 @@
 """The packing fraction's error shared by every point of a run, in a least-squares curve fit
-(``science.fits``, module doc): its linearised covariance, and the intervals widened by it."""
+(``science.curves.fits``, module doc): its linearised covariance, and the intervals widened by
+it."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import law as law_mod
-from .fit_input import FitInput
-from .leastsq import INTERNAL, point_values
-from .stats import Z95
+from .. import law as law_mod
+from ..stats import Z95
+from .inputs import FitInput
+from .least_squares import INTERNAL, point_values
 
 # Relative step of log h for the angle's sensitivity to a run-level thickness error.
 _LOG_H_STEP = 1e-6

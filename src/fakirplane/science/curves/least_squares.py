@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import law as law_mod
+from .. import law as law_mod
 
 PARAMS = ("theta1", "theta2", "lambda")
 # Angles are kept inside [0, 90) by bounds; the law is undefined at 90 degrees.
@@ -101,7 +101,7 @@ class Result:
 class CurveData:
     """The points of one curve fit: thickness (mm), angle (deg), the law, and sigma_deg, the
     angle scatter (deg) that scales the covariance and the profile when the caller knows it
-    (floored, ``science.fits``); None: estimated from the residuals, chi2 / dof."""
+    (floored, ``science.curves.fits``); None: estimated from the residuals, chi2 / dof."""
 
     h: np.ndarray
     angle: np.ndarray

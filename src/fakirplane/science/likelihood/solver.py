@@ -1,4 +1,4 @@
-"""The solver of a series' likelihood (``science.joint_ml``): closed-form starts,
+"""The solver of a series' likelihood (``science.likelihood.series``): closed-form starts,
 Levenberg-Marquardt on the structured normal equations, the angle scatter per curve and the
 packing sd by their own likelihoods, alternated with the parameters (Aitken steps)."""
 
@@ -10,14 +10,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from .likelihood_terms import LOG_LAMBDA_BOUNDS, PACKING_REL_SD_BOUNDS, Design, log_phi
+from .terms import LOG_LAMBDA_BOUNDS, PACKING_REL_SD_BOUNDS, Design, log_phi
 
 
 def starts(design: Design, law):
     """Starting values: the bottom curves from ``fits.start_values`` (a grid over lambda with
     tan theta1 and tan theta2 linear at each), each fakir theta1 by least squares in tan theta
     with the bottom's theta2 and lambda held (linear too), every delta 0."""
-    from .fits import fakir_start, start_values
+    from ..curves.fits import fakir_start, start_values
 
     v = np.zeros(design.n_params)
     bottom = next(p for p in design.planes if p.x == 0)

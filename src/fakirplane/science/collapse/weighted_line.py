@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..contracts import COLLAPSE_POINTS
-from ..domain import forest_abscissa, is_fakir
-from ..errors import InputError, Problem
-from .stats import Z95, covariance_from, propagate_var, sd_from_interval, t_quantile
+from ...contracts import COLLAPSE_POINTS
+from ...domain import forest_abscissa, is_fakir
+from ...errors import InputError, Problem
+from ..stats import Z95, covariance_from, propagate_var, sd_from_interval, t_quantile
 
 
 def theta_sd_deg(row, prefix="theta1"):

@@ -7,7 +7,7 @@ time, each refit costs a few milliseconds of Python overhead around a few micros
 arithmetic; here all of them take Levenberg-Marquardt steps together, as arrays over the
 refits, with the law's exact gradient (``law.theta_gradient``).
 
-The optimum is the one ``leastsq.minimize`` finds from the same start, within the stated
+The optimum is the one ``least_squares.minimize`` finds from the same start, within the stated
 tolerance (tests/test_fits.py compares both); a refit that does not converge, steps outside the
 bounds or meets the law's invalid region is flagged, and the caller refits it alone.
 """
@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import law as law_mod
-from .leastsq import INTERNAL, CurveData, Parameters
+from .. import law as law_mod
+from .least_squares import INTERNAL, CurveData, Parameters
 
-# When a refit has converged: MINPACK's three tests with leastsq.minimize's tolerances (scipy's
-# defaults but xtol): a relative step below XTOL, a relative decrease of the sum of squares
+# When a refit has converged: MINPACK's three tests with least_squares.minimize's tolerances
+# (scipy's defaults but xtol): a relative step below XTOL, a relative decrease of the sum of squares
 # (actual and predicted) below FTOL, or every column of the Jacobian within GTOL of orthogonal
 # to the residuals.
 XTOL = 1e-10

@@ -1,0 +1,6 @@
+"""The reported estimator: the likelihood of a series (every plane of one grain size). Entry points:
+
+- ``series.fit_series_ml``: the fit of one series, with its tables;
+- ``series.fit_joint_ml``, ``series.plane_data``, ``series.collapse_inputs``: its pieces (study);
+- ``censoring.run_ends``, ``censoring.with_run_ends``: how each run ended, censored or drained.
+"""
