@@ -16,7 +16,7 @@ from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
 from fakirplane.science import law
 from fakirplane.science.curves import fits
-from fakirplane.science.curves.least_squares import PARAMS, CurveData, minimize
+from fakirplane.science.curves.least_squares import PARAMS, CurveData, fit_curve
 from fakirplane.science.curves.model_comparison import compare_laws
 from fakirplane.science.thickness.weighings import thickness_points
 
@@ -182,11 +182,11 @@ def test_bootstrap_of_no_resamples_reports_no_interval():
     """The library takes any n_boot (the config's schema asks for 10 or more): none gives no
     spread, as a NaN interval, not an error."""
     from fakirplane.science.curves import intervals
-    from fakirplane.science.curves.least_squares import make_params
+    from fakirplane.science.curves.least_squares import law_parameters
 
     a, h, r = scattered_points(9, n_runs=6, per_run=8)
     data = CurveData(h, a, "hyperbolic")
-    res = minimize(make_params(21.0, 41.0, 0.5), data)
+    res = fit_curve(law_parameters(21.0, 41.0, 0.5), data)
     ci, _, settings = intervals.ci_bootstrap(res, data, r, res.params.free(), 0, 0)
     assert settings["n_boot"] == 0
     assert all(math.isnan(v) for pair in ci.values() for v in pair)
@@ -378,15 +378,15 @@ def test_run_level_term_is_the_refit_response_to_each_run_thickness_error():
     rel = 1e-3  # small enough for the refits to respond linearly
     pts = fits.fit_input(a, h, r, np.full(a.size, rel))
     start = fits.start_values(a, h)
-    params = fits.make_params(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"])
-    res = minimize(params, CurveData(pts.h, pts.angle, "hyperbolic"))
+    params = fits.law_parameters(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"])
+    res = fit_curve(params, CurveData(pts.h, pts.angle, "hyperbolic"))
     term = fits.run_level_error(res, pts, "hyperbolic")
-    base = np.array([res.params[k].value for k in res.var_names])
+    base = np.array([res.params[k].value for k in res.free])
     brute = np.zeros((3, 3))
     for run in np.unique(r):
         scaled = np.where(r == run, h * math.exp(rel), h)
-        moved = minimize(res.params, CurveData(scaled, a, "hyperbolic"))
-        dp = np.array([moved.params[k].value for k in res.var_names]) - base
+        moved = fit_curve(res.params, CurveData(scaled, a, "hyperbolic"))
+        dp = np.array([moved.params[k].value for k in res.free]) - base
         brute += np.outer(dp, dp)
     assert term.covariance == pytest.approx(brute, rel=0.03)
     assert term.chisqr_share > 0
@@ -535,14 +535,14 @@ def test_points_table_fit_ignores_other_curve():
     "free", [("theta1_deg", "theta2_deg", "log_lambda_mm"), ("theta1_deg",), ("theta2_deg",)]
 )
 def test_residual_jacobian_matches_central_differences(curve_law, free):
-    from fakirplane.science.curves.least_squares import make_params, residual, residual_jacobian
+    from fakirplane.science.curves.least_squares import law_parameters, residual, residual_jacobian
 
     rng = np.random.default_rng(3)
     h = np.concatenate([[0.0], rng.uniform(0.05, 8.0, 30), [40.0]])
     data = CurveData(h, 25.0 + rng.normal(0, 0.3, h.size), curve_law)
-    params = make_params(22.0, 31.0, 0.7)
+    params = law_parameters(22.0, 31.0, 0.7)
     for name in params:
-        params[name].vary = name in free
+        params[name].fitted = name in free
     jac = residual_jacobian(params, data)
     assert jac.shape == (h.size, len(free))
     for j, name in enumerate(free):
@@ -557,13 +557,13 @@ def test_residual_jacobian_matches_central_differences(curve_law, free):
 def test_residual_jacobian_is_zero_where_the_law_is_undefined():
     from fakirplane.science.curves.least_squares import (
         INVALID_RESIDUAL_DEG,
-        make_params,
+        law_parameters,
         residual,
         residual_jacobian,
     )
 
     data = CurveData(np.array([0.5, 1.0]), np.array([25.0, 24.0]), "hyperbolic")
-    params = make_params(22.0, 31.0, 0.7)
+    params = law_parameters(22.0, 31.0, 0.7)
     params["theta2_deg"].value = 95.0  # outside the law's domain: every residual invalid
     assert np.all(residual(params, data) == INVALID_RESIDUAL_DEG)
     assert np.all(residual_jacobian(params, data) == 0.0)
@@ -572,30 +572,30 @@ def test_residual_jacobian_is_zero_where_the_law_is_undefined():
 def test_exact_jacobian_reaches_the_finite_difference_optimum():
     """Levenberg-Marquardt on the exact Jacobian and trf on finite differences find the same
     optimum of a bench curve (within the tolerance of the fits, 1e-7 relative)."""
-    from fakirplane.science.curves.least_squares import least_squares, make_params, residual
+    from fakirplane.science.curves.least_squares import law_parameters, least_squares, residual
 
     _, pts, _ = bench_points(BOTTOM, 11)
     sel = pts[pts["curve"] == "start"]
     data = CurveData(sel["h_mm"].to_numpy(float), sel["angle_deg"].to_numpy(float), "hyperbolic")
     start = fits.start_values(data.angle, data.h, "hyperbolic")
-    params = make_params(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"])
-    exact = minimize(params, data)
+    params = law_parameters(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"])
+    exact = fit_curve(params, data)
     numeric = least_squares(lambda p: residual(p, data), params)
     for name in params:
         assert exact.params[name].value == pytest.approx(numeric.params[name].value, rel=1e-7)
-    assert exact.chisqr == pytest.approx(numeric.chisqr, rel=1e-9)
+    assert exact.sum_of_squares == pytest.approx(numeric.sum_of_squares, rel=1e-9)
 
 
 def _fakir_curve(seed, noise_deg):
     """theta1 fitted alone on points of a fakir-like curve, theta2 and lambda held: (params at
     the optimum, the data)."""
-    from fakirplane.science.curves.least_squares import make_params
+    from fakirplane.science.curves.least_squares import law_parameters
 
     rng = np.random.default_rng(seed)
     h = rng.uniform(0.3, 9.0, 40)
     angle = law.theta_from_h(h, 27.0, 44.0, 0.8) + noise_deg * rng.standard_normal(h.size)
     data = CurveData(h, angle, "hyperbolic")
-    res = minimize(make_params(26.0, 44.0, 0.8, False, False), data)
+    res = fit_curve(law_parameters(26.0, 44.0, 0.8, False, False), data)
     return res.params, data
 
 
@@ -605,7 +605,7 @@ def _refit_derivative(params, data, name, step):
     for sign in (1, -1):
         moved = params.copy()
         moved[name].value += sign * step
-        est.append(minimize(moved, data).params["theta1_deg"].value)
+        est.append(fit_curve(moved, data).params["theta1_deg"].value)
     return (est[0] - est[1]) / (2 * step)
 
 
@@ -627,40 +627,42 @@ def test_optimum_sensitivity_is_the_derivative_of_the_refit(noise_deg, rel):
 
 
 def test_optimum_sensitivity_of_an_unidentified_optimum_is_nan():
-    from fakirplane.science.curves.least_squares import make_params, optimum_sensitivity
+    from fakirplane.science.curves.least_squares import law_parameters, optimum_sensitivity
 
     # theta1 weighs nothing at h = 0 (the curve is at theta2 whatever theta1)
     data = CurveData(np.zeros(5), np.full(5, 40.0), "hyperbolic")
-    params = make_params(25.0, 40.0, 0.8, False, False)
+    params = law_parameters(25.0, 40.0, 0.8, False, False)
     assert np.isnan(optimum_sensitivity(params, data, ["theta2_deg"])).all()
 
 
 def test_a_known_sigma_rescales_the_covariance_without_moving_the_optimum():
-    from fakirplane.science.curves.least_squares import make_params, with_covariance
+    from fakirplane.science.curves.least_squares import law_parameters, with_covariance
 
     a, h, _ = scattered_points(7)
     data = CurveData(h, a, "hyperbolic")
     start = fits.start_values(a, h)
-    res = minimize(make_params(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"]), data)
+    res = fit_curve(
+        law_parameters(start["theta1_deg"], start["theta2_deg"], start["lambda_mm"]), data
+    )
     known = CurveData(h, a, "hyperbolic", sigma_deg=0.25)
-    refit = minimize(res.params, known)
+    refit = fit_curve(res.params, known)
     scaled = with_covariance(res, 0.25)
     # the refit stops within its tolerance of the optimum: its Jacobian differs by ~1e-6
-    np.testing.assert_allclose(scaled.covar, refit.covar, rtol=1e-5)
-    variance = res.chisqr / (a.size - 3)
-    np.testing.assert_allclose(scaled.covar, res.covar * 0.25**2 / variance, rtol=1e-12)
-    assert scaled.params.valuesdict() == res.params.valuesdict()
-    assert res.params["theta1_deg"].stderr != scaled.params["theta1_deg"].stderr  # a copy
+    np.testing.assert_allclose(scaled.covariance, refit.covariance, rtol=1e-5)
+    variance = res.sum_of_squares / (a.size - 3)
+    np.testing.assert_allclose(scaled.covariance, res.covariance * 0.25**2 / variance, rtol=1e-12)
+    assert scaled.params.values_by_name() == res.params.values_by_name()
+    assert res.params["theta1_deg"].se != scaled.params["theta1_deg"].se  # a copy
 
 
 @pytest.mark.parametrize(("curve", "free_shape"), [("start", 3), ("stop", 3), ("start", 1)])
 def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
-    """The run bootstrap's refits all at once (batch_fit) and one at a time (least_squares.minimize
+    """The run bootstrap's refits all at once (batch_fit) and one at a time (least_squares.fit_curve
     on the resampled points) reach the same optima: within 1e-3 of the spread of the
     resamples, which is where MINPACK's own tolerance (ftol 1e-8) leaves a flat direction;
     and the same bootstrap sd within 1e-4 relative."""
     from fakirplane.science.curves import batch_fit, intervals
-    from fakirplane.science.curves.least_squares import make_params
+    from fakirplane.science.curves.least_squares import law_parameters
 
     _, pts, _ = bench_points(BOTTOM, 5)
     sel = pts[pts["curve"] == curve]
@@ -668,14 +670,14 @@ def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
         sel["h_mm"].to_numpy(float), sel["angle_deg"].to_numpy(float), "hyperbolic", 0.1
     )
     truth = BOTTOM[curve]
-    params = make_params(
+    params = law_parameters(
         truth["theta1_deg"] + 1,
         truth["theta2_deg"] - 1,
         truth["lambda_mm"] * 1.2,
-        vary_theta2=free_shape == 3,
-        vary_lambda=free_shape == 3,
+        fit_theta2=free_shape == 3,
+        fit_lambda=free_shape == 3,
     )
-    res = minimize(params, data)
+    res = fit_curve(params, data)
     labels, inverse = np.unique(sel["run"].to_numpy(), return_inverse=True)
     rng = np.random.default_rng(3)
     picks = rng.integers(0, labels.size, (60, labels.size))
@@ -697,26 +699,26 @@ def test_batched_refits_find_the_one_at_a_time_optima(curve, free_shape):
     x1, ok1 = batch_fit.fit_weighted(res.params, data, np.ones((1, data.h.size)))
     assert ok1.all()
     for value, k in zip(x1[0], free, strict=True):
-        assert value == pytest.approx(res.params[k].value, abs=1e-4 * res.params[k].stderr)
+        assert value == pytest.approx(res.params[k].value, abs=1e-4 * res.params[k].se)
 
 
 def test_batched_refits_flag_what_they_cannot_settle():
     """A refit whose optimum lies beyond the bounds, or whose weights leave too few points
     for its free parameters, is flagged for the one-at-a-time fit, not returned as settled."""
     from fakirplane.science.curves import batch_fit
-    from fakirplane.science.curves.least_squares import make_params
+    from fakirplane.science.curves.least_squares import law_parameters
 
     h = np.array([0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
     angle = law.theta_from_h(h, 22.0, 40.0, 0.7, "hyperbolic")
     data = CurveData(h, angle, "hyperbolic")
-    params = make_params(22.0, 40.0, 0.7)
-    params["theta2_deg"].max = 30.0  # the optimum (40 deg) beyond the bound
+    params = law_parameters(22.0, 40.0, 0.7)
+    params["theta2_deg"].upper = 30.0  # the optimum (40 deg) beyond the bound
     weights = np.vstack([np.ones(6), [1, 1, 0, 0, 0, 0]])  # the second: 2 points, 3 parameters
     _, ok = batch_fit.fit_weighted(params, data, weights)
     assert not ok[0]
     assert not ok[1]
     # each row on its own: a settled refit beside an unsettled one stays settled
-    params["theta2_deg"].max = 89.9
+    params["theta2_deg"].upper = 89.9
     x, ok = batch_fit.fit_weighted(params, data, np.vstack([weights[1], np.ones(6)]))
     assert ok.tolist() == [False, True]
     assert x[1] == pytest.approx([22.0, 40.0, math.log(0.7)], abs=1e-6)
@@ -724,11 +726,11 @@ def test_batched_refits_flag_what_they_cannot_settle():
 
 def test_a_step_far_out_in_log_lambda_is_an_invalid_region_not_a_crash():
     """The optimiser may try log(lambda) = 1000 mm: exp overflows; the residual stays finite."""
-    from fakirplane.science.curves.least_squares import make_params, residual
+    from fakirplane.science.curves.least_squares import law_parameters, residual
 
     data = CurveData(
         angle=np.array([30.0, 28.0, 26.0]), h=np.array([1.0, 2.0, 4.0]), law="hyperbolic"
     )
-    params = make_params(25.0, 45.0, 1.0)
+    params = law_parameters(25.0, 45.0, 1.0)
     params["log_lambda_mm"].value = 1000.0
     assert np.all(np.isfinite(residual(params, data)))

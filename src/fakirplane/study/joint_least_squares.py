@@ -15,7 +15,9 @@ from ..science.curves.fits import fit_bottom, fit_fakir
 from ..science.curves.least_squares import (
     ANGLE_MAX_DEG,
     INVALID_RESIDUAL_DEG,
-    Parameters,
+    FitParameter,
+    FitParameters,
+    information_criteria,
     least_squares,
 )
 from ..science.stats import t_quantile
@@ -50,12 +52,13 @@ def joint_fit(
     params, slope0 = _two_stage_start(groups, keys, law)
 
     def resid(p):
-        return _joint_residuals_deg(p.valuesdict(), groups, keys, law)
+        return _joint_residuals_deg(p.values_by_name(), groups, keys, law)
 
     res = least_squares(resid, params)
-    n, k = res.ndata, res.nvarys
+    n, k = res.n_points, res.n_free
+    aic, bic = information_criteria(res)
     q = t_quantile(n - k)
-    reasons = [] if res.success else [f"least squares did not converge: {res.message}"]
+    reasons = [] if res.converged else [f"least squares did not converge: {res.message}"]
     slope_ci, slope_sd = _t_interval(res, "slope", q)
     if not np.all(np.isfinite(slope_ci)):
         reasons.append("slope has no finite confidence interval")
@@ -68,10 +71,10 @@ def joint_fit(
         "n_points": int(n),
         "n_params": int(k),
         "n_datasets": len(points),
-        "chisqr": float(res.chisqr),
-        "aic": float(res.aic),
-        "bic": float(res.bic),
-        "residual_sd_deg": float(math.sqrt(res.chisqr / (n - k))) if n > k else math.nan,
+        "chisqr": float(res.sum_of_squares),
+        "aic": float(aic),
+        "bic": float(bic),
+        "residual_sd_deg": float(math.sqrt(res.sum_of_squares / (n - k))) if n > k else math.nan,
         "identified": not reasons,
         "reasons": reasons,
         "groups": _group_table(res, keys, q),
@@ -139,7 +142,7 @@ def _require_bottom_planes(groups: dict) -> None:
         )
 
 
-def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[Parameters, float]:
+def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[FitParameters, float]:
     """The fit's parameters at the two-stage values, and the slope they start from.
 
     Each group's theta1_inf, theta2 and lambda start at its bottom fit; the slope starts at the
@@ -147,7 +150,11 @@ def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[Parameters, fl
     against x, each fakir theta1 fitted with the bottom's theta2 and lambda held.  Without any
     fakir plane the slope is fixed at 0.
     """
-    params = Parameters()
+    params = FitParameters()
+
+    def add(name, value, lower=-math.inf, upper=math.inf, fitted=True):
+        params[name] = FitParameter(name, float(value), float(lower), float(upper), bool(fitted))
+
     xs, ys = [], []
     for gi, key in enumerate(keys):
         parts = groups[key]
@@ -161,13 +168,13 @@ def _two_stage_start(groups: dict, keys: list, law: str) -> tuple[Parameters, fl
                 fk = fit_fakir(ang, hh, b.values["theta2_deg"], b.values["lambda_mm"], law=law)
                 xs.append(x)
                 ys.append(math.tan(math.radians(fk.values["theta1_deg"])) - t1inf)
-        params.add(f"t1_{gi}", b.values["theta1_deg"], 0.0, ANGLE_MAX_DEG)
-        params.add(f"t2_{gi}", b.values["theta2_deg"], 0.0, ANGLE_MAX_DEG)
+        add(f"t1_{gi}", b.values["theta1_deg"], 0.0, ANGLE_MAX_DEG)
+        add(f"t2_{gi}", b.values["theta2_deg"], 0.0, ANGLE_MAX_DEG)
         # lambda is fitted through its log: positive, and as well scaled at 0.1 mm as at 10 mm
-        params.add(f"ll_{gi}", math.log(b.values["lambda_mm"]), math.log(1e-6), math.log(1e6))
+        add(f"ll_{gi}", math.log(b.values["lambda_mm"]), math.log(1e-6), math.log(1e6))
     xs, ys = np.asarray(xs), np.asarray(ys)
     slope0 = float(np.sum(xs * ys) / np.sum(xs * xs)) if xs.size else 0.0
-    params.add("slope", slope0, vary=bool(xs.size))
+    add("slope", slope0, fitted=bool(xs.size))
     return params, slope0
 
 
@@ -188,9 +195,9 @@ def _t_interval(res, name: str, q: float, transform=lambda v: v) -> tuple[list, 
     """A parameter's interval value +- q sd (transformed, e.g. exp for a log lambda) and its sd;
     NaNs when the fit gives it no finite sd."""
     p = res.params[name]
-    if p.stderr is None or not np.isfinite(p.stderr):
+    if p.se is None or not np.isfinite(p.se):
         return [math.nan, math.nan], math.nan
-    return [transform(p.value - q * p.stderr), transform(p.value + q * p.stderr)], p.stderr
+    return [transform(p.value - q * p.se), transform(p.value + q * p.se)], p.se
 
 
 def _group_table(res, keys: list, q: float) -> list[dict]:

@@ -7,7 +7,7 @@ time, each refit costs a few milliseconds of Python overhead around a few micros
 arithmetic; here all of them take Levenberg-Marquardt steps together, as arrays over the
 refits, with the law's exact gradient (``law.theta_gradient``).
 
-The optimum is the one ``least_squares.minimize`` finds from the same start, within the stated
+The optimum is the one ``least_squares.fit_curve`` finds from the same start, within the stated
 tolerance (tests/test_fits.py compares both); a refit that does not converge, steps outside the
 bounds or meets the law's invalid region is flagged, and the caller refits it alone.
 """
@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import law as law_mod
-from .least_squares import INTERNAL, CurveData, Parameters
+from .least_squares import INTERNAL, CurveData, FitParameters
 
-# When a refit has converged: MINPACK's three tests with least_squares.minimize's tolerances
+# When a refit has converged: MINPACK's three tests with least_squares.fit_curve's tolerances
 # (scipy's defaults but xtol): a relative step below XTOL, a relative decrease of the sum of squares
 # (actual and predicted) below FTOL, or every column of the Jacobian within GTOL of orthogonal
 # to the residuals.
@@ -29,7 +29,7 @@ GTOL = 1e-8
 MAX_ITERATIONS = 200
 
 
-def _columns(params: Parameters, free: list[str], x: np.ndarray) -> list[np.ndarray]:
+def _columns(params: FitParameters, free: list[str], x: np.ndarray) -> list[np.ndarray]:
     """theta1, theta2 (deg) and lambda (mm) of each row of x (the free parameters, in ``free``'s
     order; the held ones from ``params``), as (B, 1) columns."""
     columns = {}
@@ -43,13 +43,13 @@ def _columns(params: Parameters, free: list[str], x: np.ndarray) -> list[np.ndar
     return [columns["theta1_deg"], columns["theta2_deg"], lam]
 
 
-def model(params: Parameters, free: list[str], x: np.ndarray, data: CurveData) -> np.ndarray:
+def model(params: FitParameters, free: list[str], x: np.ndarray, data: CurveData) -> np.ndarray:
     """The law's angle (deg) at the points for each row of x: (B, n)."""
     with np.errstate(all="ignore"):
         return law_mod.theta_from_h(data.h[None, :], *_columns(params, free, x), data.law)
 
 
-def _model_and_gradient(params: Parameters, free: list[str], x: np.ndarray, data: CurveData):
+def _model_and_gradient(params: FitParameters, free: list[str], x: np.ndarray, data: CurveData):
     """The law at the points for each row of x (the free parameters of each refit): angles
     (B, n) and d angle / d free parameter (B, n, p)."""
     with np.errstate(all="ignore"):
@@ -84,7 +84,7 @@ def _solve_each(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 def fit_weighted(
-    params: Parameters,
+    params: FitParameters,
     data: CurveData,
     weights: np.ndarray,
     xtol: float = XTOL,
@@ -100,8 +100,8 @@ def fit_weighted(
     free = params.free()
     weights = np.asarray(weights, dtype=float)
     n_fits = weights.shape[0]
-    lo = np.array([params[k].min for k in free])
-    hi = np.array([params[k].max for k in free])
+    lo = np.array([params[k].lower for k in free])
+    hi = np.array([params[k].upper for k in free])
     x = np.tile(np.clip([params[k].value for k in free], lo, hi), (n_fits, 1))
     if not free:
         return x, np.ones(n_fits, dtype=bool)
@@ -175,7 +175,7 @@ def run_weights(inverse: np.ndarray, picks: np.ndarray, n_units: int) -> np.ndar
     return counts[:, inverse]
 
 
-def values_of(params: Parameters, free: list[str], x_row: np.ndarray) -> dict[str, float]:
+def values_of(params: FitParameters, free: list[str], x_row: np.ndarray) -> dict[str, float]:
     """Every internal parameter's value: the refit's free ones, the held ones of ``params``."""
     out = {k: params[k].value for k in INTERNAL.values()}
     out.update({k: float(v) for k, v in zip(free, x_row, strict=True)})

@@ -10,7 +10,14 @@ import numpy as np
 
 from .. import identifiability as ident
 from ..stats import CI_LEVEL, Z95, f_quantile
-from .least_squares import ANGLE_MAX_DEG, INTERNAL, CurveData, Parameters, least_squares
+from .least_squares import (
+    ANGLE_MAX_DEG,
+    INTERNAL,
+    CurveData,
+    FitParameter,
+    FitParameters,
+    least_squares,
+)
 
 
 def thin_layer_limit_chisqr(angle_deg, h_mm) -> float:
@@ -20,15 +27,13 @@ def thin_layer_limit_chisqr(angle_deg, h_mm) -> float:
     h = np.asarray(h_mm, dtype=float)
     design = np.column_stack([np.ones_like(h), -h])
     (a0, b0), *_ = np.linalg.lstsq(design, np.tan(np.radians(angle)), rcond=None)
-    line = Parameters()
-    line.add("a", a0)
-    line.add("b", b0)
+    line = FitParameters.of(FitParameter("a", float(a0)), FitParameter("b", float(b0)))
 
     def resid(p):
-        v = p.valuesdict()
+        v = p.values_by_name()
         return angle - np.degrees(np.arctan(v["a"] - v["b"] * h))
 
-    return least_squares(resid, line).chisqr
+    return least_squares(resid, line).sum_of_squares
 
 
 def _reaches_thick_layers(data: CurveData, res, dof: int) -> tuple[bool, str]:
@@ -37,11 +42,11 @@ def _reaches_thick_layers(data: CurveData, res, dof: int) -> tuple[bool, str]:
     the law no better than the line (F-tests against F(1, dof) at 95 %).  Points that show
     neither, a plateau at theta1, do measure theta1 (theta2 is then the extrapolation)."""
     angle, h = data.angle, data.h
-    chi2_law = res.chisqr
+    chi2_law = res.sum_of_squares
     chi2_line = thin_layer_limit_chisqr(angle, h)
     chi2_flat = float(np.sum((angle - angle.mean()) ** 2))
     # Against the whole residual variance (run-level part included), floored at the reading's.
-    variance = max(res.chisqr / dof, data.sigma_deg**2, 1e-300)
+    variance = max(res.sum_of_squares / dof, data.sigma_deg**2, 1e-300)
     crit = f_quantile(CI_LEVEL, 1, dof)
     curvature = (chi2_line - chi2_law) / variance
     slope = (chi2_flat - chi2_line) / variance
@@ -62,7 +67,7 @@ def check_identifiability(ci, values, data: CurveData, res, free, dof, vary_thet
     every = {name for name in ("theta1", "theta2", "lambda") if INTERNAL[name] in free}
     ci = dict(ci)
     angle, h = data.angle, data.h
-    if not res.success:
+    if not res.converged:
         reasons.append(f"least squares did not converge: {res.message}")
         unknown |= every
     too_few = ident.too_few_dof(dof, h.size, len(free))

@@ -64,8 +64,9 @@ from .checks import check_identifiability, thin_layer_limit_chisqr
 from .inputs import FitInput, fit_input, start_values
 from .least_squares import (
     CurveData,
-    make_params,
-    minimize,
+    fit_curve,
+    information_criteria,
+    law_parameters,
     optimum_sensitivity,
     point_values,
     with_covariance,
@@ -162,19 +163,19 @@ class CurveFit:
 
 
 def _residual_sd(res, dof: int) -> float:
-    return float(math.sqrt(res.chisqr / dof)) if dof > 0 else math.nan
+    return float(math.sqrt(res.sum_of_squares / dof)) if dof > 0 else math.nan
 
 
 def _fit_with_sigma(params, pts: FitInput, law: str, dof: int, with_run_level: bool):
     """The optimum, the run-level term (if asked and known), and the points with sigma: the
     independent scatter (the residual variance less the run-level share of it), floored at the
     reading's own sd.  Returns (data, result, run-level term, whether the floor was used)."""
-    res = minimize(params, CurveData(pts.h, pts.angle, law))
+    res = fit_curve(params, CurveData(pts.h, pts.angle, law))
     raw = _residual_sd(res, dof)
     run = run_level_error(res, pts, law) if with_run_level else None
     independent = raw
     if run is not None:
-        independent = math.sqrt(max(res.chisqr - run.chisqr_share, 0.0) / dof)
+        independent = math.sqrt(max(res.sum_of_squares - run.chisqr_share, 0.0) / dof)
     sigma = max(independent, pts.sigma_floor_deg)
     data = CurveData(pts.h, pts.angle, law, sigma)
     if sigma != raw:
@@ -219,7 +220,7 @@ def _correlations(res, cov) -> dict:
     corr = {}
     if cov is None:
         return corr
-    names = list(res.var_names)
+    names = list(res.free)
     for a_, b_ in (
         ("theta2_deg", "log_lambda_mm"),
         ("theta1_deg", "theta2_deg"),
@@ -255,13 +256,14 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
             column="h_mm",
         )
         raise InputError([problem], title="too few points to fit")
-    params = make_params(
+    params = law_parameters(
         start["theta1_deg"], start["theta2_deg"], start["lambda_mm"], vary_theta2, vary_lambda
     )
     dof = n - len(free)
     # The run bootstrap resamples whole runs: its spread holds the run-level term already.
     data, res, run, floored = _fit_with_sigma(params, pts, law, dof, method != "bootstrap")
     values = point_values(res)
+    aic, bic = information_criteria(res)
     reasons = []
     ci, rs, settings = _method_intervals(method, res, data, pts, free, dof, seed, opts)
     reasons += rs
@@ -270,10 +272,10 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         settings["sigma_floored_at_deg"] = pts.sigma_floor_deg
         if method != "covariance":
             ci = _at_least_floor_width(ci, intervals.ci_covariance(res, free, dof)[0])
-    cov_total = res.covar
+    cov_total = res.covariance
     if run is not None:
         ci = add_run_level(ci, res, free, run.covariance)
-        cov_total = run.covariance if res.covar is None else res.covar + run.covariance
+        cov_total = run.covariance if res.covariance is None else res.covariance + run.covariance
         settings["run_level_h_error"] = "included (packing fraction shared by a run)"
     if pts.n_drained:
         settings["drained_points_left_out"] = pts.n_drained
@@ -293,9 +295,9 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         reasons=reasons,
         n_points=n,
         n_runs=None if pts.runs is None else int(np.unique(pts.runs).size),
-        chisqr=float(res.chisqr),
-        aic=float(res.aic),
-        bic=float(res.bic),
+        chisqr=float(res.sum_of_squares),
+        aic=float(aic),
+        bic=float(bic),
         residual_sd_deg=_residual_sd(res, dof),
         corr_theta2_log_lambda=corr.get(("theta2_deg", "log_lambda_mm"), math.nan),
         corr_theta1_theta2=corr.get(("theta1_deg", "theta2_deg"), math.nan),
@@ -391,7 +393,7 @@ def fit_fakir(
         return out
     rho = rho if np.isfinite(rho) else 0.0
     base = out.values["theta1_deg"]
-    optimum = make_params(base, theta2_deg, lambda_mm, False, False)
+    optimum = law_parameters(base, theta2_deg, lambda_mm, False, False)
     derivs = optimum_sensitivity(optimum, out.data, ["theta2_deg", "log_lambda_mm"])[0]
     out.dtheta1_dtheta2, out.dtheta1_dlog_lambda = (float(d) for d in derivs)
     g2, gl = derivs[0] * s2, derivs[1] * sl  # theta1 shift per one sd of each

@@ -33,7 +33,7 @@ from .least_squares import (
     INVALID_RESIDUAL_DEG,
     PARAMS,
     CurveData,
-    minimize,
+    fit_curve,
     residual,
 )
 
@@ -64,7 +64,7 @@ def _ci_from_center_sd(center: dict, sd: dict, q: float, free: list) -> dict:
 def ci_covariance(res, free, dof):
     q = t_quantile(dof)
     center = {k: res.params[k].value for k in INTERNAL.values()}
-    sd = {k: res.params[k].stderr for k in free}
+    sd = {k: res.params[k].se for k in free}
     reasons = []
     if any(s is None for s in sd.values()):
         reasons.append("singular covariance: no standard error, no error bar")
@@ -74,8 +74,8 @@ def ci_covariance(res, free, dof):
 
 
 def _refit(data: CurveData, start_params):
-    res = minimize(start_params.copy(), data)
-    if not res.success and res.nfev == 0:
+    res = fit_curve(start_params.copy(), data)
+    if not res.converged and res.n_evaluations == 0:
         return None
     return {k: res.params[k].value for k in INTERNAL.values()}
 
@@ -134,24 +134,24 @@ def _profile_bounds(res, data: CurveData, key, free, dof):
     """F-test profile of one free parameter: where chi2, minimised over the other free
     parameters with this one held, exceeds its minimum by the 95% F(1, dof) threshold times the
     residual variance (sigma^2 of ``data`` when set, else chi2 / dof)."""
-    scale = data.sigma_deg**2 if data.sigma_deg is not None else res.chisqr / dof
+    scale = data.sigma_deg**2 if data.sigma_deg is not None else res.sum_of_squares / dof
     crit = f_quantile(CI_LEVEL, 1, dof)
     others = [k for k in free if k != key]
     best = res.params[key].value
 
     def chi2_at(value, start):
-        start[key].set(value)
-        start[key].vary = False
+        start[key].value = float(value)
+        start[key].fitted = False
         if not others:
             return float(np.sum(residual(start, data) ** 2)), start
-        fit = minimize(start, data, xtol=1e-8)
-        return fit.chisqr, fit.params
+        fit = fit_curve(start, data, xtol=1e-8)
+        return fit.sum_of_squares, fit.params
 
-    se = res.params[key].stderr
+    se = res.params[key].se
     step0 = se if (se is not None and np.isfinite(se) and se > 0) else 0.5
     bounds = []
     for sign in (-1, 1):
-        lim = res.params[key].min if sign < 0 else res.params[key].max
+        lim = res.params[key].lower if sign < 0 else res.params[key].upper
         # Walk out from the optimum, each held fit started from the previous one.
         start = res.params.copy()
         edge, value, step = best, math.nan, step0
@@ -160,11 +160,11 @@ def _profile_bounds(res, data: CurveData, key, free, dof):
             if (trial - lim) * sign >= 0:
                 trial = lim
             chi2, start = chi2_at(trial, start.copy())
-            if (chi2 - res.chisqr) / scale > crit:
+            if (chi2 - res.sum_of_squares) / scale > crit:
                 held = start
 
                 def excess(v, held=held):
-                    return (chi2_at(v, held.copy())[0] - res.chisqr) / scale - crit
+                    return (chi2_at(v, held.copy())[0] - res.sum_of_squares) / scale - crit
 
                 value = optimize.brentq(
                     excess, min(edge, trial), max(edge, trial), xtol=1e-8, rtol=1e-9
@@ -202,10 +202,10 @@ def ci_emcee(data: CurveData, res, free, seed, steps, nwalkers, burn, sigma_floo
 
     reasons = []
     params = res.params.copy()
-    sigma = max(float(np.std(res.residual)), sigma_floor, 1e-6)
+    sigma = max(float(np.std(res.residual_deg)), sigma_floor, 1e-6)
     ln_sigma_bounds = (math.log(max(sigma / 100, sigma_floor, 1e-300)), math.log(sigma * 100))
-    lo = np.array([params[k].min for k in free] + [ln_sigma_bounds[0]])
-    hi = np.array([params[k].max for k in free] + [ln_sigma_bounds[1]])
+    lo = np.array([params[k].lower for k in free] + [ln_sigma_bounds[0]])
+    hi = np.array([params[k].upper for k in free] + [ln_sigma_bounds[1]])
     n = data.h.size
 
     def log_probability(thetas):
@@ -228,7 +228,7 @@ def ci_emcee(data: CurveData, res, free, seed, steps, nwalkers, burn, sigma_floo
     centre = np.array([res.params[k].value for k in free] + [math.log(sigma)])
     scale = []
     for k in free:
-        s = res.params[k].stderr
+        s = res.params[k].se
         scale.append(s if (s is not None and np.isfinite(s) and s > 0) else 1e-2)
     scale.append(0.05)
     pos = np.clip(centre + 1e-2 * np.array(scale) * rng.standard_normal((nwalkers, ndim)), lo, hi)

@@ -28,73 +28,72 @@ INVALID_RESIDUAL_DEG = 1e3
 
 
 @dataclass
-class Parameter:
-    """One named parameter: its value, bounds, whether it is fitted, and its standard error."""
+class FitParameter:
+    """One parameter of a fit, on the fit's own scale (lambda as log_lambda_mm): its value, its
+    bounds, whether it is fitted or held, and its standard error once fitted (None: unknown)."""
 
     name: str
     value: float
-    min: float = -math.inf
-    max: float = math.inf
-    vary: bool = True
-    stderr: float | None = None
-
-    def set(self, value: float) -> None:
-        self.value = float(value)
+    lower: float = -math.inf
+    upper: float = math.inf
+    fitted: bool = True
+    se: float | None = None
 
 
-class Parameters(dict):
-    """Parameters by name, in the order they were added."""
+class FitParameters(dict[str, FitParameter]):
+    """The parameters of one fit by name, in the order of the Jacobian's columns."""
 
-    def add(self, name, value, min=-math.inf, max=math.inf, vary=True) -> None:  # noqa: A002
-        self[name] = Parameter(name, float(value), float(min), float(max), bool(vary))
+    @classmethod
+    def of(cls, *parameters: FitParameter) -> FitParameters:
+        return cls((p.name, p) for p in parameters)
 
-    def copy(self) -> Parameters:
+    def copy(self) -> FitParameters:
+        """An independent copy (the fits and the profile change values and ``fitted`` in place)."""
         return copy.deepcopy(self)
 
-    def valuesdict(self) -> dict[str, float]:
+    def values_by_name(self) -> dict[str, float]:
         return {name: p.value for name, p in self.items()}
 
     def free(self) -> list[str]:
-        return [name for name, p in self.items() if p.vary]
+        """The names of the fitted parameters, in order."""
+        return [name for name, p in self.items() if p.fitted]
 
 
 @dataclass
-class Result:
-    """The optimum of one least-squares fit and what it knows about itself."""
+class Optimum:
+    """The optimum of one least-squares fit: the parameters there, the residuals (deg), whether
+    the solver converged, and the free parameters' covariance (None: unknown) and Jacobian."""
 
-    params: Parameters
-    residual: np.ndarray
-    success: bool
+    params: FitParameters
+    residual_deg: np.ndarray
+    converged: bool
     message: str
-    nfev: int
-    var_names: list[str] = field(default_factory=list)
-    covar: np.ndarray | None = None
-    jac: np.ndarray | None = None  # d residual / d free parameter at the optimum
+    n_evaluations: int
+    free: list[str] = field(default_factory=list)
+    covariance: np.ndarray | None = None
+    jacobian: np.ndarray | None = None  # d residual / d free parameter at the optimum
 
     @property
-    def ndata(self) -> int:
-        return int(self.residual.size)
+    def n_points(self) -> int:
+        return int(self.residual_deg.size)
 
     @property
-    def nvarys(self) -> int:
-        return len(self.var_names)
+    def n_free(self) -> int:
+        return len(self.free)
 
     @property
-    def chisqr(self) -> float:
-        return float(np.sum(self.residual**2))
+    def sum_of_squares(self) -> float:
+        return float(np.sum(self.residual_deg**2))
 
-    @property
-    def _neg2_log_likelihood(self) -> float:
-        # Gaussian residuals of unknown common variance, profiled out.
-        return self.ndata * math.log(max(self.chisqr, 1e-250) / self.ndata)
 
-    @property
-    def aic(self) -> float:
-        return self._neg2_log_likelihood + 2 * self.nvarys
-
-    @property
-    def bic(self) -> float:
-        return self._neg2_log_likelihood + math.log(self.ndata) * self.nvarys
+def information_criteria(optimum: Optimum) -> tuple[float, float]:
+    """(AIC, BIC) of the optimum, its residuals Gaussian with a common variance profiled out:
+    -2 log L = n log(chi2 / n), plus 2 k or k log n for the k free parameters."""
+    n = optimum.n_points
+    neg2_log_likelihood = n * math.log(max(optimum.sum_of_squares, 1e-250) / n)
+    aic = neg2_log_likelihood + 2 * optimum.n_free
+    bic = neg2_log_likelihood + math.log(n) * optimum.n_free
+    return aic, bic
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,9 +132,9 @@ def as_arrays(angle_deg, h_mm, run, *others):
     return (angle, h, runs, *more)
 
 
-def residual(params: Parameters, data: CurveData):
+def residual(params: FitParameters, data: CurveData):
     """Angle residuals (deg) of the points of ``data``."""
-    p = params.valuesdict()
+    p = params.values_by_name()
     with np.errstate(over="ignore"):  # a step far out in log lambda: an invalid region
         lam = float(np.exp(p["log_lambda_mm"]))
     model = law_mod.theta_from_h(data.h, p["theta1_deg"], p["theta2_deg"], lam, data.law)
@@ -144,10 +143,10 @@ def residual(params: Parameters, data: CurveData):
     return np.where(np.isfinite(r), r, INVALID_RESIDUAL_DEG)
 
 
-def residual_jacobian(params: Parameters, data: CurveData) -> np.ndarray:
+def residual_jacobian(params: FitParameters, data: CurveData) -> np.ndarray:
     """d residual / d free parameter (columns in ``params.free()`` order), from the law's exact
     gradient; zero where the residual is the constant of an invalid region."""
-    p = params.valuesdict()
+    p = params.values_by_name()
     theta, *grads = law_mod.theta_gradient(
         data.h, p["theta1_deg"], p["theta2_deg"], math.exp(p["log_lambda_mm"]), data.law
     )
@@ -157,28 +156,27 @@ def residual_jacobian(params: Parameters, data: CurveData) -> np.ndarray:
     return np.where(valid, jac, 0.0)
 
 
-def make_params(theta1, theta2, lam, vary_theta2=True, vary_lambda=True) -> Parameters:
-    p = Parameters()
-    p.add("theta1_deg", np.clip(theta1, 0.01, ANGLE_MAX_DEG - 0.01), 0.0, ANGLE_MAX_DEG)
-    p.add(
-        "theta2_deg",
-        np.clip(theta2, 0.01, ANGLE_MAX_DEG - 0.01),
-        0.0,
-        ANGLE_MAX_DEG,
-        vary=vary_theta2,
+def law_parameters(theta1, theta2, lam, fit_theta2=True, fit_lambda=True) -> FitParameters:
+    """The law's parameters at a start (angles in deg, lambda in mm), within their bounds;
+    theta2 and lambda held where not fitted."""
+    angle_start = np.clip([theta1, theta2], 0.01, ANGLE_MAX_DEG - 0.01)
+    return FitParameters.of(
+        FitParameter("theta1_deg", float(angle_start[0]), 0.0, ANGLE_MAX_DEG),
+        FitParameter("theta2_deg", float(angle_start[1]), 0.0, ANGLE_MAX_DEG, bool(fit_theta2)),
+        # Wide bounds only keep emcee's prior proper; they never bind on real data.
+        FitParameter(
+            "log_lambda_mm", math.log(lam), math.log(1e-6), math.log(1e6), bool(fit_lambda)
+        ),
     )
-    # Wide bounds only keep emcee's prior proper; they never bind on real data.
-    p.add("log_lambda_mm", math.log(lam), math.log(1e-6), math.log(1e6), vary=vary_lambda)
-    return p
 
 
 def least_squares(
-    fun: Callable[[Parameters], np.ndarray],
-    params: Parameters,
+    fun: Callable[[FitParameters], np.ndarray],
+    params: FitParameters,
     xtol: float = 1e-10,
     sigma: float | None = None,
-    jac: Callable[[Parameters], np.ndarray] | None = None,
-) -> Result:
+    jac: Callable[[FitParameters], np.ndarray] | None = None,
+) -> Optimum:
     """Minimise the sum of squares of ``fun(params)`` over the free parameters, within bounds.
 
     With ``jac`` (d fun / d free parameter, ``residual_jacobian``'s layout) MINPACK's
@@ -186,15 +184,15 @@ def least_squares(
     bounds; otherwise (and without ``jac``, by finite differences) the bounded trust-region
     reflective method does.  The free parameters' covariance is (J^T J)^-1 times the residual
     variance, chi2 / (n - p) or sigma^2 when the caller knows it, from the Jacobian at the
-    optimum (kept as ``jac``); singular, or no degree of freedom left: no covariance (and no
+    optimum (kept as ``jacobian``); singular, or no degree of freedom left: no covariance (and no
     standard errors).
     """
     from scipy import optimize
 
     params = params.copy()
     free = params.free()
-    lo = np.array([params[k].min for k in free])
-    hi = np.array([params[k].max for k in free])
+    lo = np.array([params[k].lower for k in free])
+    hi = np.array([params[k].upper for k in free])
     x0 = np.clip([params[k].value for k in free], lo, hi)
 
     def at(x):
@@ -208,7 +206,7 @@ def least_squares(
     derivative = "2-point" if jac is None else (lambda x: jac(at(x)))
     if not free:
         r = fun(params)
-        return Result(params, r, True, "nothing to fit", 1)
+        return Optimum(params, r, True, "nothing to fit", 1)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         out = None
@@ -231,44 +229,44 @@ def least_squares(
                 xtol=xtol,
             )
     r = evaluate(out.x)
-    result = Result(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
-    result.jac = np.asarray(out.jac, dtype=float)
+    result = Optimum(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
+    result.jacobian = np.asarray(out.jac, dtype=float)
     _set_covariance(result, sigma)  # its own result: no copy needed
     return result
 
 
-def with_covariance(result: Result, sigma: float | None = None) -> Result:
+def with_covariance(result: Optimum, sigma: float | None = None) -> Optimum:
     """A copy of ``result`` with the covariance of its free parameters at ``sigma``
     (``least_squares``'s rule): the optimum is the same whatever sigma, so a known sigma needs no
     refit."""
-    out = dataclasses.replace(result, params=result.params.copy(), covar=None)
+    out = dataclasses.replace(result, params=result.params.copy(), covariance=None)
     _set_covariance(out, sigma)
     return out
 
 
-def _set_covariance(result: Result, sigma: float | None) -> None:
+def _set_covariance(result: Optimum, sigma: float | None) -> None:
     """The covariance of the free parameters, (J^T J)^-1 times the residual variance
     (chi2 / (n - p), or sigma^2 when given), from the Jacobian at the optimum, with their
     standard errors; none when J^T J is singular or no degree of freedom is left."""
-    free = result.var_names
+    free = result.free
     for name in free:
-        result.params[name].stderr = None
-    result.covar = None
-    dof = result.ndata - len(free)
-    jac = result.jac
+        result.params[name].se = None
+    result.covariance = None
+    dof = result.n_points - len(free)
+    jac = result.jacobian
     if jac is None or dof <= 0 or not np.all(np.isfinite(jac)):
         return
     jtj = jac.T @ jac
     if np.linalg.matrix_rank(jtj) == len(free):
-        variance = result.chisqr / dof if sigma is None else sigma**2
+        variance = result.sum_of_squares / dof if sigma is None else sigma**2
         covar = np.linalg.inv(jtj) * variance
         if np.all(np.isfinite(covar)) and np.all(np.diag(covar) > 0):
-            result.covar = covar
+            result.covariance = covar
             for i, name in enumerate(free):
-                result.params[name].stderr = float(math.sqrt(covar[i, i]))
+                result.params[name].se = float(math.sqrt(covar[i, i]))
 
 
-def optimum_sensitivity(params: Parameters, data: CurveData, held: list[str]) -> np.ndarray:
+def optimum_sensitivity(params: FitParameters, data: CurveData, held: list[str]) -> np.ndarray:
     """d (free parameters at the optimum ``params``) / d (held parameters), rows in
     ``params.free()`` order, columns in ``held``'s: the implicit derivative of the normal
     equations J^T r = 0, linearised as the covariance is (Gauss-Newton:
@@ -277,7 +275,7 @@ def optimum_sensitivity(params: Parameters, data: CurveData, held: list[str]) ->
     free = params.free()
     every = params.copy()
     for name in held:
-        every[name].vary = True
+        every[name].fitted = True
     columns = every.free()
     jac = residual_jacobian(every, data)
     jf = jac[:, [columns.index(k) for k in free]]
@@ -288,7 +286,7 @@ def optimum_sensitivity(params: Parameters, data: CurveData, held: list[str]) ->
     return -np.linalg.solve(jtj, jf.T @ jh)
 
 
-def minimize(params: Parameters, data: CurveData, xtol: float = 1e-10) -> Result:
+def fit_curve(params: FitParameters, data: CurveData, xtol: float = 1e-10) -> Optimum:
     """Fit the law to the points of ``data``: the optimum (its covariance scaled by sigma^2 when
     ``data.sigma_deg`` is set)."""
     return least_squares(
@@ -300,7 +298,7 @@ def minimize(params: Parameters, data: CurveData, xtol: float = 1e-10) -> Result
     )
 
 
-def point_values(res: Result) -> dict:
+def point_values(res: Optimum) -> dict:
     p = res.params
     return {
         "theta1_deg": p["theta1_deg"].value,

@@ -39,9 +39,9 @@ class RunLevelError:
 
 def run_level_error(res, pts: FitInput, law: str) -> RunLevelError | None:
     """The run-level term of a fit at its optimum; None without h_rel_sd_run or a Jacobian."""
-    if pts.h_rel_sd_run is None or res.jac is None or not res.var_names:
+    if pts.h_rel_sd_run is None or res.jacobian is None or not res.free:
         return None
-    jac = np.asarray(res.jac, dtype=float)
+    jac = np.asarray(res.jacobian, dtype=float)
     jtj = jac.T @ jac
     if not np.all(np.isfinite(jtj)) or np.linalg.matrix_rank(jtj) < jtj.shape[0]:
         return None
@@ -81,7 +81,7 @@ def add_run_level(ci: dict, res, free: list, cov_run: np.ndarray) -> dict:
         key = INTERNAL[name]
         if key not in free:
             continue
-        i = res.var_names.index(key)
+        i = res.free.index(key)
         if name == "lambda":
             lo, hi = ci[name]
             if np.isfinite(lo) and np.isfinite(hi) and lo > 0:
