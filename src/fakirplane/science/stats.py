@@ -16,6 +16,11 @@ CI_LEVEL = 0.95
 Z95 = 1.959963984540054
 
 
+def exp_or_nan(v: float) -> float:
+    """exp of a log-scale bound; a bound that over- or underflows is unknown, not 0 or inf."""
+    return math.exp(v) if -700.0 < v < 700.0 else math.nan
+
+
 def t_quantile(dof: float, level: float = CI_LEVEL) -> float:
     """Two-sided quantile of Student's t with ``dof`` degrees of freedom (NaN if dof <= 0)."""
     if not dof > 0:

@@ -26,7 +26,7 @@ import warnings
 import numpy as np
 from scipy import optimize
 
-from ..stats import CI_LEVEL, Z95, f_quantile, t_quantile
+from ..stats import CI_LEVEL, Z95, exp_or_nan, f_quantile, t_quantile
 from . import batch_fit
 from .least_squares import (
     INTERNAL,
@@ -36,11 +36,6 @@ from .least_squares import (
     fit_curve,
     residual,
 )
-
-
-def exp_or_nan(v: float) -> float:
-    """exp of a log-scale bound; a bound that over- or underflows is unknown, not 0 or inf."""
-    return math.exp(v) if -700.0 < v < 700.0 else math.nan
 
 
 def _ci_from_center_sd(center: dict, sd: dict, q: float, free: list) -> dict:

@@ -59,8 +59,7 @@ from ...domain import CURVES, Catalog, Entry, build_catalog, same_grain
 from ...errors import InputError, Problem
 from .. import identifiability as ident
 from .. import law as law_mod
-from ..curves.intervals import exp_or_nan
-from ..stats import Z95
+from ..stats import Z95, exp_or_nan
 from .solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
