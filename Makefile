@@ -28,10 +28,12 @@ lock: $(VENV)/.installed
 paper: $(VENV)/.installed
 	$(SNAKE)
 
+# Style, formatting, and the architecture's import contracts (pyproject.toml, [tool.importlinter]).
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check src tests workflow/scripts $(wildcard benchmarks)
 	$(VENV)/bin/ruff format --check src tests workflow/scripts $(wildcard benchmarks)
 	$(VENV)/bin/snakefmt --check Snakefile workflow/
+	$(VENV)/bin/lint-imports --no-cache --no-logo
 
 
 unit: $(VENV)/.installed

@@ -1,0 +1,116 @@
+"""The architecture's contracts (pyproject.toml, ``[tool.importlinter]``) hold on the package, and
+they catch what they are for: in a copy of the package, an upward import, an import between two
+of science's stages past their entry points, and a module left out of the layers each break one.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import REPO
+
+LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
+LAYERS = "cli -> report -> study -> analysis -> science -> io -> domain -> contracts"
+SHARED = "science: its stages above what they share (law, stats, identifiability)"
+STAGES = "science's stages meet only at their entry points"
+
+
+def copy_of_package(work: Path) -> Path:
+    shutil.copytree(
+        REPO / "src", work / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info")
+    )
+    shutil.copy(REPO / "pyproject.toml", work / "pyproject.toml")
+    return work
+
+
+def lint_imports(work: Path) -> subprocess.CompletedProcess:
+    # The copy's package first on the path: the contracts are checked on its files.
+    env = {**os.environ, "PYTHONPATH": str(work / "src")}
+    return subprocess.run(
+        [str(LINT_IMPORTS), "--no-cache", "--no-logo"],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def verdicts(output: str) -> dict[str, str]:
+    """Each contract's name and its verdict (KEPT or BROKEN), as lint-imports lists them."""
+    found = {}
+    for line in output.splitlines():
+        for verdict in ("KEPT", "BROKEN"):
+            if line.endswith(f" {verdict}") or f" {verdict} (" in line:
+                found[line.split(f" {verdict}")[0].strip()] = verdict
+    return found
+
+
+def test_the_package_keeps_every_contract(tmp_path):
+    proc = lint_imports(copy_of_package(tmp_path))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert verdicts(proc.stdout) == {LAYERS: "KEPT", SHARED: "KEPT", STAGES: "KEPT"}, proc.stdout
+
+
+# (file, line appended, the contracts it breaks, the import the report names)
+BREAKS = {
+    "science imports report": (
+        "science/law.py",
+        "from ..report import style  # noqa: E402",
+        {LAYERS},
+        "fakirplane.science.law -> fakirplane.report.style",
+    ),
+    "io imports the analysis": (
+        "io/files.py",
+        "from .. import analysis  # noqa: E402",
+        {LAYERS},
+        "fakirplane.io.files -> fakirplane.analysis",
+    ),
+    "the law imports a stage": (
+        "science/law.py",
+        "from .curves import fits  # noqa: E402",
+        # and, through the law every stage imports, a path from each stage to the curves
+        {SHARED, STAGES},
+        "fakirplane.science.law -> fakirplane.science.curves.fits",
+    ),
+    "the detector imports the curve fits": (
+        "science/detection/detector.py",
+        "from ..curves import intervals  # noqa: E402",
+        {STAGES},
+        "fakirplane.science.detection.detector -> fakirplane.science.curves.intervals",
+    ),
+    "the likelihood past the curves' entry point": (
+        "science/likelihood/series.py",
+        "from ..curves import least_squares  # noqa: E402",
+        {STAGES},
+        "fakirplane.science.likelihood.series -> fakirplane.science.curves.least_squares",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BREAKS))
+def test_an_import_against_the_architecture_breaks_its_contract(tmp_path, case):
+    file, line, broken, named = BREAKS[case]
+    work = copy_of_package(tmp_path)
+    module = work / "src/fakirplane" / file
+    module.write_text(module.read_text(encoding="utf-8") + f"\n{line}\n", encoding="utf-8")
+    proc = lint_imports(work)
+    assert proc.returncode != 0, proc.stdout
+    found = verdicts(proc.stdout)
+    assert len(found) == 3, proc.stdout
+    assert {name for name, verdict in found.items() if verdict == "BROKEN"} == broken, proc.stdout
+    assert named in " ".join(proc.stdout.split()), proc.stdout  # lines wrapped at the width
+
+
+def test_a_module_outside_every_layer_breaks_the_layers(tmp_path):
+    work = copy_of_package(tmp_path)
+    (work / "src/fakirplane/helpers.py").write_text('"""Unplaced."""\n', encoding="utf-8")
+    proc = lint_imports(work)
+    assert proc.returncode != 0, proc.stdout
+    assert verdicts(proc.stdout)[LAYERS] == "BROKEN", proc.stdout
+    assert "fakirplane.helpers" in proc.stdout + proc.stderr
