@@ -25,6 +25,10 @@ ANGLE_MAX_DEG = 89.9
 INTERNAL = {"theta1": "theta1_deg", "theta2": "theta2_deg", "lambda": "log_lambda_mm"}
 # Residual of a point where the law is undefined: very bad, but finite for the optimiser.
 INVALID_RESIDUAL_DEG = 1e3
+# The solver stops when a step lowers the sum of squares by less than this share (scipy's
+# default): on the bundled curves the optimum is then within 4e-5 of a standard error (2e-5 deg)
+# of the converged one (tests/test_lmfit_reference.py), far inside any interval.
+FTOL = 1e-8
 
 
 @dataclass
@@ -176,6 +180,7 @@ def least_squares(
     xtol: float = 1e-10,
     sigma: float | None = None,
     jac: Callable[[FitParameters], np.ndarray] | None = None,
+    ftol: float = FTOL,
 ) -> Optimum:
     """Minimise the sum of squares of ``fun(params)`` over the free parameters, within bounds.
 
@@ -214,7 +219,7 @@ def least_squares(
             # Unbounded and in compiled code: several times cheaper per fit than trf on
             # these 1-3 parameter problems; the bounds only bind on degenerate curves.
             out = optimize.least_squares(
-                evaluate, x0, jac=derivative, method="lm", x_scale="jac", xtol=xtol
+                evaluate, x0, jac=derivative, method="lm", x_scale="jac", xtol=xtol, ftol=ftol
             )
             if not (out.success and np.all((out.x >= lo) & (out.x <= hi))):
                 out = None
@@ -227,6 +232,7 @@ def least_squares(
                 method="trf",
                 x_scale="jac",
                 xtol=xtol,
+                ftol=ftol,
             )
     r = evaluate(out.x)
     result = Optimum(params, r, bool(out.success), str(out.message), int(out.nfev), list(free))
@@ -286,7 +292,9 @@ def optimum_sensitivity(params: FitParameters, data: CurveData, held: list[str])
     return -np.linalg.solve(jtj, jf.T @ jh)
 
 
-def fit_curve(params: FitParameters, data: CurveData, xtol: float = 1e-10) -> Optimum:
+def fit_curve(
+    params: FitParameters, data: CurveData, xtol: float = 1e-10, ftol: float = FTOL
+) -> Optimum:
     """Fit the law to the points of ``data``: the optimum (its covariance scaled by sigma^2 when
     ``data.sigma_deg`` is set)."""
     return least_squares(
@@ -295,6 +303,7 @@ def fit_curve(params: FitParameters, data: CurveData, xtol: float = 1e-10) -> Op
         xtol=xtol,
         sigma=data.sigma_deg,
         jac=lambda p: residual_jacobian(p, data),
+        ftol=ftol,
     )
 
 
