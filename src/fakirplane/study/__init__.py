@@ -19,13 +19,13 @@ calibration, so the coverage is not that of one lucky truth:
 Each replicate is simulated with ``fakirplane.bench``, passed through the raw-file text format and
 ``science.thickness.weighings.thickness_points`` (so the analysis sees exactly what it would read
 from disk), and analysed as the pipeline does: ``fits.fit_points`` on the bottom datasets, then on
-the fakir datasets with the bottom fit as reference, then ``collapse.collapse_points`` and
-``collapse.collapse_summary``; and by ``study.joint_least_squares.joint_fit``.  The estimates are
-scored against the truth: bias, RMSE, coverage of the 95% intervals, mean interval width, and the
-seconds each dataset costs.  The fitted theta1, theta2 and lambda do not depend on the uncertainty
-method (it only sets the interval), so their bias and RMSE agree between methods run on the same
-replicates; the collapse slope does, a little, because its fit weights each point by the propagated
-uncertainty of Delta tan(theta1).
+the fakir datasets with the bottom fit as reference, then ``weighted_line.collapse_points`` and
+``weighted_line.collapse_summary``; and by ``study.joint_least_squares.joint_fit``.  The estimates
+are scored against the truth: bias, RMSE, coverage of the 95% intervals, mean interval width, and
+the seconds each dataset costs.  The fitted theta1, theta2 and lambda do not depend on the
+uncertainty method (it only sets the interval), so their bias and RMSE agree between methods run on
+the same replicates; the collapse slope does, a little, because its fit weights each point by the
+propagated uncertainty of Delta tan(theta1).
 
 Cramer-Rao bound of the collapse slope (``slope_crlb``): the Fisher information of all the
 replicate's points under the bench's noise model, computed numerically, with these

@@ -38,7 +38,7 @@ tan theta1 is compatible with 0.  The interval is instead that of a monotone tra
 test inversion (Fieller's construction): at a trial thickness h the difference of the two terms,
 F(h) = (tan theta2 - tan theta1(Delta)) lambda / (lambda + h) - Delta tan theta1, is linear in
 the fitted tangents, and the 95 % interval holds every h where |F(h)| <= 1.96 sd(F(h)).  sd(F)
-comes from the same error model as the collapse points (``collapse.FakirErrors``: the fakir
+comes from the same error model as the collapse points (``weighted_line.FakirErrors``: the fakir
 fit's own error, the bottom reference's covariance of theta1_inf, theta2 and log lambda, and the
 fakir theta1's sensitivity to the held theta2 and lambda), now with the derivative in log lambda
 as well.  The interval reaches 0 when the forest term is compatible with the bottom term at
