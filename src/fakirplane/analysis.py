@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
+from .contracts import POINT_INFLUENCE
 from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
@@ -157,6 +158,64 @@ def likelihood_summary(fit) -> dict:
     }
 
 
+def with_diagnostics(per_plane: dict, fit, influence) -> dict:
+    """The likelihood's per-plane results with, on every fitted curve, the bounds its values
+    touch (``at_bound``, ``bound_reason``: ``science.likelihood.bounds``) and its points'
+    influence on its theta1 (``point_influence_max_sd``, ``influential_points``)."""
+    from .science.likelihood.bounds import bound_flags
+    from .science.likelihood.influence import curve_summary
+
+    flags, summary = bound_flags(fit), curve_summary(fit, influence)
+    for plane, curves in per_plane.items():
+        for curve, result in curves.items():
+            at_bound, reason = flags.get((plane, curve), (False, ""))
+            top, names = summary.get((plane, curve), (math.nan, ""))
+            result.update(
+                at_bound=at_bound,
+                bound_reason=reason,
+                point_influence_max_sd=top,
+                influential_points=names,
+            )
+    return per_plane
+
+
+def with_point_influence(points: pd.DataFrame, given: pd.DataFrame, influence) -> pd.DataFrame:
+    """The points table with each point's influence on its curve's theta1
+    (``contracts.POINT_INFLUENCE``); ``given``: the table the likelihood was given, in the same
+    row order (its thickness sds may differ), whose index ``influence`` carries."""
+    same = ["dataset", "run", "avalanche", "curve", "h_mm"]
+    if len(points) != len(given) or not points[same].reset_index(drop=True).equals(
+        given[same].reset_index(drop=True)
+    ):
+        raise RuntimeError("the points table and the likelihood's points are not the same rows")
+    column = influence.reindex(given.index).to_numpy(float)
+    return points.assign(**{POINT_INFLUENCE: column})
+
+
+def influential_point_rows(points: pd.DataFrame) -> list[dict]:
+    """The points above the threshold of ``science.likelihood.influence``, largest first."""
+    from .science.likelihood.influence import influential_points
+
+    keep = ["dataset", "run", "avalanche", "curve", "angle_deg", "h_mm", POINT_INFLUENCE]
+    return influential_points(points, POINT_INFLUENCE)[keep].to_dict("records")
+
+
+def fits_messages(result: Mapping) -> list[str]:
+    """The lines the fits job writes for a series: every point above the influence threshold
+    and every row at a bound."""
+    from .science.likelihood.influence import point_message
+
+    lines = [
+        "fits: " + point_message(row, POINT_INFLUENCE)
+        for row in result["likelihood"].get("influential_points", [])
+    ]
+    for group, entry in sorted(result["groups"].items()):
+        for curve, fit in sorted(entry["curves"].items()):
+            if fit.get("at_bound"):
+                lines.append(f"fits: {group} {curve} at a bound: {fit['bound_reason']}")
+    return lines
+
+
 def compare_group_laws(
     group: str, points: pd.DataFrame, resolution_deg: float | None = None
 ) -> list[dict]:
@@ -203,6 +262,7 @@ def fit_series(
     least-squares fits use it.  Returns (points, qc, the series' results).
     """
     from .science.joint_ml import fit_series_ml
+    from .science.likelihood.influence import points_influence
 
     problems, qc_tables, point_tables = [], [], {}
     for members in series_groups.values():
@@ -219,6 +279,7 @@ def fit_series(
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
     fit = fit_series_ml(planes, law=law)
+    influence = points_influence(fit)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:
         for dataset_id in point_tables:
@@ -226,7 +287,7 @@ def fit_series(
                 packing_rel_sd(datasets[dataset_id].metadata)
             ):
                 point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
-    per_plane = fit.plane_results()
+    per_plane = with_diagnostics(fit.plane_results(), fit, influence)
     results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
         md = {d: metadata[d] for d in members["datasets"]}
@@ -242,13 +303,19 @@ def fit_series(
             comparison[group] = compare_group_laws(
                 group, group_points(points, md), angle_resolution_deg(md)
             )
+    points_out = with_point_influence(
+        pd.concat(list(point_tables.values()), ignore_index=True), points_all, influence
+    )
     return (
-        pd.concat(list(point_tables.values()), ignore_index=True),
+        points_out,
         qc_all,
         {
             "groups": results,
             "two_stage": two_stage,
-            "likelihood": likelihood_summary(fit),
+            "likelihood": {
+                **likelihood_summary(fit),
+                "influential_points": influential_point_rows(points_out),
+            },
             "model_comparison": comparison,
         },
     )
@@ -290,7 +357,25 @@ def collapse(
         from .science.collapse_gls import collapse_summary_gls
 
         summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
+        # Each plane's leave-one-out change of the slope, carried onto its rows.
+        change = {e["dataset"]: e["slope_change_sd"] for e in summary["leave_one_plane_out"]}
+        moved = points["dataset"].astype(str).map(change).astype(float)
+        points = points.assign(
+            slope_change_sd_left_out=moved.where(points["identified"].astype(bool))
+        )
     return points, summary, critical_height(fits, alpha=alpha)
+
+
+def collapse_messages(summary: Mapping) -> list[str]:
+    """The lines the collapse job writes: every plane above the influence threshold."""
+    from .science.collapse_influence import plane_message
+
+    named = set(summary.get("influential_planes", []))
+    entries = sorted(
+        (e for e in summary.get("leave_one_plane_out", []) if e["dataset"] in named),
+        key=lambda e: (-abs(e["slope_change_sd"]), e["dataset"]),
+    )
+    return ["collapse: " + plane_message(e) for e in entries]
 
 
 # What the planner takes from the reported collapse, beside every grain size's bottom curves.

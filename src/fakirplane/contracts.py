@@ -148,6 +148,10 @@ POINTS = Table(
     open_ended=True,
 )
 
+# The column the fits stage adds to the points table: each point's influence on its curve's
+# theta1, (theta1 without the point - theta1) / sd(theta1) (science.likelihood.influence).
+POINT_INFLUENCE = "theta1_influence_sd"
+
 # The mass balance of each run (science.thickness), then how the run ended (science.censoring).
 QC_MASS_BALANCE = (
     "dataset",
@@ -190,11 +194,22 @@ FITS = Table(
         "identified",
         "n_points",
     ),
-    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method"),
+    text_columns=(
+        "dataset",
+        "curve",
+        "fixed",
+        "reference_dataset",
+        "reasons",
+        "law",
+        "method",
+        "bound_reason",
+        "influential_points",
+    ),
     open_ended=True,
     flag_columns=(
         "identified",
         "is_fakir",
+        "at_bound",
     ),
 )
 # The paper's least-squares fits, beside the reported ones: the same columns.
@@ -228,6 +243,14 @@ FITS_DIAGNOSTICS = (
     "reference_uncertainty_included",
     "reference_dataset",
     "is_fakir",
+    # A value at a bound of its search (theta, lambda, the curve's sigma, the packing sd), and
+    # which (science.likelihood.bounds).
+    "at_bound",
+    "bound_reason",
+    # The largest |influence| of the curve's points on its theta1, in its sd, and the points
+    # above the threshold (science.likelihood.influence).
+    "point_influence_max_sd",
+    "influential_points",
 )
 
 COLLAPSE_POINTS = Table(
@@ -248,6 +271,10 @@ COLLAPSE_POINTS = Table(
         "delta_sd_method",
         "x_D_dg_over_spacing2",
         "identified",
+        # The change of the reported collapse slope when the row's plane (both of its curves)
+        # is left out and the collapse refitted, in units of the slope's sd
+        # (science.collapse_influence); empty for a row outside the fit.
+        "slope_change_sd_left_out",
     ),
     text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method"),
     flag_columns=("identified",),

@@ -444,11 +444,33 @@ def collapse_summary_gls(
         **main,
         "estimator": "likelihood",
         "n_excluded": int(len(points) - len(rows)),
+        **_plane_influence(main, x[sel], y[sel], cov[np.ix_(sel, sel)], rows, structure, interval),
         "ci_method": _ci_note(main),
         "per_spacing": per_spacing,
         "by_curve": by_curve,
         **h_s_columns(s, s_sd, main["slope_ci95"], alpha, alpha_sd),
         "power_law": power_law_fit(x[sel], y[sel], sd_points),
+    }
+
+
+def _plane_influence(main, x, y, cov, rows, structure, interval) -> dict:
+    """Each plane's leave-one-out change of the slope (``collapse_influence``), by the same
+    structure and interval as the reported fit, and the planes above its threshold."""
+    from .collapse_influence import (
+        PLANE_INFLUENCE_THRESHOLD_SD,
+        influential_planes,
+        leave_one_plane_out,
+    )
+
+    def refit(x_, y_, cov_, planes):
+        return collapse_gls(x_, y_, cov_, planes, structure=structure, interval=interval)
+
+    planes = [str(r["dataset"]) for _, r in rows]
+    entries = leave_one_plane_out(refit, x, y, cov, planes, full=main) if rows else []
+    return {
+        "plane_influence_threshold_sd": PLANE_INFLUENCE_THRESHOLD_SD,
+        "leave_one_plane_out": entries,
+        "influential_planes": [e["dataset"] for e in influential_planes(entries)],
     }
 
 

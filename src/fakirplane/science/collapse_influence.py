@@ -1,0 +1,73 @@
+"""How much each fakir plane moves the reported collapse slope: the slope refitted without the
+plane (both of its curves), the planes' scatter re-estimated, and the change in units of the
+reported slope's sd.
+
+The refit is exact (the whole fit again, tau and rho by REML on the remaining planes), not the
+GLS deletion formula: the formula holds tau and rho fixed, and a plane far off the line is just
+the one whose absence changes tau.  The refits cost k fits of an n-point GLS (k planes), a few
+milliseconds each on the bundled build.
+
+A plane is named when |change| > PLANE_INFLUENCE_THRESHOLD_SD (docs/uncertainty.md says why
+that value).  Pure: numbers in, dicts out; the fit itself is passed in, so that this module
+knows nothing of how the slope is estimated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+# A plane whose omission alone moves the slope by more than one reported sd: the result leans
+# on it (docs/uncertainty.md, "Influence").
+PLANE_INFLUENCE_THRESHOLD_SD = 1.0
+
+
+def leave_one_plane_out(
+    fit: Callable[..., dict], x, y, cov, planes: Sequence[str], full: dict | None = None
+) -> list[dict]:
+    """Each plane's effect on the slope: ``fit(x, y, cov, planes)`` (the collapse GLS, returning
+    ``slope`` and ``slope_sd``) refitted without the plane's points.
+
+    Returns one entry per plane, by name: ``dataset``, ``n_points`` (its points left out),
+    ``slope_without``, ``slope_change`` (without - with) and ``slope_change_sd`` (that change
+    over the full fit's reported sd; NaN when the rest cannot be fitted).
+    """
+    x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+    labels = np.asarray([str(p) for p in planes], dtype=object)
+    full = full if full is not None else fit(x, y, cov, list(labels))
+    slope, sd = float(full["slope"]), float(full["slope_sd"])
+    out = []
+    for plane in sorted(set(labels)):
+        keep = labels != plane
+        without = math.nan
+        if keep.sum() >= 2:
+            without = float(fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(labels[keep]))["slope"])
+        change = without - slope
+        out.append(
+            {
+                "dataset": str(plane),
+                "n_points": int((~keep).sum()),
+                "slope_without": without,
+                "slope_change": change,
+                "slope_change_sd": change / sd if sd > 0 else math.nan,
+            }
+        )
+    return out
+
+
+def influential_planes(
+    entries: Sequence[dict], threshold_sd: float = PLANE_INFLUENCE_THRESHOLD_SD
+) -> list[dict]:
+    """The entries of ``leave_one_plane_out`` above the threshold, the largest |change| first."""
+    above = [e for e in entries if abs(e["slope_change_sd"]) > threshold_sd]
+    return sorted(above, key=lambda e: (-abs(e["slope_change_sd"]), e["dataset"]))
+
+
+def plane_message(entry: dict) -> str:
+    """The line that names an influential plane (the collapse job's log, the manuscript)."""
+    return (
+        f"plane {entry['dataset']} moves the collapse slope by {entry['slope_change_sd']:+.2f} sd "
+        f"when left out (to {entry['slope_without']:.4g})"
+    )

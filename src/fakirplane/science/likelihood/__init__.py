@@ -1,0 +1,1 @@
+"""The likelihood of a series: its terms, its solver and what is read from its fit."""

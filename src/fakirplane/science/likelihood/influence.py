@@ -1,0 +1,161 @@
+"""Each point's influence on its curve's theta1: how far theta1 moves when the point is left out
+of the series' likelihood, in units of theta1's sd.
+
+The change is one Newton step from the fit, at its noise levels (sigma per curve, the packing
+sd): with the fit's residuals r and Jacobian J, F = sum r^2 / 2, its information H = J^T J (the
+points' and penalties' rows, as the covariance), and a point's rows i (its term, and a stop
+point's Jacobian and truncation pseudo-residuals), the fit without the point lies at
+
+    v_(-i) = v + (H - a_i a_i^T)^-1 g_i,   g_i = J_i^T r_i,
+
+a_i the point's own row of J; the inverse is a rank-one update of H^-1 (Sherman-Morrison), so
+every point's change costs a few products with the one H^-1 of the fit.  The step is exact for
+a model linear in its parameters; ``tests/test_influence.py`` checks it against the refit
+without the point.  A point is named when |change| > POINT_INFLUENCE_THRESHOLD_SD
+(docs/uncertainty.md says why that value).
+
+Pure: a fitted series (``joint_ml.SeriesML``) in, arrays and tables out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+# A single point whose omission moves its curve's theta1 by more than its sd: the curve's
+# result leans on it (docs/uncertainty.md, "Influence").
+POINT_INFLUENCE_THRESHOLD_SD = 1.0
+# How many of a curve's points above the threshold its fits row names (the largest first).
+NAMED_PER_CURVE = 3
+
+
+def noise_levels(fit) -> tuple[np.ndarray, np.ndarray]:
+    """The fit's sigma of each sigma group and the relative packing sd of each run."""
+    design = fit.design
+    sigma = np.full(len(design.sigma_keys), math.nan)
+    for key, (value, _dof) in fit.sigma_deg.items():
+        sigma[design.sigma_of[key]] = value
+    estimated = fit.packing.get("rel_sd", math.nan) if fit.packing.get("estimated") else math.nan
+    return sigma, design.run_rel_sd(estimated)
+
+
+def term_rows(design) -> np.ndarray:
+    """The rows of the residual vector that belong to each term (n_terms x 3, -1: none): its
+    own, its Jacobian pseudo-residual (a stop point) and its truncation term (a stop or drained
+    point)."""
+    n = design.n_points
+    n_jac = int(design.jac_rows.sum())
+    jac = np.full(n, -1)
+    jac[design.jac_rows] = n + np.arange(n_jac)
+    trunc = np.full(n, -1)
+    trunc[design.trunc_rows] = n + n_jac + np.arange(int(design.trunc_rows.sum()))
+    return np.stack([np.arange(n), jac, trunc], axis=1)
+
+
+def term_influence(fit) -> np.ndarray:
+    """Per term of the fit's design: (theta1 without the term - theta1) / sd(theta1), theta1 its
+    curve's (the bottom's theta1_inf, or the fakir plane's own); NaN where the information is
+    singular or the term alone pins a parameter."""
+    design = fit.design
+    n = design.n_points
+    out = np.full(n, math.nan)
+    if not n or not fit.values.size or not np.all(np.isfinite(fit.covariance)):
+        return out
+    sigma, run_sd = noise_levels(fit)
+    r, cols, vals = design.structured(fit.values, sigma, run_sd)
+    keep = np.ones(r.size, bool)
+    keep[design.pseudo_rows()] = False
+    info = design.normal_equations(cols, vals, r, keep)[0]
+    try:
+        inverse = np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        return out
+    p = design.n_params
+    rows = term_rows(design)
+    # g_i = J_i^T r_i over the term's rows; a_i its own row of J (the one in the information).
+    g = np.zeros((n, p))
+    for k in range(rows.shape[1]):
+        valid = rows[:, k] >= 0
+        j = rows[valid, k]
+        terms = np.flatnonzero(valid)
+        np.add.at(g, (terms[:, None], cols[j]), vals[j] * r[j][:, None])
+    a = np.zeros((n, p))
+    np.add.at(a, (np.arange(n)[:, None], cols[:n]), vals[:n])
+    cg, ca = g @ inverse, a @ inverse
+    leverage = np.sum(a * ca, axis=1)
+    acg = np.sum(a * cg, axis=1)
+    theta1 = design.columns(np.arange(n))[0]
+    sd = np.sqrt(np.diag(fit.covariance))[theta1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = cg[np.arange(n), theta1] + ca[np.arange(n), theta1] * acg / (1.0 - leverage)
+        out = np.where((1.0 - leverage > 1e-9) & (sd > 0), step / sd, math.nan)
+    return out
+
+
+def points_influence(fit) -> pd.Series:
+    """``term_influence`` of every point the likelihood was given, indexed as the planes'
+    points tables (``PlaneData.points``): NaN for a point of a curve left out of the fit.  The
+    run ends at the tilt limit are terms but no points, and are not in it."""
+    design = fit.design
+    values = term_influence(fit)
+    parts = []
+    for plane in design.planes:
+        pts = plane.points
+        column = pd.Series(math.nan, index=pts.index, dtype=float)
+        for curve, ci in design.curve_index.items():
+            if not design.slots[(plane.plane, curve)].fitted:
+                continue
+            chosen = (pts["curve"] == curve).to_numpy()
+            block = np.flatnonzero((design.plane_of_term == plane.plane) & (design.curve == ci))
+            own = block[: int(chosen.sum())]  # the points first, then the run ends (start)
+            h = pts["h_mm"].to_numpy(float)[chosen]
+            if own.size != h.size or not np.array_equal(design.h[own], h, equal_nan=True):
+                raise RuntimeError(f"{plane.source}: the {curve} terms do not match its points")
+            column[chosen] = values[own]
+        parts.append(column)
+    return pd.concat(parts) if parts else pd.Series(dtype=float)
+
+
+def influential_points(
+    points: pd.DataFrame, column: str, threshold_sd: float = POINT_INFLUENCE_THRESHOLD_SD
+) -> pd.DataFrame:
+    """The rows of a points table whose |influence| exceeds the threshold, largest first."""
+    size = points[column].abs()
+    above = points[size > threshold_sd]
+    return above.assign(_size=size[above.index]).sort_values(
+        ["_size", "dataset", "curve"], ascending=[False, True, True], kind="mergesort"
+    ).drop(columns="_size")
+
+
+def point_label(row) -> str:
+    """A point named as a reader finds it in the logs: run and avalanche."""
+    return f"run {row['run']} avalanche {row['avalanche']}"
+
+
+def point_message(row, column: str) -> str:
+    """The line that names an influential point (the fits job's log)."""
+    return (
+        f"point {row['dataset']} {point_label(row)} ({row['curve']}, {row['angle_deg']:g} deg, "
+        f"h {row['h_mm']:.3g} mm) moves theta1 by {row[column]:+.2f} sd when left out"
+    )
+
+
+def curve_summary(fit, influence: pd.Series, threshold_sd=POINT_INFLUENCE_THRESHOLD_SD) -> dict:
+    """Per fitted (plane, curve): the largest |influence| of its points and those above the
+    threshold, named as the plane's points name them ("run 3 avalanche 7 (+1.42 sd)"; at most
+    NAMED_PER_CURVE, the largest first): {(plane, curve): (max_abs, names)}."""
+    out = {}
+    for plane in fit.design.planes:
+        pts = plane.points.assign(influence=influence.reindex(plane.points.index))
+        for curve in fit.design.curve_index:
+            rows = pts[pts["curve"] == curve]
+            size = rows["influence"].abs()
+            top = float(size.max()) if size.notna().any() else math.nan
+            named = influential_points(rows, "influence", threshold_sd).head(NAMED_PER_CURVE)
+            names = "; ".join(
+                f"{point_label(r)} ({r['influence']:+.2f} sd)" for _, r in named.iterrows()
+            )
+            out[(plane.plane, curve)] = (top, names)
+    return out
