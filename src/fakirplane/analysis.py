@@ -182,13 +182,13 @@ def with_diagnostics(per_plane: dict, fit, influence) -> dict:
 def with_point_influence(points: pd.DataFrame, given: pd.DataFrame, influence) -> pd.DataFrame:
     """The points table with each point's influence on its curve's theta1
     (``contracts.POINT_INFLUENCE``); ``given``: the table the likelihood was given, in the same
-    row order (its thickness sds may differ), whose index ``influence`` carries."""
+    row order (its thickness sds may differ), whose index ``influence`` (by plane) carries."""
     same = ["dataset", "run", "avalanche", "curve", "h_mm"]
     if len(points) != len(given) or not points[same].reset_index(drop=True).equals(
         given[same].reset_index(drop=True)
     ):
         raise RuntimeError("the points table and the likelihood's points are not the same rows")
-    column = influence.reindex(given.index).to_numpy(float)
+    column = pd.concat(list(influence.values())).reindex(given.index).to_numpy(float)
     return points.assign(**{POINT_INFLUENCE: column})
 
 

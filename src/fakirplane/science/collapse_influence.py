@@ -43,7 +43,9 @@ def leave_one_plane_out(
         keep = labels != plane
         without = math.nan
         if keep.sum() >= 2:
-            without = float(fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(labels[keep]))["slope"])
+            without = float(
+                fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(labels[keep]))["slope"]
+            )
         change = without - slope
         out.append(
             {

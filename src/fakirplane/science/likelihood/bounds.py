@@ -44,7 +44,9 @@ def bound_flags(fit) -> dict:
     lo, hi = bounds(design)
     v = fit.values
     estimated_planes = {
-        plane for (plane, _run), est in zip(design.run_keys, design.estimated_runs) if est
+        plane
+        for (plane, _run), est in zip(design.run_keys, design.estimated_runs, strict=True)
+        if est
     }
     s = fit.packing.get("rel_sd", math.nan)
     packing_at_bound = bool(fit.packing.get("estimated")) and (
@@ -86,4 +88,3 @@ def named_bounds(flags: dict) -> list[str]:
         for (plane, curve), (at_bound, reason) in sorted(flags.items())
         if at_bound
     ]
-

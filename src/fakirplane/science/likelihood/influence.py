@@ -94,13 +94,13 @@ def term_influence(fit) -> np.ndarray:
     return out
 
 
-def points_influence(fit) -> pd.Series:
-    """``term_influence`` of every point the likelihood was given, indexed as the planes'
-    points tables (``PlaneData.points``): NaN for a point of a curve left out of the fit.  The
-    run ends at the tilt limit are terms but no points, and are not in it."""
+def points_influence(fit) -> dict[str, pd.Series]:
+    """``term_influence`` of every point the likelihood was given, by plane, each indexed as
+    its points table (``PlaneData.points``): NaN for a point of a curve left out of the fit.
+    The run ends at the tilt limit are terms but no points, and are not in it."""
     design = fit.design
     values = term_influence(fit)
-    parts = []
+    parts = {}
     for plane in design.planes:
         pts = plane.points
         column = pd.Series(math.nan, index=pts.index, dtype=float)
@@ -114,8 +114,8 @@ def points_influence(fit) -> pd.Series:
             if own.size != h.size or not np.array_equal(design.h[own], h, equal_nan=True):
                 raise RuntimeError(f"{plane.source}: the {curve} terms do not match its points")
             column[chosen] = values[own]
-        parts.append(column)
-    return pd.concat(parts) if parts else pd.Series(dtype=float)
+        parts[plane.plane] = column
+    return parts
 
 
 def influential_points(
@@ -124,9 +124,11 @@ def influential_points(
     """The rows of a points table whose |influence| exceeds the threshold, largest first."""
     size = points[column].abs()
     above = points[size > threshold_sd]
-    return above.assign(_size=size[above.index]).sort_values(
-        ["_size", "dataset", "curve"], ascending=[False, True, True], kind="mergesort"
-    ).drop(columns="_size")
+    return (
+        above.assign(_size=size[above.index])
+        .sort_values(["_size", "dataset", "curve"], ascending=[False, True, True], kind="mergesort")
+        .drop(columns="_size")
+    )
 
 
 def point_label(row) -> str:
@@ -142,13 +144,13 @@ def point_message(row, column: str) -> str:
     )
 
 
-def curve_summary(fit, influence: pd.Series, threshold_sd=POINT_INFLUENCE_THRESHOLD_SD) -> dict:
+def curve_summary(fit, influence: dict, threshold_sd=POINT_INFLUENCE_THRESHOLD_SD) -> dict:
     """Per fitted (plane, curve): the largest |influence| of its points and those above the
     threshold, named as the plane's points name them ("run 3 avalanche 7 (+1.42 sd)"; at most
     NAMED_PER_CURVE, the largest first): {(plane, curve): (max_abs, names)}."""
     out = {}
     for plane in fit.design.planes:
-        pts = plane.points.assign(influence=influence.reindex(plane.points.index))
+        pts = plane.points.assign(influence=influence[plane.plane])
         for curve in fit.design.curve_index:
             rows = pts[pts["curve"] == curve]
             size = rows["influence"].abs()
