@@ -224,11 +224,12 @@ def test_a_plane_off_the_line_is_named_and_its_change_is_the_refit_without_it():
     refit = _fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(np.array(planes)[keep]))
     full = _fit(x, y, cov, planes)
     assert by_plane["p6"]["slope_without"] == pytest.approx(refit["slope"], rel=1e-12)
+    # In the sd of the slope without the plane, which the plane cannot inflate.
     assert by_plane["p6"]["slope_change_sd"] == pytest.approx(
-        (refit["slope"] - full["slope"]) / full["slope_sd"], rel=1e-12
+        (refit["slope"] - full["slope"]) / refit["slope_sd"], rel=1e-12
     )
-    # Left out, the slope falls back towards 5 by more than its sd: named, alone.
-    assert by_plane["p6"]["slope_change_sd"] < -PLANE_INFLUENCE_THRESHOLD_SD
+    # Left out, the slope falls back towards 5 by many sds: named, alone.
+    assert by_plane["p6"]["slope_change_sd"] < -3.0 * PLANE_INFLUENCE_THRESHOLD_SD
     assert [e["dataset"] for e in influential_planes(entries)] == ["p6"]
     summary = {"leave_one_plane_out": entries, "influential_planes": ["p6"]}
     (line,) = analysis.collapse_messages(summary)
@@ -326,3 +327,44 @@ def test_the_fits_rows_and_messages_carry_the_flags_and_the_named_points():
     from fakirplane.science.likelihood.influence import influential_points
 
     assert influential_points(table, "theta1_influence_sd")["curve"].tolist() == ["stop"]
+
+
+# ------------------------------------------------------------------ through the fits stage
+
+
+def test_the_fits_stage_carries_an_early_trigger_into_points_fits_and_its_log():
+    """Logs of one series in which the first avalanche of run 3 on the dense fakir plane was
+    set off 3 deg early: the points table, the plane's fits row and the job's lines name it."""
+    datasets = {}
+    for label, geometry in PLANES:
+        did = f"dg0.75_{label}"
+        params = dict(grain_diameter_mm=0.75, n_runs=8, start=START, stop=STOP, **geometry)
+        meta, events, _ = bench.simulate_dataset(params, 21)
+        if label == "S7":
+            first = events.index[(events["run"] == 3) & (events["event"] == "avalanche")][0]
+            events.loc[first, "angle_deg"] -= 3.0
+        md = parse_metadata(bench.format_metadata(meta), f"{did}/dataset.yaml")
+        ev = parse_avalanches(bench.format_events(events, meta), f"{did}/avalanches.csv", md)
+        datasets[did] = Dataset(id=did, folder=Path(did), metadata=md, events=ev)
+    groups = {
+        d: {"datasets": [d], "reference": None if d.endswith("bottom") else "dg0.75_bottom"}
+        for d in datasets
+    }
+    points, _, result = analysis.fit_series(groups, datasets, 0.01, 0.05, method="covariance")
+    influence = points["theta1_influence_sd"]
+    assert influence.notna().all()
+    top = points.loc[influence.abs().idxmax()]
+    assert (top["dataset"], top["curve"], top["run"]) == ("dg0.75_S7", "start", 3)
+    assert top["theta1_influence_sd"] > POINT_INFLUENCE_THRESHOLD_SD
+    row = result["groups"]["dg0.75_S7"]["curves"]["start"]
+    assert row["influential_points"].startswith(f"run 3 avalanche {top['avalanche']} (+")
+    assert row["point_influence_max_sd"] == pytest.approx(top["theta1_influence_sd"])
+    assert row["at_bound"] is False and row["bound_reason"] == ""
+    other = result["groups"]["dg0.75_S14"]["curves"]["start"]
+    assert other["influential_points"] == "" and other["point_influence_max_sd"] < 1.0
+    lines = analysis.fits_messages(result)
+    assert lines and lines[0].startswith(
+        f"fits: point dg0.75_S7 run 3 avalanche {top['avalanche']}"
+    )
+    table = analysis.fits_table(result["groups"].values())
+    assert {"at_bound", "bound_reason", "influential_points"} <= set(table.columns)

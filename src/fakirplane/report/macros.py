@@ -253,6 +253,37 @@ def _forest_caveat(r: Results) -> str:
     return "every ratio of this scenario lies within the ranges the experiments covered"
 
 
+def _influence_note(r: Results) -> str:
+    """The planes and points above their influence thresholds, in a sentence each; empty when
+    none is (the text then says nothing)."""
+    threshold = nan_if_none(r.collapse.get("plane_influence_threshold_sd"))
+    named = set(r.collapse.get("influential_planes") or [])
+    entries = [e for e in r.collapse.get("leave_one_plane_out") or [] if e["dataset"] in named]
+    entries.sort(key=lambda e: (-abs(e["slope_change_sd"]), e["dataset"]))
+    parts = []
+    if entries:
+        moves = "; ".join(
+            f"plane {e['dataset']}, by {e['slope_change_sd']:+.2f} sd" for e in entries
+        )
+        parts.append(
+            f"Left out of the collapse, one plane at a time, these planes move its slope by more "
+            f"than {threshold:g} times its sd: {moves}."
+        )
+    column = r.fits.get("influential_points")
+    if column is not None:
+        rows = r.fits[column.fillna("").astype(str) != ""]
+        if len(rows):
+            points = "; ".join(
+                f"{row['dataset']} ({row['curve']}): {row['influential_points']}"
+                for row in rows.to_dict("records")
+            )
+            parts.append(
+                "Left out of the likelihood, these points move their curve's theta1 by more than "
+                f"its sd: {points}."
+            )
+    return " ".join(parts)
+
+
 def _forest_input(name: str) -> Callable[[Results], float]:
     return lambda r: float(r.scenario["inputs"][name])
 
@@ -352,6 +383,8 @@ _ENTRIES = [
           fixed(2), lambda r: nan_if_none(r.collapse.get("rho"))),
     Macro("collapse_n_planes", "fakir planes in the collapse", INTEGER,
           lambda r: r.collapse.get("n_planes", 0)),
+    Macro("influence_note", "the planes and points above their influence thresholds, in words "
+          "(empty when none)", TEXT, _influence_note),
     Macro("two_stage_slope", "collapse slope by the paper's two-stage procedure", fixed(2),
           lambda r: nan_if_none(r.two_stage.get("slope"))),
     Macro("two_stage_slope_ci_lo", "lower 95% bound of two_stage_slope", fixed(2),

@@ -1,11 +1,15 @@
 """How much each fakir plane moves the reported collapse slope: the slope refitted without the
 plane (both of its curves), the planes' scatter re-estimated, and the change in units of the
-reported slope's sd.
+slope's sd as that refit reports it.
 
 The refit is exact (the whole fit again, tau and rho by REML on the remaining planes), not the
 GLS deletion formula: the formula holds tau and rho fixed, and a plane far off the line is just
-the one whose absence changes tau.  The refits cost k fits of an n-point GLS (k planes), a few
-milliseconds each on the bundled build.
+the one whose absence changes tau.  The yardstick is the refit's sd, not the full fit's, for the
+reason DFBETAS scales by the deleted residual sd: a plane far off the line inflates tau and the
+HKSJ scale of the full fit, so measured in the full fit's sd its change saturates (seven planes
+on a line, the one of largest x lifted by 5 to 50 times the points' sd: -1.8 to -1.85 full-fit
+sds, -3.8 to -37 refit sds).  The refits cost k fits of an n-point GLS (k planes), about 0.5 s
+in all on the bundled build.
 
 A plane is named when |change| > PLANE_INFLUENCE_THRESHOLD_SD (docs/uncertainty.md says why
 that value).  Pure: numbers in, dicts out; the fit itself is passed in, so that this module
@@ -19,9 +23,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-# A plane whose omission alone moves the slope by more than one reported sd: the result leans
-# on it (docs/uncertainty.md, "Influence").
-PLANE_INFLUENCE_THRESHOLD_SD = 1.0
+# A plane whose omission alone moves the slope by more than two reported sds.  The plane of
+# most leverage moves it by about one sd on clean logs; drawn from the collapse's own fitted
+# model, some plane passes 2 sd in 0.7 % of the draws of the bundled design (14 planes) and 0.5 %
+# of a small one (6 planes), against 4 % and 12 % at 1.5 sd (docs/uncertainty.md, "Influence").
+PLANE_INFLUENCE_THRESHOLD_SD = 2.0
 
 
 def leave_one_plane_out(
@@ -31,27 +37,28 @@ def leave_one_plane_out(
     ``slope`` and ``slope_sd``) refitted without the plane's points.
 
     Returns one entry per plane, by name: ``dataset``, ``n_points`` (its points left out),
-    ``slope_without``, ``slope_change`` (without - with) and ``slope_change_sd`` (that change
-    over the full fit's reported sd; NaN when the rest cannot be fitted).
+    ``slope_without`` and its reported sd ``slope_sd_without``, ``slope_change`` (without -
+    with) and ``slope_change_sd`` (that change over ``slope_sd_without``; NaN when the rest
+    cannot be fitted).
     """
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
     labels = np.asarray([str(p) for p in planes], dtype=object)
     full = full if full is not None else fit(x, y, cov, list(labels))
-    slope, sd = float(full["slope"]), float(full["slope_sd"])
+    slope = float(full["slope"])
     out = []
     for plane in sorted(set(labels)):
         keep = labels != plane
-        without = math.nan
+        without, sd = math.nan, math.nan
         if keep.sum() >= 2:
-            without = float(
-                fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(labels[keep]))["slope"]
-            )
+            refit = fit(x[keep], y[keep], cov[np.ix_(keep, keep)], list(labels[keep]))
+            without, sd = float(refit["slope"]), float(refit["slope_sd"])
         change = without - slope
         out.append(
             {
                 "dataset": str(plane),
                 "n_points": int((~keep).sum()),
                 "slope_without": without,
+                "slope_sd_without": sd,
                 "slope_change": change,
                 "slope_change_sd": change / sd if sd > 0 else math.nan,
             }

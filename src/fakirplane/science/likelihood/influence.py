@@ -25,7 +25,8 @@ import numpy as np
 import pandas as pd
 
 # A single point whose omission moves its curve's theta1 by more than its sd: the curve's
-# result leans on it (docs/uncertainty.md, "Influence").
+# result leans on it.  On clean bench logs no point of 37 series passed 0.72 sd
+# (docs/uncertainty.md, "Influence").
 POINT_INFLUENCE_THRESHOLD_SD = 1.0
 # How many of a curve's points above the threshold its fits row names (the largest first).
 NAMED_PER_CURVE = 3
