@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 
 from .contracts import POINT_INFLUENCE
@@ -183,9 +184,11 @@ def with_point_influence(points: pd.DataFrame, given: pd.DataFrame, influence) -
     """The points table with each point's influence on its curve's theta1
     (``contracts.POINT_INFLUENCE``); ``given``: the table the likelihood was given, in the same
     row order (its thickness sds may differ), whose index ``influence`` (by plane) carries."""
-    same = ["dataset", "run", "avalanche", "curve", "h_mm"]
-    if len(points) != len(given) or not points[same].reset_index(drop=True).equals(
-        given[same].reset_index(drop=True)
+    same = ["dataset", "run", "avalanche", "curve"]
+    if (
+        len(points) != len(given)
+        or not all(np.array_equal(points[c].to_numpy(), given[c].to_numpy()) for c in same)
+        or not np.array_equal(points["h_mm"], given["h_mm"], equal_nan=True)
     ):
         raise RuntimeError("the points table and the likelihood's points are not the same rows")
     column = pd.concat(list(influence.values())).reindex(given.index).to_numpy(float)

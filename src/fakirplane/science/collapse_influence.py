@@ -23,11 +23,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-# A plane whose omission alone moves the slope by more than two reported sds.  The plane of
-# most leverage moves it by about one sd on clean logs; drawn from the collapse's own fitted
-# model, some plane passes 2 sd in 0.7 % of the draws of the bundled design (14 planes) and 0.5 %
-# of a small one (6 planes), against 4 % and 12 % at 1.5 sd (docs/uncertainty.md, "Influence").
-PLANE_INFLUENCE_THRESHOLD_SD = 2.0
+# A plane whose omission alone moves the slope by more than 2.5 sds of the slope refitted
+# without it.  Drawn from the collapse's own fitted model (200 draws each), some plane passes
+# 2.5 sd in 2.5 % of the draws of a small design (6 planes; 7.5 % at 2 sd) and in none of the
+# bundled design (14 planes; 0.5 % at 2 sd): docs/uncertainty.md, "Influence".
+PLANE_INFLUENCE_THRESHOLD_SD = 2.5
 
 
 def leave_one_plane_out(

@@ -76,21 +76,25 @@ def term_influence(fit) -> np.ndarray:
     p = design.n_params
     rows = term_rows(design)
     # g_i = J_i^T r_i over the term's rows; a_i its own row of J (the one in the information).
-    g = np.zeros((n, p))
+    flat_g = np.zeros(n * p)
     for k in range(rows.shape[1]):
         valid = rows[:, k] >= 0
         j = rows[valid, k]
-        terms = np.flatnonzero(valid)
-        np.add.at(g, (terms[:, None], cols[j]), vals[j] * r[j][:, None])
-    a = np.zeros((n, p))
-    np.add.at(a, (np.arange(n)[:, None], cols[:n]), vals[:n])
-    cg, ca = g @ inverse, a @ inverse
+        index = np.flatnonzero(valid)[:, None] * p + cols[j]
+        flat_g += np.bincount(index.ravel(), (vals[j] * r[j][:, None]).ravel(), n * p)
+    g = flat_g.reshape(n, p)
+    index = np.arange(n)[:, None] * p + cols[:n]
+    a = np.bincount(index.ravel(), vals[:n].ravel(), n * p).reshape(n, p)
+    # Only theta1's component of each step is wanted: (H^-1 g_i)[k] = g_i . H^-1[:, k], and
+    # a_i^T H^-1 g_i = (a_i^T H^-1) . g_i (H^-1 is symmetric).
+    ca = a @ inverse
     leverage = np.sum(a * ca, axis=1)
-    acg = np.sum(a * cg, axis=1)
+    acg = np.sum(ca * g, axis=1)
     theta1 = design.columns(np.arange(n))[0]
+    cg = np.sum(g * inverse[:, theta1].T, axis=1)
     sd = np.sqrt(np.diag(fit.covariance))[theta1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        step = cg[np.arange(n), theta1] + ca[np.arange(n), theta1] * acg / (1.0 - leverage)
+        step = cg + ca[np.arange(n), theta1] * acg / (1.0 - leverage)
         out = np.where((1.0 - leverage > 1e-9) & (sd > 0), step / sd, math.nan)
     return out
 
@@ -103,33 +107,38 @@ def points_influence(fit) -> dict[str, pd.Series]:
     values = term_influence(fit)
     parts = {}
     for plane in design.planes:
-        pts = plane.points
-        column = pd.Series(math.nan, index=pts.index, dtype=float)
+        curves = plane.points["curve"].to_numpy()
+        h_all = plane.points["h_mm"].to_numpy(float)
+        column = np.full(curves.size, math.nan)
+        of_plane = design.plane_of_term == plane.plane
         for curve, ci in design.curve_index.items():
             if not design.slots[(plane.plane, curve)].fitted:
                 continue
-            chosen = (pts["curve"] == curve).to_numpy()
-            block = np.flatnonzero((design.plane_of_term == plane.plane) & (design.curve == ci))
+            chosen = curves == curve
+            block = np.flatnonzero(of_plane & (design.curve == ci))
             own = block[: int(chosen.sum())]  # the points first, then the run ends (start)
-            h = pts["h_mm"].to_numpy(float)[chosen]
+            h = h_all[chosen]
             if own.size != h.size or not np.array_equal(design.h[own], h, equal_nan=True):
                 raise RuntimeError(f"{plane.source}: the {curve} terms do not match its points")
             column[chosen] = values[own]
-        parts[plane.plane] = column
+        parts[plane.plane] = pd.Series(column, index=plane.points.index)
     return parts
 
 
 def influential_points(
     points: pd.DataFrame, column: str, threshold_sd: float = POINT_INFLUENCE_THRESHOLD_SD
 ) -> pd.DataFrame:
-    """The rows of a points table whose |influence| exceeds the threshold, largest first."""
-    size = points[column].abs()
-    above = points[size > threshold_sd]
-    return (
-        above.assign(_size=size[above.index])
-        .sort_values(["_size", "dataset", "curve"], ascending=[False, True, True], kind="mergesort")
-        .drop(columns="_size")
+    """The rows of a points table whose |influence| exceeds the threshold, largest first (ties
+    by dataset and curve)."""
+    size = np.abs(points[column].to_numpy(float))
+    with np.errstate(invalid="ignore"):
+        above = np.flatnonzero(size > threshold_sd)
+    rows = points.iloc[above]
+    order = sorted(
+        range(above.size),
+        key=lambda i: (-size[above[i]], str(rows["dataset"].iat[i]), str(rows["curve"].iat[i])),
     )
+    return rows.iloc[order]
 
 
 def point_label(row) -> str:
@@ -151,14 +160,20 @@ def curve_summary(fit, influence: dict, threshold_sd=POINT_INFLUENCE_THRESHOLD_S
     NAMED_PER_CURVE, the largest first): {(plane, curve): (max_abs, names)}."""
     out = {}
     for plane in fit.design.planes:
-        pts = plane.points.assign(influence=influence[plane.plane])
+        pts = plane.points
+        curves = pts["curve"].to_numpy()
+        values = influence[plane.plane].to_numpy(float)
         for curve in fit.design.curve_index:
-            rows = pts[pts["curve"] == curve]
-            size = rows["influence"].abs()
-            top = float(size.max()) if size.notna().any() else math.nan
-            named = influential_points(rows, "influence", threshold_sd).head(NAMED_PER_CURVE)
-            names = "; ".join(
-                f"{point_label(r)} ({r['influence']:+.2f} sd)" for _, r in named.iterrows()
-            )
+            own = values[curves == curve]
+            size = np.abs(own)
+            finite = np.isfinite(size)
+            top = float(size[finite].max()) if finite.any() else math.nan
+            rows = np.flatnonzero(curves == curve)
+            above = [
+                i
+                for i in np.argsort(-np.where(finite, size, -1.0), kind="stable")
+                if finite[i] and size[i] > threshold_sd
+            ][:NAMED_PER_CURVE]
+            names = "; ".join(f"{point_label(pts.iloc[rows[i]])} ({own[i]:+.2f} sd)" for i in above)
             out[(plane.plane, curve)] = (top, names)
     return out
