@@ -194,23 +194,10 @@ FITS = Table(
         "identified",
         "n_points",
     ),
-    text_columns=(
-        "dataset",
-        "curve",
-        "fixed",
-        "reference_dataset",
-        "reasons",
-        "law",
-        "method",
-        "bound_reason",
-        "influential_points",
-    ),
+    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method")
+    + ("bound_reason", "influential_points"),
     open_ended=True,
-    flag_columns=(
-        "identified",
-        "is_fakir",
-        "at_bound",
-    ),
+    flag_columns=("identified", "is_fakir", "at_bound"),
 )
 # The paper's least-squares fits, beside the reported ones: the same columns.
 FITS_TWO_STAGE = Table(
@@ -243,12 +230,9 @@ FITS_DIAGNOSTICS = (
     "reference_uncertainty_included",
     "reference_dataset",
     "is_fakir",
-    # A value at a bound of its search (theta, lambda, the curve's sigma, the packing sd), and
-    # which (science.likelihood.bounds).
-    "at_bound",
+    "at_bound",  # a value at a bound of its search, and which (science.likelihood.bounds)
     "bound_reason",
-    # The largest |influence| of the curve's points on its theta1, in its sd, and the points
-    # above the threshold (science.likelihood.influence).
+    # its points' largest |influence| on theta1 and those above it (science.likelihood.influence)
     "point_influence_max_sd",
     "influential_points",
 )
@@ -271,8 +255,7 @@ COLLAPSE_POINTS = Table(
         "delta_sd_method",
         "x_D_dg_over_spacing2",
         "identified",
-        # The change of the reported collapse slope when the row's plane (both of its curves)
-        # is left out and the collapse refitted, in units of the slope's sd
+        # The slope's change when the row's plane is left out, in the sd of that refit
         # (science.collapse_influence); empty for a row outside the fit.
         "slope_change_sd_left_out",
     ),
