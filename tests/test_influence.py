@@ -5,6 +5,7 @@ values sit at a bound of their search, flagged with their reason."""
 import dataclasses
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,7 @@ from fakirplane import analysis, bench
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
+from fakirplane.report import macros
 from fakirplane.science import law
 from fakirplane.science.censoring import run_ends
 from fakirplane.science.collapse_gls import collapse_gls
@@ -368,3 +370,51 @@ def test_the_fits_stage_carries_an_early_trigger_into_points_fits_and_its_log():
     )
     table = analysis.fits_table(result["groups"].values())
     assert {"at_bound", "bound_reason", "influential_points"} <= set(table.columns)
+    # The collapse of the series carries each plane's leave-one-out change onto its rows.
+    inputs = analysis.collapse_inputs([{"series": "dg0.75", **result}])
+    points, summary, _ = analysis.collapse(table, 5.0, 1.0, inputs=inputs)
+    change = {e["dataset"]: e["slope_change_sd"] for e in summary["leave_one_plane_out"]}
+    assert set(change) == {"dg0.75_S14", "dg0.75_S7"}
+    for row in points.to_dict("records"):
+        assert row["slope_change_sd_left_out"] == pytest.approx(change[row["dataset"]])
+
+
+# ------------------------------------------------------------------ the manuscript
+
+
+def test_the_manuscript_names_what_passes_a_threshold_and_says_nothing_otherwise():
+    entries = [
+        {"dataset": "dg0.75_D2_S7.07", "slope_change_sd": -3.14},
+        {"dataset": "dg1_D2_S7.07", "slope_change_sd": 0.4},
+    ]
+    fits = pd.DataFrame(
+        {
+            "dataset": ["dg0.75_D2_S7.07", "dg1_bottom"],
+            "curve": ["start", "stop"],
+            "influential_points": ["run 3 avalanche 1 (+2.35 sd)", ""],
+        }
+    )
+    quiet = SimpleNamespace(
+        collapse={"leave_one_plane_out": entries, "influential_planes": []},
+        fits=fits.assign(influential_points=""),
+    )
+    assert macros.MACROS["influence_note"].compute(quiet) == ""
+    loud = SimpleNamespace(
+        collapse={
+            "leave_one_plane_out": entries,
+            "influential_planes": ["dg0.75_D2_S7.07"],
+            "plane_influence_threshold_sd": PLANE_INFLUENCE_THRESHOLD_SD,
+        },
+        fits=fits,
+    )
+    note = macros.MACROS["influence_note"].compute(loud)
+    assert note == (
+        "Left out of the collapse, one plane at a time, these planes move its slope by more than "
+        "2.5 times its sd: plane dg0.75_D2_S7.07, by -3.14 sd. Left out of the likelihood, these "
+        "points move their curve's theta1 by more than its sd: dg0.75_D2_S7.07 (start): run 3 "
+        "avalanche 1 (+2.35 sd)."
+    )
+    only = {"influence_note": macros.MACROS["influence_note"]}
+    rendered = macros.render_macros({"influence_note": ""}, only)
+    assert "\\newcommand{\\InfluenceNote}{}" in rendered
+    assert "dg0.75\\_D2\\_S7.07" in macros.MACROS["influence_note"].format.render(note)
