@@ -418,3 +418,20 @@ def test_the_manuscript_names_what_passes_a_threshold_and_says_nothing_otherwise
     rendered = macros.render_macros({"influence_note": ""}, only)
     assert "\\newcommand{\\InfluenceNote}{}" in rendered
     assert "dg0.75\\_D2\\_S7.07" in macros.MACROS["influence_note"].format.render(note)
+
+
+def test_the_papers_fits_flag_a_sigma_at_its_floor_and_a_theta_at_its_bound():
+    from fakirplane.science.fits import fit_bottom
+
+    h = np.linspace(0.5, 12.0, 30)
+    exact = law.theta_from_h(h, 25.4, 46.9, 0.71, "hyperbolic")
+    fit = fit_bottom(exact, h, angle_resolution_deg=0.1).to_dict()
+    assert fit["at_bound"] and fit["bound_reason"].startswith(
+        "sigma of the start curve at its floor 0.0289 deg"
+    )
+    noisy = exact + np.random.default_rng(4).normal(0.0, 0.3, h.size)
+    assert fit_bottom(noisy, h, angle_resolution_deg=0.1).to_dict()["bound_reason"] == ""
+    # A curve that rises to the law's 89.9 deg limit: theta2 held at its upper bound.
+    steep = law.theta_from_h(h, 60.0, 89.9, 5.0, "hyperbolic") + (noisy - exact)
+    reason = fit_bottom(steep, h).to_dict()["bound_reason"]
+    assert "theta2 at its upper bound 89.9 deg" in reason

@@ -124,6 +124,7 @@ class CurveFit:
     dtheta1_dlog_lambda: float = math.nan
     reference_uncertainty_included: bool = False
     n_drained: int = 0  # drained points (h = 0): left out of the fit, counted here
+    bound_reason: str = ""  # every bound a value or sigma sits at ("": none)
     settings: dict = field(default_factory=dict)
     # The points and sigma the fit was made with (for the fakir fit's sensitivities); not written.
     data: CurveData | None = field(default=None, repr=False, compare=False)
@@ -156,6 +157,8 @@ class CurveFit:
             dtheta1_dtheta2=float(self.dtheta1_dtheta2),
             dtheta1_dlog_lambda=float(self.dtheta1_dlog_lambda),
             reference_uncertainty_included=bool(self.reference_uncertainty_included),
+            at_bound=bool(self.bound_reason),
+            bound_reason=self.bound_reason,
             settings=dict(self.settings),
         )
         return out
@@ -301,9 +304,29 @@ def _fit(pts: FitInput, curve, law, method, seed, start, vary_theta2, vary_lambd
         corr_theta1_theta2=corr.get(("theta1_deg", "theta2_deg"), math.nan),
         corr_theta1_log_lambda=corr.get(("theta1_deg", "log_lambda_mm"), math.nan),
         n_drained=pts.n_drained,
+        bound_reason=_bound_reason(res, free, floored, pts.sigma_floor_deg, curve),
         settings=settings,
         data=data,
     )
+
+
+def _bound_reason(res, free, floored: bool, floor_deg: float, curve: str) -> str:
+    """Every bound the fit's free parameters or its sigma sit at, in the likelihood's words
+    (``science.likelihood.bounds``)."""
+    from .likelihood.bounds import parameter_bound_reasons, sigma_floor_reason
+
+    reasons = []
+    for name in free:
+        p = res.params[name]
+        label, unit, scale = (
+            ("lambda", " mm", math.exp)
+            if name == "log_lambda_mm"
+            else (name.removesuffix("_deg"), " deg", float)
+        )
+        reasons += parameter_bound_reasons(label, p.value, p.min, p.max, unit, scale)
+    if floored:
+        reasons.append(sigma_floor_reason(curve, floor_deg))
+    return "; ".join(reasons)
 
 
 # --------------------------------------------------------------------------- public fits

@@ -27,12 +27,22 @@ _ON_BOUND_DEG = 1e-6
 _ON_FLOOR_REL = 1e-9
 
 
-def _parameter_reasons(name: str, value: float, lo: float, hi: float, unit: str, scale) -> list:
+def parameter_bound_reasons(name: str, value: float, lo: float, hi: float, unit: str, scale):
+    """The bound(s) a parameter sits on, in words ("lambda at its upper bound 1e+06 mm");
+    ``scale`` turns the internal value into the reported one (exp for log lambda)."""
     reasons = []
     for side, bound in (("lower", lo), ("upper", hi)):
         if math.isfinite(bound) and abs(value - bound) <= _ON_BOUND_DEG:
             reasons.append(f"{name} at its {side} bound {scale(bound):.6g}{unit}")
     return reasons
+
+
+def sigma_floor_reason(curve: str, floor_deg: float) -> str:
+    """Why a sigma at its floor matters, in words."""
+    return (
+        f"sigma of the {curve} curve at its floor {floor_deg:.3g} deg (the angle reading's "
+        "resolution / sqrt(12)): the scatter is below what the readings resolve"
+    )
 
 
 def bound_flags(fit) -> dict:
@@ -65,13 +75,10 @@ def bound_flags(fit) -> dict:
             ("theta2", 3 * ci + 1, " deg", float),
             ("lambda", 3 * ci + 2, " mm", math.exp),
         ):
-            reasons += _parameter_reasons(name, v[index], lo[index], hi[index], unit, scale)
+            reasons += parameter_bound_reasons(name, v[index], lo[index], hi[index], unit, scale)
         sigma, floor = fit.sigma_deg[(plane, curve)][0], float(design.resolution_floor[gi])
         if sigma <= floor * (1.0 + _ON_FLOOR_REL):
-            reasons.append(
-                f"sigma of the {curve} curve at its floor {floor:.3g} deg (the angle reading's "
-                "resolution / sqrt(12)): the scatter is below what the readings resolve"
-            )
+            reasons.append(sigma_floor_reason(curve, floor))
         if packing_at_bound and plane in estimated_planes:
             reasons.append(
                 f"the estimated packing-fraction relative sd at its bound {s:.3g} (searched in "
