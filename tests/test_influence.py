@@ -377,6 +377,9 @@ def test_the_fits_stage_carries_an_early_trigger_into_points_fits_and_its_log():
     assert set(change) == {"dg0.75_S14", "dg0.75_S7"}
     for row in points.to_dict("records"):
         assert row["slope_change_sd_left_out"] == pytest.approx(change[row["dataset"]])
+    # The study, which scores none of it, leaves it out.
+    points, summary, _ = analysis.collapse(table, 5.0, 1.0, inputs=inputs, influence=False)
+    assert summary["leave_one_plane_out"] == [] and points["slope_change_sd_left_out"].isna().all()
 
 
 # ------------------------------------------------------------------ the manuscript

@@ -250,6 +250,7 @@ def fit_series(
     law: str = "hyperbolic",
     packing_sd: str = "stated",
     compare_laws: bool = True,
+    influence: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -262,7 +263,9 @@ def fit_series(
     least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
     laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
-    least-squares fits use it.  Returns (points, qc, the series' results).
+    least-squares fits use it.  ``influence``: False leaves each point's influence on theta1
+    unmeasured (NaN; the study, which does not score it).  Returns (points, qc, the series'
+    results).
     """
     from .science.joint_ml import fit_series_ml
     from .science.likelihood.influence import points_influence
@@ -282,7 +285,7 @@ def fit_series(
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
     fit = fit_series_ml(planes, law=law)
-    influence = points_influence(fit)
+    point_influence = points_influence(fit, measured=influence)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:
         for dataset_id in point_tables:
@@ -290,7 +293,7 @@ def fit_series(
                 packing_rel_sd(datasets[dataset_id].metadata)
             ):
                 point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
-    per_plane = with_diagnostics(fit.plane_results(), fit, influence)
+    per_plane = with_diagnostics(fit.plane_results(), fit, point_influence)
     results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
         md = {d: metadata[d] for d in members["datasets"]}
@@ -307,7 +310,7 @@ def fit_series(
                 group, group_points(points, md), angle_resolution_deg(md)
             )
     points_out = with_point_influence(
-        pd.concat(list(point_tables.values()), ignore_index=True), points_all, influence
+        pd.concat(list(point_tables.values()), ignore_index=True), points_all, point_influence
     )
     return (
         points_out,
@@ -434,24 +437,30 @@ def reported(
     warn_fraction: float = 0.01,
     error_fraction: float = 0.05,
     gls: Mapping | None = None,
+    influence: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, dict, list[dict]]:
     """The analysis the workflow reports, in one process: every series' likelihood (and the
     paper's fits beside it), then the collapse GLS: (fits table, collapse summary, the series'
-    bundles).  ``gls``: the collapse's structure and interval; ``kwargs``: fit_series' law,
+    bundles).  ``gls``: the collapse's structure and interval; ``influence``: False leaves the
+    points' and planes' influence unmeasured (the study); ``kwargs``: fit_series' law,
     packing_sd and least-squares options."""
     bundles = []
     for series in catalog.series:
         groups = catalog.series_groups(series)
         ids = [d for g in groups.values() for d in g["datasets"]]
         _, _, result = fit_series(
-            groups, {d: datasets[d] for d in ids}, warn_fraction, error_fraction, **kwargs
+            groups,
+            {d: datasets[d] for d in ids},
+            warn_fraction,
+            error_fraction,
+            influence=influence,
+            **kwargs,
         )
         bundles.append({"series": series, **result})
     table = fits_table(result for b in bundles for result in b["groups"].values())
-    _, summary, _ = collapse(
-        table, alpha, alpha_sd, inputs=collapse_inputs(bundles), **dict(gls or {})
-    )
+    gls = {**dict(gls or {}), "influence": influence}
+    _, summary, _ = collapse(table, alpha, alpha_sd, inputs=collapse_inputs(bundles), **gls)
     return table, summary, bundles
 
 

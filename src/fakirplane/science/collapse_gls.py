@@ -371,6 +371,7 @@ def collapse_summary_gls(
     alpha_sd: float = 1.0,
     structure: str = REPORTED_STRUCTURE,
     interval: str = REPORTED_INTERVAL,
+    influence: bool = True,
 ) -> dict:
     """The reported collapse (results/collapse.json): the slope of the likelihood's fakir planes
     against D d_g / Delta^2 by GLS with their scatter (``collapse_gls``), the per-spacing slopes
@@ -378,7 +379,9 @@ def collapse_summary_gls(
 
     ``keys``, ``x``, ``y``, ``cov``: the likelihood's collapse inputs (every fitted fakir curve);
     ``points``: the collapse points table (``contracts.COLLAPSE_POINTS``), whose ``identified``
-    rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them.
+    rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them;
+    ``influence``: each plane's leave-one-out change of the slope (``collapse_influence``), or
+    none (the study, which does not score it).
     """
     from .collapse import h_s_columns, power_law_fit
 
@@ -444,7 +447,15 @@ def collapse_summary_gls(
         **main,
         "estimator": "likelihood",
         "n_excluded": int(len(points) - len(rows)),
-        **_plane_influence(main, x[sel], y[sel], cov[np.ix_(sel, sel)], rows, structure, interval),
+        **_plane_influence(
+            main,
+            x[sel],
+            y[sel],
+            cov[np.ix_(sel, sel)],
+            rows if influence else [],
+            structure,
+            interval,
+        ),
         "ci_method": _ci_note(main),
         "per_spacing": per_spacing,
         "by_curve": by_curve,

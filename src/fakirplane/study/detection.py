@@ -126,7 +126,7 @@ def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]
 
     catalog = catalog_of(datasets.values())
     table, summary, _ = analysis.reported(
-        catalog, datasets, method="covariance", seed=seed, compare_laws=False
+        catalog, datasets, method="covariance", seed=seed, compare_laws=False, influence=False
     )
     return table, summary
 

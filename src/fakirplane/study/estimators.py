@@ -191,7 +191,12 @@ def run_estimators(
     try:
         catalog = catalog_of(datasets.values())
         table, summary, bundles = analysis.reported(
-            catalog, datasets, method=method, seed=truth["seed"], compare_laws=False
+            catalog,
+            datasets,
+            method=method,
+            seed=truth["seed"],
+            compare_laws=False,
+            influence=False,
         )
         seconds = time.perf_counter() - started
         add(

@@ -99,12 +99,13 @@ def term_influence(fit) -> np.ndarray:
     return out
 
 
-def points_influence(fit) -> dict[str, pd.Series]:
+def points_influence(fit, measured: bool = True) -> dict[str, pd.Series]:
     """``term_influence`` of every point the likelihood was given, by plane, each indexed as
-    its points table (``PlaneData.points``): NaN for a point of a curve left out of the fit.
-    The run ends at the tilt limit are terms but no points, and are not in it."""
+    its points table (``PlaneData.points``): NaN for a point of a curve left out of the fit
+    (and for every point when not ``measured``).  The run ends at the tilt limit are terms but
+    no points, and are not in it."""
     design = fit.design
-    values = term_influence(fit)
+    values = term_influence(fit) if measured else np.full(design.n_points, math.nan)
     parts = {}
     for plane in design.planes:
         curves = plane.points["curve"].to_numpy()
