@@ -11,8 +11,10 @@ point's Jacobian and truncation pseudo-residuals), the fit without the point lie
 a_i the point's own row of J; the inverse is a rank-one update of H^-1 (Sherman-Morrison), so
 every point's change costs a few products with the one H^-1 of the fit.  The step is exact for
 a model linear in its parameters; ``tests/test_influence.py`` checks it against the refit
-without the point.  A point is named when |change| > POINT_INFLUENCE_THRESHOLD_SD
-(docs/uncertainty.md says why that value).
+without the point at the same noise levels, and against the full refit, whose sigma falls back
+where the point had inflated it: there the step is the smaller (docs/uncertainty.md).  A
+point is named when |change| > POINT_INFLUENCE_THRESHOLD_SD (docs/uncertainty.md says why that
+value).
 
 Pure: a fitted series (``joint_ml.SeriesML``) in, arrays and tables out.
 """
