@@ -13,8 +13,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 
+from .contracts import POINT_INFLUENCE
 from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
@@ -157,6 +159,66 @@ def likelihood_summary(fit) -> dict:
     }
 
 
+def with_diagnostics(per_plane: dict, fit, influence) -> dict:
+    """The likelihood's per-plane results with, on every fitted curve, the bounds its values
+    touch (``at_bound``, ``bound_reason``: ``science.likelihood.bounds``) and its points'
+    influence on its theta1 (``point_influence_max_sd``, ``influential_points``)."""
+    from .science.likelihood.bounds import bound_flags
+    from .science.likelihood.influence import curve_summary
+
+    flags, summary = bound_flags(fit), curve_summary(fit, influence)
+    for plane, curves in per_plane.items():
+        for curve, result in curves.items():
+            at_bound, reason = flags.get((plane, curve), (False, ""))
+            top, names = summary.get((plane, curve), (math.nan, ""))
+            result.update(
+                at_bound=at_bound,
+                bound_reason=reason,
+                point_influence_max_sd=top,
+                influential_points=names,
+            )
+    return per_plane
+
+
+def with_point_influence(points: pd.DataFrame, given: pd.DataFrame, influence) -> pd.DataFrame:
+    """The points table with each point's influence on its curve's theta1
+    (``contracts.POINT_INFLUENCE``); ``given``: the table the likelihood was given, in the same
+    row order (its thickness sds may differ), whose index ``influence`` (by plane) carries."""
+    same = ["dataset", "run", "avalanche", "curve"]
+    if (
+        len(points) != len(given)
+        or not all(np.array_equal(points[c].to_numpy(), given[c].to_numpy()) for c in same)
+        or not np.array_equal(points["h_mm"], given["h_mm"], equal_nan=True)
+    ):
+        raise RuntimeError("the points table and the likelihood's points are not the same rows")
+    column = pd.concat(list(influence.values())).reindex(given.index).to_numpy(float)
+    return points.assign(**{POINT_INFLUENCE: column})
+
+
+def influential_point_rows(points: pd.DataFrame) -> list[dict]:
+    """The points above the threshold of ``science.likelihood.influence``, largest first."""
+    from .science.likelihood.influence import influential_points
+
+    keep = ["dataset", "run", "avalanche", "curve", "angle_deg", "h_mm", POINT_INFLUENCE]
+    return influential_points(points, POINT_INFLUENCE)[keep].to_dict("records")
+
+
+def fits_messages(result: Mapping) -> list[str]:
+    """The lines the fits job writes for a series: every point above the influence threshold
+    and every row at a bound."""
+    from .science.likelihood.influence import point_message
+
+    lines = [
+        "fits: " + point_message(row, POINT_INFLUENCE)
+        for row in result["likelihood"].get("influential_points", [])
+    ]
+    for group, entry in sorted(result["groups"].items()):
+        for curve, fit in sorted(entry["curves"].items()):
+            if fit.get("at_bound"):
+                lines.append(f"fits: {group} {curve} at a bound: {fit['bound_reason']}")
+    return lines
+
+
 def compare_group_laws(
     group: str, points: pd.DataFrame, resolution_deg: float | None = None
 ) -> list[dict]:
@@ -188,6 +250,7 @@ def fit_series(
     law: str = "hyperbolic",
     packing_sd: str = "stated",
     compare_laws: bool = True,
+    influence: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -200,8 +263,11 @@ def fit_series(
     the least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
     laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
-    least-squares fits use it.  Returns (points, qc, the series' results).
+    least-squares fits use it.  ``influence``: False leaves each point's influence on theta1
+    unmeasured (NaN; the study, which does not score it).  Returns (points, qc, the series'
+    results).
     """
+    from .science.likelihood.influence import points_influence
     from .science.likelihood.series import fit_series_ml
 
     problems, qc_tables, point_tables = [], [], {}
@@ -219,6 +285,7 @@ def fit_series(
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
     fit = fit_series_ml(planes, law=law)
+    point_influence = points_influence(fit, measured=influence)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:
         for dataset_id in point_tables:
@@ -226,7 +293,7 @@ def fit_series(
                 packing_rel_sd(datasets[dataset_id].metadata)
             ):
                 point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
-    per_plane = fit.plane_results()
+    per_plane = with_diagnostics(fit.plane_results(), fit, point_influence)
     results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
         md = {d: metadata[d] for d in members["datasets"]}
@@ -242,13 +309,19 @@ def fit_series(
             comparison[group] = compare_group_laws(
                 group, group_points(points, md), angle_resolution_deg(md)
             )
+    points_out = with_point_influence(
+        pd.concat(list(point_tables.values()), ignore_index=True), points_all, point_influence
+    )
     return (
-        pd.concat(list(point_tables.values()), ignore_index=True),
+        points_out,
         qc_all,
         {
             "groups": results,
             "two_stage": two_stage,
-            "likelihood": likelihood_summary(fit),
+            "likelihood": {
+                **likelihood_summary(fit),
+                "influential_points": influential_point_rows(points_out),
+            },
             "model_comparison": comparison,
         },
     )
@@ -290,7 +363,25 @@ def collapse(
         from .science.collapse.gls import collapse_summary_gls
 
         summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
+        # Each plane's leave-one-out change of the slope, carried onto its rows.
+        change = {e["dataset"]: e["slope_change_sd"] for e in summary["leave_one_plane_out"]}
+        moved = points["dataset"].astype(str).map(change).astype(float)
+        points = points.assign(
+            slope_change_sd_left_out=moved.where(points["identified"].astype(bool))
+        )
     return points, summary, critical_height(fits, alpha=alpha)
+
+
+def collapse_messages(summary: Mapping) -> list[str]:
+    """The lines the collapse job writes: every plane above the influence threshold."""
+    from .science.collapse.influence import plane_message
+
+    named = set(summary.get("influential_planes", []))
+    entries = sorted(
+        (e for e in summary.get("leave_one_plane_out", []) if e["dataset"] in named),
+        key=lambda e: (-abs(e["slope_change_sd"]), e["dataset"]),
+    )
+    return ["collapse: " + plane_message(e) for e in entries]
 
 
 # What the planner takes from the reported collapse, beside every grain size's bottom curves.
@@ -346,24 +437,30 @@ def reported(
     warn_fraction: float = 0.01,
     error_fraction: float = 0.05,
     gls: Mapping | None = None,
+    influence: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, dict, list[dict]]:
     """The analysis the workflow reports, in one process: every series' likelihood (and the
     paper's fits beside it), then the collapse GLS: (fits table, collapse summary, the series'
-    bundles).  ``gls``: the collapse's structure and interval; ``kwargs``: fit_series' law,
+    bundles).  ``gls``: the collapse's structure and interval; ``influence``: False leaves the
+    points' and planes' influence unmeasured (the study); ``kwargs``: fit_series' law,
     packing_sd and least-squares options."""
     bundles = []
     for series in catalog.series:
         groups = catalog.series_groups(series)
         ids = [d for g in groups.values() for d in g["datasets"]]
         _, _, result = fit_series(
-            groups, {d: datasets[d] for d in ids}, warn_fraction, error_fraction, **kwargs
+            groups,
+            {d: datasets[d] for d in ids},
+            warn_fraction,
+            error_fraction,
+            influence=influence,
+            **kwargs,
         )
         bundles.append({"series": series, **result})
     table = fits_table(result for b in bundles for result in b["groups"].values())
-    _, summary, _ = collapse(
-        table, alpha, alpha_sd, inputs=collapse_inputs(bundles), **dict(gls or {})
-    )
+    gls = {**dict(gls or {}), "influence": influence}
+    _, summary, _ = collapse(table, alpha, alpha_sd, inputs=collapse_inputs(bundles), **gls)
     return table, summary, bundles
 
 

@@ -148,6 +148,10 @@ POINTS = Table(
     open_ended=True,
 )
 
+# The column the fits stage adds to the points table: each point's influence on its curve's
+# theta1, (theta1 without the point - theta1) / sd(theta1) (science.likelihood.influence).
+POINT_INFLUENCE = "theta1_influence_sd"
+
 # The mass balance of each run (science.thickness.weighings), then how the run ended
 # (science.likelihood.censoring).
 QC_MASS_BALANCE = (
@@ -191,12 +195,10 @@ FITS = Table(
         "identified",
         "n_points",
     ),
-    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method"),
+    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method")
+    + ("bound_reason", "influential_points"),
     open_ended=True,
-    flag_columns=(
-        "identified",
-        "is_fakir",
-    ),
+    flag_columns=("identified", "is_fakir", "at_bound"),
 )
 # The paper's least-squares fits, beside the reported ones: the same columns.
 FITS_TWO_STAGE = Table(
@@ -229,6 +231,11 @@ FITS_DIAGNOSTICS = (
     "reference_uncertainty_included",
     "reference_dataset",
     "is_fakir",
+    "at_bound",  # a value at a bound of its search, and which (science.likelihood.bounds)
+    "bound_reason",
+    # its points' largest |influence| on theta1 and those above it (science.likelihood.influence)
+    "point_influence_max_sd",
+    "influential_points",
 )
 
 COLLAPSE_POINTS = Table(
@@ -249,6 +256,9 @@ COLLAPSE_POINTS = Table(
         "delta_sd_method",
         "x_D_dg_over_spacing2",
         "identified",
+        # The slope's change when the row's plane is left out, in the sd of that refit
+        # (science.collapse.influence); empty for a row outside the fit.
+        "slope_change_sd_left_out",
     ),
     text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method"),
     flag_columns=("identified",),

@@ -74,3 +74,26 @@ def lambda_imprecise(log_lambda_sd: float) -> str | None:
     if log_lambda_sd > LAMBDA_REL_ERROR_MAX:
         return f"lambda relative error {log_lambda_sd:.2f} exceeds {LAMBDA_REL_ERROR_MAX}"
     return None
+
+
+# How close to a bound a value counts as on it (both fits): the solvers start 1e-9 inside and
+# clip their steps to the bounds, so a free optimum lies far further inside than this.
+_ON_BOUND_DEG = 1e-6
+
+
+def parameter_bound_reasons(name: str, value: float, lo: float, hi: float, unit: str, scale):
+    """The bound(s) a parameter sits on, in words ("lambda at its upper bound 1e+06 mm");
+    ``scale`` turns the internal value into the reported one (exp for log lambda)."""
+    reasons = []
+    for side, bound in (("lower", lo), ("upper", hi)):
+        if math.isfinite(bound) and abs(value - bound) <= _ON_BOUND_DEG:
+            reasons.append(f"{name} at its {side} bound {scale(bound):.6g}{unit}")
+    return reasons
+
+
+def sigma_floor_reason(curve: str, floor_deg: float) -> str:
+    """Why a sigma at its floor matters, in words."""
+    return (
+        f"sigma of the {curve} curve at its floor {floor_deg:.3g} deg (the angle reading's "
+        "resolution / sqrt(12)): the scatter is below what the readings resolve"
+    )
