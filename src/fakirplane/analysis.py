@@ -18,7 +18,7 @@ import pandas as pd
 from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
-from .science.censoring import run_ends, with_run_ends
+from .science.censoring import group_tilt_limit, run_ends, tilt_limit, with_run_ends
 from .science.thickness import (
     mass_balance,
     mass_balance_problems,
@@ -204,13 +204,14 @@ def fit_series(
     """
     from .science.joint_ml import fit_series_ml
 
-    problems, qc_tables, point_tables = [], [], {}
+    problems, qc_tables, point_tables, limits = [], [], {}, {}
     for members in series_groups.values():
         for dataset_id in members["datasets"]:
             dataset = datasets[dataset_id]
             qc = mass_balance(dataset, warn_fraction=warn_fraction, error_fraction=error_fraction)
             problems += mass_balance_problems(dataset, qc)
-            qc_tables.append(with_run_ends(qc, run_ends(dataset)))
+            limits[dataset_id] = tilt_limit(dataset)
+            qc_tables.append(with_run_ends(qc, run_ends(dataset, limits[dataset_id])))
             point_tables[dataset_id] = thickness_points(dataset)
     if problems:
         raise InputError(problems, title="mass balance does not close")
@@ -232,9 +233,11 @@ def fit_series(
         md = {d: metadata[d] for d in members["datasets"]}
         points = pd.concat([point_tables[d] for d in members["datasets"]], ignore_index=True)
         reference = results[members["reference"]] if members["reference"] else None
+        # The censoring the likelihood used: where each fit group's tilt limit came from.
+        limit = group_tilt_limit(group_run_ends(qc_all, md))
         results[group] = {
             **_group_identity(group, md, group_points(points, md), reference),
-            "curves": per_plane[group],
+            "curves": {c: {**r, **limit} for c, r in per_plane[group].items()},
         }
         ref_two_stage = two_stage[members["reference"]] if members["reference"] else None
         two_stage[group] = fit_group(group, md, points, reference=ref_two_stage, law=law, **kwargs)
@@ -248,10 +251,37 @@ def fit_series(
         {
             "groups": results,
             "two_stage": two_stage,
-            "likelihood": likelihood_summary(fit),
+            "likelihood": {**likelihood_summary(fit), "tilt_limits": _tilt_limits(limits)},
             "model_comparison": comparison,
         },
     )
+
+
+def _tilt_limits(limits: Mapping) -> dict:
+    """Each dataset's tilt limit and the evidence for it (``censoring.TiltLimit``)."""
+    return {
+        d: {
+            "tilt_limit_source": t.source,
+            "tilt_limit_deg": t.tilt_limit_deg,
+            "n_runs_held": t.n_runs_held,
+            "n_runs_ended": t.n_runs_ended,
+            "note": t.note(d),
+        }
+        for d, t in sorted(limits.items())
+    }
+
+
+def series_notes(result: Mapping) -> list[str]:
+    """The lines a series' job says on the terminal (and in its log): each dataset's tilt
+    limit that dataset.yaml does not declare, and each reported curve left out of the fit, with
+    why."""
+    lines = [t["note"] for t in result["likelihood"]["tilt_limits"].values() if t["note"]]
+    for group, r in sorted(result["groups"].items()):
+        for curve, fit in r["curves"].items():
+            if not math.isfinite(float(fit["theta1_deg"])):
+                why = "; ".join(fit["reasons"]) or "not fitted"
+                lines.append(f"dataset {group}, {curve} curve: left out of the fits: {why}")
+    return lines
 
 
 def two_stage_fits(
@@ -291,6 +321,15 @@ def collapse(
 
         summary = collapse_summary_gls(*inputs, points, alpha=alpha, alpha_sd=alpha_sd, **gls)
     return points, summary, critical_height(fits, alpha=alpha)
+
+
+def collapse_notes(summary: Mapping) -> list[str]:
+    """The lines the collapse job says on the terminal (and in its log): each point the
+    reported collapse left out, with why."""
+    return [
+        f"collapse: dataset {e['dataset']}, {e['curve']} curve left out: {e['why']}"
+        for e in summary.get("excluded", [])
+    ]
 
 
 # What the planner takes from the reported collapse, beside every grain size's bottom curves.

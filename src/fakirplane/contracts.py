@@ -160,12 +160,13 @@ QC_MASS_BALANCE = (
     "message",
 )
 # How each run ended (science.censoring): the layer left, the angle the tilt reached, the
-# tilt's limit and whether the run stopped at it.
-RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end")
+# tilt's limit, whether the run stopped at it, and where the limit came from (declared in
+# dataset.yaml, inferred from the logs, or none).
+RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end", "tilt_limit_source")
 QC = Table(
     "qc",
     (*QC_MASS_BALANCE, *RUN_ENDS),
-    text_columns=("dataset", "status", "message", "run_end"),
+    text_columns=("dataset", "status", "message", "run_end", "tilt_limit_source"),
 )
 
 # The fit columns every consumer needs; the diagnostics after them are written when present.
@@ -190,7 +191,16 @@ FITS = Table(
         "identified",
         "n_points",
     ),
-    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method"),
+    text_columns=(
+        "dataset",
+        "curve",
+        "fixed",
+        "reference_dataset",
+        "reasons",
+        "law",
+        "method",
+        "tilt_limit_source",
+    ),
     open_ended=True,
     flag_columns=(
         "identified",
@@ -212,6 +222,10 @@ FITS_DIAGNOSTICS = (
     "n_runs",
     # Stop points of layers that drained (h = 0): not points of the curve, left out of the fit.
     "n_drained",
+    # The tilt limit the likelihood's censoring used, and where it came from (declared in
+    # dataset.yaml, inferred from the logs, or none: science.censoring).
+    "tilt_limit_source",
+    "tilt_limit_deg",
     "residual_sd_deg",
     "chisqr",
     "aic",
@@ -248,8 +262,11 @@ COLLAPSE_POINTS = Table(
         "delta_sd_method",
         "x_D_dg_over_spacing2",
         "identified",
+        # Why a point is not identified (its fit's reasons, or its bottom reference's): the
+        # collapse leaves it out and names it with this.
+        "reasons",
     ),
-    text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method"),
+    text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method", "reasons"),
     flag_columns=("identified",),
 )
 

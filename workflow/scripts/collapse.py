@@ -3,6 +3,8 @@ then the collapse of the fakir planes onto D d_g / Delta^2, the per-spacing slop
 critical height: the reported collapse (the likelihood's planes) and the paper's; and the
 planner's priors."""
 
+import logging
+
 from fakirplane import analysis, gather
 from fakirplane.contracts import (
     COLLAPSE_POINTS,
@@ -41,6 +43,8 @@ def main(snakemake):
         structure=p.scatter,
         interval=p.interval,
     )
+    for line in analysis.collapse_notes(summary):
+        logging.getLogger("fakirplane").warning("%s", line)
     _, summary_two_stage, _ = analysis.collapse(two_stage, alpha=p.alpha, alpha_sd=p.alpha_sd)
     write_table(out.points, collapse_points, COLLAPSE_POINTS)
     write_json(out.summary, summary)

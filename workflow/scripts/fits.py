@@ -1,9 +1,10 @@
 """One series (a grain size): thickness and mass balance of its datasets, the likelihood of all
 its planes (the reported fits), and the paper's least-squares fits beside it."""
 
+import logging
 from pathlib import Path
 
-from fakirplane.analysis import fit_options, fit_series
+from fakirplane.analysis import fit_options, fit_series, series_notes
 from fakirplane.contracts import POINTS, QC
 from fakirplane.errors import InputError
 from fakirplane.io.files import write_json, write_table
@@ -38,6 +39,8 @@ def main(snakemake):
         **fits,
         "datasets": [dataset_row(datasets[d]) for g in p.groups.values() for d in g["datasets"]],
     }
+    for line in series_notes(fits):
+        logging.getLogger("fakirplane").warning("%s", line)
     write_table(snakemake.output.qc, qc, QC)
     write_table(snakemake.output.points, points, POINTS)
     write_json(snakemake.output.fits, fits)

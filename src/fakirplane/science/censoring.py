@@ -1,9 +1,11 @@
 """How each run ended: at the plane's tilt limit with a layer still at rest (censored), or below
-it once the layer had drained; read from the residual row and dataset.yaml's ``max_tilt_deg``."""
+it once the layer had drained; read from the residual row and dataset.yaml's ``max_tilt_deg``,
+or, where dataset.yaml does not give it, from the logs (``infer_tilt_limit``)."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,18 +19,116 @@ if TYPE_CHECKING:
 
 # run_end values: the layer held at the limit; the tilt ended below it; not known from the log.
 TILT_LIMIT, DRAINED, UNKNOWN = "tilt_limit", "drained", "unknown"
+# Where the tilt limit came from (the ``tilt_limit_source`` of the QC and fits tables): stated
+# in dataset.yaml, inferred from the logs, or neither (the run ends are then unknown).
+DECLARED, INFERRED, NONE = "declared", "inferred", "none"
+# The logs show a tilt limit when at least this many runs, and at least this share of the runs
+# with a residual angle, held a layer at one common highest angle after their last avalanche
+# (``infer_tilt_limit``).  Three runs: two could share a stopping angle by chance of the
+# reading; half: a limit most runs never reached is no limit of the procedure.
+MIN_RUNS_HELD = 3
+MIN_SHARE_HELD = 0.5
 
 
-def run_ends(ds: Dataset) -> pd.DataFrame:
+@dataclass(frozen=True)
+class TiltLimit:
+    """A dataset's tilt limit (deg; NaN: none), where it came from (DECLARED, INFERRED, NONE),
+    and the evidence of the logs: the runs that held a layer at the limit after their last
+    avalanche, out of the runs with a residual angle."""
+
+    tilt_limit_deg: float
+    source: str
+    n_runs_held: int = 0
+    n_runs_ended: int = 0
+
+    def note(self, dataset: str) -> str:
+        """One line for a limit not declared (empty for a declared one)."""
+        if self.source == DECLARED:
+            return ""
+        evidence = (
+            f"{self.n_runs_held} of {self.n_runs_ended} runs held a layer at rest at their "
+            "highest tilt after their last avalanche"
+        )
+        if self.source == INFERRED:
+            return (
+                f"dataset {dataset}: no max_tilt_deg in dataset.yaml; tilt limit inferred from "
+                f"the logs: {self.tilt_limit_deg:g} deg ({evidence}); the runs that ended there "
+                "are censored"
+            )
+        return (
+            f"dataset {dataset}: no max_tilt_deg in dataset.yaml, and the logs show no common "
+            f"tilt limit ({evidence}; at least {MIN_RUNS_HELD} and half are needed): the run "
+            "ends are unknown, no run is censored"
+        )
+
+
+def infer_tilt_limit(events: pd.DataFrame, angle_resolution_deg: float) -> TiltLimit:
+    """The tilt limit the logs show, for a dataset whose dataset.yaml gives none.
+
+    ``events``: the event table (run, event, angle_deg, mass_g).  The rule: the candidate is
+    the highest angle any run's tilt reached (its residual row's angle), and no avalanche may
+    lie above it (by more than half an angle reading).  A run *held* at the candidate when its
+    tilt ended there (within half a reading) with a layer left (residual mass > 0) and had gone
+    on past its last avalanche (by more than half a reading), or had none: the layer was still at
+    rest when the tilt stopped.  A run that drained ends at its last avalanche's angle instead,
+    and runs that drained end where their layers ran out, at no common angle.  The limit is
+    inferred when at least MIN_RUNS_HELD runs, and at least MIN_SHARE_HELD of the runs with a
+    residual angle, held at the candidate; otherwise there is none (source NONE).
+    """
+    half_reading = 0.5 * float(angle_resolution_deg)
+    codes, _ = pd.factorize(events["run"], sort=False)
+    angle = events["angle_deg"].to_numpy(float)
+    kind = events["event"].to_numpy(object)
+    residual = (kind == "residual") & np.isfinite(angle)
+    if not residual.any():
+        return TiltLimit(math.nan, NONE)
+    # Each run's first residual row (as ``run_ends`` reads it) and its last avalanche's angle.
+    first = pd.Series(np.flatnonzero(residual)).groupby(codes[residual], sort=True).first()
+    end_rows = first.to_numpy()
+    end_angle = angle[end_rows]
+    left_g = events["mass_g"].to_numpy(float)[end_rows]
+    avalanche = kind == "avalanche"
+    last = pd.Series(angle[avalanche]).groupby(codes[avalanche]).max()
+    last_angle = last.reindex(first.index).to_numpy(float)
+    candidate = float(end_angle.max())
+    n_ended = int(end_angle.size)
+    highest_avalanche = float(angle[avalanche].max()) if avalanche.any() else -math.inf
+    held = (
+        (end_angle >= candidate - half_reading)
+        & (left_g > 0)
+        & ~(last_angle >= end_angle - half_reading)  # NaN (no avalanche) counts as held
+    )
+    n_held = int(held.sum())
+    supported = (
+        highest_avalanche <= candidate + half_reading
+        and n_held >= MIN_RUNS_HELD
+        and n_held >= MIN_SHARE_HELD * n_ended
+    )
+    if not supported:
+        return TiltLimit(math.nan, NONE, n_held, n_ended)
+    return TiltLimit(candidate, INFERRED, n_held, n_ended)
+
+
+def tilt_limit(ds: Dataset) -> TiltLimit:
+    """The dataset's tilt limit: dataset.yaml's ``max_tilt_deg``, else the one its logs show."""
+    m = ds.metadata
+    if m.get("max_tilt_deg") is not None:
+        return TiltLimit(float(m["max_tilt_deg"]), DECLARED)
+    return infer_tilt_limit(ds.events, float(m["angle_resolution_deg"]))
+
+
+def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
     """One row per run with a residual: its thickness, the angle reached and how the run ended.
 
-    A run ended at the limit when its residual was weighed at ``max_tilt_deg`` (within half an
-    angle reading).  Without ``max_tilt_deg`` or without the residual's angle the end is
-    ``unknown``: the fits then use no censoring term for that run.
+    A run ended at the limit when its residual was weighed at the tilt limit (within half an
+    angle reading): ``max_tilt_deg``, or where dataset.yaml gives none the limit the logs show
+    (``tilt_limit``; ``limit``: that limit, found already).  Without either, or without the residual's angle, the end is ``unknown``:
+    the fits then use no censoring term for that run.
     """
     m = ds.metadata
     per_g = mm_per_g(m)
-    limit = m.get("max_tilt_deg")
+    found = tilt_limit(ds) if limit is None else limit
+    limit = None if found.source == NONE else found.tilt_limit_deg
     half_reading = 0.5 * float(m["angle_resolution_deg"])
     events = ds.events
     # Each run's first residual row, runs in file order of their first row.
@@ -50,8 +150,13 @@ def run_ends(ds: Dataset) -> pd.DataFrame:
             "angle_reached_deg": angle,
             "max_tilt_deg": math.nan if limit is None else float(limit),
             "run_end": end,
+            "tilt_limit_source": found.source,
         }
     )[["run", *RUN_ENDS]]
+
+
+# The text columns of the run ends, and their value for a run without a residual row.
+_LABELS = {"run_end": UNKNOWN, "tilt_limit_source": NONE}
 
 
 def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:
@@ -63,21 +168,43 @@ def with_run_ends(qc: pd.DataFrame, ends: pd.DataFrame) -> pd.DataFrame:
     row_of = {run: i for i, run in enumerate(ends["run"].to_numpy())}
     rows = np.array([row_of.get(run, -1) for run in out["run"].to_numpy()], dtype=int)
     found = rows >= 0
-    for name in (c for c in RUN_ENDS if c != "run_end"):  # the numbers; the label below
+    for name in (c for c in RUN_ENDS if c not in _LABELS):  # the numbers; the labels below
         values = np.full(rows.size, math.nan)
         values[found] = ends[name].to_numpy(float)[rows[found]]
         out[name] = values
-    end = np.full(rows.size, UNKNOWN, dtype=object)
-    end[found] = ends["run_end"].to_numpy(object)[rows[found]]
-    end[pd.isna(end)] = UNKNOWN
-    out["run_end"] = end
+    for name, missing in _LABELS.items():
+        label = np.full(rows.size, missing, dtype=object)
+        if name in ends:
+            label[found] = ends[name].to_numpy(object)[rows[found]]
+        label[pd.isna(label)] = missing
+        out[name] = label
+    end = out["run_end"].to_numpy(object)
     unknown = end == UNKNOWN
     status = out["status"].to_numpy(object).copy()
     status[unknown & (status == "ok")] = "warning"
     message = out["message"].to_numpy(object).copy()
     message[unknown] = message[unknown] + (
-        "; end of the run unknown (no max_tilt_deg in dataset.yaml, or no residual angle): "
-        "a layer left at rest at the tilt limit is fitted as if it had never been tilted"
+        "; end of the run unknown (no max_tilt_deg in dataset.yaml and none the logs show, or "
+        "no residual angle): a layer left at rest at the tilt limit is fitted as if it had "
+        "never been tilted"
     )
     out["status"], out["message"] = status, message
     return out
+
+
+# A fit group is as declared as its least declared dataset.
+_SOURCE_ORDER = (NONE, INFERRED, DECLARED)
+
+
+def group_tilt_limit(ends: pd.DataFrame) -> dict:
+    """The tilt limit of a fit group's runs (their QC rows, ``with_run_ends``), as the fits
+    table carries it: ``tilt_limit_source``, the least declared of its datasets' (NONE where any
+    has none), and ``tilt_limit_deg``, the highest limit of its datasets (NaN: none)."""
+    sources = set(ends["tilt_limit_source"].astype(str)) if len(ends) else {NONE}
+    source = next(s for s in _SOURCE_ORDER if s in sources)
+    limits = ends["max_tilt_deg"].to_numpy(float) if len(ends) else np.zeros(0)
+    limits = limits[np.isfinite(limits)]
+    return {
+        "tilt_limit_source": source,
+        "tilt_limit_deg": float(limits.max()) if limits.size else math.nan,
+    }

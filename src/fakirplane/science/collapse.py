@@ -240,7 +240,8 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
 
     Columns: dataset, reference_dataset, grain_diameter_mm, nail_diameter_mm, nail_spacing_mm,
     curve, tan_theta1, tan_theta1_sd, tan_theta1_inf, tan_theta1_inf_sd, delta_tan_theta1,
-    delta_tan_theta1_sd, delta_sd_method, x_D_dg_over_spacing2, identified.
+    delta_tan_theta1_sd, delta_sd_method, x_D_dg_over_spacing2, identified, reasons (why not
+    identified: ``not_identified_reasons``).
     """
     rows = []
     for r, ref in fakir_rows_with_reference(fits):
@@ -266,10 +267,56 @@ def collapse_points(fits: pd.DataFrame) -> pd.DataFrame:
                 "delta_sd_method": how,
                 "x_D_dg_over_spacing2": forest_abscissa(dn, sp, d),
                 "identified": bool(r.get("identified", True)) and bool(ref.get("identified", True)),
+                "reasons": not_identified_reasons(r, ref),
             }
         )
     out = pd.DataFrame(rows, columns=list(COLLAPSE_POINTS.columns))
     return out.sort_values(["nail_spacing_mm", "grain_diameter_mm", "curve"], kind="mergesort")
+
+
+def _reasons_text(row: dict) -> str:
+    reasons = row.get("reasons")
+    return reasons.strip() if isinstance(reasons, str) else ""
+
+
+def not_identified_reasons(fakir: dict, ref: dict) -> str:
+    """Why a collapse point is not identified (empty when it is): its fakir fit's reasons, and
+    its bottom reference's when that is not identified."""
+    why = []
+    if not bool(fakir.get("identified", True)):
+        why.append(_reasons_text(fakir) or "its fit is not identified")
+    if not bool(ref.get("identified", True)):
+        own = _reasons_text(ref)
+        why.append(
+            f"its bottom reference {ref['dataset']} is not identified" + (f" ({own})" if own else "")
+        )
+    return "; ".join(why)
+
+
+def excluded_points(points: pd.DataFrame, entered, why_not=None) -> list[dict]:
+    """The collapse points left out of a collapse fit, each named with why: {dataset, curve,
+    why}.  ``entered``: a yes/no per row of ``points``, the points the fit took; ``why_not``:
+    why an identified point was not taken (a function of its row; default
+    ``why_line_left_out``)."""
+    why_not = why_line_left_out if why_not is None else why_not
+    out = []
+    for r, ok in zip(points.to_dict("records"), entered, strict=True):
+        if ok:
+            continue
+        if bool(r.get("identified", True)):
+            why = why_not(r)
+        else:
+            why = f"not identified: {_reasons_text(r) or 'no reason given'}"
+        out.append({"dataset": str(r["dataset"]), "curve": str(r["curve"]), "why": why})
+    return out
+
+
+def why_line_left_out(row: dict) -> str:
+    """Why an identified collapse point cannot enter the paper's weighted line."""
+    sd = float(row.get("delta_tan_theta1_sd", math.nan))
+    if not (math.isfinite(sd) and sd > 0):
+        return "its delta tan theta1 has no finite positive sd"
+    return "its delta tan theta1 or its abscissa is not finite"
 
 
 def weighted_slope_through_origin(x, y, sd) -> dict:
@@ -417,6 +464,10 @@ def collapse_summary(points: pd.DataFrame, alpha: float = 5.0, alpha_sd: float =
     y = use["delta_tan_theta1"].to_numpy(float)
     sd = use["delta_tan_theta1_sd"].to_numpy(float)
     main = weighted_slope_through_origin(x, y, sd)
+    # The points the line took: identified, with finite values and a positive sd (as
+    # weighted_slope_through_origin keeps them).
+    entered = points.index.isin(use.index[np.isfinite(x) & np.isfinite(y) & (sd > 0)])
+    excluded = excluded_points(points, entered)
     s, s_sd = main["slope"], main["slope_sd"]
 
     per_spacing = []
@@ -465,7 +516,8 @@ def collapse_summary(points: pd.DataFrame, alpha: float = 5.0, alpha_sd: float =
         "slope_ci95": main["slope_ci95"],
         "slope_sd": s_sd,
         "n_points": main["n_points"],
-        "n_excluded": int(len(points) - len(use)) + main["n_excluded"],
+        "n_excluded": len(excluded),
+        "excluded": excluded,
         "chi2_reduced": main["chi2_reduced"],
         "ci_scaled": main["ci_scaled"],
         "ci_method": ci_note,

@@ -380,7 +380,7 @@ def collapse_summary_gls(
     ``points``: the collapse points table (``contracts.COLLAPSE_POINTS``), whose ``identified``
     rows enter, joined on (dataset, curve), and whose spacings and grain sizes group them.
     """
-    from .collapse import h_s_columns, power_law_fit
+    from .collapse import excluded_points, h_s_columns, power_law_fit
 
     index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
     use = points[points["identified"].astype(bool)] if "identified" in points else points
@@ -391,6 +391,12 @@ def collapse_summary_gls(
     ]
     sel = np.array([i for i, _ in rows], dtype=int)
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+    taken = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
+    excluded = excluded_points(
+        points,
+        [(str(r["dataset"]), str(r["curve"])) in taken for r in points.to_dict("records")],
+        lambda _: "the likelihood of its series gave no collapse input for it",
+    )
 
     def fit(members, abscissa):
         m = np.array([i for i, _ in members], dtype=int)
@@ -443,7 +449,8 @@ def collapse_summary_gls(
     return {
         **main,
         "estimator": "likelihood",
-        "n_excluded": int(len(points) - len(rows)),
+        "n_excluded": len(excluded),
+        "excluded": excluded,
         "ci_method": _ci_note(main),
         "per_spacing": per_spacing,
         "by_curve": by_curve,

@@ -90,7 +90,7 @@ def fit_input(
     rel = None if h_rel_sd_run is None else np.asarray(h_rel_sd_run, dtype=float).ravel()
     angle, h, runs, *more = as_arrays(angle_deg, h_mm, run, *([rel] if rel is not None else []))
     rel = more[0] if more else None
-    kept = h > 0
+    kept = ~ident.drained(h)
     if not kept.any():
         problem = Problem(
             source,

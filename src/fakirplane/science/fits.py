@@ -405,9 +405,11 @@ def fit_fakir(
     return out
 
 
-def unfitted_curve(curve: str, law: str, method: str, reason: str, fakir: bool) -> dict:
+def unfitted_curve(
+    curve: str, law: str, method: str, reason: str, fakir: bool, n_drained: int = 0
+) -> dict:
     """The result (``CurveFit.to_dict``'s keys) of a curve that cannot be fitted: every value
-    unknown, not identified, with the reason."""
+    unknown, not identified, with the reason, and its drained points counted."""
     nan = math.nan
     out = {"curve": curve, "law": law, "method": method}
     for name, unit in (("theta1", "deg"), ("theta2", "deg"), ("lambda", "mm")):
@@ -417,7 +419,7 @@ def unfitted_curve(curve: str, law: str, method: str, reason: str, fakir: bool) 
         identified=False,
         reasons=[reason],
         n_points=0,
-        n_drained=0,
+        n_drained=int(n_drained),
         n_runs=None,
         reference_uncertainty_included=False,
         settings={},
@@ -439,16 +441,18 @@ def fit_points_or_reason(
     fakir = reference is not None
     source = kwargs.get("source", "points")
     reference_source = kwargs.pop("reference_source", "its bottom")
+    h = points.loc[points["curve"] == curve, "h_mm"].to_numpy(float)
+    n_drained = int(ident.drained(h[np.isfinite(h)]).sum())  # as fit_input counts them
     if fakir and not all(
         np.isfinite(float(reference.get(k, math.nan))) for k in ("theta2_deg", "lambda_mm")
     ):
         why = ident.reference_unfitted(reference_source, curve)
-        return unfitted_curve(curve, law, method, f"{source}: {why}", fakir)
+        return unfitted_curve(curve, law, method, f"{source}: {why}", fakir, n_drained)
     try:
         return fit_points(points, curve, reference=reference, **kwargs).to_dict()
     except InputError as error:
         reason = "; ".join(f"{p.file}: {p.message}" for p in error.problems)
-        return unfitted_curve(curve, law, method, reason, fakir)
+        return unfitted_curve(curve, law, method, reason, fakir, n_drained)
 
 
 def fit_points(

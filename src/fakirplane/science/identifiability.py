@@ -22,6 +22,13 @@ F_MIN_THETA2 = 0.1
 LAMBDA_REL_ERROR_MAX = 1.0
 
 
+def drained(h_mm) -> np.ndarray:
+    """Which stop points are drained layers (h = 0, the layer ran off the plane): a bound on
+    the curve (theta2 reached), not a point of it.  Counted as ``n_drained`` wherever a fit or
+    its summary reports them, fitted or not."""
+    return ~(np.asarray(h_mm, dtype=float) > 0)
+
+
 def too_few_points(n_points: int, n_drained: int, n_free: int, curve: str) -> str | None:
     """Why a curve cannot be fitted at all (None when it can): fewer exact points (h > 0) than
     its free parameters plus one.  The drained points (h = 0) are counted, not fitted."""

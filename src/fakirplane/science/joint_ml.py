@@ -159,7 +159,7 @@ class SeriesML:
         result = _empty_curve(curve, self.law, p.x > 0)
         terms = (d.plane_of_term == p.plane) & (d.curve == d.curve_index.get(curve, -1))
         exact = terms & d.exact
-        result["n_drained"] = int((terms & (d.kind == Term.DRAINED)).sum())
+        result["n_drained"] = slot.n_drained  # a curve left out has its drained points too
         # The curve's points: its exact ones and the starts censored at the previous angle (the
         # run ends at the tilt limit and the drained layers are not points of the curve).
         result["n_points"] = int((terms & (d.exact | (d.kind == Term.START_CLAMPED))).sum())
@@ -388,11 +388,18 @@ def fit_series_ml(
         packing=packing,
         success=bool(res.success),
         message=str(res.message),
-        n_censored={
-            "drained_stop_points": int((design.kind == Term.DRAINED).sum()),
-            "runs_at_tilt_limit": int((design.kind == Term.TILT_LIMIT).sum()),
-        },
+        n_censored=censored_counts(design),
     )
+
+
+def censored_counts(design: Design) -> dict:
+    """The series' drained stop points and runs held at the tilt limit, those of the curves
+    left out included: the sums of its fits rows' counts."""
+    slots = design.slots.values()
+    return {
+        "drained_stop_points": sum(s.n_drained for s in slots),
+        "runs_at_tilt_limit": sum(s.n_tilt_limit for s in slots),
+    }
 
 
 def _unfitted(design: Design, law: str) -> SeriesML:
@@ -406,7 +413,7 @@ def _unfitted(design: Design, law: str) -> SeriesML:
         packing={"estimated": False, "rel_sd": math.nan, "rel_sd_ci95": [math.nan, math.nan]},
         success=False,
         message="no curve of the series can be fitted",
-        n_censored={"drained_stop_points": 0, "runs_at_tilt_limit": 0},
+        n_censored=censored_counts(design),
     )
 
 

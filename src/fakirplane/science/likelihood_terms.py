@@ -127,7 +127,7 @@ def _curve_terms(p: PlaneData, curve: str, clamp: bool) -> dict:
             kind = np.concatenate([kind, np.full(len(ends), Term.TILT_LIMIT, int)])
             other = np.concatenate([other, np.full(len(ends), np.nan)])
     else:
-        kind = np.where(h > 0, Term.STOP, Term.DRAINED).astype(int)
+        kind = np.where(ident.drained(h), Term.DRAINED, Term.STOP).astype(int)
         avalanche = pts["avalanche"].to_numpy()
         started = curves == "start"
         before = dict(
@@ -162,12 +162,28 @@ def _n_exact(terms: dict) -> int:
 
 @dataclass(frozen=True)
 class CurveSlot:
-    """One (plane, curve) of a series: whether it is fitted, and why not."""
+    """One (plane, curve) of a series: whether it is fitted, and why not; and its drained stop
+    points and runs held at the tilt limit, counted whether it is fitted or not (the fits row,
+    its reason and the series' summary count the same ones)."""
 
     plane: str
     curve: str
     fitted: bool
     reason: str = ""
+    n_drained: int = 0
+    n_tilt_limit: int = 0
+
+
+def _slot(plane: str, curve: str, terms: dict, reason: str) -> CurveSlot:
+    kind = terms["kind"]
+    return CurveSlot(
+        plane,
+        curve,
+        not reason,
+        reason,
+        int((kind == Term.DRAINED).sum()),
+        int((kind == Term.TILT_LIMIT).sum()),
+    )
 
 
 def _curve_slots(planes: list[PlaneData], bottom: PlaneData, terms: dict, curves) -> dict:
@@ -182,7 +198,7 @@ def _curve_slots(planes: list[PlaneData], bottom: PlaneData, terms: dict, curves
         why = ident.too_few_points(_n_exact(t), n_drained, 3, c)
         if why:
             why = f"{bottom.source}: {why}"
-        slots[(bottom.plane, c)] = CurveSlot(bottom.plane, c, why is None, why or "")
+        slots[(bottom.plane, c)] = _slot(bottom.plane, c, t, why or "")
         for p in planes:
             if p is bottom:
                 continue
@@ -193,7 +209,7 @@ def _curve_slots(planes: list[PlaneData], bottom: PlaneData, terms: dict, curves
                 n_dr = int((tp["kind"] == Term.DRAINED).sum())
                 reason = ident.too_few_points(_n_exact(tp), n_dr, 1, c) or ""
                 reason = f"{p.source}: {reason}" if reason else ""
-            slots[(p.plane, c)] = CurveSlot(p.plane, c, not reason, reason)
+            slots[(p.plane, c)] = _slot(p.plane, c, tp, reason)
     return slots
 
 
