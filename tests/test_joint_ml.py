@@ -77,7 +77,8 @@ def test_run_ends_tell_censored_from_drained_runs():
 
 
 def test_logs_without_the_tilt_limit_stay_valid_and_warn_in_the_qc_table():
-    ds = bench_dataset(CENSORED_PLANE, 1, drop_limit=True)
+    # Runs that drained below 45 deg: the logs show no limit either (tests/test_censoring.py).
+    ds = bench_dataset({**CENSORED_PLANE, "max_angle_deg": 45.0}, 1, drop_limit=True)
     ends = run_ends(ds)
     assert set(ends["run_end"]) == {UNKNOWN}
     qc = with_run_ends(mass_balance(ds), ends)
