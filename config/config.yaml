@@ -198,6 +198,13 @@ study:
       planes: calibration
       runs: 16
       n_replicates: 200
+    tilt_limit_undeclared:
+      description: "the tilt_limit design, its 45 deg limit not written in dataset.yaml (inferred from the logs)"
+      grains: {n: 3, range_mm: [0.13, 0.5]}
+      planes: calibration
+      runs: 16
+      bench: {declare_max_tilt: false}
+      n_replicates: 200
   # The trace detector's trade (fakirplane.study.detection): every dataset of the calibration
   # recorded as balance traces under each condition (bench trace options, detector settings;
   # the rest at their defaults), detected, scored against the traces' truth and fitted against
