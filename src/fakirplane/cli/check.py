@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from ..domain import SOURCE_TRACES, Entry, build_catalog
     from ..errors import InputError
     from ..io.logs import dataset_source, load_dataset
-    from ..science.censoring import UNKNOWN, run_ends
+    from ..science.censoring import INFERRED, UNKNOWN, run_ends, tilt_limit
     from ..science.thickness import mass_balance, mass_balance_problems
     from ..traces import load_traces_dataset
 
@@ -102,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
             continue
         n_avalanches = int((dataset.events.event == "avalanche").sum())
         grades = ", ".join(f"{s}: {n}" for s, n in qc.status.value_counts().sort_index().items())
-        ends = run_ends(dataset)["run_end"].value_counts().sort_index()
+        limit = tilt_limit(dataset)
+        ends = run_ends(dataset, limit)["run_end"].value_counts().sort_index()
         ended = ", ".join(f"{s}: {n}" for s, n in ends.items()) or "no residual rows"
         print(
             f"ok: {dataset.id}: {len(qc)} runs, {n_avalanches} avalanches; mass balance {grades}; "
@@ -110,11 +111,13 @@ def run(args: argparse.Namespace) -> int:
         )
         if dataset.detection is not None:
             _report_detection(dataset)
+        if limit.source == INFERRED:
+            print(f"note: {limit.note(dataset.id)}")
         if UNKNOWN in ends.index:
             print(
                 f"warning: {dataset.id}: the end of {ends[UNKNOWN]} run(s) is unknown (no "
-                "max_tilt_deg in dataset.yaml, or an empty residual angle): a layer left at rest "
-                "at the tilt limit cannot enter the fits as censored"
+                "max_tilt_deg in dataset.yaml and none the runs show, or an empty residual "
+                "angle): a layer left at rest at the tilt limit cannot enter the fits as censored"
             )
     try:
         # Duplicates and references across every dataset that loaded.
