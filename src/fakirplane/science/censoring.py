@@ -33,8 +33,9 @@ MIN_SHARE_HELD = 0.5
 @dataclass(frozen=True)
 class TiltLimit:
     """A dataset's tilt limit (deg; NaN: none), where it came from (DECLARED, INFERRED, NONE),
-    and the evidence of the logs: the runs that held a layer at the limit after their last
-    avalanche, out of the runs with a residual angle."""
+    and the evidence of the logs (``infer_tilt_limit``): the runs that held a layer at the
+    highest angle of the logs' tilts after their last avalanche, out of the runs with a residual
+    angle."""
 
     tilt_limit_deg: float
     source: str
@@ -110,11 +111,15 @@ def infer_tilt_limit(events: pd.DataFrame, angle_resolution_deg: float) -> TiltL
 
 
 def tilt_limit(ds: Dataset) -> TiltLimit:
-    """The dataset's tilt limit: dataset.yaml's ``max_tilt_deg``, else the one its logs show."""
+    """The dataset's tilt limit: dataset.yaml's ``max_tilt_deg``, else the one its logs show;
+    with the logs' evidence either way (a declared limit is taken as declared)."""
     m = ds.metadata
+    shown = infer_tilt_limit(ds.events, float(m["angle_resolution_deg"]))
     if m.get("max_tilt_deg") is not None:
-        return TiltLimit(float(m["max_tilt_deg"]), DECLARED)
-    return infer_tilt_limit(ds.events, float(m["angle_resolution_deg"]))
+        return TiltLimit(
+            float(m["max_tilt_deg"]), DECLARED, shown.n_runs_held, shown.n_runs_ended
+        )
+    return shown
 
 
 def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
