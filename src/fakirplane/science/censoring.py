@@ -116,9 +116,7 @@ def tilt_limit(ds: Dataset) -> TiltLimit:
     m = ds.metadata
     shown = infer_tilt_limit(ds.events, float(m["angle_resolution_deg"]))
     if m.get("max_tilt_deg") is not None:
-        return TiltLimit(
-            float(m["max_tilt_deg"]), DECLARED, shown.n_runs_held, shown.n_runs_ended
-        )
+        return TiltLimit(float(m["max_tilt_deg"]), DECLARED, shown.n_runs_held, shown.n_runs_ended)
     return shown
 
 
@@ -127,8 +125,8 @@ def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
 
     A run ended at the limit when its residual was weighed at the tilt limit (within half an
     angle reading): ``max_tilt_deg``, or where dataset.yaml gives none the limit the logs show
-    (``tilt_limit``; ``limit``: that limit, found already).  Without either, or without the residual's angle, the end is ``unknown``:
-    the fits then use no censoring term for that run.
+    (``tilt_limit``; ``limit``: that limit, found already).  Without either, or without the
+    residual's angle, the end is ``unknown``: the fits then use no censoring term for that run.
     """
     m = ds.metadata
     per_g = mm_per_g(m)

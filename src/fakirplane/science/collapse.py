@@ -287,9 +287,8 @@ def not_identified_reasons(fakir: dict, ref: dict) -> str:
         why.append(_reasons_text(fakir) or "its fit is not identified")
     if not bool(ref.get("identified", True)):
         own = _reasons_text(ref)
-        why.append(
-            f"its bottom reference {ref['dataset']} is not identified" + (f" ({own})" if own else "")
-        )
+        detail = f" ({own})" if own else ""
+        why.append(f"its bottom reference {ref['dataset']} is not identified{detail}")
     return "; ".join(why)
 
 
