@@ -39,6 +39,7 @@ def test_an_undeclared_tilt_limit_is_inferred_and_censors_as_the_declared_one():
     found = tilt_limit(undeclared)
     assert (found.source, found.tilt_limit_deg) == (INFERRED, 31.0)
     assert found.n_runs_held >= censoring.MIN_RUNS_HELD and found.n_runs_ended == 40
+    assert found.n_runs_held == found.n_runs_tilted_on
     assert tilt_limit(declared).source == DECLARED
     ends = {label: run_ends(ds) for label, ds in (("d", declared), ("u", undeclared))}
     columns = ["run", "h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end"]
@@ -71,7 +72,7 @@ def test_logs_whose_runs_drained_show_no_tilt_limit():
     ds = bench_dataset({**CENSORED_PLANE, "max_angle_deg": 45.0}, 1, drop_limit=True)
     found = tilt_limit(ds)
     assert found.source == NONE and math.isnan(found.tilt_limit_deg)
-    assert found.n_runs_held == 0 and found.n_runs_ended == 40
+    assert found.n_runs_held == found.n_runs_tilted_on == 0 and found.n_runs_ended == 40
     ends = run_ends(ds)
     assert set(ends["run_end"]) == {UNKNOWN} and set(ends["tilt_limit_source"]) == {NONE}
     qc = with_run_ends(mass_balance(ds), ends)
@@ -100,8 +101,10 @@ def _events(ends):
         ([(30.1, 40.0, 9.0), (33.0, 39.96, 8.0), (35.2, 40.0, 7.0), (31.0, 38.0, 0.1)], 40.0),
         # two runs held, two drained at their last avalanche: fewer than three held
         ([(30.1, 40.0, 9.0), (33.0, 40.0, 8.0), (37.2, 37.2, 0.1), (38.0, 38.0, 0.1)], None),
-        # three runs held out of seven: fewer than half
-        ([(30.0, 40.0, 9.0)] * 3 + [(a, a, 0.1) for a in (36.0, 37.0, 38.0, 39.0)], None),
+        # three runs held, four drained at their last avalanche: the drained say nothing
+        ([(30.0, 40.0, 9.0)] * 3 + [(a, a, 0.1) for a in (36.0, 37.0, 38.0, 39.0)], 40.0),
+        # three held out of seven tilted on, four stopped lower with their layers: fewer than half
+        ([(30.0, 40.0, 9.0)] * 3 + [(30.0, a, 9.0) for a in (36.0, 37.0, 38.0, 39.0)], None),
         # the highest end is a drained run's last avalanche: no layer held there
         ([(38.5, 38.5, 0.1), (30.0, 36.0, 9.0), (30.0, 36.0, 9.0), (30.0, 36.0, 9.0)], None),
         # nothing left on the plane at the end: no layer held

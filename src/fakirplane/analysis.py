@@ -264,6 +264,7 @@ def _tilt_limits(limits: Mapping) -> dict:
             "tilt_limit_source": t.source,
             "tilt_limit_deg": t.tilt_limit_deg,
             "n_runs_held": t.n_runs_held,
+            "n_runs_tilted_on": t.n_runs_tilted_on,
             "n_runs_ended": t.n_runs_ended,
             "note": t.note(d),
         }

@@ -111,9 +111,9 @@ properties:
     description: >-
       largest tilt of the plane in degrees; a run whose residual row carries this angle ended
       with the layer still at rest there (censored: its start angle lies above the limit).
-      Optional: without it the limit is read from the runs where they show one (most runs
-      ending at one highest angle with a layer at rest after their last avalanche); where they
-      do not, the fits cannot tell censored runs and the QC table warns
+      Optional: without it the limit is read from the runs where they show one (the runs tilted
+      on past their last avalanche with a layer at rest mostly stopping at one highest angle);
+      where they do not, the fits cannot tell censored runs and the QC table warns
   # --- provenance ------------------------------------------------------------------------
   synthetic:
     type: boolean

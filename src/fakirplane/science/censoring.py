@@ -23,9 +23,10 @@ TILT_LIMIT, DRAINED, UNKNOWN = "tilt_limit", "drained", "unknown"
 # in dataset.yaml, inferred from the logs, or neither (the run ends are then unknown).
 DECLARED, INFERRED, NONE = "declared", "inferred", "none"
 # The logs show a tilt limit when at least this many runs, and at least this share of the runs
-# with a residual angle, held a layer at one common highest angle after their last avalanche
-# (``infer_tilt_limit``).  Three runs: two could share a stopping angle by chance of the
-# reading; half: a limit most runs never reached is no limit of the procedure.
+# whose tilt went on past their last avalanche with a layer at rest, stopped at one common
+# highest angle (``infer_tilt_limit``).  Three runs: two could share a stopping angle by chance
+# of the reading; half: where most such tilts stopped elsewhere, the highest is no limit of the
+# procedure.
 MIN_RUNS_HELD = 3
 MIN_SHARE_HELD = 0.5
 
@@ -33,13 +34,14 @@ MIN_SHARE_HELD = 0.5
 @dataclass(frozen=True)
 class TiltLimit:
     """A dataset's tilt limit (deg; NaN: none), where it came from (DECLARED, INFERRED, NONE),
-    and the evidence of the logs (``infer_tilt_limit``): the runs that held a layer at the
-    highest angle of the logs' tilts after their last avalanche, out of the runs with a residual
-    angle."""
+    and the evidence of the logs (``infer_tilt_limit``): the runs held at the highest angle of
+    the logs' tilts, out of the runs whose tilt went on past their last avalanche with a layer at
+    rest, out of the runs with a residual angle."""
 
     tilt_limit_deg: float
     source: str
     n_runs_held: int = 0
+    n_runs_tilted_on: int = 0
     n_runs_ended: int = 0
 
     def note(self, dataset: str) -> str:
@@ -47,8 +49,9 @@ class TiltLimit:
         if self.source == DECLARED:
             return ""
         evidence = (
-            f"{self.n_runs_held} of {self.n_runs_ended} runs held a layer at rest at their "
-            "highest tilt after their last avalanche"
+            f"{self.n_runs_held} of the {self.n_runs_tilted_on} runs tilted on past their last "
+            f"avalanche with a layer at rest stopped at the highest tilt; {self.n_runs_ended} "
+            "runs ended"
         )
         if self.source == INFERRED:
             return (
@@ -58,23 +61,23 @@ class TiltLimit:
             )
         return (
             f"dataset {dataset}: no max_tilt_deg in dataset.yaml, and the logs show no common "
-            f"tilt limit ({evidence}; at least {MIN_RUNS_HELD} and half are needed): the run "
-            "ends are unknown, no run is censored"
+            f"tilt limit ({evidence}; at least {MIN_RUNS_HELD}, and half of those tilted on, "
+            "are needed): the run ends are unknown, no run is censored"
         )
 
 
 def infer_tilt_limit(events: pd.DataFrame, angle_resolution_deg: float) -> TiltLimit:
     """The tilt limit the logs show, for a dataset whose dataset.yaml gives none.
 
-    ``events``: the event table (run, event, angle_deg, mass_g).  The rule: the candidate is
-    the highest angle any run's tilt reached (its residual row's angle), and no avalanche may
-    lie above it (by more than half an angle reading).  A run *held* at the candidate when its
-    tilt ended there (within half a reading) with a layer left (residual mass > 0) and had gone
-    on past its last avalanche (by more than half a reading), or had none: the layer was still at
-    rest when the tilt stopped.  A run that drained ends at its last avalanche's angle instead,
-    and runs that drained end where their layers ran out, at no common angle.  The limit is
-    inferred when at least MIN_RUNS_HELD runs, and at least MIN_SHARE_HELD of the runs with a
-    residual angle, held at the candidate; otherwise there is none (source NONE).
+    ``events``: the event table (run, event, angle_deg, mass_g).  A run's tilt ended at its
+    residual row's angle.  A run that drained (or thinned below what the procedure tilts on)
+    ends at its last avalanche's angle: it says nothing of a limit.  A run *tilted on* when its
+    tilt ended more than half an angle reading past its last avalanche (or it had none) with a
+    layer left (residual mass > 0): something else than the layer stopped the tilt.  The rule:
+    the candidate is the highest angle any run's tilt reached, and no avalanche may lie above
+    it (by more than half a reading); a run is *held* at it when it tilted on and ended within
+    half a reading of it.  The limit is inferred when at least MIN_RUNS_HELD runs, and at least
+    MIN_SHARE_HELD of the runs that tilted on, are held there; otherwise there is none (NONE).
     """
     half_reading = 0.5 * float(angle_resolution_deg)
     codes, _ = pd.factorize(events["run"], sort=False)
@@ -92,22 +95,20 @@ def infer_tilt_limit(events: pd.DataFrame, angle_resolution_deg: float) -> TiltL
     last = pd.Series(angle[avalanche]).groupby(codes[avalanche]).max()
     last_angle = last.reindex(first.index).to_numpy(float)
     candidate = float(end_angle.max())
-    n_ended = int(end_angle.size)
     highest_avalanche = float(angle[avalanche].max()) if avalanche.any() else -math.inf
-    held = (
-        (end_angle >= candidate - half_reading)
-        & (left_g > 0)
-        & ~(last_angle >= end_angle - half_reading)  # NaN (no avalanche) counts as held
-    )
-    n_held = int(held.sum())
+    # NaN (no avalanche) compares False: a run without one tilted on.
+    tilted_on = (left_g > 0) & ~(last_angle >= end_angle - half_reading)
+    held = tilted_on & (end_angle >= candidate - half_reading)
+    n_held, n_tilted_on = int(held.sum()), int(tilted_on.sum())
+    evidence = (n_held, n_tilted_on, int(end_angle.size))
     supported = (
         highest_avalanche <= candidate + half_reading
         and n_held >= MIN_RUNS_HELD
-        and n_held >= MIN_SHARE_HELD * n_ended
+        and n_held >= MIN_SHARE_HELD * n_tilted_on
     )
     if not supported:
-        return TiltLimit(math.nan, NONE, n_held, n_ended)
-    return TiltLimit(candidate, INFERRED, n_held, n_ended)
+        return TiltLimit(math.nan, NONE, *evidence)
+    return TiltLimit(candidate, INFERRED, *evidence)
 
 
 def tilt_limit(ds: Dataset) -> TiltLimit:
@@ -116,7 +117,8 @@ def tilt_limit(ds: Dataset) -> TiltLimit:
     m = ds.metadata
     shown = infer_tilt_limit(ds.events, float(m["angle_resolution_deg"]))
     if m.get("max_tilt_deg") is not None:
-        return TiltLimit(float(m["max_tilt_deg"]), DECLARED, shown.n_runs_held, shown.n_runs_ended)
+        evidence = (shown.n_runs_held, shown.n_runs_tilted_on, shown.n_runs_ended)
+        return TiltLimit(float(m["max_tilt_deg"]), DECLARED, *evidence)
     return shown
 
 
