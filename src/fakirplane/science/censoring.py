@@ -133,7 +133,7 @@ def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
     m = ds.metadata
     per_g = mm_per_g(m)
     found = tilt_limit(ds) if limit is None else limit
-    limit = None if found.source == NONE else found.tilt_limit_deg
+    limit_deg = math.nan if found.source == NONE else found.tilt_limit_deg
     half_reading = 0.5 * float(m["angle_resolution_deg"])
     events = ds.events
     # Each run's first residual row, runs in file order of their first row.
@@ -142,10 +142,10 @@ def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
     first = pd.Series(np.flatnonzero(residual)).groupby(codes[residual], sort=True).first()
     rows = events.iloc[first.to_numpy()]
     angle = rows["angle_deg"].to_numpy(float)
-    if limit is None:
+    if math.isnan(limit_deg):
         end = np.full(angle.size, UNKNOWN, dtype=object)
     else:
-        held = angle >= float(limit) - half_reading
+        held = angle >= limit_deg - half_reading
         end = np.where(held, TILT_LIMIT, DRAINED).astype(object)
         end[~np.isfinite(angle)] = UNKNOWN
     return pd.DataFrame(
@@ -153,7 +153,7 @@ def run_ends(ds: Dataset, limit: TiltLimit | None = None) -> pd.DataFrame:
             "run": rows["run"].to_numpy(),
             "h_residual_mm": rows["mass_g"].to_numpy(float) * per_g,
             "angle_reached_deg": angle,
-            "max_tilt_deg": math.nan if limit is None else float(limit),
+            "max_tilt_deg": limit_deg,
             "run_end": end,
             "tilt_limit_source": found.source,
         }
