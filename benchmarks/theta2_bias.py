@@ -1,0 +1,176 @@
+"""theta2's bias of the series likelihood, one piece switched at a time on the same replicates.
+
+Arms on the same simulated logs (paired with the reported fit): the reported likelihood; without
+the release truncation term (``truncation=False``); without the left-censored starts
+(``clamp=False``); started from the true values.  Arms whose logs differ in one bench piece
+(the same truths and seeds): no run-shared packing error (sd 1e-4, stated); an angle reading of
+1e-4 deg (no quantisation, the sigma floor near 0); stops drawn given the release (``release:
+conditioned``); the tilt limit at 75 deg (no run held at it, every curve measured up to
+theta2); 64 runs a dataset instead of the design's (a bias of the estimator's finite sample
+shrinks as 1/runs, a misspecified term's does not).
+
+One process; prints, per arm and curve, theta2's bias with its standard error, the coverage of
+its 95 % interval, and its mean difference from the reported fit on the same replicates.
+
+Usage (from the repository root):
+    .venv/bin/python benchmarks/theta2_bias.py [--design tilt_limit] [--replicates 60]
+        [--arms reported,no_censoring] [--out rows.csv]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from fakirplane.science import joint_ml
+from fakirplane.science.censoring import run_ends
+from fakirplane.science.joint_ml import fit_joint_ml, plane_data
+from fakirplane.science.stats import Z95
+from fakirplane.science.thickness import thickness_points
+from fakirplane.study.designs import resolve_designs
+from fakirplane.study.replicates import replicate_truth, simulate_replicate
+
+REPO = Path(__file__).resolve().parents[1]
+# Arms fitted on the reported arm's logs: the likelihood's options.
+SAME_LOGS = {
+    "reported": {},
+    "no_truncation": {"truncation": False},
+    "no_clamp": {"clamp": False},
+    "truth_starts": {},
+}
+# Arms whose logs the bench writes with one parameter changed.
+BENCH = {
+    "no_run_effect": {"packing_fraction_sd": 1e-4},
+    "fine_reading": {"angle_resolution_deg": 1e-4},
+    "release_conditioned": {"release": "conditioned"},
+    "no_censoring": {"max_angle_deg": 75.0},
+    "runs_64": {"n_runs": 64},
+}
+REAL_STARTS = joint_ml.starts
+
+
+def _planes(datasets):
+    return [
+        plane_data(d, ds.metadata, thickness_points(ds), run_ends(ds))
+        for d, ds in sorted(datasets.items())
+    ]
+
+
+def _truth_starts(truths):
+    """``likelihood_solver.starts`` with every curve parameter at its true value."""
+
+    def starts(design, law):
+        v = REAL_STARTS(design, law)
+        bottom = next(p for p in design.planes if p.x == 0)
+        for ci, curve in enumerate(design.curves):
+            t = truths[bottom.plane]["curves"][curve]
+            v[3 * ci : 3 * ci + 3] = (t["theta1_deg"], t["theta2_deg"], math.log(t["lambda_mm"]))
+        for fi, (plane, curve) in enumerate(design.fakir_keys):
+            v[3 * design.n_curves + fi] = truths[plane]["curves"][curve]["theta1_deg"]
+        return v
+
+    return starts
+
+
+def _rows(arm, replicate, fits, truths):
+    out = []
+    for fit in fits:
+        bottom = next(p.plane for p in fit.design.planes if p.x == 0)
+        for g in fit.group_table():
+            true = truths[bottom]["curves"][g["curve"]]["theta2_deg"]
+            out.append(
+                {
+                    "arm": arm,
+                    "replicate": replicate,
+                    "grain_diameter_mm": g["grain_diameter_mm"],
+                    "curve": g["curve"],
+                    "error_deg": g["theta2_deg"] - true,
+                    "sd_deg": g["theta2_sd_deg"],
+                    "success": fit.success,
+                }
+            )
+    return out
+
+
+def _fit_arm(arm, replicate, truth, datasets, truths):
+    if arm in SAME_LOGS:
+        joint_ml.starts = _truth_starts(truths) if arm == "truth_starts" else REAL_STARTS
+        try:
+            return _rows(arm, replicate, fit_joint_ml(_planes(datasets), **SAME_LOGS[arm]), truths)
+        finally:
+            joint_ml.starts = REAL_STARTS
+    changed = {**truth, "defaults": {**truth["defaults"], **BENCH[arm]}}
+    logs, logs_truths = simulate_replicate(changed)
+    return _rows(arm, replicate, fit_joint_ml(_planes(logs)), logs_truths)
+
+
+def summary(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per arm and curve: bias, its se, coverage, and the mean paired difference from the
+    reported arm (with its se)."""
+    key = ["replicate", "grain_diameter_mm", "curve"]
+    reported = rows[rows["arm"] == "reported"].set_index(key)["error_deg"]
+    out = []
+    for (arm, curve), g in rows.groupby(["arm", "curve"], sort=False):
+        error = g.set_index(key)["error_deg"]
+        diff = (error - reported.reindex(error.index)).dropna()
+        n = len(error)
+        out.append(
+            {
+                "arm": arm,
+                "curve": curve,
+                "n": n,
+                "bias_deg": error.mean(),
+                "bias_se_deg": error.std(ddof=1) / math.sqrt(n),
+                "coverage95": float((g["error_deg"].abs() <= Z95 * g["sd_deg"]).mean()),
+                "minus_reported_deg": diff.mean() if len(diff) else math.nan,
+                "minus_reported_se_deg": diff.std(ddof=1) / math.sqrt(len(diff))
+                if len(diff) > 1
+                else math.nan,
+                "failed": int((~g["success"].astype(bool)).sum()),
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--design", default="tilt_limit")
+    parser.add_argument("--replicates", type=int, default=60)
+    parser.add_argument("--arms", default=",".join([*SAME_LOGS, *BENCH]))
+    parser.add_argument("--out", type=Path, default=None, help="write the rows here")
+    args = parser.parse_args()
+    arms = args.arms.split(",")
+    unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH))
+    if unknown:
+        parser.error(
+            f"unknown arm(s) {', '.join(unknown)}; known: {', '.join([*SAME_LOGS, *BENCH])}"
+        )
+    config = yaml.safe_load((REPO / "config/config.yaml").read_text())
+    calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
+    design = resolve_designs(config["study"]["designs"])[args.design]
+    seed = config["study"]["seed"]
+    progress, started, rows = sys.stderr.isatty(), time.perf_counter(), []
+    for r in range(args.replicates):
+        truth = replicate_truth(calibration, r, seed, design=design)
+        datasets, truths = simulate_replicate(truth)
+        for arm in arms:
+            rows += _fit_arm(arm, r, truth, datasets, truths)
+        if progress:
+            line = f"\rreplicate {r + 1}/{args.replicates}, {time.perf_counter() - started:.0f} s"
+            print(line, end="", file=sys.stderr)
+    if progress:
+        print(file=sys.stderr)
+    frame = pd.DataFrame(rows)
+    if args.out:
+        frame.to_csv(args.out, index=False)
+    print(summary(frame).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
+
+
+if __name__ == "__main__":
+    main()
