@@ -299,6 +299,7 @@ def test_a_packing_sd_at_its_bound_is_flagged_on_the_rows_that_estimate_it():
 
 
 def test_the_fits_rows_and_messages_carry_the_flags_and_the_named_points():
+    fitted = {"theta1_deg": 25.0, "reasons": []}
     result = {
         "likelihood": {
             "influential_points": [
@@ -314,8 +315,12 @@ def test_the_fits_rows_and_messages_carry_the_flags_and_the_named_points():
             ]
         },
         "groups": {
-            "S7": {"curves": {"start": {"at_bound": True, "bound_reason": "sigma of the ..."}}},
-            "S14": {"curves": {"start": {"at_bound": False, "bound_reason": ""}}},
+            "S7": {
+                "curves": {
+                    "start": {**fitted, "at_bound": True, "bound_reason": "sigma of the ..."}
+                }
+            },
+            "S14": {"curves": {"start": {**fitted, "at_bound": False, "bound_reason": ""}}},
         },
     }
     assert analysis.fits_messages(result) == [

@@ -20,7 +20,7 @@ from .contracts import POINT_INFLUENCE
 from .domain import CURVES, Catalog, is_fakir
 from .errors import InputError
 from .gather import fits_table, group_points, group_run_ends
-from .science.likelihood.censoring import run_ends, with_run_ends
+from .science.likelihood.censoring import group_tilt_limit, run_ends, tilt_limit, with_run_ends
 from .science.thickness.weighings import (
     mass_balance,
     mass_balance_problems,
@@ -204,11 +204,18 @@ def influential_point_rows(points: pd.DataFrame) -> list[dict]:
 
 
 def fits_messages(result: Mapping) -> list[str]:
-    """The lines the fits job writes for a series: every point above the influence threshold
-    and every row at a bound."""
+    """The lines the fits job writes for a series (terminal and log): each dataset's tilt limit
+    that dataset.yaml does not declare, each reported curve left out of the fit with why, every
+    point above the influence threshold and every row at a bound."""
     from .science.likelihood.influence import point_message
 
-    lines = [
+    lines = [t["note"] for t in result["likelihood"].get("tilt_limits", {}).values() if t["note"]]
+    for group, entry in sorted(result["groups"].items()):
+        for curve, fit in sorted(entry["curves"].items()):
+            if not math.isfinite(float(fit["theta1_deg"])):
+                why = "; ".join(fit["reasons"]) or "not fitted"
+                lines.append(f"dataset {group}, {curve} curve: left out of the fits: {why}")
+    lines += [
         "fits: " + point_message(row, POINT_INFLUENCE)
         for row in result["likelihood"].get("influential_points", [])
     ]
@@ -270,13 +277,14 @@ def fit_series(
     from .science.likelihood.influence import points_influence
     from .science.likelihood.series import fit_series_ml
 
-    problems, qc_tables, point_tables = [], [], {}
+    problems, qc_tables, point_tables, limits = [], [], {}, {}
     for members in series_groups.values():
         for dataset_id in members["datasets"]:
             dataset = datasets[dataset_id]
             qc = mass_balance(dataset, warn_fraction=warn_fraction, error_fraction=error_fraction)
             problems += mass_balance_problems(dataset, qc)
-            qc_tables.append(with_run_ends(qc, run_ends(dataset)))
+            limits[dataset_id] = tilt_limit(dataset)
+            qc_tables.append(with_run_ends(qc, run_ends(dataset, limits[dataset_id])))
             point_tables[dataset_id] = thickness_points(dataset)
     if problems:
         raise InputError(problems, title="mass balance does not close")
@@ -299,9 +307,11 @@ def fit_series(
         md = {d: metadata[d] for d in members["datasets"]}
         points = pd.concat([point_tables[d] for d in members["datasets"]], ignore_index=True)
         reference = results[members["reference"]] if members["reference"] else None
+        # The censoring the likelihood used: where each fit group's tilt limit came from.
+        limit = group_tilt_limit(group_run_ends(qc_all, md))
         results[group] = {
             **_group_identity(group, md, group_points(points, md), reference),
-            "curves": per_plane[group],
+            "curves": {c: {**r, **limit} for c, r in per_plane[group].items()},
         }
         ref_two_stage = two_stage[members["reference"]] if members["reference"] else None
         two_stage[group] = fit_group(group, md, points, reference=ref_two_stage, law=law, **kwargs)
@@ -321,10 +331,26 @@ def fit_series(
             "likelihood": {
                 **likelihood_summary(fit),
                 "influential_points": influential_point_rows(points_out),
+                "tilt_limits": _tilt_limits(limits),
             },
             "model_comparison": comparison,
         },
     )
+
+
+def _tilt_limits(limits: Mapping) -> dict:
+    """Each dataset's tilt limit and the evidence for it (``censoring.TiltLimit``)."""
+    return {
+        d: {
+            "tilt_limit_source": t.source,
+            "tilt_limit_deg": t.tilt_limit_deg,
+            "n_runs_held": t.n_runs_held,
+            "n_runs_tilted_on": t.n_runs_tilted_on,
+            "n_runs_ended": t.n_runs_ended,
+            "note": t.note(d),
+        }
+        for d, t in sorted(limits.items())
+    }
 
 
 def two_stage_fits(
@@ -373,15 +399,20 @@ def collapse(
 
 
 def collapse_messages(summary: Mapping) -> list[str]:
-    """The lines the collapse job writes: every plane above the influence threshold."""
+    """The lines the collapse job writes (terminal and log): each point the reported collapse
+    left out, with why, then every plane above the influence threshold."""
     from .science.collapse.influence import plane_message
 
+    lines = [
+        f"collapse: dataset {e['dataset']}, {e['curve']} curve left out: {e['why']}"
+        for e in summary.get("excluded", [])
+    ]
     named = set(summary.get("influential_planes", []))
     entries = sorted(
         (e for e in summary.get("leave_one_plane_out", []) if e["dataset"] in named),
         key=lambda e: (-abs(e["slope_change_sd"]), e["dataset"]),
     )
-    return ["collapse: " + plane_message(e) for e in entries]
+    return lines + ["collapse: " + plane_message(e) for e in entries]
 
 
 # What the planner takes from the reported collapse, beside every grain size's bottom curves.

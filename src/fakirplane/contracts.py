@@ -165,12 +165,13 @@ QC_MASS_BALANCE = (
     "message",
 )
 # How each run ended (science.likelihood.censoring): the layer left, the angle the tilt reached, the
-# tilt's limit and whether the run stopped at it.
-RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end")
+# tilt's limit, whether the run stopped at it, and where the limit came from (declared in
+# dataset.yaml, inferred from the logs, or none).
+RUN_ENDS = ("h_residual_mm", "angle_reached_deg", "max_tilt_deg", "run_end", "tilt_limit_source")
 QC = Table(
     "qc",
     (*QC_MASS_BALANCE, *RUN_ENDS),
-    text_columns=("dataset", "status", "message", "run_end"),
+    text_columns=("dataset", "status", "message", "run_end", "tilt_limit_source"),
 )
 
 # The fit columns every consumer needs; the diagnostics after them are written when present.
@@ -195,8 +196,18 @@ FITS = Table(
         "identified",
         "n_points",
     ),
-    text_columns=("dataset", "curve", "fixed", "reference_dataset", "reasons", "law", "method")
-    + ("bound_reason", "influential_points"),
+    text_columns=(
+        "dataset",
+        "curve",
+        "fixed",
+        "reference_dataset",
+        "reasons",
+        "law",
+        "method",
+        "tilt_limit_source",
+        "bound_reason",
+        "influential_points",
+    ),
     open_ended=True,
     flag_columns=("identified", "is_fakir", "at_bound"),
 )
@@ -215,6 +226,10 @@ FITS_DIAGNOSTICS = (
     "n_runs",
     # Stop points of layers that drained (h = 0): not points of the curve, left out of the fit.
     "n_drained",
+    # The tilt limit the likelihood's censoring used, and where it came from (declared in
+    # dataset.yaml, inferred from the logs, or none: science.likelihood.censoring).
+    "tilt_limit_source",
+    "tilt_limit_deg",
     "residual_sd_deg",
     "chisqr",
     "aic",
@@ -259,8 +274,11 @@ COLLAPSE_POINTS = Table(
         # The slope's change when the row's plane is left out, in the sd of that refit
         # (science.collapse.influence); empty for a row outside the fit.
         "slope_change_sd_left_out",
+        # Why a point is not identified (its fit's reasons, or its bottom reference's): the
+        # collapse leaves it out and names it with this.
+        "reasons",
     ),
-    text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method"),
+    text_columns=("dataset", "reference_dataset", "curve", "delta_sd_method", "reasons"),
     flag_columns=("identified",),
 )
 

@@ -383,7 +383,7 @@ def collapse_summary_gls(
     ``influence``: each plane's leave-one-out change of the slope (``collapse.influence``), or
     none (the study, which does not score it).
     """
-    from .weighted_line import h_s_columns, power_law_fit
+    from .weighted_line import excluded_points, h_s_columns, power_law_fit
 
     index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
     use = points[points["identified"].astype(bool)] if "identified" in points else points
@@ -394,6 +394,12 @@ def collapse_summary_gls(
     ]
     sel = np.array([i for i, _ in rows], dtype=int)
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+    taken = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
+    excluded = excluded_points(
+        points,
+        [(str(r["dataset"]), str(r["curve"])) in taken for r in points.to_dict("records")],
+        lambda _: "the likelihood of its series gave no collapse input for it",
+    )
 
     def fit(members, abscissa):
         m = np.array([i for i, _ in members], dtype=int)
@@ -446,7 +452,8 @@ def collapse_summary_gls(
     return {
         **main,
         "estimator": "likelihood",
-        "n_excluded": int(len(points) - len(rows)),
+        "n_excluded": len(excluded),
+        "excluded": excluded,
         **_plane_influence(
             main,
             x[sel],
