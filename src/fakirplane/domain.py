@@ -374,3 +374,50 @@ def _link_references(catalog: Catalog) -> None:
         catalog.reference[group] = match[0]
     if problems:
         raise InputError(problems, title="missing bottom reference")
+
+
+# Physical plausibility of a dataset, checked before any fit (io.plausibility applies them).
+# The layer poured at the start of a run, h/d_g: thinner than one grain it cannot avalanche (no
+# layer covers the plane), thicker than 100 grains it is no thin layer on a rough incline (the
+# paper pours h/d_g <~ 20). A value outside is almost always a unit slip (g/kg, mm/cm/m).
+POUR_H_OVER_D_RANGE = (1.0, 100.0)
+# Where a unit slip's correction should land a pour to count as the likely cause: the middle
+# of the range, where real pours lie (the bundled logs pour 4-20 grains).
+POUR_H_OVER_D_TYPICAL = (2.0, 50.0)
+# A plane shorter or narrower than this (mm) is a length written in metres.
+PLANE_MIN_MM = 10.0
+# A plane must hold many grains along each side for a layer to form on it.
+PLANE_MIN_GRAINS = 20
+
+
+# The grain sizes an output of one or a few grain sizes shows when the config names none (Fig. 2,
+# Fig. 4, the forest's material): derived from the datasets found, so that a design of one's own
+# needs no key naming its grains. The bundled config names the paper's choices.
+SHOWN_GRAINS_MAX = 3
+
+
+def bottom_grains_mm(catalog: Catalog) -> list[float]:
+    """The grain sizes on the plane without nails, ascending."""
+    return sorted({catalog.group_entry(g).grain_diameter_mm for g in catalog.bottom_groups()})
+
+
+def shown_grain_mm(catalog: Catalog) -> float:
+    """The grain size shown alone (Fig. 4, the forest's material) when the config names none:
+    among the grain sizes on the plane without nails, the one with the most fakir planes; among
+    those with as many, the middle one (the smaller of two middle ones)."""
+    planes = {g: 0 for g in bottom_grains_mm(catalog)}
+    for group in catalog.fakir_groups():
+        planes[catalog.group_entry(catalog.reference[group]).grain_diameter_mm] += 1
+    most = max(planes.values())
+    tied = [g for g, n in planes.items() if n == most]
+    return tied[(len(tied) - 1) // 2]
+
+
+def shown_grains_mm(catalog: Catalog) -> list[float]:
+    """The grain sizes shown side by side (Fig. 2) when the config names none: every grain
+    size on the plane without nails when there are at most SHOWN_GRAINS_MAX, else the smallest,
+    the middle one and the largest."""
+    grains = bottom_grains_mm(catalog)
+    if len(grains) <= SHOWN_GRAINS_MAX:
+        return grains
+    return [grains[0], grains[(len(grains) - 1) // 2], grains[-1]]

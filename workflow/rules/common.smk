@@ -119,7 +119,7 @@ def forest_scenarios():
     return sorted(config["forest"]["scenarios"])
 
 
-FOREST_REFERENCE_GRAIN_MM = config["forest"]["reference_grain_diameter_mm"]
+FOREST_REFERENCE_GRAIN_MM = FIGURE_CONTEXT.forest_reference_grain_mm()
 
 
 def forest_reference_series():

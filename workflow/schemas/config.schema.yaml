@@ -141,7 +141,13 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      reference_grain_diameter_mm: {type: number, exclusiveMinimum: 0, default: 0.75}
+      reference_grain_diameter_mm:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: >-
+          the grain size whose fits without nails describe the scenarios' material; null: the
+          grain size without nails with the most fakir planes (domain.shown_grain_mm)
       scenarios:
         type: object
         default:

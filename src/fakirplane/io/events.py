@@ -17,6 +17,7 @@ import pandas as pd
 
 from ..contracts import RAW_EVENTS
 from ..errors import InputError, Problem
+from .plausibility import pour_problems
 from .yamlsafe import in_file_order
 
 REQUIRED_COLUMNS = RAW_EVENTS.columns
@@ -126,6 +127,11 @@ def check_avalanches(text: str, filename: str, metadata: dict):
         if record is not None:
             records.append(record)
     problems += _structure_problems(records, filename, resolution_g)
+    if "grain_diameter_mm" in metadata:  # a validated dataset.yaml, not the schema's defaults
+        pours = [
+            (r[0], r[1], r[4]) for r in records if r[2] == "pour" and r[4]
+        ]  # 0: its own problem
+        problems += pour_problems(pours, filename, metadata)
     if problems:
         return None, in_file_order(problems)
     frame = pd.DataFrame(

@@ -14,6 +14,7 @@ import yaml
 
 from ..errors import InputError, Problem
 from ..resources import dataset_schema
+from .plausibility import plane_problems
 from .yamlsafe import SAFE_LOADER, in_file_order, key_lines, yaml_line, yaml_problems
 
 
@@ -220,6 +221,8 @@ def parse_metadata(text: str, filename: str) -> dict:
     data = {str(k): v.isoformat() if isinstance(v, _dt.date) else v for k, v in data.items()}
     problems += _schema_problems(data, filename, lines)
     problems += _cross_problems(data, filename, lines)
+    if not problems:  # units are judged once the values themselves are valid
+        problems += plane_problems(data, filename, lines)
     problems = in_file_order(problems)
     if problems:
         raise InputError(problems, title=f"invalid {filename}")

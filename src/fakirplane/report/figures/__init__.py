@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...domain import Catalog
+from ...domain import Catalog, bottom_grains_mm, same_grain, shown_grain_mm, shown_grains_mm
 from ...errors import InputError, Problem
 
 Files = Mapping[str, "str | list[str]"]
@@ -71,9 +71,46 @@ class Context:
         return copy.deepcopy(self._options)
 
     def check_options(self) -> None:
-        """Raise InputError now if any figure's options are bad (the workflow calls it while it
-        builds its graph, so that a typo stops the run before any job)."""
+        """Raise InputError now if any figure's options are bad, or a grain size the config
+        names is none of the data's (the workflow calls it while it builds its graph, so that a
+        typo stops the run before any job)."""
         self._options  # noqa: B018 - computing it is the check
+        have = bottom_grains_mm(self.catalog)
+        named = {
+            "figures.fig2.grain_diameters_mm": self.options("fig2")["grain_diameters_mm"] or [],
+            "figures.fig4.grain_diameter_mm": [self.options("fig4")["grain_diameter_mm"]],
+            "forest.reference_grain_diameter_mm": [
+                self.config["forest"].get("reference_grain_diameter_mm")
+            ],
+        }
+        problems = [
+            Problem(
+                "the config",
+                f"{key} = {grain:g}: no dataset on the plane without nails has this grain size",
+                f"name one of {', '.join(f'{g:g}' for g in have)} (mm), or leave the key out "
+                "to have it derived from the datasets",
+            )
+            for key, grains in named.items()
+            for grain in grains
+            if grain is not None and not any(same_grain(grain, g) for g in have)
+        ]
+        if problems:
+            raise InputError(problems, title="grain sizes named in the config")
+
+    def fig2_grains_mm(self) -> list[float]:
+        """Fig. 2's grain sizes: figures.fig2.grain_diameters_mm, else derived from the data."""
+        return self.options("fig2")["grain_diameters_mm"] or shown_grains_mm(self.catalog)
+
+    def fig4_grain_mm(self) -> float:
+        """Fig. 4's grain size: figures.fig4.grain_diameter_mm, else derived from the data."""
+        given = self.options("fig4")["grain_diameter_mm"]
+        return shown_grain_mm(self.catalog) if given is None else given
+
+    def forest_reference_grain_mm(self) -> float:
+        """The forest's material (its bottom fits): forest.reference_grain_diameter_mm, else
+        the grain size Fig. 4 would show when the config names none."""
+        given = self.config["forest"].get("reference_grain_diameter_mm")
+        return shown_grain_mm(self.catalog) if given is None else given
 
     def series(self) -> list[str]:
         return sorted(self.catalog.series)
@@ -91,7 +128,7 @@ class Context:
     def forest_reference_series(self) -> list[str]:
         """The series whose bottom fits describe the forest scenarios' material (Fig. 8 and
         the forest stage)."""
-        return self.series_with_grains([self.config["forest"]["reference_grain_diameter_mm"]])
+        return self.series_with_grains([self.forest_reference_grain_mm()])
 
     def raw_files(self, datasets: Iterable[str]) -> list[str]:
         """The raw files of these datasets (an event table's two, a traces dataset's all)."""

@@ -4,7 +4,7 @@ from . import Figure, fits_and_points
 
 
 def _grains(context):
-    return context.options("fig2")["grain_diameters_mm"]
+    return context.fig2_grains_mm()
 
 
 def draw(files, settings):
@@ -15,18 +15,20 @@ def draw(files, settings):
 
 
 FIGURE = Figure(
-    caption="Fig. 2: h/d_g against theta without nails for three grain sizes; open symbols "
+    caption="Fig. 2: h/d_g against theta without nails for up to three grain sizes; open symbols "
     "start, filled stop; dashed and solid lines are the fits of eq. (1).",
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains(_grains(c))),
     settings=lambda c: {"grains_mm": _grains(c), "law": c.config["law"]},
     options={
         "grain_diameters_mm": {
-            "type": "array",
+            "type": ["array", "null"],
             "items": {"type": "number", "exclusiveMinimum": 0},
             "minItems": 1,
-            "default": [0.33, 0.75, 1.2],
-            "description": "the grain sizes drawn (mm), each one of the planes without nails",
+            "default": None,
+            "description": "the grain sizes drawn (mm), each one of the planes without nails; "
+            "null: every grain size without nails if at most three, else the smallest, the "
+            "middle one and the largest (domain.shown_grains_mm)",
         }
     },
     paper=True,

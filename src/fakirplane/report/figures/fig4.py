@@ -4,7 +4,7 @@ from . import Figure, fits_and_points
 
 
 def _grain(context):
-    return context.options("fig4")["grain_diameter_mm"]
+    return context.fig4_grain_mm()
 
 
 def draw(files, settings):
@@ -15,19 +15,20 @@ def draw(files, settings):
 
 
 FIGURE = Figure(
-    caption="Fig. 4: (a) starting and (b) stopping curves for d_g = 0.75 mm on the plane "
-    "without nails and on both fakir planes, with the fits (theta1 free, theta2 and lambda "
-    "held).",
+    caption="Fig. 4: (a) starting and (b) stopping curves of one grain size (the paper's "
+    "d_g = 0.75 mm) on the plane without nails and on its fakir planes, with the fits (theta1 "
+    "free, theta2 and lambda held).",
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains([_grain(c)])),
     settings=lambda c: {"grain_mm": _grain(c), "law": c.config["law"]},
     options={
         "grain_diameter_mm": {
-            "type": "number",
+            "type": ["number", "null"],
             "exclusiveMinimum": 0,
-            "default": 0.75,
+            "default": None,
             "description": "the grain size drawn (mm), on its plane without nails and its "
-            "fakir planes",
+            "fakir planes; null: the grain size without nails with the most fakir planes "
+            "(domain.shown_grain_mm)",
         }
     },
     paper=True,

@@ -20,7 +20,7 @@ def _settings(context):
         "scenario": {
             "name": name,
             "settings": scenarios[name],
-            "reference_grain_mm": context.config["forest"]["reference_grain_diameter_mm"],
+            "reference_grain_mm": context.forest_reference_grain_mm(),
             "alpha": collapse["alpha"],
             "alpha_sd": collapse["alpha_sd"],
         }

@@ -1,0 +1,7 @@
+about: plane length given in metres
+fails_at: parse
+failing: []
+fragments:
+- dataset.yaml, line 6, column 'plane_length_mm'
+- looks like metres
+- 'plane_length_mm: 300'
