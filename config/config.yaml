@@ -53,10 +53,8 @@ figures:   # each figure's options, declared (with their defaults) by its module
     nail_spacing_mm: 7.0710678
     nail_height_mm: 35
     tilt_deg: 25
-  fig2:
-    grain_diameters_mm: [0.33, 0.75, 1.2]
-  fig4:
-    grain_diameter_mm: 0.75
+  # fig2.grain_diameters_mm, fig4.grain_diameter_mm: left out, derived from the datasets found
+  # (the paper's 0.33, 0.75, 1.2 and 0.75 mm where the data hold them; config/README.md)
 
 # Compare the results with config/published.yaml and fail when out of tolerance.
 # Turn off (--config validate=false) when analysing logs other than the bundled ones, or point
@@ -69,7 +67,7 @@ manuscript: true
 
 # Forest design scenarios: results/forest/<name>.{json,pdf}
 forest:
-  reference_grain_diameter_mm: 0.75
+  # reference_grain_diameter_mm: left out, Fig. 4's grain size (config/README.md)
   scenarios:
     trunks_rocks:
       description: "0.2 m trunks at 4 m spacing holding 5 cm rocks"

@@ -390,10 +390,47 @@ PLANE_MIN_MM = 10.0
 PLANE_MIN_GRAINS = 20
 
 
-# The grain sizes an output of one or a few grain sizes shows when the config names none (Fig. 2,
-# Fig. 4, the forest's material): derived from the datasets found, so that a design of one's own
-# needs no key naming its grains. The bundled config names the paper's choices.
+# The paper's design (Benito et al. 2012, the bundled logs'): its grain sizes, each on the plane
+# without nails and on two fakir planes of D = 2 mm nails at 10 sqrt(2) and 5 sqrt(2) mm.
+PAPER_GRAINS_MM = (0.13, 0.2, 0.33, 0.5, 0.75, 1.0, 1.2)
+PAPER_FAKIR_PLANES_MM = ((2.0, 10 * math.sqrt(2)), (2.0, 5 * math.sqrt(2)))
+# Nail sizes match the paper's to this many mm (the logs write 14.1421 for 10 sqrt(2)).
+PAPER_LENGTH_TOLERANCE_MM = 0.01
+# The grain sizes the paper's figures show: Fig. 2 three without nails, Fig. 4 one on every
+# plane (also the forest's material).
+PAPER_SHOWN_GRAINS_MM = (0.33, 0.75, 1.2)
+PAPER_SHOWN_GRAIN_MM = 0.75
+# At most this many grain sizes side by side (Fig. 2) when the data choose them.
 SHOWN_GRAINS_MAX = 3
+
+
+def is_paper_design(entry: Entry) -> bool:
+    """Whether a dataset is one of the paper's: one of its grain sizes on one of its planes."""
+    if not any(same_grain(entry.grain_diameter_mm, g) for g in PAPER_GRAINS_MM):
+        return False
+    plane = entry.plane
+    if not plane.is_fakir:
+        return True
+    return any(
+        abs(plane.nail_diameter_mm - d) <= PAPER_LENGTH_TOLERANCE_MM
+        and abs(plane.nail_spacing_mm - s) <= PAPER_LENGTH_TOLERANCE_MM
+        for d, s in PAPER_FAKIR_PLANES_MM
+    )
+
+
+def datasets_are_the_papers(catalog: Catalog) -> bool:
+    """The one rule of what is compared with the paper's numbers by default: the datasets are
+    the paper's when every one of them is of the paper's design (its grain sizes and planes).
+    Logs of another design are compared only with a validation file of one's own."""
+    return all(is_paper_design(entry) for entry in catalog.entries.values())
+
+
+def compares_with_paper(validate: bool, own_validation_file: bool, catalog: Catalog) -> bool:
+    """Whether a run compares its numbers with a validation file (results/validation.csv): when
+    the config asks (``validate``), when it names a validation file of its own, or when the
+    datasets are the paper's (then the paper's numbers are compared, and enforced only with
+    ``validate``). Logs of another design are never held against the paper's numbers unasked."""
+    return bool(validate or own_validation_file or datasets_are_the_papers(catalog))
 
 
 def bottom_grains_mm(catalog: Catalog) -> list[float]:
@@ -401,11 +438,19 @@ def bottom_grains_mm(catalog: Catalog) -> list[float]:
     return sorted({catalog.group_entry(g).grain_diameter_mm for g in catalog.bottom_groups()})
 
 
+def _has_grain(grains: list[float], grain: float) -> bool:
+    return any(same_grain(grain, g) for g in grains)
+
+
 def shown_grain_mm(catalog: Catalog) -> float:
     """The grain size shown alone (Fig. 4, the forest's material) when the config names none:
-    among the grain sizes on the plane without nails, the one with the most fakir planes; among
-    those with as many, the middle one (the smaller of two middle ones)."""
-    planes = {g: 0 for g in bottom_grains_mm(catalog)}
+    the paper's (0.75 mm) where the data have it without nails; else, among the grain sizes
+    without nails, the one with the most fakir planes, and among as many the middle one (the
+    smaller of two middle ones)."""
+    grains = bottom_grains_mm(catalog)
+    if _has_grain(grains, PAPER_SHOWN_GRAIN_MM):
+        return PAPER_SHOWN_GRAIN_MM
+    planes = {g: 0 for g in grains}
     for group in catalog.fakir_groups():
         planes[catalog.group_entry(catalog.reference[group]).grain_diameter_mm] += 1
     most = max(planes.values())
@@ -414,10 +459,12 @@ def shown_grain_mm(catalog: Catalog) -> float:
 
 
 def shown_grains_mm(catalog: Catalog) -> list[float]:
-    """The grain sizes shown side by side (Fig. 2) when the config names none: every grain
-    size on the plane without nails when there are at most SHOWN_GRAINS_MAX, else the smallest,
-    the middle one and the largest."""
+    """The grain sizes shown side by side (Fig. 2) when the config names none: the paper's three
+    where the data have them all without nails; else every grain size without nails when there
+    are at most SHOWN_GRAINS_MAX, or the smallest, the middle one and the largest."""
     grains = bottom_grains_mm(catalog)
+    if all(_has_grain(grains, g) for g in PAPER_SHOWN_GRAINS_MM):
+        return list(PAPER_SHOWN_GRAINS_MM)
     if len(grains) <= SHOWN_GRAINS_MAX:
         return grains
     return [grains[0], grains[(len(grains) - 1) // 2], grains[-1]]

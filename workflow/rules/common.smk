@@ -10,7 +10,7 @@ import sys
 import threading
 from pathlib import Path
 
-from fakirplane.domain import EVENTS_FILE, METADATA_FILE
+from fakirplane.domain import EVENTS_FILE, METADATA_FILE, compares_with_paper
 from fakirplane.io.logs import discover
 from fakirplane.codedeps import modules_of
 from fakirplane.study.plan import chunks as replicate_chunks
@@ -192,7 +192,7 @@ def all_targets():
         "results/priors.json",
         "results/tables/fits_two_stage.csv",
         "results/collapse_two_stage.json",
-        "results/validation.csv",
+        *VALIDATION_TABLE,
         "results/provenance.json",
     ]
     targets += expand(
@@ -234,7 +234,7 @@ def provenance_map():
     }
     gathered = [
         *rules.collapse.output,
-        *rules.validate.output,
+        *VALIDATION_TABLE,
         *expand(rules.forest.output.json, scenario=forest_scenarios()),
         *expand("results/tex/{name}.tex", name=TEX_TABLES),
     ]
@@ -262,8 +262,28 @@ def user_or_workflow_file(configured, path):
 
 # The validation file: one's own (config key "published") or the paper's numbers, named in
 # messages as configured (the paper's file by its path in the repository).
-PUBLISHED_NAME = config.get("published") or "config/published.yaml"
+PUBLISHED_NAME_PAPER = "config/published.yaml"
+PUBLISHED_NAME = config.get("published") or PUBLISHED_NAME_PAPER
 PUBLISHED = user_or_workflow_file(config.get("published"), PUBLISHED_NAME)
+
+
+def own_validation_file():
+    """Whether `published` names a validation file of one's own: any file whose bytes are not
+    the workflow's config/published.yaml (the paper's numbers; a deployed project holds a copy)."""
+    given = config.get("published")
+    if not given:
+        return False
+    paper = Path(str(workflow_file(PUBLISHED_NAME_PAPER)))
+    mine = Path(given)
+    return not (mine.is_file() and paper.is_file() and mine.read_bytes() == paper.read_bytes())
+
+
+# results/validation.csv, made only where there is something to compare (domain.compares_with_paper)
+VALIDATION_TABLE = (
+    ["results/validation.csv"]
+    if compares_with_paper(FLAGS["validate"], own_validation_file(), CATALOG)
+    else []
+)
 
 
 def validation_file_name(wildcards):

@@ -11,7 +11,8 @@ rule tables:
         fits="results/tables/fits.csv",
         collapse="results/collapse.json",
         critical="results/tables/critical_height.csv",
-        validation="results/validation.csv",
+        # none where nothing is compared (domain.compares_with_paper): the table says so
+        validation=VALIDATION_TABLE,
         model_comparison="results/tables/model_comparison.csv",
         two_stage="results/collapse_two_stage.json",
         datasets="results/tables/datasets.csv",

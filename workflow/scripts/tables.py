@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import pandas as pd
+
 from fakirplane import __version__
 from fakirplane.contracts import CRITICAL_HEIGHT, DATASETS, FITS, MODEL_COMPARISON, VALIDATION
 from fakirplane.io.files import read_json, read_table, write_text
@@ -14,7 +16,13 @@ from fakirplane.validate import load_validation_file
 def main(snakemake):
     inp = snakemake.input
     fits = read_table(inp.fits, FITS)
-    validation = read_table(inp.validation, VALIDATION)
+    # No validation table: the datasets are not the paper's and nothing was asked to compare.
+    compared = bool(inp.validation)
+    validation = (
+        read_table(inp.validation, VALIDATION)
+        if compared
+        else pd.DataFrame(columns=list(VALIDATION.columns))
+    )
     model_comparison = read_table(inp.model_comparison, MODEL_COMPARISON)
     datasets = read_table(inp.datasets, DATASETS)
     published = load_validation_file(inp.published)
@@ -34,7 +42,7 @@ def main(snakemake):
     rendered = {
         "macros": render_macros(values),
         "fits_table": tex_tables.render_fits_table(fits),
-        "validation_table": tex_tables.render_validation_table(validation),
+        "validation_table": tex_tables.render_validation_table(validation, compared),
         "model_comparison_table": tex_tables.render_model_comparison_table(model_comparison),
         "datasets_table": tex_tables.render_datasets_table(tex_tables.dataset_records(datasets)),
         "estimators_table": tex_tables.render_estimators_table(snakemake.params.study["rows"]),

@@ -142,8 +142,10 @@ def _cell(x: Any) -> TexSafe:
     return fmt_general(x)
 
 
-def render_validation_table(validation: pd.DataFrame) -> str:
-    """Published against reproduced values, with the 95% CI, the tolerance and the verdict.
+def render_validation_table(validation: pd.DataFrame, compared: bool = True) -> str:
+    """Published against reproduced values, with the 95% CI, the tolerance and the verdict;
+    ``compared`` false: nothing was compared (domain.compares_with_paper), and the table says
+    why in place of its rows.
 
     The tolerance is an absolute difference in the quantity's unit (optional column ``unit``).
 
@@ -184,6 +186,7 @@ def render_validation_table(validation: pd.DataFrame) -> str:
         n_paper_pass=sum(1 for r in rows if r["paper_pass"]),
         n_total=len(rows),
         has_unit="unit" in validation.columns,
+        compared=compared,
     )
 
 
