@@ -269,13 +269,16 @@ PUBLISHED = user_or_workflow_file(config.get("published"), PUBLISHED_NAME)
 
 def own_validation_file():
     """Whether `published` names a validation file of one's own: any file whose bytes are not
-    the workflow's config/published.yaml (the paper's numbers; a deployed project holds a copy)."""
+    the workflow's config/published.yaml (the paper's numbers; a deployed project holds a copy).
+    """
     given = config.get("published")
     if not given:
         return False
     paper = Path(str(workflow_file(PUBLISHED_NAME_PAPER)))
     mine = Path(given)
-    return not (mine.is_file() and paper.is_file() and mine.read_bytes() == paper.read_bytes())
+    return not (
+        mine.is_file() and paper.is_file() and mine.read_bytes() == paper.read_bytes()
+    )
 
 
 # results/validation.csv, made only where there is something to compare (domain.compares_with_paper)
