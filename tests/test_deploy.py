@@ -36,18 +36,19 @@ def _readme_block(language: str, contains: str) -> str:
     return next(t for _, lang, t in readme_blocks() if lang == language and contains in t)
 
 
-# A project of one's own, as the README writes it: its Snakefile (the module read from the local
-# checkout, as the README says for a clone on disk, instead of github(...)) and its config (the
-# README's config.yaml with the keys of its "CI for your own figures" section).
-PROJECT_SNAKEFILE = re.sub(
-    r"github\([^)]*\)", '"{snakefile}"', _readme_block("python", "module fakirplane:")
+# A project of one's own, as the README writes it: its Snakefile (the module read from this
+# checkout in place of the README's clone inside the project) and its config (the README's
+# config.yaml with the keys of its "CI for your own figures" section).
+PROJECT_SNAKEFILE = _readme_block("python", "module fakirplane:").replace(
+    '"fakirplane/workflow/Snakefile"', '"{snakefile}"'
 )
+assert "{snakefile}" in PROJECT_SNAKEFILE
 PROJECT_CONFIG = {
     **yaml.safe_load(_readme_block("yaml", "raw_data:")),
     **yaml.safe_load(_readme_block("yaml", "validate: true")),
 }
-# The README's config names the grain size of the two datasets the project holds.
-assert PROJECT_CONFIG["figures"]["fig4"]["grain_diameter_mm"] == 0.75
+# The README's config names no grain size: the figures' are derived from the datasets.
+assert "figures" not in PROJECT_CONFIG
 
 # Neither the workflow's nor Python's: written by the test runner itself, by concurrent tests'
 # imports (bytecode) or by the environment the tests run in.
@@ -284,7 +285,9 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
 
     assert filled["figures"] == {}
     declared = figure_options({})
-    assert {k: v for k, v in declared.items() if v} == main["figures"]
+    # Options whose default is derived from the datasets (null) are left out of config.yaml too.
+    stated = {k: {o: x for o, x in v.items() if x is not None} for k, v in declared.items()}
+    assert {k: v for k, v in stated.items() if v} == main["figures"]
     # The planner's seed and chunk size default to config.yaml's; its scenarios are the data's.
     assert filled["planning"] == {k: main["planning"][k] for k in ("seed", "chunk_size")}
 

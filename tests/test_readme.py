@@ -30,6 +30,11 @@ ELSEWHERE = {
     "snakedeploy deploy-workflow": (
         "test_deploy.py::test_snakedeploy_deploys_the_config_template_but_not_from_a_local_clone"
     ),
+    "git clone": "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own",
+    "git -C fakirplane": "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own",
+    "git submodule": (
+        "test_first_try.py::test_readme_submodule_line_checks_out_the_recorded_commit"
+    ),
     "snakemake --report results/report.html": (
         "test_workflow.py::test_report_holds_every_figure_and_table"
     ),

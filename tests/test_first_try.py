@@ -1,0 +1,199 @@
+"""The README's "Analysing your own logs", run as printed, on a design that is not the paper's.
+
+A newcomer's logs: one grain size that is not bundled (d_g = 0.6 mm), written by the virtual
+bench into a temporary folder, on the plane without nails and on one fakir plane at a spacing
+that is not bundled (D = 2 mm, 10 mm). The README's shell blocks run literally in bash, with
+``FAKIRPLANE`` (the one variable the README asks to set) pointing at this repository, so the
+project clones it at its current commit, installs the lock and the package from that clone, and
+builds through to the manuscript. Only what the README writes is used: its Snakefile and its
+config.yaml, extracted from it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from conftest import REPO
+
+pytestmark = [pytest.mark.slow, pytest.mark.e2e]
+
+SECTION = "In a project of your own, the workflow as a Snakemake module"
+GRAIN_MM = 0.6
+DATASETS = ["dg0.6_D2_S10.00", "dg0.6_bottom"]
+
+# The newcomer's bench design: values in the range of the paper's Fig. 3 trends, at a grain
+# size and a spacing the bundled logs do not have.
+DESIGN = {
+    "seed": 2024,
+    "defaults": {
+        **yaml.safe_load((REPO / "config/bench/paper.yaml").read_text(encoding="utf-8"))[
+            "defaults"
+        ],
+        "description": "Synthetic test logs (virtual bench): {material}, d_g = "
+        "{grain_diameter_mm:g} mm, {plane}.",
+    },
+    "planes": {
+        "bottom": {"nail_diameter_mm": None, "nail_spacing_mm": None},
+        "D2_S10": {"nail_diameter_mm": 2.0, "nail_spacing_mm": 10.0},
+    },
+    "grains": [
+        {
+            "grain_diameter_mm": GRAIN_MM,
+            "start": {"theta1_deg": 24.4, "theta2_deg": 51.0, "lambda_mm": 0.6},
+            "stop": {"theta1_deg": 22.0, "theta2_deg": 50.0, "lambda_mm": 0.62},
+            # 5.5 D d_g / Delta^2: on the paper's collapse line
+            "fakir": {"D2_S10": {"delta_tan_theta1": {"start": 0.066, "stop": 0.066}}},
+        }
+    ],
+}
+
+
+def shell(script: str, cwd: Path) -> subprocess.CompletedProcess:
+    """A README block run by bash, stopping at the first failing line, with FAKIRPLANE set
+    and nothing of the test's environment leaking in (no PYTHONPATH, no active venv)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["FAKIRPLANE"] = str(REPO)
+    return subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", script],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=3600,
+    )
+
+
+def section_blocks(heading: str) -> list[tuple[str, str]]:
+    """(language, text) of every fenced block of one "###" section of the README."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    return list(_fenced(text.split(f"### {heading}\n", 1)[1].split("\n### ", 1)[0]))
+
+
+@pytest.fixture(scope="session")
+def newcomer(tmp_path_factory) -> dict:
+    root = tmp_path_factory.mktemp("newcomer")
+    blocks = section_blocks(SECTION)
+    setup, snakefile, config, run = (
+        next(t for lang, t in blocks if lang == want and key in t)
+        for want, key in (
+            ("bash", "git clone"),
+            ("python", "module fakirplane:"),
+            ("yaml", "raw_data:"),
+            ("bash", "fakirplane check raw_data"),
+        )
+    )
+    made = shell(setup, root)
+    project = root / "my-project"
+    if made.returncode == 0:
+        (project / "Snakefile").write_text(snakefile + "\n", encoding="utf-8")
+        (project / "config").mkdir()
+        (project / "config/config.yaml").write_text(config + "\n", encoding="utf-8")
+        design = root / "design.yaml"
+        design.write_text(yaml.safe_dump(DESIGN, sort_keys=False), encoding="utf-8")
+        bench = subprocess.run(
+            [sys.executable, "-m", "fakirplane", "bench", str(design), "--out", "raw_data"],
+            cwd=project,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        assert "wrote 2 datasets" in bench.stdout, bench.stdout + bench.stderr
+    built = shell(run, project) if made.returncode == 0 else None
+    return {"project": project, "setup": made, "run": built, "config": yaml.safe_load(config)}
+
+
+def test_readme_module_path_builds_a_design_of_its_own(newcomer):
+    setup, run, project = newcomer["setup"], newcomer["run"], newcomer["project"]
+    assert setup.returncode == 0, setup.stderr[-4000:]
+    # The workflow is the repository's own, at its current commit.
+    head = subprocess.run(
+        ["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    cloned = subprocess.run(
+        ["git", "-C", str(project / "fakirplane"), "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    assert cloned == head
+    assert run.returncode == 0, run.stderr[-4000:]
+    for name in DATASETS:
+        assert f"ok: {name}: 16 runs" in run.stdout, run.stdout
+    # The config names nothing of the design: raw_data only.
+    assert newcomer["config"] == {"raw_data": "raw_data"}
+    fits = pd.read_csv(project / "results/tables/fits.csv")
+    assert sorted(fits["dataset"]) == sorted(DATASETS * 2)
+    assert fits["identified"].astype(str).str.lower().eq("true").all(), fits.to_string()
+    # The figures and the forest show the data's own grain size.
+    fig4 = pd.read_csv(project / "results/figures/fig4.csv")
+    assert set(fig4["dataset"]) == set(DATASETS)
+    fig2 = pd.read_csv(project / "results/figures/fig2.csv")
+    assert set(fig2["dataset"]) == {"dg0.6_bottom"}
+    forest = json.loads((project / "results/forest/trunks_rocks.json").read_text())
+    assert json.dumps(forest).count("dg0.6_bottom") >= 1
+    # Nothing compared with the paper: the logs are not of its design and none was asked.
+    assert not (project / "results/validation.csv").exists()
+    tex = (project / "results/tex/validation_table.tex").read_text(encoding="utf-8")
+    assert "No comparison with the values published" in tex
+    assert (project / "results/manuscript/manuscript.pdf").stat().st_size > 10_000
+
+
+def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):
+    """The README's CI script gets the workflow with `git submodule update --init fakirplane`:
+    a project that added it as a submodule (the README's step 1 for a project kept in git)
+    gets the same commit back in a fresh clone of itself."""
+    ci = next(t for lang, t in section_blocks("CI for your own figures") if lang == "bash")
+    line = next(x for x in ci.splitlines() if x.startswith("git submodule update"))
+    project = tmp_path / "project"
+    project.mkdir()
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "protocol.file.allow=always"]
+    for args in (
+        ["init", "--quiet"],
+        ["submodule", "--quiet", "add", str(REPO), "fakirplane"],
+        ["commit", "--quiet", "-m", "the workflow as a submodule"],
+    ):
+        subprocess.run([*git, *args], cwd=project, check=True, capture_output=True)
+    fresh = tmp_path / "fresh"
+    subprocess.run(["git", "clone", "--quiet", str(project), str(fresh)], check=True)
+    env = {**os.environ, "GIT_CONFIG_COUNT": "1"}
+    env["GIT_CONFIG_KEY_0"], env["GIT_CONFIG_VALUE_0"] = "protocol.file.allow", "always"
+    proc = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", line.split("#")[0]],
+        cwd=fresh,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    recorded = subprocess.run(
+        ["git", "-C", str(fresh / "fakirplane"), "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    head = subprocess.run(
+        ["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert recorded == head
+    assert (fresh / "fakirplane/workflow/Snakefile").is_file()
+
+
+def _fenced(text: str):
+    lines = iter(text.splitlines())
+    for line in lines:
+        stripped = line.strip()
+        if stripped.startswith("```") and stripped != "```":
+            indent = len(line) - len(line.lstrip())
+            body = []
+            for inner in lines:
+                if inner.strip() == "```":
+                    break
+                body.append(inner[indent:])
+            yield stripped[3:], "\n".join(body)
