@@ -67,7 +67,7 @@ manuscript: true
 
 # Forest design scenarios: results/forest/<name>.{json,pdf}
 forest:
-  # reference_grain_diameter_mm: left out, Fig. 4's grain size (config/README.md)
+  reference_grain_diameter_mm: null   # derived from the datasets: Fig. 4's grain size (config/README.md)
   scenarios:
     trunks_rocks:
       description: "0.2 m trunks at 4 m spacing holding 5 cm rocks"
