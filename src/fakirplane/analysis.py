@@ -294,7 +294,7 @@ def collapse(
 
 
 # What the planner takes from the reported collapse, beside every grain size's bottom curves.
-PRIOR_KEYS = ("slope", "slope_ci95", "tau", "tau_ci95")
+PRIOR_KEYS = ("slope", "slope_ci95", "tau", "tau_ci95", "n_planes", "scatter_estimated")
 
 
 def planner_priors(fits: pd.DataFrame, summary: Mapping) -> dict:

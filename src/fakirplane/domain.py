@@ -468,3 +468,23 @@ def shown_grains_mm(catalog: Catalog) -> list[float]:
     if len(grains) <= SHOWN_GRAINS_MAX:
         return grains
     return [grains[0], grains[(len(grains) - 1) // 2], grains[-1]]
+
+
+# Below this many fakir planes their scatter about the collapse line (tau) cannot be estimated:
+# the collapse takes tau = 0, and every output that quotes its slope says so (scatter_caveat).
+MIN_PLANES_FOR_SCATTER = 3
+
+
+def scatter_caveat(collapse: Mapping) -> str | None:
+    """What an output quoting the collapse slope adds when the planes could not tell their
+    scatter about the line (a collapse summary with ``scatter_estimated`` false); None when the
+    scatter was estimated or the summary does not say (a slope given by hand)."""
+    if collapse.get("scatter_estimated") is not False:
+        return None
+    n = collapse.get("n_planes")
+    planes = "" if n is None else f"{int(n)} plane{'' if int(n) == 1 else 's'}, "
+    return (
+        f"the scatter of the planes about the collapse line is unknown ({planes}fewer than "
+        f"{MIN_PLANES_FOR_SCATTER}): the slope's interval assumes tau = 0, that the planes lie "
+        "on the line"
+    )

@@ -17,6 +17,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..domain import scatter_caveat
 from ..science.stats import Z95
 from .style import (
     BLACK,
@@ -154,7 +155,7 @@ def fig5(collapse_points: pd.DataFrame, summary: Mapping[str, Any]) -> tuple[Fig
             )
             labels.append(label)
         _add_unidentified_points_entry(rows, handles, labels)
-        _finish_axes(ax, handles, labels, line_x[-1], r"$d_g$ (mm)", empty=not rows)
+        _finish_axes(ax, handles, labels, line_x[-1], r"$d_g$ (mm)", not rows, summary)
     return fig, data_frame(rows)
 
 
@@ -170,10 +171,25 @@ def _spacing_entry(summary: Mapping[str, Any], plane: tuple[float, float]) -> di
     return None
 
 
-def _finish_axes(ax, handles, labels, x_right, x_label, empty: bool) -> None:
-    """The legend, the zero line and the labels both collapse figures share."""
+def _finish_axes(ax, handles, labels, x_right, x_label, empty: bool, summary=None) -> None:
+    """The legend, the zero line and the labels both collapse figures share; where the planes
+    could not tell their scatter about the line, a note that the slopes' intervals assume it
+    is 0."""
     if empty:
         no_data(ax, "no fakir-plane fits")
+    elif summary is not None and scatter_caveat(summary):
+        n = summary.get("n_planes")
+        ax.text(
+            0.98,
+            0.03,
+            f"{n} plane{'' if n == 1 else 's'}: scatter about the line unknown;\n"
+            r"intervals assume $\tau = 0$",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize="x-small",
+            color="0.3",
+        )
     ax.axhline(0.0, color="0.6", linewidth=0.4, zorder=0)
     ax.set_xlim(0, x_right)
     ax.set_xlabel(x_label)
@@ -220,5 +236,5 @@ def fig6(collapse_points: pd.DataFrame, summary: Mapping[str, Any]) -> tuple[Fig
                 line_x, slope, (lo, hi), "x_D_dg_over_spacing2", series="collapse fit"
             )
         empty = not any(r["kind"] == "point" for r in rows)
-        _finish_axes(ax, handles, labels, line_x[-1], r"$D\,d_g/\Delta^2$", empty)
+        _finish_axes(ax, handles, labels, line_x[-1], r"$D\,d_g/\Delta^2$", empty, summary)
     return fig, data_frame(rows)

@@ -132,6 +132,11 @@ def format_text(result: dict) -> str:
         f"Bottom: {inp['bottom_source']}",
         f"Collapse slope (alpha h_s / d_g) = {readable_number(inp['collapse_slope'])} "
         f"{_fmt_ci(inp['collapse_slope_ci95'])} (95% CI)",
+        *(
+            [_wrap(inp["collapse_scatter_caveat"], "  ")]
+            if "collapse_scatter_caveat" in inp
+            else []
+        ),
         "",
         "Limits of the data:",
     ]

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..domain import bottom_rows, same_grain
+from ..domain import bottom_rows, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from .latex import (
@@ -253,6 +253,13 @@ def _forest_caveat(r: Results) -> str:
     return "every ratio of this scenario lies within the ranges the experiments covered"
 
 
+def _scatter_note(r: Results) -> str:
+    """After the collapse slope's interval: nothing where the planes' scatter was estimated,
+    else a parenthesis saying that it is unknown (domain.scatter_caveat)."""
+    caveat = scatter_caveat(r.collapse)
+    return f" ({caveat})" if caveat else ""
+
+
 def _forest_input(name: str) -> Callable[[Results], float]:
     return lambda r: float(r.scenario["inputs"][name])
 
@@ -348,6 +355,8 @@ _ENTRIES = [
           lambda r: _lo(r.collapse.get("tau_ci95"))),
     Macro("collapse_tau_ci_hi", "upper 95% bound of collapse_tau (REML profile)", fixed(4),
           lambda r: _hi(r.collapse.get("tau_ci95"))),
+    Macro("collapse_scatter_note", "after the slope's interval: the planes' scatter unknown, "
+          "or nothing", TEXT, _scatter_note),
     Macro("collapse_rho", "correlation of a plane's start and stop offsets from the line (REML)",
           fixed(2), lambda r: nan_if_none(r.collapse.get("rho"))),
     Macro("collapse_n_planes", "fakir planes in the collapse", INTEGER,

@@ -74,6 +74,11 @@ def _design_lines(result: dict) -> list[str]:
     lines.append(
         f"Priors: {p['source']}; collapse slope {_n(p['collapse_slope'])}, tau {_n(p['tau'])}"
     )
+    if p.get("tau_caveat"):
+        caveat = (
+            f"tau: {p['tau_caveat']}; give a stated prior (--tau, or priors.tau) to plan with one"
+        )
+        lines.append(_wrap(caveat, "  "))
     return lines
 
 

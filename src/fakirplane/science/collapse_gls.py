@@ -40,12 +40,12 @@ import math
 import numpy as np
 from scipy import optimize
 
+from ..domain import MIN_PLANES_FOR_SCATTER
 from .stats import Z95, t_quantile
 
 STRUCTURES = ("independent", "shared", "correlated")
-# Below this many planes their scatter about the line is not estimated: tau is taken as 0 and the
-# interval is normal (the results say so).
-MIN_PLANES_FOR_SCATTER = 3
+# Below MIN_PLANES_FOR_SCATTER planes (domain.py) their scatter about the line is not
+# estimated: tau is taken as 0 and the interval is normal (the results say so).
 INTERVALS = ("wald", "hksj", "profile")
 CHI2_1_95 = 3.841458820694124
 # The grid of log tau^2 (about the median first-stage variance) on which REML is bracketed.

@@ -39,6 +39,7 @@ from ..domain import (
     obstacles_per_mm2,
     parse_flag,
     same_grain,
+    scatter_caveat,
 )
 from ..errors import InputError, Problem
 from .critical import CROSSOVER, critical_thickness_eq6_mm, crossover_thickness
@@ -328,6 +329,7 @@ def scenario_result(
             "is used in eq. (3), assuming the obstacles still act independently."
         )
 
+    caveat = scatter_caveat(collapse)
     h_s_over_d, h_s_ci, h_s_source = _flowing_thickness(v, collapse)
     curves = {
         curve: _curve_result(curve, v["curves"][curve], lambda_scale, v, x, notes, reasons)
@@ -347,6 +349,8 @@ def scenario_result(
             "bottom_grain_diameter_mm": ref_grain,
             "collapse_slope": v["slope"],
             "collapse_slope_ci95": list(v["slope_ci95"]),
+            # only where the collapse could not estimate its planes' scatter
+            **({"collapse_scatter_caveat": caveat} if caveat else {}),
             "alpha": v["alpha"],
             "alpha_sd": v["alpha_sd"],
         },

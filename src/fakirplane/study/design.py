@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..domain import CURVES, forest_abscissa, grain_key, same_grain
+from ..domain import CURVES, forest_abscissa, grain_key, same_grain, scatter_caveat
 from ..errors import InputError, Problem
 from ..science.forest_inputs import GRAIN_MM_BOUNDS, finite_number
 from ..science.law import theta1_on_plane_deg
@@ -74,6 +74,9 @@ class Priors:
     # The range of each fitted quantity, "theta1_deg:start" etc., grain_diameter_mm, and the
     # 95 % intervals of collapse_slope and tau: what the priors are compared with.
     data_range: Mapping | None = None
+    # Where tau is 0 because nothing could estimate it (a fitted collapse of fewer than three
+    # planes, or no tau given): what the plan says its answer assumes.
+    tau_caveat: str | None = None
 
     def curves_at(self, grain_diameter_mm: float) -> dict:
         """{curve: {theta1_deg, theta2_deg, lambda_mm}} at one grain size."""
@@ -99,6 +102,7 @@ class Priors:
             "tau": self.tau,
             "collapse_slope_ci95": None if self.slope_ci95 is None else list(self.slope_ci95),
             "tau_ci95": None if self.tau_ci95 is None else list(self.tau_ci95),
+            **({"tau_caveat": self.tau_caveat} if self.tau_caveat else {}),
         }
 
 
@@ -292,6 +296,7 @@ def priors_from_fitted(joint: Mapping, where: str = "joint fit") -> Priors:
         tau_ci95=pair("tau_ci95"),
         fitted=True,
         data_range=data_range,
+        tau_caveat=scatter_caveat(joint),
     )
 
 
@@ -382,7 +387,18 @@ def _direct_priors(raw: Mapping, base: Priors | None, bad) -> Priors | None:
         tau_ci95=None if base is None else base.tau_ci95,
         fitted=base is not None and lengths != {1},
         data_range=None if base is None else base.data_range,
+        tau_caveat=_tau_caveat(raw, base),
     )
+
+
+def _tau_caveat(raw: Mapping, base: Priors | None) -> str | None:
+    """A tau given directly is a stated prior; else the fitted one's caveat, or, with no fitted
+    results, that tau = 0 is assumed."""
+    if "tau" in raw:
+        return None
+    if base is None:
+        return "no tau given: the answer assumes tau = 0, that the planes lie on the line"
+    return base.tau_caveat
 
 
 def _broadcast(a, b):
