@@ -5,15 +5,21 @@ from pathlib import Path
 import pytest
 
 from fakirplane.domain import (
+    PAPER_GRAINS_MM,
     Entry,
     Plane,
     bottom_rows,
     build_catalog,
+    compares_with_paper,
+    datasets_are_the_papers,
     forest_abscissa,
     is_fakir,
     is_fakir_spacing,
     parse_flag,
     same_grain,
+    scatter_caveat,
+    shown_grain_mm,
+    shown_grains_mm,
 )
 from fakirplane.errors import InputError
 
@@ -175,3 +181,55 @@ def test_read_table_types_the_flag_columns_of_a_contract(tmp_path):
     assert table["paper_method_pass"].tolist() == [True, False, pd.NA, True]
     assert table["pass"].tolist() == [True, False, pd.NA, False]
     assert table["quantity"].tolist() == ["q"] * 4
+
+
+def catalog_of(*planes_by_grain):
+    """A catalog of (grain, [spacings of its fakir planes]) pairs, each with its bottom."""
+    entries = []
+    for grain, spacings in planes_by_grain:
+        entries.append(entry(f"dg{grain}_bottom", grain))
+        entries += [entry(f"dg{grain}_S{s}", grain, s) for s in spacings]
+    return build_catalog(entries)
+
+
+def test_the_shown_grain_sizes_are_the_papers_where_the_data_hold_them_else_the_datas():
+    paper = catalog_of(*[(g, [14.1421, 7.0711]) for g in PAPER_GRAINS_MM])
+    assert shown_grains_mm(paper) == [0.33, 0.75, 1.2]
+    assert shown_grain_mm(paper) == 0.75
+    # A design of one's own: one grain size that is not the paper's.
+    own = catalog_of((0.6, [10.0]))
+    assert shown_grains_mm(own) == [0.6] and shown_grain_mm(own) == 0.6
+    # Several: the grain size with the most fakir planes; among as many, the middle one.
+    assert shown_grain_mm(catalog_of((0.4, [10.0]), (0.9, [10.0, 7.0]), (1.5, []))) == 0.9
+    assert shown_grain_mm(catalog_of((0.4, [10.0]), (0.6, [10.0]), (0.9, [10.0]))) == 0.6
+    assert shown_grain_mm(catalog_of((0.4, [10.0]), (0.9, [10.0]))) == 0.4
+    # Fig. 2: all (at most three), else the smallest, the middle one and the largest.
+    five = catalog_of(*[(g, []) for g in (0.2, 0.4, 0.6, 0.8, 1.1)])
+    assert shown_grains_mm(five) == [0.2, 0.6, 1.1]
+    # The paper's 0.75 without its 0.33 and 1.2: Fig. 4 shows it, Fig. 2 the data's own.
+    partial = catalog_of((0.75, [14.1421]), (0.6, [10.0, 7.0]))
+    assert shown_grain_mm(partial) == 0.75 and shown_grains_mm(partial) == [0.6, 0.75]
+
+
+def test_the_paper_is_compared_only_when_asked_or_when_every_dataset_is_of_its_design():
+    paper_pair = catalog_of((0.75, [14.1421]))
+    assert datasets_are_the_papers(paper_pair)
+    # A spacing written to four decimals of 10 sqrt(2) is the paper's; 10 mm is not.
+    assert datasets_are_the_papers(catalog_of((0.75, [14.142136])))
+    assert not datasets_are_the_papers(catalog_of((0.75, [10.0])))
+    # One dataset of another grain size makes the whole set another design.
+    mixed = catalog_of((0.75, [14.1421]), (0.6, []))
+    assert not datasets_are_the_papers(mixed)
+    assert not compares_with_paper(False, False, mixed)
+    assert compares_with_paper(True, False, mixed)  # validate: true
+    assert compares_with_paper(False, True, mixed)  # a validation file of one's own
+    assert compares_with_paper(False, False, paper_pair)
+
+
+def test_the_few_plane_caveat_is_said_only_where_the_scatter_was_not_estimated():
+    one = scatter_caveat({"scatter_estimated": False, "n_planes": 1})
+    assert "unknown (1 plane, fewer than 3)" in one and "assumes tau = 0" in one
+    assert "(2 planes, fewer than 3)" in scatter_caveat({"scatter_estimated": False, "n_planes": 2})
+    assert scatter_caveat({"scatter_estimated": True, "n_planes": 14}) is None
+    # A slope given by hand says nothing of its planes: no caveat is made up.
+    assert scatter_caveat({"slope": 5.5}) is None

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import matplotlib as mpl
 import numpy as np
@@ -762,3 +763,50 @@ def test_a_new_figure_is_one_module_and_one_registry_line(tmp_path):
     assert planned_jobs(everything.stdout)["figure"] == len(figures.MODULES)
     provenance = everything.stdout.split("rule provenance:")[1].split("jobid:")[0]
     assert "results/figures/throwaway.csv" in provenance
+
+
+@pytest.mark.parametrize("draw", ["fig5", "fig6"])
+def test_collapse_figures_say_when_the_planes_scatter_is_unknown(draw):
+    points, summary = make_collapse()
+
+    def notes(summary):
+        fig, _ = getattr(fig_collapse, draw)(points, summary)
+        return [t.get_text() for t in fig.axes[0].texts]
+
+    assert not any("scatter" in t for t in notes(summary))
+    few = notes({**summary, "n_planes": 2, "scatter_estimated": False})
+    assert any("2 planes: scatter about the line unknown" in t and "tau = 0" in t for t in few)
+
+
+def test_a_grain_size_the_config_names_must_be_one_of_the_datas():
+    from fakirplane.domain import Entry, build_catalog
+    from fakirplane.report.figures import Context
+
+    catalog = build_catalog(
+        [
+            Entry("b", Path("raw/b"), {"grain_diameter_mm": 0.6, "nail_spacing_mm": None}),
+            Entry(
+                "f",
+                Path("raw/f"),
+                {"grain_diameter_mm": 0.6, "nail_diameter_mm": 2.0, "nail_spacing_mm": 10.0},
+            ),
+        ]
+    )
+    config = {"forest": {"reference_grain_diameter_mm": None}, "figures": {}}
+    derived = Context(config, catalog)
+    derived.check_options()
+    assert derived.fig2_grains_mm() == [0.6] and derived.fig4_grain_mm() == 0.6
+    assert derived.forest_reference_grain_mm() == 0.6
+    named = {
+        "forest": {"reference_grain_diameter_mm": 0.75},
+        "figures": {"fig4": {"grain_diameter_mm": 0.75}, "fig2": {"grain_diameters_mm": [0.6]}},
+    }
+    with pytest.raises(InputError) as error:
+        Context(named, catalog).check_options()
+    text = error.value.render()
+    for key in (
+        "forest.reference_grain_diameter_mm = 0.75",
+        "figures.fig4.grain_diameter_mm = 0.75",
+    ):
+        assert key in text, text
+    assert "fig2" not in text and "name one of 0.6 (mm)" in text

@@ -608,3 +608,19 @@ def test_dispatcher_rejects_unknown_command():
     # argparse names the bad command and lists the known ones (fakirplane.cli).
     assert "invalid choice: 'frost'" in out.stderr and "forest" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_a_slope_of_fewer_than_three_planes_is_quoted_with_its_unknown_scatter():
+    scenario = {"obstacle_diameter_mm": 200, "spacing_mm": 4000, "grain_diameter_mm": 50}
+    few = {**COLLAPSE, "n_planes": 1, "scatter_estimated": False, "tau": 0.0}
+    result = run(scenario, collapse=few)
+    caveat = result["inputs"]["collapse_scatter_caveat"]
+    assert "unknown (1 plane, fewer than 3)" in caveat and "assumes tau = 0" in caveat
+    text = forest_text.format_text(result)
+    slope_line = text.index("Collapse slope")
+    assert text.index("the scatter of the planes about the collapse line") > slope_line
+    # Enough planes, or a slope given by hand: no caveat.
+    for collapse in ({**COLLAPSE, "n_planes": 14, "scatter_estimated": True}, COLLAPSE):
+        result = run(scenario, collapse=collapse)
+        assert "collapse_scatter_caveat" not in result["inputs"]
+        assert "scatter of the planes" not in forest_text.format_text(result)

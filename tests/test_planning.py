@@ -494,3 +494,29 @@ def test_workflow_writes_a_scenarios_plan_with_its_checked_replicates(tmp_path):
     assert (out / "quick.pdf").read_bytes()[:4] == b"%PDF"
     again = run_snakemake(work, *SMALL_RUN, target, "--configfile", str(extra), "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_the_plan_says_when_its_answer_assumes_tau_zero():
+    groups = [
+        {
+            "grain_diameter_mm": 0.6,
+            "curve": c,
+            "theta1_inf_deg": 24.0,
+            "theta2_deg": 50.0,
+            "lambda_mm": 0.6,
+        }
+        for c in ("start", "stop")
+    ]
+    one_plane = {"groups": groups, "slope": 5.5, "tau": 0.0}
+    one_plane.update(n_planes=1, scatter_estimated=False)
+    fitted = priors_from_fitted(one_plane)
+    assert "unknown (1 plane, fewer than 3)" in fitted.describe()["tau_caveat"]
+    enough = priors_from_fitted({**one_plane, "n_planes": 14, "scatter_estimated": True})
+    assert "tau_caveat" not in enough.describe()
+    # A tau given directly is a stated prior; priors given without one assume tau = 0.
+    stated = design(priors={**BEADS, "tau": 0.01}).priors
+    assert stated.tau_caveat is None
+    unstated = design(priors={k: v for k, v in BEADS.items() if k != "tau"}).priors
+    assert "assumes tau = 0" in unstated.tau_caveat
+    over_fit = check_design({**SMALL, "priors": {"collapse_slope": 5.0}}, bench.DEFAULTS, one_plane)
+    assert over_fit.priors.tau_caveat == fitted.tau_caveat
