@@ -55,6 +55,12 @@ DESIGN = {
 }
 
 
+def git_head(folder: Path) -> str:
+    return subprocess.run(
+        ["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+
+
 def shell(script: str, cwd: Path) -> subprocess.CompletedProcess:
     """A README block run by bash, stopping at the first failing line, with FAKIRPLANE set
     and nothing of the test's environment leaking in (no PYTHONPATH, no active venv)."""
@@ -89,6 +95,7 @@ def newcomer(tmp_path_factory) -> dict:
             ("bash", "fakirplane check raw_data"),
         )
     )
+    head = git_head(REPO)  # before the clone: a commit made meanwhile is not the one cloned
     made = shell(setup, root)
     project = root / "my-project"
     if made.returncode == 0:
@@ -106,23 +113,20 @@ def newcomer(tmp_path_factory) -> dict:
         )
         assert "wrote 2 datasets" in bench.stdout, bench.stdout + bench.stderr
     built = shell(run, project) if made.returncode == 0 else None
-    return {"project": project, "setup": made, "run": built, "config": yaml.safe_load(config)}
+    return {
+        "project": project,
+        "setup": made,
+        "run": built,
+        "config": yaml.safe_load(config),
+        "head": head,
+    }
 
 
 def test_readme_module_path_builds_a_design_of_its_own(newcomer):
     setup, run, project = newcomer["setup"], newcomer["run"], newcomer["project"]
     assert setup.returncode == 0, setup.stderr[-4000:]
-    # The workflow is the repository's own, at its current commit.
-    head = subprocess.run(
-        ["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    cloned = subprocess.run(
-        ["git", "-C", str(project / "fakirplane"), "rev-parse", "HEAD"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    assert cloned == head
+    # The workflow is the repository's own, at its commit.
+    assert git_head(project / "fakirplane") == newcomer["head"]
     assert run.returncode == 0, run.stderr[-4000:]
     for name in DATASETS:
         assert f"ok: {name}: 16 runs" in run.stdout, run.stdout
@@ -172,16 +176,7 @@ def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):
         text=True,
     )
     assert proc.returncode == 0, proc.stderr
-    recorded = subprocess.run(
-        ["git", "-C", str(fresh / "fakirplane"), "rev-parse", "HEAD"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    head = subprocess.run(
-        ["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    assert recorded == head
+    assert git_head(fresh / "fakirplane") == git_head(project / "fakirplane")
     assert (fresh / "fakirplane/workflow/Snakefile").is_file()
 
 
