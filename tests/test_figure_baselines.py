@@ -164,13 +164,24 @@ def _figure_settings() -> dict:
     return config["figures"]
 
 
+def _bundled_catalog():
+    """The bundled datasets: the config leaves the figures' grain sizes to the data's rule."""
+    from fakirplane.io.logs import discover
+
+    return discover(REPO / "raw_data")
+
+
 def check_fig2(results: Path) -> list[str]:
-    grains = _figure_settings()["fig2"]["grain_diameters_mm"]
+    from fakirplane.domain import shown_grains_mm
+
+    grains = shown_grains_mm(_bundled_catalog())
     return _stability_figure(results, "fig2", _datasets(results, grains, bottom_only=True))
 
 
 def check_fig4(results: Path) -> list[str]:
-    grain = _figure_settings()["fig4"]["grain_diameter_mm"]
+    from fakirplane.domain import shown_grain_mm
+
+    grain = shown_grain_mm(_bundled_catalog())
     return _stability_figure(results, "fig4", _datasets(results, [grain], bottom_only=False))
 
 

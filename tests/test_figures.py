@@ -675,7 +675,7 @@ FIGURE = Figure(
     draw=draw,
     inputs=lambda c: {
         "fits": series_files(
-            c.series_with_grains([c.options("fig4")["grain_diameter_mm"]]), "fits.json"
+            c.series_with_grains([c.fig4_grain_mm()]), "fits.json"
         )
     },
     settings=lambda c: {"panel": c.options("throwaway")["panel"]},
@@ -689,7 +689,7 @@ def test_figure_options_take_the_declared_defaults_and_name_every_bad_key():
     options = figures.figure_options(given)
     assert given == {"fig2": {"grain_diameters_mm": [0.5]}, "fig1": {"tilt_deg": 30}}  # a copy
     assert options["fig2"] == {"grain_diameters_mm": [0.5]}
-    assert options["fig4"] == {"grain_diameter_mm": 0.75}
+    assert options["fig4"] == {"grain_diameter_mm": None}  # derived from the datasets
     assert options["fig1"]["tilt_deg"] == 30 and options["fig1"]["nail_height_mm"] == 35
     assert set(options) == set(figures.MODULES)
     with pytest.raises(InputError) as caught:
