@@ -17,9 +17,9 @@ def main(snakemake):
     inp = snakemake.input
     fits = read_table(inp.fits, FITS)
     # No validation table: the datasets are not the paper's and nothing was asked to compare.
-    compared = bool(inp.validation)
+    compared = len(inp.validation) > 0
     validation = (
-        read_table(inp.validation, VALIDATION)
+        read_table(inp.validation[0], VALIDATION)
         if compared
         else pd.DataFrame(columns=list(VALIDATION.columns))
     )
