@@ -20,11 +20,15 @@ rule provenance:
     params:
         depends=provenance_map(),
         # The study's settings do not enter any result the provenance covers; the figures'
-        # options as used, their defaults filled in.
+        # options and the forest's reference grain as used, their defaults filled in or derived.
         config={
             **{key: value for key, value in config.items() if key != "study"},
             **FLAGS,
             "figures": FIGURE_CONTEXT.all_options(),
+            "forest": {
+                **config["forest"],
+                "reference_grain_diameter_mm": FOREST_REFERENCE_GRAIN_MM,
+            },
         },
         code=workflow_code(),
     script:

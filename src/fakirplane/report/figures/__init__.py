@@ -67,8 +67,12 @@ class Context:
         return self._options[name]
 
     def all_options(self) -> dict[str, dict]:
-        """Every figure's options (a copy), by figure name."""
-        return copy.deepcopy(self._options)
+        """Every figure's options (a copy), by figure name, the grain sizes derived from the
+        datasets where the config leaves them out (as the figures use them)."""
+        options = copy.deepcopy(self._options)
+        options["fig2"]["grain_diameters_mm"] = self.fig2_grains_mm()
+        options["fig4"]["grain_diameter_mm"] = self.fig4_grain_mm()
+        return options
 
     def check_options(self) -> None:
         """Raise InputError now if any figure's options are bad, or a grain size the config
