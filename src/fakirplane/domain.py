@@ -377,10 +377,10 @@ def _link_references(catalog: Catalog) -> None:
 
 
 # Physical plausibility of a dataset, checked before any fit (io.plausibility applies them).
-# The layer poured at the start of a run, h/d_g: thinner than one grain it cannot avalanche (no
-# layer covers the plane), thicker than 100 grains it is no thin layer on a rough incline (the
+# The layer poured at the start of a run, h/d_g: thinner than half a grain it covers no plane and
+# no avalanche can sweep it, thicker than 100 grains it is no thin layer on a rough incline (the
 # paper pours h/d_g <~ 20). A value outside is almost always a unit slip (g/kg, mm/cm/m).
-POUR_H_OVER_D_RANGE = (1.0, 100.0)
+POUR_H_OVER_D_RANGE = (0.5, 100.0)
 # Where a unit slip's correction should land a pour to count as the likely cause: the middle
 # of the range, where real pours lie (the bundled logs pour 4-20 grains).
 POUR_H_OVER_D_TYPICAL = (2.0, 50.0)

@@ -5,5 +5,5 @@ failing:
 fragments:
 - avalanches.csv, line 6, column 'mass_g'
 - the pour of run 2 (1 of 3)
-- h/d_g = 0.329, thinner than 1 d_g
+- h/d_g = 0.329, thinner than 0.5 d_g
 - check the poured mass_g
