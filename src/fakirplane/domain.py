@@ -374,3 +374,125 @@ def _link_references(catalog: Catalog) -> None:
         catalog.reference[group] = match[0]
     if problems:
         raise InputError(problems, title="missing bottom reference")
+
+
+# Physical plausibility of a dataset, checked before any fit (io.plausibility applies them).
+# The layer poured at the start of a run, h/d_g: thinner than half a grain it covers no plane and
+# no avalanche can sweep it, thicker than 100 grains it is no thin layer on a rough incline (the
+# paper pours h/d_g <~ 20). A value outside is almost always a unit slip (g/kg, mm/cm/m).
+POUR_H_OVER_D_RANGE = (0.5, 100.0)
+# Where a unit slip's correction should land a pour to count as the likely cause: the middle
+# of the range, where real pours lie (the bundled logs pour 4-20 grains).
+POUR_H_OVER_D_TYPICAL = (2.0, 50.0)
+# A plane shorter or narrower than this (mm) is a length written in metres.
+PLANE_MIN_MM = 10.0
+# A plane must hold many grains along each side for a layer to form on it.
+PLANE_MIN_GRAINS = 20
+
+
+# The paper's design (Benito et al. 2012, the bundled logs'): its grain sizes, each on the plane
+# without nails and on two fakir planes of D = 2 mm nails at 10 sqrt(2) and 5 sqrt(2) mm.
+PAPER_GRAINS_MM = (0.13, 0.2, 0.33, 0.5, 0.75, 1.0, 1.2)
+PAPER_FAKIR_PLANES_MM = ((2.0, 10 * math.sqrt(2)), (2.0, 5 * math.sqrt(2)))
+# Nail sizes match the paper's to this many mm (the logs write 14.1421 for 10 sqrt(2)).
+PAPER_LENGTH_TOLERANCE_MM = 0.01
+# The grain sizes the paper's figures show: Fig. 2 three without nails, Fig. 4 one on every
+# plane (also the forest's material).
+PAPER_SHOWN_GRAINS_MM = (0.33, 0.75, 1.2)
+PAPER_SHOWN_GRAIN_MM = 0.75
+# At most this many grain sizes side by side (Fig. 2) when the data choose them.
+SHOWN_GRAINS_MAX = 3
+
+
+def is_paper_design(entry: Entry) -> bool:
+    """Whether a dataset is one of the paper's: one of its grain sizes on one of its planes."""
+    if not any(same_grain(entry.grain_diameter_mm, g) for g in PAPER_GRAINS_MM):
+        return False
+    plane = entry.plane
+    if not plane.is_fakir:
+        return True
+    return any(
+        abs(plane.nail_diameter_mm - d) <= PAPER_LENGTH_TOLERANCE_MM
+        and abs(plane.nail_spacing_mm - s) <= PAPER_LENGTH_TOLERANCE_MM
+        for d, s in PAPER_FAKIR_PLANES_MM
+    )
+
+
+def datasets_are_the_papers(catalog: Catalog) -> bool:
+    """The one rule of what is compared with the paper's numbers by default: the datasets are
+    the paper's when every one of them is of the paper's design (its grain sizes and planes).
+    Logs of another design are compared only with a validation file of one's own."""
+    return all(is_paper_design(entry) for entry in catalog.entries.values())
+
+
+def compares_with_paper(validate: bool, own_validation_file: bool, catalog: Catalog) -> bool:
+    """Whether a run compares its numbers with a validation file (results/validation.csv): when
+    the config asks (``validate``), when it names a validation file of its own, or when the
+    datasets are the paper's (then the paper's numbers are compared, and enforced only with
+    ``validate``). Logs of another design are never held against the paper's numbers unasked."""
+    return bool(validate or own_validation_file or datasets_are_the_papers(catalog))
+
+
+def bottom_grains_mm(catalog: Catalog) -> list[float]:
+    """The grain sizes on the plane without nails, ascending."""
+    return sorted({catalog.group_entry(g).grain_diameter_mm for g in catalog.bottom_groups()})
+
+
+def _has_grain(grains: list[float], grain: float) -> bool:
+    return any(same_grain(grain, g) for g in grains)
+
+
+def shown_grain_mm(catalog: Catalog) -> float:
+    """The grain size shown alone (Fig. 4, the forest's material) when the config names none:
+    the paper's (0.75 mm) where the data have it without nails; else, among the grain sizes
+    without nails, the one with the most fakir planes, and among as many the middle one (the
+    smaller of two middle ones)."""
+    grains = bottom_grains_mm(catalog)
+    if _has_grain(grains, PAPER_SHOWN_GRAIN_MM):
+        return PAPER_SHOWN_GRAIN_MM
+    planes = {g: 0 for g in grains}
+    for group in catalog.fakir_groups():
+        planes[catalog.group_entry(catalog.reference[group]).grain_diameter_mm] += 1
+    most = max(planes.values())
+    tied = [g for g, n in planes.items() if n == most]
+    return tied[(len(tied) - 1) // 2]
+
+
+def shown_grains_mm(catalog: Catalog) -> list[float]:
+    """The grain sizes shown side by side (Fig. 2) when the config names none: the paper's three
+    where the data have them all without nails; else every grain size without nails when there
+    are at most SHOWN_GRAINS_MAX, or the smallest, the middle one and the largest."""
+    grains = bottom_grains_mm(catalog)
+    if all(_has_grain(grains, g) for g in PAPER_SHOWN_GRAINS_MM):
+        return list(PAPER_SHOWN_GRAINS_MM)
+    if len(grains) <= SHOWN_GRAINS_MAX:
+        return grains
+    return [grains[0], grains[(len(grains) - 1) // 2], grains[-1]]
+
+
+# Below this many fakir planes their scatter about the collapse line (tau) cannot be estimated:
+# the collapse takes tau = 0, and every output that quotes its slope says so (scatter_caveat).
+MIN_PLANES_FOR_SCATTER = 3
+
+
+def scatter_caveat(collapse: Mapping) -> str | None:
+    """What an output quoting the collapse slope adds when the planes could not tell their
+    scatter about the line (a collapse summary with ``scatter_estimated`` false); None when the
+    scatter was estimated or the summary does not say (a slope given by hand)."""
+    if collapse.get("scatter_estimated") is not False:
+        return None
+    n = collapse.get("n_planes")
+    planes = "" if n is None else f"{int(n)} plane{'' if int(n) == 1 else 's'}, "
+    return (
+        f"the scatter of the planes about the collapse line is unknown ({planes}fewer than "
+        f"{MIN_PLANES_FOR_SCATTER}): the slope's interval assumes tau = 0, that the planes lie "
+        "on the line"
+    )
+
+
+# The conversion of a weighing into a layer thickness (science.thickness, io.plausibility).
+def mm_per_g(metadata: dict) -> float:
+    """Thickness of 1 g of grains spread over the plane at the nominal packing, in mm."""
+    area_m2 = metadata["plane_length_mm"] * metadata["plane_width_mm"] * 1e-6
+    # g -> kg (1e-3) and m -> mm (1e3) cancel: h_mm = M_g / (rho phi S_m2)
+    return 1.0 / (metadata["grain_density_kg_m3"] * metadata["packing_fraction"] * area_m2)

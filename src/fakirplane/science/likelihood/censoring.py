@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ...contracts import RUN_ENDS
-from ..thickness.weighings import mm_per_g
+from ...domain import mm_per_g
 
 if TYPE_CHECKING:
     from ...io.logs import Dataset

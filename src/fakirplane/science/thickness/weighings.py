@@ -69,7 +69,7 @@ import numpy as np
 import pandas as pd
 
 from ...contracts import POINTS, QC_MASS_BALANCE, RAW_EVENTS
-from ...domain import EVENTS_FILE
+from ...domain import EVENTS_FILE, mm_per_g
 from ...errors import Problem
 
 if TYPE_CHECKING:
@@ -176,13 +176,6 @@ def _plane_mass_g(masses_g: np.ndarray, has_residual: bool, poured_g: float, res
     after, var_after = mass_and_weighings(later, (n - k).astype(float))
     before, var_before = mass_and_weighings(later + masses_g, (n - k + 1).astype(float))
     return before, after, var_before, var_after
-
-
-def mm_per_g(metadata: dict) -> float:
-    """Thickness of 1 g of grains spread over the plane at the nominal packing, in mm."""
-    area_m2 = metadata["plane_length_mm"] * metadata["plane_width_mm"] * 1e-6
-    # g -> kg (1e-3) and m -> mm (1e3) cancel: h_mm = M_g / (rho phi S_m2)
-    return 1.0 / (metadata["grain_density_kg_m3"] * metadata["packing_fraction"] * area_m2)
 
 
 def packing_rel_sd(metadata) -> float:
