@@ -95,7 +95,8 @@ def format_trace(trace: pd.DataFrame, options: dict, columns=TRACE_COLUMNS) -> s
     decimals, angle and mass to the instruments' (a reading of -0 prints as 0)."""
     dt = decimals(1.0 / options["sampling_hz"])
     places = {
-        "time_s": min(max(dt, 1), 4),
+        # a jittered clock is time-stamped to the millisecond
+        "time_s": 3 if options.get("sampling_jitter_s", 0) > 0 else min(max(dt, 1), 4),
         "angle_deg": decimals(options["angle_resolution_deg"]),
         "mass_g": decimals(options["balance_resolution_g"]),
     }

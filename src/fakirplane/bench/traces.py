@@ -45,6 +45,7 @@ import pandas as pd
 
 from ..errors import InputError, Problem
 from ..io.traces import MIN_TRACE_ROWS, RUNS_COLUMNS, tilt_at
+from . import trace_features as features
 
 TRACE_DEFAULTS = {
     "sampling_hz": 10.0,
@@ -74,6 +75,8 @@ TRACE_DEFAULTS = {
     # 0: one file per run; else the inclinometer writes its own log at this rate (on the
     # balance's clock, every sampling_hz / tilt_log_hz-th reading), beside the balance's.
     "tilt_log_hz": 0.0,
+    # A lab's balance and motor (bench.trace_features), every one off at its default.
+    **features.FEATURE_DEFAULTS,
 }
 # Options that may be zero (an ideal instrument); every other one must be > 0.
 _MAY_BE_ZERO = {
@@ -91,6 +94,7 @@ _MAY_BE_ZERO = {
     "lead_s",
     "tail_s",
     "tilt_log_hz",
+    *features.FEATURES_MAY_BE_ZERO,
 }
 TRACE_TRUTH_COLUMNS = (
     "run",
@@ -131,6 +135,8 @@ def resolve_trace_options(options: dict | None, source: str = "bench traces") ->
         problems.append(
             Problem(source, "trace option 'straggler_fraction' must be below 0.5", "e.g. 0.01")
         )
+    if not problems:
+        problems += [Problem(source, text) for text in features.feature_problems(resolved)]
     log_hz = resolved["tilt_log_hz"]
     if 0 < log_hz < MIN_TILT_LOG_HZ:
         problems.append(
@@ -235,22 +241,9 @@ def _first_order(signal: np.ndarray, dt: float, tau: float) -> np.ndarray:
     return lfilter([1.0 - a], [1.0, -a], signal)
 
 
-def simulate_run_trace(
-    avalanches: pd.DataFrame, final_angle_deg: float, o: dict, rng
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """One run's trace and its truth.
-
-    ``avalanches``: the run's avalanches in order, columns ``angle_deg`` (true) and
-    ``collected_g``; ``final_angle_deg``: the angle the tilt reached.  Returns the trace
-    (``TRACE_COLUMNS``) and one truth row per avalanche (``TRACE_TRUTH_COLUMNS`` but ``run``).
-    """
-    dt = 1.0 / o["sampling_hz"]
-    angles = avalanches["angle_deg"].to_numpy(float)
-    masses = avalanches["collected_g"].to_numpy(float)
-    final = max(final_angle_deg, float(angles.max()) if len(angles) else 0.0)
-    knots = _tilt_knots(final, o, rng)
-    tau_flow = o["flow_time_s"] / 3.0  # exp(-3) = 5 % left after flow_time_s
-
+def _onsets(angles: np.ndarray, knots, o: dict):
+    """Each avalanche's onset (never before the previous has drained and restart_gap_s has
+    passed), whether it was delayed so, and the tilt knots with the motor's holds."""
     onsets, delayed = [], []
     ready = 0.0
     for angle in angles:
@@ -258,19 +251,24 @@ def simulate_run_trace(
         delayed.append(t < ready)
         onsets.append(max(t, ready))
         ready = onsets[-1] + o["flow_time_s"] + o["restart_gap_s"]
+        if o["watch_latency_s"] > 0:
+            # The motor holds once its watch on the balance has seen the flow: the tilt goes
+            # on for the latency, so the held angle is the tilt then.
+            knots = _held(knots, onsets[-1] + o["watch_latency_s"], o["tilt_hold_s"])
+            continue
         # Held at the onset's own angle when the tilt reached it then, so that a restart at
         # that angle finds the hold's knot exactly.
         knots = _held(knots, onsets[-1], o["tilt_hold_s"], None if delayed[-1] else angle)
-    onsets = np.array(onsets)
-    end = (
-        max(knots[0][-1], ready)
-        + max(5 * o["settling_time_s"], 5 * o["straggler_time_s"])
-        + o["tail_s"]
-    )
-    time = np.arange(0.0, end + dt / 2, dt)
-    tilt = np.interp(time, *knots)
+    return np.array(onsets), delayed, knots, ready
 
-    main = masses * (1.0 - o["straggler_fraction"])
+
+def _outflow(time: np.ndarray, onsets: np.ndarray, main: np.ndarray, o: dict):
+    """(collected mass, flux) of the avalanches' main outflows: the flux jumps at onset and
+    decays exponentially (95 % gone within flow_time_s), or with ``front_shape`` > 1 starts
+    smoothly as a gamma density."""
+    if o["front_shape"] > 1:
+        return features.gamma_outflow(time, onsets, main, o)
+    tau_flow = o["flow_time_s"] / 3.0  # exp(-3) = 5 % left after flow_time_s
     collected = np.zeros_like(time)
     rate = np.zeros_like(time)
     for onset, m in zip(onsets, main, strict=True):
@@ -278,9 +276,14 @@ def simulate_run_trace(
         decay = np.exp(-(time[after] - onset) / tau_flow)
         collected[after] += m * (1.0 - decay)
         rate[after] += m / tau_flow * decay
-    # Stragglers: grains of an avalanche that trickle off later (within 5 mean delays).  One
-    # that arrives after the next onset is, on the balance, part of that next avalanche: the
-    # truth counts each grain to the avalanche whose onset it follows.
+    return collected, rate
+
+
+def _stragglers(time, onsets, masses, collected, main, o: dict, rng) -> np.ndarray:
+    """Stragglers added to ``collected`` (in place): grains of an avalanche that trickle off
+    later (within 5 mean delays).  One that arrives after the next onset is, on the balance,
+    part of that next avalanche: the truth counts each grain to the avalanche whose onset it
+    follows.  Returns each avalanche's true mass."""
     true_mass = main.copy()
     for onset, m in zip(onsets, masses, strict=True):
         n = int(math.ceil(m * o["straggler_fraction"] / o["straggler_mass_g"]))
@@ -293,14 +296,62 @@ def simulate_run_trace(
         grain = m * o["straggler_fraction"] / n
         collected += grain * np.searchsorted(arrive, time, side="right")
         np.add.at(true_mass, np.searchsorted(onsets, arrive, side="right") - 1, grain)
-    reading = collected + _first_order(o["impact_s"] * rate, dt, o["settling_time_s"])
+    return true_mass
+
+
+def _reading(time, collected, rate, onsets, knots, o: dict, rng, feature_rng) -> np.ndarray:
+    """The balance's reading (before quantisation): the load through the pan, the clumps'
+    impacts, the lab's features (bench.trace_features), the drift and the noise."""
+    dt = 1.0 / o["sampling_hz"]
+    if o["pan_frequency_hz"] > 0:
+        reading = features.pan_response(collected + o["impact_s"] * rate, time, o)
+    else:
+        reading = collected + _first_order(o["impact_s"] * rate, dt, o["settling_time_s"])
     for onset in onsets:
         n = rng.poisson(o["spikes_per_avalanche"])
         at = onset + rng.random(n) * o["flow_time_s"]
         idx = np.minimum(np.searchsorted(time, at), len(time) - 1)
         reading[idx] += rng.exponential(o["spike_mass_g"], n) if o["spike_mass_g"] > 0 else 0.0
+    if o["restart_vibration_g"] > 0 or o["bump_rate_per_min"] > 0:
+        reading = reading + features.extras(time, knots, o, feature_rng)
+    if o["firmware_filter_s"] > 0:
+        reading = features.moving_average(reading, o)
     drift_per_s = o["drift_g_per_min"] / 60.0 * rng.standard_normal()
     reading += drift_per_s * time + o["balance_noise_g"] * rng.standard_normal(len(time))
+    if o["flicker_noise_g"] > 0 or o["drift_curve_g"] > 0:
+        reading += features.slow_drift(time, o, feature_rng)
+    return reading
+
+
+def simulate_run_trace(
+    avalanches: pd.DataFrame, final_angle_deg: float, o: dict, rng, feature_rng=None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One run's trace and its truth.
+
+    ``avalanches``: the run's avalanches in order, columns ``angle_deg`` (true) and
+    ``collected_g``; ``final_angle_deg``: the angle the tilt reached.  ``feature_rng``: the
+    random stream of the lab's features (None: one of a fixed seed).  Returns the trace
+    (``TRACE_COLUMNS``) and one truth row per avalanche (``TRACE_TRUTH_COLUMNS`` but ``run``).
+    """
+    if feature_rng is None:
+        feature_rng = np.random.default_rng(features.FEATURE_STREAM_TAG)
+    dt = 1.0 / o["sampling_hz"]
+    angles = avalanches["angle_deg"].to_numpy(float)
+    masses = avalanches["collected_g"].to_numpy(float)
+    final = max(final_angle_deg, float(angles.max()) if len(angles) else 0.0)
+    knots = _tilt_knots(final, o, rng)
+    onsets, delayed, knots, ready = _onsets(angles, knots, o)
+    end = (
+        max(knots[0][-1], ready)
+        + max(5 * o["settling_time_s"], 5 * o["straggler_time_s"])
+        + o["tail_s"]
+    )
+    time = features.jittered(np.arange(0.0, end + dt / 2, dt), o, feature_rng)
+    tilt = np.interp(time, *knots)
+    main = masses * (1.0 - o["straggler_fraction"])
+    collected, rate = _outflow(time, onsets, main, o)
+    true_mass = _stragglers(time, onsets, masses, collected, main, o, rng)
+    reading = _reading(time, collected, rate, onsets, knots, o, rng, feature_rng)
     angle_read = tilt + o["angle_noise_deg"] * rng.standard_normal(len(time))
     trace = pd.DataFrame(
         {
@@ -332,6 +383,7 @@ def simulate_traces(
     event table recorded them."""
     o = resolve_trace_options(options)
     rng = np.random.default_rng([int(seed), _STREAM_TAG])
+    feature_rng = np.random.default_rng([int(seed), features.FEATURE_STREAM_TAG])
     table = pd.DataFrame(truth["avalanches"]["rows"], columns=truth["avalanches"]["columns"])
     runs, traces, truths = [], {}, []
     for run in sorted(events["run"].unique()):
@@ -344,7 +396,9 @@ def simulate_traces(
             )
         final_angle = float(residual["angle_deg"].iloc[0])
         runs.append((int(run), pour, float(residual["mass_g"].iloc[0]), final_angle))
-        trace, run_truth = simulate_run_trace(table[table["run"] == run], final_angle, o, rng)
+        trace, run_truth = simulate_run_trace(
+            table[table["run"] == run], final_angle, o, rng, feature_rng
+        )
         if o["tilt_log_hz"] > 0:
             # The tilt at each weighing as a reader of the two logs has it: interpolated.
             rows = tilt_log_rows(len(trace), o)
