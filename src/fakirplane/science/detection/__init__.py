@@ -1,0 +1,1 @@
+"""Avalanches found in balance traces."""

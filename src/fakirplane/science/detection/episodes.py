@@ -1,0 +1,417 @@
+"""Avalanches from a balance trace as flow episodes: one avalanche is one episode of outflow
+between two rest plateaus, however smoothly it starts and however long its tail trickles.
+
+Per run:
+
+1. **Despike and rate.** A running median of ``spike_window_samples`` removes the clumps'
+   impacts; the outflow rate is the least-squares slope of the despiked reading over
+   ``smooth_s`` (a Savitzky-Golay derivative), which averages out the pan's ringing and the
+   vibration of the motor.
+2. **Noise.** The reading's white-noise sd from its first differences (``detect.noise_sd``);
+   the rate's noise is its sd where the trace is quiet (iterated within 4 sd).
+3. **Episodes** by hysteresis: a flow episode starts where the rate rises above ``enter_sd``
+   noise sd and lasts until the rate has stayed below ``leave_sd`` for ``rest_s``; its start is
+   the last sample before the entry where the rate was still below ``leave_sd``.  A smooth
+   start and a straggler tail are therefore parts of the episode, not events of their own.
+4. **Two avalanches in one episode** (a layer set off again once the plane has drained): the
+   episode is cut at a dip of the rate between two peaks when the dip falls to ``split_ratio``
+   of the smaller peak and the second peak stands above ``enter_sd`` and ``tail_fraction`` of
+   the first (the pan's ringing and the tail's noise stay below that).  Both are marked
+   ``split``.
+5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
+   of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
+   ``min_step_g``, away from the episodes; marked ``small``.
+6. **Masses.** Each rest plateau's reading, from ``settling_s`` after the previous episode to
+   its next one (at most its last ``level_window_s``), is fitted with a line of its own (a
+   nonlinear drift is locally straight); an avalanche's mass is the line after it, at its start,
+   minus the line before it, at its end.  Its sd combines both lines' prediction sd (from the
+   plateaus' own scatter, so 1/f noise counts) and the creep still under way on the plateau
+   after (the tail not yet in).  A plateau too short to fit (the next avalanche came before the
+   flow had settled) is read at its middle and the events marked ``unsettled``.  An episode whose
+   mass is below ``min_step_g`` or within ``min_mass_sd`` of its sd is no avalanche (a bump that
+   returned, a vibration burst): it is dropped and its plateaus joined.
+7. **Onset.** Where the reading leaves the line of the plateau before it by ``onset_sd`` of
+   that plateau's scatter (looking back from the episode's peak), minus the balance's lag
+   (``lag_s``: the firmware filter's and the pan's delay, declared by the lab); its angle is the
+   despiked tilt at that time.
+
+Everything here is arrays in, a table out: no files.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pandas as pd
+
+from ...errors import InputError, Problem
+from ..detect import EVENT_COLUMNS, FLAGS, NEAR_NOISE_SD, RunDetection, noise_sd
+
+_MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
+
+
+@dataclass(frozen=True)
+class EpisodeSettings:
+    """The episode detector's settings (the config's ``detection`` block with
+    ``method: episodes``); its defaults live here."""
+
+    spike_window_samples: int = 5
+    smooth_s: float = 1.0
+    enter_sd: float = 6.0
+    leave_sd: float = 2.0
+    rest_s: float = 2.0
+    split_ratio: float = 0.3
+    tail_fraction: float = 0.05
+    step_window_s: float = 3.0
+    step_threshold_sd: float = 8.0
+    min_step_g: float = 0.05
+    min_mass_sd: float = 4.0
+    settling_s: float = 3.0
+    level_window_s: float = 10.0
+    onset_sd: float = 3.0
+    lag_s: float = 0.0
+
+    @classmethod
+    def problems(cls, options: dict | None, source: str) -> list[Problem]:
+        """What is wrong with a mapping of settings (unknown keys, values out of range)."""
+        known = {f.name: f.default for f in fields(cls)}
+        out = []
+        for key, value in (options or {}).items():
+            if key not in known:
+                out.append(
+                    Problem(source, f"unknown episode setting '{key}'", "known: " + ", ".join(known))
+                )
+                continue
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            ok = number and math.isfinite(value) and value >= (0 if key in _MAY_BE_ZERO else 1e-12)
+            if key == "spike_window_samples":
+                ok = ok and float(value).is_integer() and value >= 1
+            if key in ("split_ratio", "tail_fraction"):
+                ok = ok and value <= 1
+            if not ok:
+                out.append(
+                    Problem(
+                        source,
+                        f"episode setting '{key}' = {value!r} is out of range",
+                        f"a number like its default, {known[key]}",
+                        column=key,
+                    )
+                )
+        return out
+
+    @classmethod
+    def of(cls, options: dict | None, source: str = "detection settings") -> EpisodeSettings:
+        problems = cls.problems(options, source)
+        if problems:
+            raise InputError(problems, title="invalid detector settings")
+        return cls(**dict(options or {}))
+
+
+def _despiked(x: np.ndarray, width: int) -> np.ndarray:
+    from scipy.ndimage import median_filter
+
+    width = max(1, int(width) | 1)
+    return median_filter(x, size=width, mode="nearest") if width > 1 else x.copy()
+
+
+def smoothed_rate(m: np.ndarray, dt: float, smooth_s: float) -> np.ndarray:
+    """The least-squares slope of the reading over smooth_s, at every sample (g/s)."""
+    from scipy.signal import savgol_filter
+
+    width = max(5, round(smooth_s / dt) | 1)
+    if len(m) <= width:
+        return np.gradient(m, dt)
+    return savgol_filter(m, width, 1, deriv=1, delta=dt, mode="interp")
+
+
+def rate_noise_sd(rate: np.ndarray, floor: float) -> float:
+    """The rate's sd where the trace is quiet: within 4 sd of the median, iterated."""
+    centre = float(np.median(rate))
+    sd = max(1.4826 * float(np.median(np.abs(rate - centre))), floor)
+    for _ in range(5):
+        quiet = rate[np.abs(rate - centre) <= 4 * sd]
+        if len(quiet) < 10:
+            break
+        sd = max(float(np.std(quiet)), floor)
+    return sd
+
+
+def flow_episodes(rate: np.ndarray, enter: float, leave: float, rest: int) -> list[list[int]]:
+    """[start, end) sample ranges of the flow episodes (hysteresis: above ``enter`` to begin, below
+    ``leave`` for ``rest`` samples to end)."""
+    n = len(rate)
+    above = np.nonzero(rate > enter)[0]
+    episodes: list[list[int]] = []
+    i = 0
+    for first in above:
+        if first < i:
+            continue
+        below = np.nonzero(rate[:first] <= leave)[0]
+        start = int(below[-1]) + 1 if len(below) else 0
+        if episodes and start <= episodes[-1][1]:
+            start = episodes[-1][0]
+            episodes.pop()
+        # the end: the first run of `rest` samples at or below `leave`
+        quiet = np.concatenate([rate[first:] <= leave, [True] * rest])
+        run = np.convolve(quiet.astype(int), np.ones(rest, int), mode="valid")
+        stop = first + int(np.argmax(run >= rest))
+        end = min(n, stop)
+        episodes.append([start, max(end, first + 1)])
+        i = end + rest
+    return episodes
+
+
+def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: float, dt: float):
+    """The avalanches of one episode: [start, end) ranges, cut at deep dips between fronts."""
+    from scipy.signal import find_peaks
+
+    lo, hi = episode
+    peaks, _ = find_peaks(rate[lo:hi], height=threshold, prominence=threshold)
+    peaks = [lo + int(p) for p in peaks]
+    if len(peaks) < 2:
+        return [episode]
+    cuts, kept = [], [peaks[0]]
+    for p in peaks[1:]:
+        q = kept[-1]
+        dip = q + int(np.argmin(rate[q : p + 1]))
+        first = max(rate[k] for k in kept)
+        front = rate[p] >= max(threshold, s.tail_fraction * first)
+        if front and rate[dip] <= s.split_ratio * min(rate[q], rate[p]):
+            cuts.append(dip)
+            kept.append(p)
+        elif rate[p] > rate[q]:
+            kept[-1] = p
+    bounds = [lo, *cuts, hi]
+    return [[a, b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
+    """Steps of the rest level away from the episodes, as episodes of a window's length."""
+    from scipy.signal import find_peaks
+
+    from ..detect import _step_statistic
+
+    n = len(m)
+    width = max(2, round(s.step_window_s * per_s))
+    step = _step_statistic(m, width)
+    busy = np.zeros(n, bool)
+    settle = round(s.settling_s * per_s)
+    for lo, hi in episodes:
+        busy[max(0, lo - width) : min(n, hi + settle + width)] = True
+    # the step's noise as the trace shows it where nothing flows (1/f noise, a curved drift)
+    threshold = max(s.step_threshold_sd * null_step_sd(m, busy, width, sigma), s.min_step_g)
+    candidates = np.where(busy | np.isnan(step), -np.inf, step)
+    peaks, _ = find_peaks(candidates, height=threshold, distance=width)
+    return [[max(0, int(p) - width // 2), min(n, int(p) + width // 2)] for p in peaks]
+
+
+def _line(t: np.ndarray, y: np.ndarray):
+    """(mean, slope, t mean, residual sd, n, sum of squared t deviations) of a least-squares
+    line."""
+    tm = float(t.mean())
+    tc = t - tm
+    den = float(tc @ tc)
+    slope = float(tc @ (y - y.mean()) / den) if den > 0 else 0.0
+    resid = y - y.mean() - slope * tc
+    sd = float(np.std(resid, ddof=2)) if len(y) > 3 else 0.0
+    return float(y.mean()), slope, tm, sd, len(y), den
+
+
+def _at(line, t: float, sigma: float) -> tuple[float, float]:
+    """A line's value at t and its prediction sd (its scatter, at least the white noise)."""
+    level, slope, tm, sd, n, den = line
+    sd = max(sd, sigma)
+    var = sd**2 / n + (sd**2 / den * (t - tm) ** 2 if den > 0 else 0.0)
+    return level + slope * (t - tm), math.sqrt(var)
+
+
+def null_step_sd(m: np.ndarray, busy: np.ndarray, width: int, sigma: float) -> float:
+    """The sd of the difference of the means over ``width`` samples after and before, where
+    nothing flows: what a plateau's level wanders by (white, 1/f noise and drift together)."""
+    from ..detect import _step_statistic
+
+    width = max(2, min(width, len(m) // 4))
+    step = _step_statistic(m, width)
+    quiet = step[~busy & np.isfinite(step)]
+    white = sigma * math.sqrt(2.0 / width)
+    if len(quiet) < 10:
+        return white
+    return max(1.4826 * float(np.median(np.abs(quiet - np.median(quiet)))), white)
+
+
+def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: float):
+    """Per event, the line of the reading just before it and whether that was a settled
+    plateau: its last ``level_window_s``, from ``settling_s`` after the previous event's end;
+    else (the event came before the previous flow had settled, as the second of a split
+    episode) a line through the reading from the event's start up to where its rate has risen
+    a fifth of the way to its peak."""
+    n = len(t)
+    settle = round(s.settling_s * per_s)
+    level_n = max(3, round(s.level_window_s * per_s))
+    out = []
+    for k, (lo, hi) in enumerate(events):
+        begin = 0 if k == 0 else min(n, events[k - 1][1] + settle)
+        if lo - begin >= 5:
+            a = max(begin, lo - level_n)
+            out.append((_line(t[a:lo], m[a:lo]), True))
+            continue
+        peak = lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo
+        rising = np.nonzero(rate[lo : peak + 1] > rate[lo] + 0.2 * (rate[peak] - rate[lo]))[0]
+        b = max(lo + 4, lo + int(rising[0]) if len(rising) else peak)
+        a = max(0, lo - 2)
+        out.append((_line(t[a:b], m[a:b]), False))
+    return out
+
+
+def _onset(t, m, lo: int, peak: int, line, sigma: float, s: EpisodeSettings) -> float:
+    """Where the reading leaves the line before it by onset_sd of that line's scatter, looking
+    back from the event's peak (before the balance's lag is taken off)."""
+    scatter = max(line[3], sigma)
+    idx = np.arange(max(0, lo - 2), peak + 1)
+    if len(idx) < 2:
+        return float(t[lo])
+    excess = m[idx] - (line[0] + line[1] * (t[idx] - line[2])) - s.onset_sd * scatter
+    inside = np.nonzero(excess <= 0)[0]
+    if not len(inside):
+        return float(t[idx[0]])
+    j = int(inside[-1])
+    if j + 1 >= len(idx):
+        return float(t[idx[j]])
+    # between the last sample within and the first beyond: linear in the excess
+    frac = float(np.clip(-excess[j] / (excess[j + 1] - excess[j]), 0, 1))
+    return float(t[idx[j]] + frac * (t[idx[j + 1]] - t[idx[j]]))
+
+
+def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
+    """Each event's mass, its sd and whether a level beside it was unsettled.
+
+    The level before event k is its baseline at its onset; after the last event, the line of
+    the trace's last plateau at the trace's end.  A mass is the difference of consecutive
+    levels (so the masses add up, stragglers to the avalanche they follow, as they arrive
+    before the next onset), less the drift between them: the median slope of the settled
+    baselines around (a nonlinear drift is locally straight)."""
+    n = len(t)
+    levels, sds, settled, when = [], [], [], []
+    for (line, ok), onset in zip(baselines, onsets, strict=True):
+        value, sd = _at(line, onset, sigma)
+        levels.append(value)
+        sds.append(sd if not ok else 0.0)
+        settled.append(ok)
+        when.append(onset)
+    last = events[-1][1] if events else 0
+    begin = min(n - 1, last + round(s.settling_s * per_s))
+    if n - begin >= 5:
+        a = max(begin, n - max(3, round(s.level_window_s * per_s)))
+        end_line = _line(t[a:], m[a:])
+        levels.append(_at(end_line, float(t[-1]), sigma)[0])
+        sds.append(0.0)
+        settled.append(True)
+    else:
+        levels.append(float(np.median(m[-3:])))
+        sds.append(sigma)
+        settled.append(False)
+    when.append(float(t[-1]))
+    slopes = np.array([line[1] if ok else np.nan for line, ok in baselines] + [np.nan])
+    out = []
+    for k in range(len(events)):
+        near = slopes[max(0, k - 1) : k + 2]
+        near = near[np.isfinite(near)]
+        drift = float(np.median(near)) if len(near) else 0.0
+        drift_sd = float(np.std(near)) if len(near) > 1 else 0.0
+        span = when[k + 1] - when[k]
+        mass = levels[k + 1] - levels[k] - drift * span
+        sd = math.sqrt(level_sd**2 + sds[k] ** 2 + sds[k + 1] ** 2 + (drift_sd * span) ** 2)
+        out.append((mass, sd, not (settled[k] and settled[k + 1])))
+    return out
+
+
+def detect_run_episodes(
+    time_s: np.ndarray,
+    angle_deg: np.ndarray,
+    mass_g: np.ndarray,
+    settings: EpisodeSettings | None = None,
+    resolution_g: float | None = None,
+) -> RunDetection:
+    """The avalanches of one run's trace as flow episodes (time increasing, near-equal steps)."""
+    s = settings or EpisodeSettings()
+    t = np.asarray(time_s, float)
+    m_raw = np.asarray(mass_g, float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    per_s = 1.0 / dt
+    quantum = float(resolution_g) if resolution_g else 1e-6
+    sigma = max(noise_sd(m_raw, quantum), quantum / math.sqrt(12.0))
+    m = _despiked(m_raw, s.spike_window_samples)
+    angle = _despiked(np.asarray(angle_deg, float), s.spike_window_samples)
+    rate = smoothed_rate(m, dt, s.smooth_s)
+    rate_sd = rate_noise_sd(rate, quantum / max(s.smooth_s, dt) / math.sqrt(6.0))
+    enter = s.enter_sd * rate_sd
+    episodes = flow_episodes(rate, enter, s.leave_sd * rate_sd, max(1, round(s.rest_s * per_s)))
+    events, flags = [], []
+    for episode in episodes:
+        parts = _split(rate, episode, s, enter, dt)
+        events += parts
+        flags += [{"split"} if len(parts) > 1 else set() for _ in parts]
+    for step in _small_steps(m, episodes, sigma, s, per_s):
+        events.append(step)
+        flags.append({"small"})
+    order = np.argsort([e[0] for e in events], kind="stable")
+    events = [events[i] for i in order]
+    flags = [flags[i] for i in order]
+    busy = np.zeros(len(t), bool)
+    for lo, hi in episodes:
+        busy[max(0, lo - round(s.step_window_s * per_s)) : hi + round(s.settling_s * per_s)] = True
+    level_n = max(3, round(s.level_window_s * per_s))
+    # the level at a line's end wanders twice as much as the window's mean
+    level_sd = 2.0 * null_step_sd(m, busy, level_n, sigma)
+    while True:
+        peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
+        baselines = _baselines(t, m, rate, events, s, per_s, sigma)
+        onsets = [
+            _onset(t, m, lo, peak, line, sigma, s)
+            for (lo, _), peak, (line, _) in zip(events, peaks, baselines, strict=True)
+        ]
+        masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s)
+        weak = [
+            k
+            for k, (mass, sd, _) in enumerate(masses)
+            if mass < max(s.min_step_g, s.min_mass_sd * sd)
+        ]
+        if not weak:
+            break
+        k = min(weak, key=lambda i: masses[i][0])
+        del events[k], flags[k]
+    return _table(t, angle, rate, events, peaks, flags, onsets, masses, baselines, s, sigma, per_s)
+
+
+def _table(t, angle, rate, events, peaks, flags, onsets, masses, baselines, s, sigma, per_s):
+    rows = []
+    for k, ((lo, hi), own, onset, (mass, sd, unsettled)) in enumerate(
+        zip(events, flags, onsets, masses, strict=True)
+    ):
+        onset = onset - s.lag_s
+        if unsettled:
+            own = own | {"unsettled"}
+        if mass < NEAR_NOISE_SD * sd:
+            own = own | {"near_noise"}
+        next_lo = events[k + 1][0] if k + 1 < len(events) else len(t)
+        rows.append(
+            (
+                k + 1,
+                onset,
+                float(np.interp(onset, t, angle)),
+                mass,
+                sd,
+                float(rate[peaks[k]]),
+                max(0, next_lo - hi) / per_s,
+                ";".join(f for f in FLAGS if f in own),
+            )
+        )
+    table = pd.DataFrame(rows, columns=list(EVENT_COLUMNS))
+    table["onset_angle_deg"] = np.maximum.accumulate(table["onset_angle_deg"].to_numpy(float))
+    slopes = [line[1] for line, ok in baselines if ok]
+    slope = float(np.median(slopes)) if slopes else 0.0
+    return RunDetection(
+        events=table, noise_sd_g=sigma, drift_g_per_min=slope * 60.0, sampling_hz=per_s
+    )
