@@ -23,6 +23,9 @@ mass_balance:
 # avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
 # docs/detection.md for which setting to change when.
 detection:
+  method: episodes         # episodes (one flow episode, one avalanche) | rates (the earlier detector)
+  flagged: keep            # keep | merge | drop the events flagged small or near_noise (measured best: keep)
+  # the settings below are the rates detector's; the episode detector's go under `episodes:`
   rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
   split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
   settling_s: 5.0          # wait after a flow before the balance is read as settled (s)

@@ -278,6 +278,9 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
 
     assert filled["detection"] == {}
     defaults = asdict(DetectorSettings())
+    from fakirplane.science.detection import choice
+
+    defaults |= {"method": choice.DEFAULT_METHOD, "flagged": choice.DEFAULT_POLICY}
     assert main["detection"] and all(defaults[k] == v for k, v in main["detection"].items())
     # The figures' options: each figure's module declares their defaults, config.yaml's values.
     from fakirplane.report.figures import figure_options

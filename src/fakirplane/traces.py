@@ -13,7 +13,8 @@ from .errors import InputError
 from .io.events import format_avalanches
 from .io.logs import Dataset, load_dataset
 from .io.traces import read_traces
-from .science.detect import DetectorSettings, detect_dataset
+from .science.detect import detect_dataset
+from .science.detection.choice import detection_of
 
 
 def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Dataset:
@@ -28,12 +29,14 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
         problems = [*error.problems, *problems]
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
+    chosen = detection_of(detection, "the detection settings", metadata.get("balance_lag_s"))
     events, detections, summary = detect_dataset(
         runs,
         traces,
-        DetectorSettings.of(detection, "the detection settings"),
+        chosen.settings,
         angle_resolution_deg=metadata["angle_resolution_deg"],
         balance_resolution_g=metadata["balance_resolution_g"],
+        flagged=chosen.flagged,
     )
     return load_dataset(
         folder, detected=(format_avalanches(events, metadata), (detections, summary))

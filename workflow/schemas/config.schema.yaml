@@ -55,9 +55,15 @@ properties:
     default: {}
     description: >-
       how the avalanches of a dataset given as balance traces are found; a key left out takes
-      its default from science/detect.py (DetectorSettings, the one home of these defaults;
-      docs/detection.md lists them)
+      its default from science/detection/choice.py (method, flagged), science/detection/
+      episodes.py (EpisodeSettings) and science/detect.py (DetectorSettings), the one homes of
+      these defaults (docs/detection.md lists them)
     properties:
+      method: {enum: [episodes, rates], description: "episodes: an avalanche is one flow episode; rates: rate peaks and plateau steps (the earlier detector)"}
+      flagged: {enum: [keep, merge, drop], description: "what the fits' event table does with events flagged small or near_noise: keep them, merge their mass into the avalanche before, or drop them"}
+      episodes:
+        type: object
+        description: the episode detector's settings (EpisodeSettings; checked there)
       spike_window_samples: {type: integer, minimum: 1, maximum: 51, description: running median against impact spikes (samples; odd)}
       rate_window_s: {type: number, exclusiveMinimum: 0, description: window of the outflow rate (s)}
       rate_threshold_sd: {type: number, exclusiveMinimum: 0, description: a rate peak above this many noise sd is an avalanche}

@@ -104,6 +104,17 @@ properties:
     maximum: 5
     default: 0.1
     description: resolution of the angle reading in degrees
+  balance_lag_s:
+    type: number
+    minimum: 0
+    maximum: 10
+    description: >-
+      traces only: how late the balance shows an outflow (its firmware filter's half window
+      plus the pan's delay), taken off the detected onsets; absent: 0
+  balance_range_g:
+    type: number
+    exclusiveMinimum: 0
+    description: traces only: the balance's largest reading; a reading beyond it is refused
   max_tilt_deg:
     type: number
     exclusiveMinimum: 0

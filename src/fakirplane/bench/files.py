@@ -16,6 +16,7 @@ from ..io.files import plain_json_value
 from ..io.traces import BALANCE_COLUMNS, RUNS_COLUMNS, TILT_COLUMNS, TRACE_COLUMNS
 from .params import load_config
 from .simulate import simulate_dataset
+from .trace_features import declared_lag_s
 from .traces import resolve_trace_options, simulate_traces, tilt_log_rows
 
 # truth.json: fixed precision, stable text.
@@ -130,6 +131,9 @@ def trace_metadata(metadata: dict, options: dict) -> dict:
     out["description"] = metadata["description"] + " Given as balance and tilt traces."
     out["balance_resolution_g"] = options["balance_resolution_g"]
     out["angle_resolution_deg"] = options["angle_resolution_deg"]
+    lag_s = declared_lag_s(options) if "firmware_filter_s" in options else 0.0
+    if lag_s > 0:  # what the lab knows of its balance (its manual), declared
+        out["balance_lag_s"] = round(lag_s, 3)
     return out
 
 

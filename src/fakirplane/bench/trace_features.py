@@ -69,6 +69,13 @@ FEATURES_MAY_BE_ZERO = {
 FEATURE_STREAM_TAG = 0x6646  # "fF"
 
 
+def declared_lag_s(o: dict) -> float:
+    """The lag a lab declares of this balance (dataset.yaml's balance_lag_s): the firmware
+    filter's half window and the pan's delay at low frequency, 2 z / (2 pi f)."""
+    pan = o["pan_damping"] / (math.pi * o["pan_frequency_hz"]) if o["pan_frequency_hz"] > 0 else 0.0
+    return o["firmware_filter_s"] / 2 + pan
+
+
 def feature_problems(o: dict) -> list[str]:
     """What is out of range among the resolved options' features (beyond the sign checks)."""
     out = []

@@ -133,10 +133,10 @@ def _detection_settings(path: Path | None) -> dict | None:
         return None
     import yaml
 
-    from ..science.detect import DetectorSettings
+    from ..science.detection.choice import detection_of
 
     options = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
-    DetectorSettings.of(options, f"{path} (detection)")
+    detection_of(options, f"{path} (detection)")
     return options
 
 

@@ -528,9 +528,10 @@ def event_table(
 def detect_dataset(
     runs: pd.DataFrame,
     traces: dict[int, pd.DataFrame],
-    settings: DetectorSettings | None = None,
+    settings=None,
     angle_resolution_deg: float = 0.01,
     balance_resolution_g: float = 0.01,
+    flagged: str = "keep",
 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """Every run of a dataset given as traces: (event table, detections, run summary).
 
@@ -539,11 +540,18 @@ def detect_dataset(
     resolutions) and its residual, from runs.csv (``event_table``).  The detections hold every
     event's details (``contracts.DETECTIONS``); the summary, per run, the closure of the
     outflows and the residual against the pour, and what the detector measured of the trace
-    (``contracts.TRACE_RUNS``)."""
+    (``contracts.TRACE_RUNS``).  ``settings``: this detector's (``DetectorSettings``) or the
+    episode detector's (``science.detection.episodes.EpisodeSettings``); ``flagged``: what the
+    event table does with the doubtful events (``science.detection.choice.apply_policy``; the
+    detections keep every event)."""
+    from .detection.choice import apply_policy
+    from .detection.episodes import EpisodeSettings, detect_run_episodes
+
+    detector = detect_run_episodes if isinstance(settings, EpisodeSettings) else detect_run
     avalanches, details, summary = {}, [], []
     for run in runs.itertuples(index=False):
         trace = traces[int(run.run)]
-        found = detect_run(
+        found = detector(
             trace["time_s"].to_numpy(float),
             trace["angle_deg"].to_numpy(float),
             trace["mass_g"].to_numpy(float),
@@ -551,9 +559,10 @@ def detect_dataset(
             resolution_g=balance_resolution_g,
         )
         ev = found.events
-        avalanches[int(run.run)] = (ev["onset_angle_deg"], ev["mass_g"])
+        fitted, _ = apply_policy(ev, flagged)
+        avalanches[int(run.run)] = (fitted["onset_angle_deg"], fitted["mass_g"])
         details.append(ev.assign(run=int(run.run)))
-        outflow = float(ev["mass_g"].sum())
+        outflow = float(fitted["mass_g"].sum())
         closure = outflow + run.residual_mass_g - run.pour_mass_g
         summary.append(
             (

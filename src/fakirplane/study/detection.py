@@ -156,8 +156,26 @@ def truth_events(runs: pd.DataFrame, trace_truth: pd.DataFrame, meta: dict) -> p
     return event_table(runs, avalanches, meta["angle_resolution_deg"], meta["balance_resolution_g"])
 
 
+def _member_options(trace_options: dict | None, family: dict | None, seed: int) -> dict:
+    """The trace options of one dataset: ``trace_options``, and with ``family`` ({"features":
+    [names], "seed": n}) those features drawn at random for this dataset (seeded by the
+    condition's seed and the dataset's)."""
+    from ..bench.trace_features import feature_options
+
+    options = dict(trace_options or {})
+    if family:
+        rng = np.random.default_rng([int(family.get("seed", 0)), int(seed)])
+        wanted = {name: True for name in family.get("features", [])}
+        options.update(feature_options(wanted, rng))
+    return options
+
+
 def traces_condition(
-    runs: list[tuple], trace_options: dict | None, detection: dict | None, perfect: bool = False
+    runs: list[tuple],
+    trace_options: dict | None,
+    detection: dict | None,
+    perfect: bool = False,
+    family: dict | None = None,
 ) -> tuple[dict, pd.DataFrame, float, dict]:
     """The same runs recorded as traces under ``trace_options`` and detected with the
     ``detection`` settings: (datasets from the detected event tables, the detections matched
@@ -170,22 +188,24 @@ def traces_condition(
     from ..bench.files import trace_metadata
     from ..bench.traces import resolve_trace_options, simulate_traces
     from ..io.events import format_avalanches
-    from ..science.detect import DetectorSettings, detect_dataset
+    from ..science.detect import detect_dataset
+    from ..science.detection.choice import detection_of
     from .replicates import dataset_from_texts
 
-    options = resolve_trace_options(trace_options)
-    settings = DetectorSettings.of(detection)
     datasets, matched, seconds, own = {}, [], [], {}
     for did, metadata, events, truth, seed in runs:
+        options = resolve_trace_options(_member_options(trace_options, family, seed))
         table, traces, trace_truth = simulate_traces(truth, events, options, seed)
         meta = trace_metadata(metadata, options)
+        chosen = detection_of(detection, lag_s=meta.get("balance_lag_s"))
         started = time.perf_counter()
         detected, detections, _ = detect_dataset(
             table,
             traces,
-            settings,
+            chosen.settings,
             angle_resolution_deg=meta["angle_resolution_deg"],
             balance_resolution_g=meta["balance_resolution_g"],
+            flagged=chosen.flagged,
         )
         seconds.append((time.perf_counter() - started) / max(1, len(traces)))
         true_events = truth_events(table, trace_truth, meta)
@@ -226,7 +246,11 @@ def downstream_effect(reference: tuple, traces: tuple) -> dict:
 def condition_row(name: str, condition: dict, runs: list[tuple], reference: tuple) -> dict:
     """One condition of the trade: its detection scores, cost and downstream effect."""
     datasets, matched, seconds, own = traces_condition(
-        runs, condition.get("traces"), condition.get("detection"), condition.get("perfect", False)
+        runs,
+        condition.get("traces"),
+        condition.get("detection"),
+        condition.get("perfect", False),
+        condition.get("family"),
     )
     scores = detection_scores(matched)
     fits = reported_fits(datasets)
@@ -240,10 +264,19 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
         "slope_shift_own": against_own["slope_shift"],
     }
     options = {**(condition.get("traces") or {}), **(condition.get("detection") or {})}
+    family = condition.get("family") or {}
     return {
         "condition": name,
         "changed": "; ".join(
-            [f"{k}={v:g}" for k, v in sorted(options.items())]
+            [
+                f"{k}={v:g}" if isinstance(v, (int, float)) else f"{k}={v}"
+                for k, v in sorted(options.items())
+            ]
+            + (
+                [f"family {'+'.join(family['features'])} (seed {family.get('seed', 0)})"]
+                if family
+                else []
+            )
             + (["fits of the traces' true events"] if condition.get("perfect") else [])
         )
         or "defaults",
@@ -257,9 +290,10 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
 def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> dict:
     """The trade's conditions checked: {name: {"traces": options, "detection": settings}};
     every problem at once."""
+    from ..bench.trace_features import FAMILY_FEATURES
     from ..bench.traces import resolve_trace_options
     from ..errors import InputError, Problem
-    from ..science.detect import DetectorSettings
+    from ..science.detection.choice import detection_problems
 
     problems, out = [], {}
     if not isinstance(conditions, dict) or not conditions:
@@ -269,7 +303,8 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
     for name, condition in conditions.items():
         where = f"{source}.{name}"
         condition = condition or {}
-        if not isinstance(condition, dict) or set(condition) - {"traces", "detection", "perfect"}:
+        allowed = {"traces", "detection", "perfect", "family"}
+        if not isinstance(condition, dict) or set(condition) - allowed:
             problems.append(
                 Problem(
                     where,
@@ -283,11 +318,26 @@ def trace_conditions(conditions, source: str = "config.yaml (study.traces)") -> 
             resolve_trace_options(condition.get("traces"), where)
         except InputError as error:
             problems += error.problems
-        problems += DetectorSettings.problems(condition.get("detection"), where)
+        problems += detection_problems(condition.get("detection"), where)
+        family = condition.get("family") or {}
+        unknown = (
+            set(family.get("features", [])) - set(FAMILY_FEATURES)
+            if isinstance(family, dict)
+            else {"?"}
+        )
+        if unknown:
+            problems.append(
+                Problem(
+                    where,
+                    f"'family' holds features (of {', '.join(FAMILY_FEATURES)}) and a seed",
+                    "e.g. {features: [front, tail], seed: 1}",
+                )
+            )
         out[str(name)] = {
             "traces": dict(condition.get("traces") or {}),
             "detection": dict(condition.get("detection") or {}),
             "perfect": bool(condition.get("perfect", False)),
+            **({"family": dict(family)} if family else {}),
         }
     if problems:
         raise InputError(problems, title="invalid trace-study conditions")

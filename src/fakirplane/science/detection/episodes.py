@@ -49,6 +49,9 @@ import pandas as pd
 from ...errors import InputError, Problem
 from ..detect import EVENT_COLUMNS, FLAGS, NEAR_NOISE_SD, RunDetection, noise_sd
 
+# A level read at a plateau line's end wanders more than the window's mean: twice for white
+# noise; 3 on the family's traces (1/f noise, a curved drift, stragglers), measured on one seed.
+LEVEL_SD_FACTOR = 3.0
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
 
 
@@ -61,9 +64,9 @@ class EpisodeSettings:
     smooth_s: float = 1.0
     enter_sd: float = 6.0
     leave_sd: float = 2.0
-    rest_s: float = 2.0
-    split_ratio: float = 0.3
-    tail_fraction: float = 0.05
+    rest_s: float = 1.0
+    split_ratio: float = 0.7
+    tail_fraction: float = 0.01
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
     min_step_g: float = 0.05
@@ -81,7 +84,9 @@ class EpisodeSettings:
         for key, value in (options or {}).items():
             if key not in known:
                 out.append(
-                    Problem(source, f"unknown episode setting '{key}'", "known: " + ", ".join(known))
+                    Problem(
+                        source, f"unknown episode setting '{key}'", "known: " + ", ".join(known)
+                    )
                 )
                 continue
             number = isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -287,43 +292,48 @@ def _onset(t, m, lo: int, peak: int, line, sigma: float, s: EpisodeSettings) -> 
 def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
     """Each event's mass, its sd and whether a level beside it was unsettled.
 
-    The level before event k is its baseline at its onset; after the last event, the line of
-    the trace's last plateau at the trace's end.  A mass is the difference of consecutive
-    levels (so the masses add up, stragglers to the avalanche they follow, as they arrive
-    before the next onset), less the drift between them: the median slope of the settled
-    baselines around (a nonlinear drift is locally straight)."""
+    The level before event k is its baseline at its onset.  The level after it is the line of
+    the plateau after it over its first ``level_window_s`` from ``settling_s`` past the
+    episode's end, at that window's end (so that the tail is in); when that plateau is too
+    short, the next event's level at its onset.  A mass is the difference, less the drift
+    between the two times: the median slope of the settled baselines around (a nonlinear
+    drift is locally straight)."""
     n = len(t)
-    levels, sds, settled, when = [], [], [], []
-    for (line, ok), onset in zip(baselines, onsets, strict=True):
-        value, sd = _at(line, onset, sigma)
-        levels.append(value)
-        sds.append(sd if not ok else 0.0)
-        settled.append(ok)
-        when.append(onset)
-    last = events[-1][1] if events else 0
-    begin = min(n - 1, last + round(s.settling_s * per_s))
-    if n - begin >= 5:
-        a = max(begin, n - max(3, round(s.level_window_s * per_s)))
-        end_line = _line(t[a:], m[a:])
-        levels.append(_at(end_line, float(t[-1]), sigma)[0])
-        sds.append(0.0)
-        settled.append(True)
-    else:
-        levels.append(float(np.median(m[-3:])))
-        sds.append(sigma)
-        settled.append(False)
-    when.append(float(t[-1]))
+    settle = round(s.settling_s * per_s)
+    level_n = max(3, round(s.level_window_s * per_s))
+    before = [_at(line, onset, sigma) for (line, _), onset in zip(baselines, onsets, strict=True)]
     slopes = np.array([line[1] if ok else np.nan for line, ok in baselines] + [np.nan])
     out = []
-    for k in range(len(events)):
+    for k, (_, hi) in enumerate(events):
+        a = min(n, hi + settle)
+        b = min(n, a + level_n)
+        if k + 1 < len(events):
+            b = min(b, events[k + 1][0])
+        creep_slope = None
+        if b - a >= 5:
+            line = _line(t[a:b], m[a:b])
+            after, after_sd, settled_after = *_at(line, t[b - 1], sigma), True
+            after_t = float(t[b - 1])
+            after_sd = 0.0  # a settled level's wander is in level_sd
+            creep_slope = line[1]
+        elif k + 1 < len(events):
+            (after, after_sd), after_t = before[k + 1], onsets[k + 1]
+            settled_after = baselines[k + 1][1]
+            after_sd = after_sd if not settled_after else 0.0
+        else:
+            after, after_sd, after_t, settled_after = float(np.median(m[-3:])), sigma, t[-1], False
         near = slopes[max(0, k - 1) : k + 2]
         near = near[np.isfinite(near)]
         drift = float(np.median(near)) if len(near) else 0.0
-        drift_sd = float(np.std(near)) if len(near) > 1 else 0.0
-        span = when[k + 1] - when[k]
-        mass = levels[k + 1] - levels[k] - drift * span
-        sd = math.sqrt(level_sd**2 + sds[k] ** 2 + sds[k + 1] ** 2 + (drift_sd * span) ** 2)
-        out.append((mass, sd, not (settled[k] and settled[k + 1])))
+        drift_sd = float(np.std(near) / math.sqrt(len(near))) if len(near) > 1 else 0.0
+        span = after_t - onsets[k]
+        own_sd = before[k][1] if not baselines[k][1] else 0.0
+        mass = after - before[k][0] - drift * span
+        # stragglers still coming in on the plateau after: its creep beyond the drift, over a
+        # window's length, is the tail not counted
+        creep = max(0.0, creep_slope - drift) * s.level_window_s / 2 if creep_slope else 0.0
+        sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + (drift_sd * span) ** 2 + creep**2)
+        out.append((mass, sd, not (baselines[k][1] and settled_after)))
     return out
 
 
@@ -364,7 +374,7 @@ def detect_run_episodes(
         busy[max(0, lo - round(s.step_window_s * per_s)) : hi + round(s.settling_s * per_s)] = True
     level_n = max(3, round(s.level_window_s * per_s))
     # the level at a line's end wanders twice as much as the window's mean
-    level_sd = 2.0 * null_step_sd(m, busy, level_n, sigma)
+    level_sd = LEVEL_SD_FACTOR * null_step_sd(m, busy, level_n, sigma)
     while True:
         peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
         baselines = _baselines(t, m, rate, events, s, per_s, sigma)
@@ -387,7 +397,7 @@ def detect_run_episodes(
 
 def _table(t, angle, rate, events, peaks, flags, onsets, masses, baselines, s, sigma, per_s):
     rows = []
-    for k, ((lo, hi), own, onset, (mass, sd, unsettled)) in enumerate(
+    for k, ((_lo, hi), own, onset, (mass, sd, unsettled)) in enumerate(
         zip(events, flags, onsets, masses, strict=True)
     ):
         onset = onset - s.lag_s
