@@ -22,11 +22,13 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
     config's ``detection`` block; None: the defaults).  ``Dataset.detection`` holds the
     detections and the run summary; every problem of every file is one InputError."""
     folder = Path(folder)
-    runs, traces, problems = read_traces(folder)
+    metadata, problems = {}, []
     try:
         metadata = load_dataset(folder, detected=(None, None)).metadata  # folder and metadata
     except InputError as error:
-        problems = [*error.problems, *problems]
+        problems = list(error.problems)
+    runs, traces, trace_problems = read_traces(folder, metadata.get("balance_range_g"))
+    problems += trace_problems
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
     chosen = detection_of(detection, "the detection settings", metadata.get("balance_lag_s"))

@@ -114,7 +114,7 @@ properties:
   balance_range_g:
     type: number
     exclusiveMinimum: 0
-    description: traces only: the balance's largest reading; a reading beyond it is refused
+    description: "traces only: the balance's largest reading; a reading beyond it is refused"
   max_tilt_deg:
     type: number
     exclusiveMinimum: 0

@@ -26,6 +26,7 @@ BALANCE_COLUMNS = ("time_s", "mass_g")
 TILT_COLUMNS = ("time_s", "angle_deg")
 ONE_FILE, BALANCE, TILT = "trace", "balance", "tilt"
 TRACE_NAME = re.compile(r"^run_(\d+)(?:_(balance|tilt))?\.csv$")
+# The run number as runs.csv writes it: no leading zeros (run_02.csv is not run 2's trace).
 # A trace of 10 Hz over a quarter of an hour is ~300 kB; 50 MB is a day at 100 Hz.
 MAX_TRACE_BYTES = 50_000_000
 MIN_TRACE_ROWS = 10
@@ -39,6 +40,14 @@ SHORT_TRACE_TOLERANCE_DEG = 0.5
 # flowed, is a balance over its range.
 FLAT_TOP_S = 2.0
 FLAT_TOP_SHORTFALL = 0.02  # of the pour
+# A reading beyond this many times the pour (and above SPIKE_MIN_G) cannot be a weighing.
+SPIKE_POUR_FACTOR = 2.0
+SPIKE_MIN_G = 10.0
+# A balance rising this many times less than runs.csv says reads kilograms (a thousand, within
+# a few for the residual's and the noise's share).
+KG_RATIO = (300.0, 3000.0)
+# A balance whose readings all lie within this of each other never moved.
+FLAT_BALANCE_G = 1e-9
 SHOWN_ROWS = 5
 MAX_RUN = 1_000_000
 
@@ -215,15 +224,46 @@ def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
     return frame
 
 
-def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> list[Problem]:
-    """The problems of one parsed trace against its row of runs.csv."""
+def check_trace(
+    values: dict, lines: np.ndarray, run: pd.Series, path: str, range_g: float | None = None
+) -> list[Problem]:
+    """The problems of one parsed trace against its row of runs.csv (``range_g``: the
+    balance's range, dataset.yaml's balance_range_g, when declared)."""
     t, angle, mass = values["time_s"], values["angle_deg"], values["mass_g"]
     if len(t) < MIN_TRACE_ROWS:
         return [_too_few(len(t), path, "a trace")]
     problems = _check_times(t, lines, path)
     problems += _check_angles(angle, lines, path)
-    problems += _check_masses(t, mass, lines, run, path)
+    short = bool(_check_reach(angle, lines, run, path))
+    problems += _check_range(mass, lines, run, path, range_g)
+    problems += _check_masses(t, mass, lines, run, path, short)
     return problems + _check_reach(angle, lines, run, path)
+
+
+def _check_range(mass, lines, run: pd.Series, path: str, range_g: float | None) -> list:
+    """No reading beyond the balance's range, nor far above all that was poured (a glitch, or a
+    spike beyond the range: the pan cannot hold more than the pour, impacts aside)."""
+    limit = float(range_g) if range_g else SPIKE_POUR_FACTOR * float(run["pour_mass_g"])
+    limit = max(limit, SPIKE_MIN_G) if not range_g else limit
+    beyond = np.nonzero(np.abs(mass) > limit)[0]
+    if not len(beyond):
+        return []
+    what = (
+        f"the balance's range of {range_g:g} g (balance_range_g)"
+        if range_g
+        else f"{SPIKE_POUR_FACTOR:g} x the pour of {float(run['pour_mass_g']):g} g (runs.csv)"
+    )
+    worst = float(mass[beyond][np.argmax(np.abs(mass[beyond]))])
+    return [
+        Problem(
+            path,
+            f"{len(beyond)} reading(s) beyond {what}, the largest {worst:.6g} g "
+            f"({_rows_text(lines[beyond])}): a spike or glitch the balance cannot have weighed",
+            "delete those rows (a missing reading is better than a wrong one), or check the "
+            "balance's range in dataset.yaml",
+            column="mass_g",
+        )
+    ]
 
 
 def _too_few(n: int, path: str, what: str, why: str = "") -> Problem:
@@ -285,21 +325,24 @@ def _check_angles(angle: np.ndarray, lines: np.ndarray, path: str) -> list[Probl
 
 
 def _check_masses(
-    t: np.ndarray, mass: np.ndarray, lines: np.ndarray, run: pd.Series, path: str
+    t: np.ndarray,
+    mass: np.ndarray,
+    lines: np.ndarray,
+    run: pd.Series,
+    path: str,
+    short: bool = False,
 ) -> list[Problem]:
-    """Grams, not kilograms; not a balance stuck at the top of its range."""
+    """Grams, not kilograms; a balance that rises at all; not a balance stuck at the top of its
+    range.  ``short``: the trace stops before the run did (said on its own; a rise cut short
+    by it is no further problem)."""
     expected = float(run["pour_mass_g"] - run["residual_mass_g"])
-    rise = float(mass.max() - mass[: max(1, len(mass) // 50)].mean())
-    if expected > 1.0 and rise < 0.02 * expected:
-        return [
-            Problem(
-                path,
-                f"the balance rises by {rise:.4g} only, while runs.csv says "
-                f"{expected:.4g} g flowed off: the masses look like kilograms",
-                "write the balance readings in grams (x 1000)",
-                column="mass_g",
-            )
-        ]
+    rise = float(
+        np.median(mass[-max(1, len(mass) // 50) :]) - mass[: max(1, len(mass) // 50)].mean()
+    )
+    if expected > 1.0 and rise < 0.02 * expected and not short:
+        return [_small_rise(mass, rise, expected, path)]
+    if short:
+        return []  # a trace that stops early is told so (_check_reach), not read as a top
     step = _sampling_step(t)
     top = float(mass.max())
     flat = len(mass) - int(np.argmax(mass == top))
@@ -320,6 +363,36 @@ def _check_masses(
             )
         ]
     return []
+
+
+def _small_rise(mass: np.ndarray, rise: float, expected: float, path: str) -> Problem:
+    """What a balance that rises far less than runs.csv says flowed off tells: readings in
+    kilograms (about a thousand times too small), a balance that never moved, or else only that
+    the two disagree."""
+    said = f"while runs.csv says {expected:.4g} g flowed off"
+    if KG_RATIO[0] <= expected / max(rise, 1e-300) <= KG_RATIO[1] and rise > 0:
+        return Problem(
+            path,
+            f"the balance rises by {rise:.4g} only, {said}: about a thousand times too "
+            "little, the masses look like kilograms",
+            "write the balance readings in grams (x 1000)",
+            column="mass_g",
+        )
+    if float(mass.max() - mass.min()) <= FLAT_BALANCE_G:
+        return Problem(
+            path,
+            f"the balance reading never changes (always {float(mass[0]):.6g} g), {said}: the "
+            "balance was not recording",
+            "check the balance's connection and that the file is its log of this run",
+            column="mass_g",
+        )
+    return Problem(
+        path,
+        f"the balance rises by {rise:.4g} g only, {said}",
+        "check that the file is this run's whole trace and that the balance sat under the "
+        "plane's edge, tared; or correct the masses in runs.csv",
+        column="mass_g",
+    )
 
 
 def _check_reach(angle: np.ndarray, lines: np.ndarray, run: pd.Series, path: str) -> list:
@@ -355,6 +428,7 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
         problems.append(_too_few(len(t), balance_path, "a balance log"))
     else:
         problems += _check_times(t, balance_lines, balance_path)
+        problems += _check_range(mass, balance_lines, run, balance_path, None)
         problems += _check_masses(t, mass, balance_lines, run, balance_path)
     if len(tilt_t) < MIN_TRACE_ROWS:
         why = ": the tilt between two readings is taken as straight"
@@ -392,7 +466,9 @@ def tilt_at(time_s: np.ndarray, tilt_time_s: np.ndarray, tilt_deg: np.ndarray) -
     return np.interp(time_s, tilt_time_s, tilt_deg)
 
 
-def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
+def read_traces(
+    folder: Path, range_g: float | None = None
+) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
     """runs.csv and the traces/ of a dataset folder, checked together.  A run's trace is one
     file, traces/run_<n>.csv (time_s, angle_deg, mass_g), or the two instruments' logs on one
     clock, traces/run_<n>_balance.csv (time_s, mass_g) and traces/run_<n>_tilt.csv (time_s,
@@ -447,7 +523,7 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
             values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
             if values is None:
                 continue
-            problems += check_trace(values, lines, by_run.loc[run], str(path))
+            problems += check_trace(values, lines, by_run.loc[run], str(path), range_g)
             traces[run] = pd.DataFrame(values)
     if problems:
         return None, {}, problems
@@ -468,6 +544,17 @@ def _trace_files(trace_dir: Path, problems: list[Problem]) -> dict[int, dict[str
                     "name each run's trace run_<n>.csv (n: its run in runs.csv), or its two "
                     "logs run_<n>_balance.csv and run_<n>_tilt.csv; or move the file out of "
                     "traces/",
+                )
+            )
+            continue
+        number = match.group(1)
+        if number != str(int(number)):
+            problems.append(
+                Problem(
+                    str(path),
+                    f"not a trace file name: the run number {number} has a leading zero",
+                    f"name it {path.name.replace('run_' + number, f'run_{int(number)}', 1)} "
+                    "(run_<n>.csv, n as runs.csv writes it)",
                 )
             )
             continue
