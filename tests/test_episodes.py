@@ -1,0 +1,90 @@
+"""The episode detector: one flow episode is one avalanche, however smooth its start and long its
+tail; the policy for doubtful events; the declared balance lag."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fakirplane.bench.traces import resolve_trace_options, simulate_run_trace
+from fakirplane.errors import InputError
+from fakirplane.science.detection.choice import apply_policy, detection_of
+from fakirplane.science.detection.episodes import EpisodeSettings, detect_run_episodes
+from fakirplane.study.detection import match_events
+
+AVALANCHES = pd.DataFrame(
+    {"angle_deg": [18.0, 21.0, 24.5, 27.0, 30.0], "collected_g": [40.0, 3.0, 80.0, 0.8, 25.0]}
+)
+SMOOTH = {"front_shape": 3.0, "flow_time_s": 3.0, "straggler_fraction": 0.03}
+
+
+def _detect(options, settings=None, seed=2):
+    o = resolve_trace_options(options)
+    trace, truth = simulate_run_trace(
+        AVALANCHES, 32.0, o, np.random.default_rng(seed), np.random.default_rng(seed + 1)
+    )
+    found = detect_run_episodes(
+        trace["time_s"].to_numpy(),
+        trace["angle_deg"].to_numpy(),
+        trace["mass_g"].to_numpy(),
+        settings or EpisodeSettings(),
+        resolution_g=0.01,
+    )
+    return found.events, truth
+
+
+@pytest.mark.parametrize("seed", [2, 3, 4])
+def test_smooth_fronts_and_long_tails_are_one_avalanche_each(seed):
+    events, truth = _detect(SMOOTH, seed=seed)
+    pairs, false, missed = match_events(events, truth)
+    assert (len(false), len(missed)) == (0, 0), events
+    for i, j in pairs:
+        error = events["mass_g"][i] - truth["mass_g"][j]
+        assert abs(error) <= 4 * events["mass_sd_g"][i] + 0.02, (i, error)
+
+
+def test_a_bump_that_returns_is_no_avalanche():
+    events, truth = _detect({**SMOOTH, "bump_rate_per_min": 3.0, "bump_mass_g": 0.5}, seed=5)
+    _, false, missed = match_events(events, truth)
+    assert not false and not missed
+
+
+def test_the_declared_lag_comes_off_the_onsets():
+    options = {**SMOOTH, "firmware_filter_s": 0.6}
+    plain, truth = _detect(options)
+    lagged, _ = _detect(options, EpisodeSettings(lag_s=0.3))
+    shift = plain["onset_time_s"].to_numpy() - lagged["onset_time_s"].to_numpy()
+    assert np.allclose(shift, 0.3)
+    late = np.median(plain["onset_time_s"].to_numpy() - truth["onset_time_s"].to_numpy())
+    assert late > 0.1  # the filter makes the balance late
+
+
+def test_policies_for_doubtful_events():
+    events = pd.DataFrame(
+        {
+            "avalanche": [1, 2, 3],
+            "onset_time_s": [10.0, 20.0, 30.0],
+            "onset_angle_deg": [10.0, 12.0, 14.0],
+            "mass_g": [1.0, 0.1, 5.0],
+            "mass_sd_g": [0.03, 0.04, 0.03],
+            "peak_rate_g_s": [1.0, 0.1, 2.0],
+            "plateau_s": [5.0, 5.0, 5.0],
+            "flags": ["", "small;near_noise", "split"],
+        }
+    )
+    kept, n = apply_policy(events, "keep")
+    assert n == 1 and len(kept) == 3
+    merged, _ = apply_policy(events, "merge")
+    assert merged["mass_g"].tolist() == pytest.approx([1.1, 5.0])
+    assert merged["mass_sd_g"][0] == pytest.approx(0.05)
+    dropped, _ = apply_policy(events, "drop")
+    assert dropped["mass_g"].tolist() == [1.0, 5.0] and dropped["avalanche"].tolist() == [1, 2]
+
+
+def test_detection_block_is_checked_at_once():
+    with pytest.raises(InputError) as error:
+        detection_of({"method": "magic", "flagged": "hide", "episodes": {"smooth_s": -1}})
+    text = error.value.render()
+    assert "magic" in text and "hide" in text and "smooth_s" in text
+    chosen = detection_of({"episodes": {"smooth_s": 0.8}}, lag_s=0.2)
+    assert chosen.method == "episodes" and chosen.settings.smooth_s == 0.8
+    assert chosen.settings.lag_s == 0.2
