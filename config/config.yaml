@@ -215,15 +215,41 @@ study:
     noise_0.02g: {traces: {balance_noise_g: 0.02}}
     noise_0.1g: {traces: {balance_noise_g: 0.1}}
     noise_0.2g: {traces: {balance_noise_g: 0.2}}
-    threshold_4sd: {detection: {rate_threshold_sd: 4}}
-    threshold_6sd: {detection: {rate_threshold_sd: 6}}
-    threshold_9sd: {detection: {rate_threshold_sd: 9}}
-    settling_2s: {detection: {settling_s: 2}}
-    settling_10s: {detection: {settling_s: 10}}
+    threshold_4sd: {detection: {method: rates, rate_threshold_sd: 4}}
+    threshold_6sd: {detection: {method: rates, rate_threshold_sd: 6}}
+    threshold_9sd: {detection: {method: rates, rate_threshold_sd: 9}}
+    settling_2s: {detection: {method: rates, settling_s: 2}}
+    settling_10s: {detection: {method: rates, settling_s: 10}}
     slow_pan_3s: {traces: {settling_time_s: 3}}
-    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
-    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
-    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}
+    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {method: rates, settling_s: 10}}
+    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {method: rates, rate_threshold_sd: 8}}
+    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {method: rates, rate_window_s: 1.5}}
     tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated
     tilt_on_during_flow: {traces: {tilt_hold_s: 0}}   # the motor tilts on while the plane flows
     tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true}   # its control
+    # the bench's family (bench.trace_features): per dataset, these features on, their
+    # parameters drawn at random (seeded by the condition's seed and the dataset's)
+    family_front_tail_s1: {family: {features: [front, tail], seed: 1}}
+    family_pan_filter_impact_s1: {family: {features: [pan, filter, impact], seed: 1}}
+    family_vibration_clumps_s1: {family: {features: [vibration, clumps], seed: 1}}
+    family_drift_bumps_s1: {family: {features: [drift, bumps], seed: 1}}
+    family_jitter_watch_s1: {family: {features: [jitter, watch], seed: 1}}
+    family_tilts_on_s1: {family: {features: [front, tail, tilts_on], seed: 1}}
+    family_quiet_s1: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_noisy_s1: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_all_watch_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_all_watch_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_front_tail_s2: {family: {features: [front, tail], seed: 2}}
+    family_pan_filter_impact_s2: {family: {features: [pan, filter, impact], seed: 2}}
+    family_vibration_clumps_s2: {family: {features: [vibration, clumps], seed: 2}}
+    family_drift_bumps_s2: {family: {features: [drift, bumps], seed: 2}}
+    family_jitter_watch_s2: {family: {features: [jitter, watch], seed: 2}}
+    family_tilts_on_s2: {family: {features: [front, tail, tilts_on], seed: 2}}
+    family_quiet_s2: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_noisy_s2: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_all_watch_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}
+    family_all_watch_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}
