@@ -88,3 +88,16 @@ def test_detection_block_is_checked_at_once():
     chosen = detection_of({"episodes": {"smooth_s": 0.8}}, lag_s=0.2)
     assert chosen.method == "episodes" and chosen.settings.smooth_s == 0.8
     assert chosen.settings.lag_s == 0.2
+
+
+def test_detection_qc_names_what_fails():
+    from fakirplane.science.detection.qc import detection_qc
+
+    detections = pd.DataFrame({"flags": ["", "small", "", "near_noise;small", "split"]})
+    runs = pd.DataFrame({"run": [1, 2], "closure_fraction": [0.001, -0.04]})
+    qc = detection_qc(detections, runs, 0.2, "keep")
+    assert qc["doubtful"] == 2 and qc["doubtful_share"] == pytest.approx(0.4)
+    assert not qc["passed"] and len(qc["reasons"]) == 2
+    assert "run 2" in qc["reasons"][1] and "4.0%" in qc["reasons"][1]
+    good = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], 0.0, "keep")
+    assert good["passed"] and good["reasons"] == []

@@ -12,6 +12,7 @@ rule detect:
         events=detected_file("avalanches.csv"),
         detections=detected_file("detections.csv"),
         runs=detected_file("runs.csv"),
+        qc=detected_file("detection_qc.json"),
     log:
         "logs/detect/{series}/{dataset}.log",
     benchmark:
