@@ -443,7 +443,8 @@ def test_trace_file_oddities_are_problems_not_crashes(tmp_path):
     (folder / "traces/run_2.csv/x").write_text("")
     text = _problems(folder)
     assert "run_2.csv: named as a trace but not a file" in text
-    assert "a second trace of run 1" in text
+    assert "run_01.csv: not a trace file name: the run number 01 has a leading zero" in text
+    assert "name it run_1.csv" in text
     with pytest.raises(Exception) as caught:
         load_traces_dataset(folder)
     assert type(caught.value).__name__ == "InputError"
