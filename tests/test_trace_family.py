@@ -60,3 +60,24 @@ def test_feature_ranges_are_checked():
     assert "sampling_jitter_s" in str(error.value)
     with pytest.raises(InputError):
         resolve_trace_options({"front_shape": 0.5})
+
+
+def test_trade_conditions_take_a_family():
+    from fakirplane.study.detection import _member_options, trace_conditions
+
+    conditions = trace_conditions(
+        {
+            "fam": {
+                "family": {"features": ["front", "pan"], "seed": 3},
+                "detection": {"method": "rates"},
+            }
+        }
+    )
+    assert conditions["fam"]["family"] == {"features": ["front", "pan"], "seed": 3}
+    a = _member_options({}, conditions["fam"]["family"], seed=11)
+    b = _member_options({}, conditions["fam"]["family"], seed=12)
+    assert set(a) == {"front_shape", "flow_time_s", "pan_frequency_hz", "pan_damping"}
+    assert a == _member_options({}, conditions["fam"]["family"], seed=11) and a != b
+    with pytest.raises(InputError) as error:
+        trace_conditions({"bad": {"family": {"features": ["wobble"]}}})
+    assert "family" in error.value.render()
