@@ -207,26 +207,27 @@ study:
   # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}};
   # perfect: true fits the traces' true events instead of the detected ones.
   traces:
-    default: {}
-    perfect_detection: {perfect: true}   # a control: the fits of the traces' own true events
-    rate_2hz: {traces: {sampling_hz: 2}}
-    rate_5hz: {traces: {sampling_hz: 5}}
-    rate_20hz: {traces: {sampling_hz: 20}}
-    noise_0.02g: {traces: {balance_noise_g: 0.02}}
-    noise_0.1g: {traces: {balance_noise_g: 0.1}}
-    noise_0.2g: {traces: {balance_noise_g: 0.2}}
+    # the rates detector on the bench's own trace model (docs/detection.md, "The trade")
+    default: {detection: {method: rates}}
+    perfect_detection: {perfect: true, detection: {method: rates}}   # a control: the fits of the traces' own true events
+    rate_2hz: {traces: {sampling_hz: 2}, detection: {method: rates}}
+    rate_5hz: {traces: {sampling_hz: 5}, detection: {method: rates}}
+    rate_20hz: {traces: {sampling_hz: 20}, detection: {method: rates}}
+    noise_0.02g: {traces: {balance_noise_g: 0.02}, detection: {method: rates}}
+    noise_0.1g: {traces: {balance_noise_g: 0.1}, detection: {method: rates}}
+    noise_0.2g: {traces: {balance_noise_g: 0.2}, detection: {method: rates}}
     threshold_4sd: {detection: {method: rates, rate_threshold_sd: 4}}
     threshold_6sd: {detection: {method: rates, rate_threshold_sd: 6}}
     threshold_9sd: {detection: {method: rates, rate_threshold_sd: 9}}
     settling_2s: {detection: {method: rates, settling_s: 2}}
     settling_10s: {detection: {method: rates, settling_s: 10}}
-    slow_pan_3s: {traces: {settling_time_s: 3}}
+    slow_pan_3s: {traces: {settling_time_s: 3}, detection: {method: rates}}
     slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {method: rates, settling_s: 10}}
     noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {method: rates, rate_threshold_sd: 8}}
     rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {method: rates, rate_window_s: 1.5}}
-    tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated
-    tilt_on_during_flow: {traces: {tilt_hold_s: 0}}   # the motor tilts on while the plane flows
-    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true}   # its control
+    tilt_log_1hz: {traces: {tilt_log_hz: 1}, detection: {method: rates}}   # the inclinometer's own log at 1 Hz, interpolated
+    tilt_on_during_flow: {traces: {tilt_hold_s: 0}, detection: {method: rates}}   # the motor tilts on while the plane flows
+    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true, detection: {method: rates}}   # its control
     # the bench's family (bench.trace_features): per dataset, these features on, their
     # parameters drawn at random (seeded by the condition's seed and the dataset's)
     family_front_tail_s1: {family: {features: [front, tail], seed: 1}}
