@@ -29,7 +29,8 @@ Per run:
    after (the tail not yet in).  A plateau too short to fit (the next avalanche came before the
    flow had settled) is read at its middle and the events marked ``unsettled``.  An episode whose
    mass is below ``min_step_g`` or within ``min_mass_sd`` of its sd is no avalanche (a bump that
-   returned, a vibration burst, a part of a flow cut off): it joins the avalanche before it.
+   returned, a vibration burst): it is dropped; a part of a flow cut off from the avalanche
+   just before or after it joins that one.
 7. **Onset.** Where the reading leaves the line of the plateau before it by ``onset_sd`` of
    that plateau's scatter (looking back from the episode's peak), minus the balance's lag
    (``lag_s``: the firmware filter's and the pan's delay, declared by the lab); its angle is the
@@ -391,10 +392,13 @@ def detect_run_episodes(
         if not weak:
             break
         k = min(weak, key=lambda i: masses[i][0])
-        if k > 0:
-            # its mass, if any, is the previous avalanche's (a part of its flow split off, a
-            # bump on its plateau): that one's flow now reaches over it
+        # a part of a flow cut off (it touches the avalanche before or after it): its mass is
+        # that flow's, which now reaches over it; anything apart (a bump, a vibration) just goes
+        touch = round(s.rest_s * per_s)
+        if k > 0 and events[k][0] <= events[k - 1][1] + touch:
             events[k - 1][1] = max(events[k - 1][1], events[k][1])
+        elif k + 1 < len(events) and events[k + 1][0] <= events[k][1] + touch:
+            events[k + 1][0] = min(events[k + 1][0], events[k][0])
         del events[k], flags[k]
     return _table(t, angle, rate, events, peaks, flags, onsets, masses, baselines, s, sigma, per_s)
 
