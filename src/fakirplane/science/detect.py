@@ -94,32 +94,34 @@ class DetectorSettings:
     def problems(cls, options: dict | None, source: str) -> list[Problem]:
         """What is wrong with a mapping of settings (unknown keys, values out of range), as the
         config schema checks the workflow's ``detection`` block."""
-        known = {f.name: f.default for f in fields(cls)}
-        out = []
-        for key, value in (options or {}).items():
-            if key not in known:
-                out.append(
-                    Problem(
-                        source, f"unknown detector setting '{key}'", "known: " + ", ".join(known)
-                    )
+        return settings_problems(cls, options, source, _MAY_BE_ZERO, "detector setting")
+
+
+def settings_problems(cls, options: dict | None, source: str, may_be_zero, what: str) -> list:
+    """The problems of a mapping of a detector's settings (a dataclass ``cls``): unknown keys,
+    values that are no number in range (``may_be_zero``: the keys that may be 0)."""
+    known = {f.name: f.default for f in fields(cls)}
+    out = []
+    for key, value in (options or {}).items():
+        if key not in known:
+            out.append(Problem(source, f"unknown {what} '{key}'", "known: " + ", ".join(known)))
+            continue
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = number and math.isfinite(value) and value >= (0 if key in may_be_zero else 1e-12)
+        if key == "spike_window_samples":
+            ok = ok and float(value).is_integer() and value >= 1
+        if key in ("split_ratio", "tail_fraction"):
+            ok = ok and value <= 1
+        if not ok:
+            out.append(
+                Problem(
+                    source,
+                    f"{what} '{key}' = {value!r} is out of range",
+                    f"a number like its default, {known[key]}",
+                    column=key,
                 )
-                continue
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            ok = number and math.isfinite(value) and value >= (0 if key in _MAY_BE_ZERO else 1e-12)
-            if key == "spike_window_samples":
-                ok = ok and float(value).is_integer() and value >= 1
-            if key in ("split_ratio", "tail_fraction"):
-                ok = ok and value <= 1
-            if not ok:
-                out.append(
-                    Problem(
-                        source,
-                        f"detector setting '{key}' = {value!r} is out of range",
-                        f"a number like its default, {known[key]}",
-                        column=key,
-                    )
-                )
-        return out
+            )
+    return out
 
 
 @dataclass(frozen=True)

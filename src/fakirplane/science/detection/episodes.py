@@ -42,13 +42,21 @@ Everything here is arrays in, a table out: no files.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from ...errors import InputError, Problem
-from ..detect import EVENT_COLUMNS, FLAGS, NEAR_NOISE_SD, RunDetection, noise_sd
+from ..detect import (
+    EVENT_COLUMNS,
+    FLAGS,
+    NEAR_NOISE_SD,
+    RunDetection,
+    _running_median,
+    noise_sd,
+    settings_problems,
+)
 
 # A level read at a plateau line's end wanders more than the window's mean: twice for white
 # noise; 3 on the family's traces (1/f noise, a curved drift, stragglers), measured on one seed.
@@ -80,32 +88,7 @@ class EpisodeSettings:
     @classmethod
     def problems(cls, options: dict | None, source: str) -> list[Problem]:
         """What is wrong with a mapping of settings (unknown keys, values out of range)."""
-        known = {f.name: f.default for f in fields(cls)}
-        out = []
-        for key, value in (options or {}).items():
-            if key not in known:
-                out.append(
-                    Problem(
-                        source, f"unknown episode setting '{key}'", "known: " + ", ".join(known)
-                    )
-                )
-                continue
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            ok = number and math.isfinite(value) and value >= (0 if key in _MAY_BE_ZERO else 1e-12)
-            if key == "spike_window_samples":
-                ok = ok and float(value).is_integer() and value >= 1
-            if key in ("split_ratio", "tail_fraction"):
-                ok = ok and value <= 1
-            if not ok:
-                out.append(
-                    Problem(
-                        source,
-                        f"episode setting '{key}' = {value!r} is out of range",
-                        f"a number like its default, {known[key]}",
-                        column=key,
-                    )
-                )
-        return out
+        return settings_problems(cls, options, source, _MAY_BE_ZERO, "episode setting")
 
     @classmethod
     def of(cls, options: dict | None, source: str = "detection settings") -> EpisodeSettings:
@@ -113,13 +96,6 @@ class EpisodeSettings:
         if problems:
             raise InputError(problems, title="invalid detector settings")
         return cls(**dict(options or {}))
-
-
-def _despiked(x: np.ndarray, width: int) -> np.ndarray:
-    from scipy.ndimage import median_filter
-
-    width = max(1, int(width) | 1)
-    return median_filter(x, size=width, mode="nearest") if width > 1 else x.copy()
 
 
 def smoothed_rate(m: np.ndarray, dt: float, smooth_s: float) -> np.ndarray:
@@ -353,8 +329,8 @@ def detect_run_episodes(
     per_s = 1.0 / dt
     quantum = float(resolution_g) if resolution_g else 1e-6
     sigma = max(noise_sd(m_raw, quantum), quantum / math.sqrt(12.0))
-    m = _despiked(m_raw, s.spike_window_samples)
-    angle = _despiked(np.asarray(angle_deg, float), s.spike_window_samples)
+    m = _running_median(m_raw, s.spike_window_samples)
+    angle = _running_median(np.asarray(angle_deg, float), s.spike_window_samples)
     rate = smoothed_rate(m, dt, s.smooth_s)
     rate_sd = rate_noise_sd(rate, quantum / max(s.smooth_s, dt) / math.sqrt(6.0))
     enter = s.enter_sd * rate_sd
