@@ -34,6 +34,7 @@ rule detect_figure:
         unpack(trace_raw_inputs),
         detections=detected_file("detections.csv"),
         runs=detected_file("runs.csv"),
+        qc=detected_file("detection_qc.json"),
         code=code("detect_figure"),
     output:
         png=report(

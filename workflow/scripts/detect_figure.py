@@ -1,10 +1,10 @@
 """The check figure of one dataset given as traces: every run's trace with the detected
-avalanches marked."""
+avalanches marked, and its detection QC's verdict."""
 
 from pathlib import Path
 
 from fakirplane.contracts import DETECTIONS, TRACE_RUNS
-from fakirplane.io.files import read_table, save_figure
+from fakirplane.io.files import read_json, read_table, save_figure
 from fakirplane.io.script import run_script
 from fakirplane.io.traces import read_traces
 from fakirplane.report.detect_figure import fig_traces
@@ -18,6 +18,7 @@ def main(snakemake):
         traces,
         read_table(snakemake.input.detections, DETECTIONS),
         read_table(snakemake.input.runs, TRACE_RUNS),
+        read_json(snakemake.input.qc),
     )
     save_figure(fig, png_path=snakemake.output.png)
 

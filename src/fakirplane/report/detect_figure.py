@@ -26,8 +26,10 @@ def fig_traces(
     traces: dict[int, pd.DataFrame],
     detections: pd.DataFrame,
     runs: pd.DataFrame,
+    qc: dict | None = None,
 ) -> Figure:
-    """Every run of one dataset: the trace, the onsets and the settled levels."""
+    """Every run of one dataset: the trace, the onsets and the settled levels; ``qc``: the
+    dataset's detection QC (``science.detection.qc``), its verdict in the title."""
     order = sorted(traces)
     rows = max(1, math.ceil(len(order) / COLUMNS))
     cols = min(COLUMNS, max(1, len(order)))
@@ -42,10 +44,19 @@ def fig_traces(
             _panel(ax, run, traces[run], detections[detections["run"] == run], summary.loc[run])
         for ax in axes[len(order) :]:
             ax.set_axis_off()
+        verdict = ""
+        if qc is not None:
+            verdict = (
+                f"\ndetection QC passed: {qc['doubtful']} of {qc['events']} events doubtful, "
+                f"worst closure {qc['worst_closure_fraction']:.1%}, lag {qc['balance_lag_s']:g} s"
+                if qc["passed"]
+                else "\ndetection QC FAILED: " + "; ".join(qc["reasons"])
+            )
         fig.suptitle(
             f"{dataset_id}: detected avalanches, onset angles in deg (vermillion: unsure, its "
-            "flags in detections.csv); dashed: the settled levels",
+            "flags in detections.csv); dashed: the settled levels" + verdict,
             fontsize=8,
+            color=VERMILLION if qc is not None and not qc["passed"] else BLACK,
         )
     return fig
 
