@@ -1,0 +1,55 @@
+"""The detectors on the bench's family of traces, detection only (no fits): per condition of
+``study.traces`` that draws a family member (``family:``), the missed and false events, the
+onset error and the masses' coverage, on a few of the calibration's datasets.
+
+The trade (``snakemake study``, rule ``detection_condition``) scores the same conditions on
+all 21 datasets and fits them too; this is its quick look, one process.
+Usage (from the repository root):
+    .venv/bin/python benchmarks/detection_family.py [--datasets dg0.75_bottom dg0.2_D2_S14.14]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+from fakirplane.study.detection import (
+    bench_runs,
+    detection_scores,
+    trace_conditions,
+    traces_condition,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--datasets", nargs="+", default=["dg0.75_bottom", "dg0.2_D2_S14.14"])
+    args = parser.parse_args()
+    config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    conditions = trace_conditions(config["study"]["traces"])
+    runs = bench_runs(REPO / "config/bench/paper.yaml", only=set(args.datasets))
+    print(
+        f"{'condition':34} {'true':>5} {'missed':>6} {'false':>5} {'bias deg':>9} "
+        f"{'sd deg':>7} {'cov95':>6} {'rmse g':>7}"
+    )
+    family = {k: c for k, c in conditions.items() if c.get("family")}
+    for i, (name, c) in enumerate(family.items()):
+        if sys.stderr.isatty():
+            print(f"\r{i + 1}/{len(family)} {name}", end="", file=sys.stderr, flush=True)
+        _, matched, _, _ = traces_condition(runs, c["traces"], c["detection"], family=c["family"])
+        s = detection_scores(matched)
+        print(
+            f"{name:34} {s['true_events']:5d} {s['missed']:6d} {s['false']:5d} "
+            f"{s['angle_bias_deg']:+9.4f} {s['angle_sd_deg']:7.4f} "
+            f"{s['mass_coverage95']:6.3f} {s['mass_rmse_g']:7.3f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
