@@ -5,7 +5,7 @@ onset error and the masses' coverage, on a few of the calibration's datasets.
 The trade (``snakemake study``, rule ``detection_condition``) scores the same conditions on
 all 21 datasets and fits them too; this is its quick look, one process.
 Usage (from the repository root):
-    .venv/bin/python benchmarks/detection_family.py [--datasets dg0.75_bottom dg0.2_D2_S14.14]
+    .venv/bin/python benchmarks/detection_family.py [--datasets ...] [--conditions ...]
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", nargs="+", default=["dg0.75_bottom", "dg0.2_D2_S14.14"])
+    parser.add_argument("--conditions", nargs="+", default=None, help="names; default: all")
     args = parser.parse_args()
     config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     conditions = trace_conditions(config["study"]["traces"])
@@ -37,7 +38,11 @@ def main() -> None:
         f"{'condition':34} {'true':>5} {'missed':>6} {'false':>5} {'bias deg':>9} "
         f"{'sd deg':>7} {'cov95':>6} {'rmse g':>7}"
     )
-    family = {k: c for k, c in conditions.items() if c.get("family")}
+    family = {
+        k: c
+        for k, c in conditions.items()
+        if c.get("family") and (args.conditions is None or k in args.conditions)
+    }
     for i, (name, c) in enumerate(family.items()):
         if sys.stderr.isatty():
             print(f"\r{i + 1}/{len(family)} {name}", end="", file=sys.stderr, flush=True)

@@ -515,7 +515,9 @@ def event_table(
     rows = []
     for run in runs.itertuples(index=False):
         angles, masses = avalanches[int(run.run)]
-        angles = np.round(np.asarray(angles, float) / angle_resolution_deg) * angle_resolution_deg
+        # The plane is tilted up from flat: a reading below 0 is the inclinometer's noise.
+        angles = np.maximum(np.asarray(angles, float), 0.0)
+        angles = np.round(angles / angle_resolution_deg) * angle_resolution_deg
         masses = np.round(np.asarray(masses, float) / balance_resolution_g) * balance_resolution_g
         rows.append((run.run, "pour", 0.0, run.pour_mass_g))
         rows += [
