@@ -23,6 +23,9 @@ mass_balance:
 # avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
 # docs/detection.md for which setting to change when.
 detection:
+  method: episodes         # episodes (one flow episode, one avalanche) | rates (the earlier detector)
+  flagged: keep            # keep | merge | drop the events flagged small or near_noise (measured best: keep)
+  # the settings below are the rates detector's; the episode detector's go under `episodes:`
   rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
   split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
   settling_s: 5.0          # wait after a flow before the balance is read as settled (s)
@@ -209,23 +212,50 @@ study:
   # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}};
   # perfect: true fits the traces' true events instead of the detected ones.
   traces:
-    default: {}
-    perfect_detection: {perfect: true}   # a control: the fits of the traces' own true events
-    rate_2hz: {traces: {sampling_hz: 2}}
-    rate_5hz: {traces: {sampling_hz: 5}}
-    rate_20hz: {traces: {sampling_hz: 20}}
-    noise_0.02g: {traces: {balance_noise_g: 0.02}}
-    noise_0.1g: {traces: {balance_noise_g: 0.1}}
-    noise_0.2g: {traces: {balance_noise_g: 0.2}}
-    threshold_4sd: {detection: {rate_threshold_sd: 4}}
-    threshold_6sd: {detection: {rate_threshold_sd: 6}}
-    threshold_9sd: {detection: {rate_threshold_sd: 9}}
-    settling_2s: {detection: {settling_s: 2}}
-    settling_10s: {detection: {settling_s: 10}}
-    slow_pan_3s: {traces: {settling_time_s: 3}}
-    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
-    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
-    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}
-    tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated
-    tilt_on_during_flow: {traces: {tilt_hold_s: 0}}   # the motor tilts on while the plane flows
-    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true}   # its control
+    # the rates detector on the bench's own trace model (docs/detection.md, "The trade")
+    default: {detection: {method: rates}}
+    perfect_detection: {perfect: true, detection: {method: rates}}   # a control: the fits of the traces' own true events
+    rate_2hz: {traces: {sampling_hz: 2}, detection: {method: rates}}
+    rate_5hz: {traces: {sampling_hz: 5}, detection: {method: rates}}
+    rate_20hz: {traces: {sampling_hz: 20}, detection: {method: rates}}
+    noise_0.02g: {traces: {balance_noise_g: 0.02}, detection: {method: rates}}
+    noise_0.1g: {traces: {balance_noise_g: 0.1}, detection: {method: rates}}
+    noise_0.2g: {traces: {balance_noise_g: 0.2}, detection: {method: rates}}
+    threshold_4sd: {detection: {method: rates, rate_threshold_sd: 4}}
+    threshold_6sd: {detection: {method: rates, rate_threshold_sd: 6}}
+    threshold_9sd: {detection: {method: rates, rate_threshold_sd: 9}}
+    settling_2s: {detection: {method: rates, settling_s: 2}}
+    settling_10s: {detection: {method: rates, settling_s: 10}}
+    slow_pan_3s: {traces: {settling_time_s: 3}, detection: {method: rates}}
+    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {method: rates, settling_s: 10}}
+    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {method: rates, rate_threshold_sd: 8}}
+    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {method: rates, rate_window_s: 1.5}}
+    tilt_log_1hz: {traces: {tilt_log_hz: 1}, detection: {method: rates}}   # the inclinometer's own log at 1 Hz, interpolated
+    tilt_on_during_flow: {traces: {tilt_hold_s: 0}, detection: {method: rates}}   # the motor tilts on while the plane flows
+    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true, detection: {method: rates}}   # its control
+    # the bench's family (bench.trace_features): per dataset, these features on, their
+    # parameters drawn at random (seeded by the condition's seed and the dataset's)
+    family_front_tail_s1: {family: {features: [front, tail], seed: 1}}
+    family_pan_filter_impact_s1: {family: {features: [pan, filter, impact], seed: 1}}
+    family_vibration_clumps_s1: {family: {features: [vibration, clumps], seed: 1}}
+    family_drift_bumps_s1: {family: {features: [drift, bumps], seed: 1}}
+    family_jitter_watch_s1: {family: {features: [jitter, watch], seed: 1}}
+    family_tilts_on_s1: {family: {features: [front, tail, tilts_on], seed: 1}}
+    family_quiet_s1: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_noisy_s1: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_all_watch_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_all_watch_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_front_tail_s2: {family: {features: [front, tail], seed: 2}}
+    family_pan_filter_impact_s2: {family: {features: [pan, filter, impact], seed: 2}}
+    family_vibration_clumps_s2: {family: {features: [vibration, clumps], seed: 2}}
+    family_drift_bumps_s2: {family: {features: [drift, bumps], seed: 2}}
+    family_jitter_watch_s2: {family: {features: [jitter, watch], seed: 2}}
+    family_tilts_on_s2: {family: {features: [front, tail, tilts_on], seed: 2}}
+    family_quiet_s2: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_noisy_s2: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_all_watch_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}
+    family_all_watch_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}

@@ -14,7 +14,8 @@ from .errors import InputError
 from .io.events import format_avalanches
 from .io.logs import Dataset, load_dataset
 from .io.traces import read_traces
-from .science.detection.detector import DetectorSettings, detect_dataset
+from .science.detection.choice import detection_of
+from .science.detection.detector import detect_dataset
 
 
 def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Dataset:
@@ -22,19 +23,23 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
     config's ``detection`` block; None: the defaults).  ``Dataset.detection`` holds the
     detections and the run summary; every problem of every file is one InputError."""
     folder = Path(folder)
-    runs, traces, problems = read_traces(folder)
+    metadata, problems = {}, []
     try:
         metadata = load_dataset(folder, detected=(None, None)).metadata  # folder and metadata
     except InputError as error:
-        problems = [*error.problems, *problems]
+        problems = list(error.problems)
+    runs, traces, trace_problems = read_traces(folder, metadata.get("balance_range_g"))
+    problems += trace_problems
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
+    chosen = detection_of(detection, "the detection settings", metadata.get("balance_lag_s"))
     events, detections, summary = detect_dataset(
         runs,
         traces,
-        DetectorSettings.of(detection, "the detection settings"),
+        chosen.settings,
         angle_resolution_deg=metadata["angle_resolution_deg"],
         balance_resolution_g=metadata["balance_resolution_g"],
+        flagged=chosen.flagged,
     )
     return load_dataset(
         folder, detected=(format_avalanches(events, metadata), (detections, summary))

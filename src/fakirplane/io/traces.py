@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..domain import RUNS_FILE, TRACES_DIR
 from ..errors import Problem
+from .trace_masses import check_masses, check_range
 
 RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
 TRACE_COLUMNS = ("time_s", "angle_deg", "mass_g")
@@ -26,6 +27,7 @@ BALANCE_COLUMNS = ("time_s", "mass_g")
 TILT_COLUMNS = ("time_s", "angle_deg")
 ONE_FILE, BALANCE, TILT = "trace", "balance", "tilt"
 TRACE_NAME = re.compile(r"^run_(\d+)(?:_(balance|tilt))?\.csv$")
+# The run number as runs.csv writes it: no leading zeros (run_02.csv is not run 2's trace).
 # A trace of 10 Hz over a quarter of an hour is ~300 kB; 50 MB is a day at 100 Hz.
 MAX_TRACE_BYTES = 50_000_000
 MIN_TRACE_ROWS = 10
@@ -35,10 +37,6 @@ GAP_FACTOR = 5.0
 ANGLE_DROP_TOLERANCE_DEG = 0.1
 # A trace ends this far below the angle runs.csv says the tilt reached: the recording stopped.
 SHORT_TRACE_TOLERANCE_DEG = 0.5
-# A reading stuck at its largest value for this long at the end, while runs.csv says more
-# flowed, is a balance over its range.
-FLAT_TOP_S = 2.0
-FLAT_TOP_SHORTFALL = 0.02  # of the pour
 SHOWN_ROWS = 5
 MAX_RUN = 1_000_000
 
@@ -215,14 +213,19 @@ def read_runs(path: Path, problems: list[Problem]) -> pd.DataFrame | None:
     return frame
 
 
-def check_trace(values: dict, lines: np.ndarray, run: pd.Series, path: str) -> list[Problem]:
-    """The problems of one parsed trace against its row of runs.csv."""
+def check_trace(
+    values: dict, lines: np.ndarray, run: pd.Series, path: str, range_g: float | None = None
+) -> list[Problem]:
+    """The problems of one parsed trace against its row of runs.csv (``range_g``: the
+    balance's range, dataset.yaml's balance_range_g, when declared)."""
     t, angle, mass = values["time_s"], values["angle_deg"], values["mass_g"]
     if len(t) < MIN_TRACE_ROWS:
         return [_too_few(len(t), path, "a trace")]
     problems = _check_times(t, lines, path)
     problems += _check_angles(angle, lines, path)
-    problems += _check_masses(t, mass, lines, run, path)
+    short = bool(_check_reach(angle, lines, run, path))
+    problems += check_range(mass, lines, run, path, range_g)
+    problems += check_masses(t, mass, lines, run, path, short)
     return problems + _check_reach(angle, lines, run, path)
 
 
@@ -284,44 +287,6 @@ def _check_angles(angle: np.ndarray, lines: np.ndarray, path: str) -> list[Probl
     ]
 
 
-def _check_masses(
-    t: np.ndarray, mass: np.ndarray, lines: np.ndarray, run: pd.Series, path: str
-) -> list[Problem]:
-    """Grams, not kilograms; not a balance stuck at the top of its range."""
-    expected = float(run["pour_mass_g"] - run["residual_mass_g"])
-    rise = float(mass.max() - mass[: max(1, len(mass) // 50)].mean())
-    if expected > 1.0 and rise < 0.02 * expected:
-        return [
-            Problem(
-                path,
-                f"the balance rises by {rise:.4g} only, while runs.csv says "
-                f"{expected:.4g} g flowed off: the masses look like kilograms",
-                "write the balance readings in grams (x 1000)",
-                column="mass_g",
-            )
-        ]
-    step = _sampling_step(t)
-    top = float(mass.max())
-    flat = len(mass) - int(np.argmax(mass == top))
-    if (
-        step > 0
-        and flat * step >= FLAT_TOP_S
-        and np.all(mass[-flat:] == top)
-        and expected - top > FLAT_TOP_SHORTFALL * float(run["pour_mass_g"])
-    ):
-        return [
-            Problem(
-                path,
-                f"the balance stays at {top:.6g} g for the last {flat * step:.3g} s while "
-                f"runs.csv says {expected:.6g} g flowed off: the balance was over its range",
-                "weigh with a balance of larger range (or empty the pan during the run)",
-                column="mass_g",
-                line=int(lines[-flat]),
-            )
-        ]
-    return []
-
-
 def _check_reach(angle: np.ndarray, lines: np.ndarray, run: pd.Series, path: str) -> list:
     """The recording lasts as long as the run: up to the angle runs.csv says it reached."""
     reached = float(run["residual_angle_deg"])
@@ -355,7 +320,8 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
         problems.append(_too_few(len(t), balance_path, "a balance log"))
     else:
         problems += _check_times(t, balance_lines, balance_path)
-        problems += _check_masses(t, mass, balance_lines, run, balance_path)
+        problems += check_range(mass, balance_lines, run, balance_path, None)
+        problems += check_masses(t, mass, balance_lines, run, balance_path)
     if len(tilt_t) < MIN_TRACE_ROWS:
         why = ": the tilt between two readings is taken as straight"
         problems.append(_too_few(len(tilt_t), tilt_path, "a tilt log", why))
@@ -392,7 +358,9 @@ def tilt_at(time_s: np.ndarray, tilt_time_s: np.ndarray, tilt_deg: np.ndarray) -
     return np.interp(time_s, tilt_time_s, tilt_deg)
 
 
-def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
+def read_traces(
+    folder: Path, range_g: float | None = None
+) -> tuple[pd.DataFrame | None, dict, list[Problem]]:
     """runs.csv and the traces/ of a dataset folder, checked together.  A run's trace is one
     file, traces/run_<n>.csv (time_s, angle_deg, mass_g), or the two instruments' logs on one
     clock, traces/run_<n>_balance.csv (time_s, mass_g) and traces/run_<n>_tilt.csv (time_s,
@@ -447,7 +415,7 @@ def read_traces(folder: Path) -> tuple[pd.DataFrame | None, dict, list[Problem]]
             values, lines = _read_csv(path, TRACE_COLUMNS, problems, MAX_TRACE_BYTES)
             if values is None:
                 continue
-            problems += check_trace(values, lines, by_run.loc[run], str(path))
+            problems += check_trace(values, lines, by_run.loc[run], str(path), range_g)
             traces[run] = pd.DataFrame(values)
     if problems:
         return None, {}, problems
@@ -468,6 +436,17 @@ def _trace_files(trace_dir: Path, problems: list[Problem]) -> dict[int, dict[str
                     "name each run's trace run_<n>.csv (n: its run in runs.csv), or its two "
                     "logs run_<n>_balance.csv and run_<n>_tilt.csv; or move the file out of "
                     "traces/",
+                )
+            )
+            continue
+        number = match.group(1)
+        if number != str(int(number)):
+            problems.append(
+                Problem(
+                    str(path),
+                    f"not a trace file name: the run number {number} has a leading zero",
+                    f"name it {path.name.replace('run_' + number, f'run_{int(number)}', 1)} "
+                    "(run_<n>.csv, n as runs.csv writes it)",
                 )
             )
             continue

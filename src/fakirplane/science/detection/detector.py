@@ -94,32 +94,34 @@ class DetectorSettings:
     def problems(cls, options: dict | None, source: str) -> list[Problem]:
         """What is wrong with a mapping of settings (unknown keys, values out of range), as the
         config schema checks the workflow's ``detection`` block."""
-        known = {f.name: f.default for f in fields(cls)}
-        out = []
-        for key, value in (options or {}).items():
-            if key not in known:
-                out.append(
-                    Problem(
-                        source, f"unknown detector setting '{key}'", "known: " + ", ".join(known)
-                    )
+        return settings_problems(cls, options, source, _MAY_BE_ZERO, "detector setting")
+
+
+def settings_problems(cls, options: dict | None, source: str, may_be_zero, what: str) -> list:
+    """The problems of a mapping of a detector's settings (a dataclass ``cls``): unknown keys,
+    values that are no number in range (``may_be_zero``: the keys that may be 0)."""
+    known = {f.name: f.default for f in fields(cls)}
+    out = []
+    for key, value in (options or {}).items():
+        if key not in known:
+            out.append(Problem(source, f"unknown {what} '{key}'", "known: " + ", ".join(known)))
+            continue
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = number and math.isfinite(value) and value >= (0 if key in may_be_zero else 1e-12)
+        if key == "spike_window_samples":
+            ok = ok and float(value).is_integer() and value >= 1
+        if key in ("split_ratio", "tail_fraction"):
+            ok = ok and value <= 1
+        if not ok:
+            out.append(
+                Problem(
+                    source,
+                    f"{what} '{key}' = {value!r} is out of range",
+                    f"a number like its default, {known[key]}",
+                    column=key,
                 )
-                continue
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            ok = number and math.isfinite(value) and value >= (0 if key in _MAY_BE_ZERO else 1e-12)
-            if key == "spike_window_samples":
-                ok = ok and float(value).is_integer() and value >= 1
-            if key in ("split_ratio", "tail_fraction"):
-                ok = ok and value <= 1
-            if not ok:
-                out.append(
-                    Problem(
-                        source,
-                        f"detector setting '{key}' = {value!r} is out of range",
-                        f"a number like its default, {known[key]}",
-                        column=key,
-                    )
-                )
-        return out
+            )
+    return out
 
 
 @dataclass(frozen=True)
@@ -513,7 +515,9 @@ def event_table(
     rows = []
     for run in runs.itertuples(index=False):
         angles, masses = avalanches[int(run.run)]
-        angles = np.round(np.asarray(angles, float) / angle_resolution_deg) * angle_resolution_deg
+        # The plane is tilted up from flat: a reading below 0 is the inclinometer's noise.
+        angles = np.maximum(np.asarray(angles, float), 0.0)
+        angles = np.round(angles / angle_resolution_deg) * angle_resolution_deg
         masses = np.round(np.asarray(masses, float) / balance_resolution_g) * balance_resolution_g
         rows.append((run.run, "pour", 0.0, run.pour_mass_g))
         rows += [
@@ -528,9 +532,10 @@ def event_table(
 def detect_dataset(
     runs: pd.DataFrame,
     traces: dict[int, pd.DataFrame],
-    settings: DetectorSettings | None = None,
+    settings=None,
     angle_resolution_deg: float = 0.01,
     balance_resolution_g: float = 0.01,
+    flagged: str = "keep",
 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """Every run of a dataset given as traces: (event table, detections, run summary).
 
@@ -539,11 +544,18 @@ def detect_dataset(
     resolutions) and its residual, from runs.csv (``event_table``).  The detections hold every
     event's details (``contracts.DETECTIONS``); the summary, per run, the closure of the
     outflows and the residual against the pour, and what the detector measured of the trace
-    (``contracts.TRACE_RUNS``)."""
+    (``contracts.TRACE_RUNS``).  ``settings``: this detector's (``DetectorSettings``) or the
+    episode detector's (``science.detection.episodes.EpisodeSettings``); ``flagged``: what the
+    event table does with the doubtful events (``science.detection.choice.apply_policy``; the
+    detections keep every event)."""
+    from .choice import apply_policy
+    from .episodes import EpisodeSettings, detect_run_episodes
+
+    detector = detect_run_episodes if isinstance(settings, EpisodeSettings) else detect_run
     avalanches, details, summary = {}, [], []
     for run in runs.itertuples(index=False):
         trace = traces[int(run.run)]
-        found = detect_run(
+        found = detector(
             trace["time_s"].to_numpy(float),
             trace["angle_deg"].to_numpy(float),
             trace["mass_g"].to_numpy(float),
@@ -551,9 +563,10 @@ def detect_dataset(
             resolution_g=balance_resolution_g,
         )
         ev = found.events
-        avalanches[int(run.run)] = (ev["onset_angle_deg"], ev["mass_g"])
+        fitted, _ = apply_policy(ev, flagged)
+        avalanches[int(run.run)] = (fitted["onset_angle_deg"], fitted["mass_g"])
         details.append(ev.assign(run=int(run.run)))
-        outflow = float(ev["mass_g"].sum())
+        outflow = float(fitted["mass_g"].sum())
         closure = outflow + run.residual_mass_g - run.pour_mass_g
         summary.append(
             (
