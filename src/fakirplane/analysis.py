@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 
 from .domain import CURVES, Catalog, is_fakir
@@ -148,6 +149,7 @@ def likelihood_summary(fit) -> dict:
         "success": fit.success,
         "message": fit.message,
         **fit.n_censored,
+        "contamination": dict(fit.contamination),
         "collapse_inputs": {
             "keys": [list(k) for k in keys],
             "x": [float(v) for v in x],
@@ -226,6 +228,7 @@ def fit_series(
                 packing_rel_sd(datasets[dataset_id].metadata)
             ):
                 point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
+    _with_outlier_probability(point_tables, planes, fit)
     per_plane = fit.plane_results()
     results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
@@ -252,6 +255,20 @@ def fit_series(
             "model_comparison": comparison,
         },
     )
+
+
+def _with_outlier_probability(point_tables: dict, planes: list, fit) -> None:
+    """Each dataset's points with the likelihood's outlier probability of each point.  The
+    planes' points are rows of the datasets' tables concatenated in their order (``fit_series``),
+    so a plane's index locates its rows there."""
+    n = sum(len(t) for t in point_tables.values())
+    probability = np.full(n, math.nan)
+    for plane in planes:
+        probability[plane.points.index.to_numpy()] = fit.outlier_probability(plane)
+    start = 0
+    for dataset_id, table in point_tables.items():
+        table["outlier_probability"] = probability[start : start + len(table)]
+        start += len(table)
 
 
 def two_stage_fits(

@@ -143,6 +143,9 @@ POINTS = Table(
         "h_over_d_sd",
         # The relative sd of h shared by every point of the run (science.thickness).
         "h_rel_sd_run",
+        # The probability that the point is contaminated (an early trigger, a layer let out
+        # early), by the series' likelihood (science.likelihood.contamination); NaN before it.
+        "outlier_probability",
     ),
     text_columns=("dataset", "curve"),
     open_ended=True,
@@ -223,6 +226,8 @@ FITS_DIAGNOSTICS = (
     "corr_theta1_theta2",
     "corr_theta1_log_lambda",
     "theta1_fit_sd_deg",
+    # The curve's estimated share of contaminated points (the series' likelihood).
+    "contamination_share",
     "dtheta1_dtheta2",
     "dtheta1_dlog_lambda",
     "reference_uncertainty_included",

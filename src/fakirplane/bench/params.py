@@ -35,6 +35,10 @@ TRUTH_AVALANCHE_COLUMNS = (
     "collected_g",
 )
 
+# truth.json "contamination" table (contaminated logs only): each contaminated avalanche and its
+# kind, "early_trigger" or "outlier".
+CONTAMINATION_COLUMNS = ("run", "avalanche", "kind")
+
 # Parameters of one simulated dataset, with their defaults (None: required).  The defaults are
 # the paper's set-up (glass beads on a 300 x 180 mm plane, tilt up to 45 degrees).
 DEFAULTS: dict[str, Any] = {
@@ -80,6 +84,16 @@ DEFAULTS: dict[str, Any] = {
     # left out, as logs that do not record them leave them out.
     "state_packing_fraction_sd": True,
     "declare_max_tilt": True,
+    # Contamination of the log (off by default). Early triggers: a share of the avalanches is
+    # set off early by a motor jolt or a vibration, by an exponential amount of the given mean
+    # below the layer's own trigger angle (one-sided). Outlying points: a share of the layers is
+    # let out early the same way and then either drains completely ("drained") or loses only its
+    # top ("cap": the outlier_cap_fraction of the layer flows), off the stop curve.
+    "early_trigger_share": 0.0,
+    "early_trigger_mean_deg": 1.5,
+    "outlier_share": 0.0,
+    "outlier_kind": "drained",
+    "outlier_cap_fraction": 0.2,
 }
 
 # Options added after the bundled logs were written: truth.json records them only where they
@@ -90,6 +104,11 @@ LATER_OPTIONS = (
     "release",
     "state_packing_fraction_sd",
     "declare_max_tilt",
+    "early_trigger_share",
+    "early_trigger_mean_deg",
+    "outlier_share",
+    "outlier_kind",
+    "outlier_cap_fraction",
 )
 
 # The planes' scatter about the collapse line (eq. 3), in tan theta1: independent between the
@@ -97,6 +116,7 @@ LATER_OPTIONS = (
 SCATTER_STRUCTURES = ("independent", "shared", "correlated")
 TRIGGER_NOISES = ("normal", "student_t")
 RELEASES = ("tilt_on", "conditioned")
+OUTLIER_KINDS = ("drained", "cap")
 
 DEFAULT_DESCRIPTION = (
     "Synthetic avalanche log from the fakirplane virtual bench (not laboratory data): "
@@ -121,6 +141,10 @@ _NUMERIC_RANGES: dict[str, tuple[float, float]] = {
     "spill_fraction_max": (0.0, 0.5),
     "angle_resolution_deg": (1e-6, 5.0),
     "balance_resolution_g": (1e-6, 100.0),
+    "early_trigger_share": (0.0, 0.5),
+    "early_trigger_mean_deg": (0.01, 20.0),
+    "outlier_share": (0.0, 0.5),
+    "outlier_cap_fraction": (0.01, 0.99),
 }
 
 
@@ -176,6 +200,12 @@ def _value_problems(p: dict, bad) -> None:
             "trigger_noise",
             f"unknown trigger_noise {p['trigger_noise']!r}",
             f"use one of {', '.join(TRIGGER_NOISES)}",
+        )
+    if p["outlier_kind"] not in OUTLIER_KINDS:
+        bad(
+            "outlier_kind",
+            f"unknown outlier_kind {p['outlier_kind']!r}",
+            f"use one of {', '.join(OUTLIER_KINDS)}",
         )
     if p["release"] not in RELEASES:
         bad("release", f"unknown release {p['release']!r}", f"use one of {', '.join(RELEASES)}")

@@ -18,6 +18,7 @@ from .params import (
     GENERATOR,
     LATER_OPTIONS,
     TRUTH_AVALANCHE_COLUMNS,
+    CONTAMINATION_COLUMNS,
     dataset_id,
     plane_text,
     resolve_params,
@@ -76,6 +77,27 @@ def _stop_noise(p: dict, rng, stop: dict, law: str):
     return draw
 
 
+def _contamination(p: dict, rng):
+    """A draw of one avalanche's contamination: (early offset in deg, the fraction of the layer
+    an outlying release leaves on the plane, or None for a regular release).  An outlying
+    point (share outlier_share) is let out early by an exponential amount of mean
+    early_trigger_mean_deg and drains completely or loses only its cap; otherwise an early
+    trigger (share early_trigger_share) moves the trigger down by such an amount.  Nothing is
+    drawn for a share of 0, so that logs without contamination keep their bytes."""
+    early, outlier = p["early_trigger_share"], p["outlier_share"]
+    mean_deg = p["early_trigger_mean_deg"]
+    kept = 0.0 if p["outlier_kind"] == "drained" else 1.0 - p["outlier_cap_fraction"]
+
+    def draw():
+        if outlier > 0 and rng.random() < outlier:
+            return float(rng.exponential(mean_deg)), kept
+        if early > 0 and rng.random() < early:
+            return float(rng.exponential(mean_deg)), None
+        return 0.0, None
+
+    return draw
+
+
 def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]:
     """Simulate one dataset: returns (metadata, events, truth).
 
@@ -90,17 +112,22 @@ def simulate_dataset(params: dict, seed: int) -> tuple[dict, pd.DataFrame, dict]
     rng = np.random.default_rng(seed)
     trigger_noise = _trigger_noise(p, rng)
     stop_noise = _stop_noise(p, rng, p["curves"]["stop"], p["law"])
+    noise = (trigger_noise, stop_noise, _contamination(p, rng))
 
     rows: list[tuple] = []
     runs_truth: list[dict] = []
     avalanches: list[list] = []  # one row per avalanche, columns TRUTH_AVALANCHE_COLUMNS
+    contaminated: list[list] = []  # one row per contaminated avalanche, CONTAMINATION_COLUMNS
     for run in range(1, p["n_runs"] + 1):
-        runs_truth.append(_simulate_run(run, p, rng, trigger_noise, stop_noise, rows, avalanches))
+        runs_truth.append(_simulate_run(run, p, rng, noise, rows, avalanches, contaminated))
 
     events = pd.DataFrame(rows, columns=EVENT_COLUMNS)
     events["run"] = events["run"].astype(int)
     metadata = _metadata(p, seed)
-    return metadata, events, _truth(p, seed, runs_truth, avalanches)
+    truth = _truth(p, seed, runs_truth, avalanches)
+    if p["early_trigger_share"] > 0 or p["outlier_share"] > 0:
+        truth["contamination"] = {"columns": list(CONTAMINATION_COLUMNS), "rows": contaminated}
+    return metadata, events, truth
 
 
 def _checked_seed(seed) -> int:
@@ -110,13 +137,15 @@ def _checked_seed(seed) -> int:
     return int(seed)
 
 
-def _simulate_run(run: int, p: dict, rng, trigger_noise, stop_noise, rows, avalanches) -> dict:
+def _simulate_run(run: int, p: dict, rng, noise, rows, avalanches, contaminated) -> dict:
     """One run: pour a layer, tilt until it drains or the tilt limit, weigh what flowed.
 
-    Appends the run's recorded events to ``rows`` and its avalanches' true values to
-    ``avalanches``; returns the run's truth (packing fraction, poured mass, thicknesses).
+    ``noise``: the trigger, stop and contamination draws.  Appends the run's recorded events to
+    ``rows``, its avalanches' true values to ``avalanches`` and its contaminated avalanches to
+    ``contaminated``; returns the run's truth (packing fraction, poured mass, thicknesses).
     Draws, in order: the packing fraction, the initial thickness, then per avalanche the
-    trigger, the stop scatter(s) and the spilled fraction.
+    contamination (when a share is set), the trigger, the stop scatter(s) and the spilled
+    fraction.
     """
     law = p["law"]
     start, stop = p["curves"]["start"], p["curves"]["stop"]
@@ -140,8 +169,8 @@ def _simulate_run(run: int, p: dict, rng, trigger_noise, stop_noise, rows, avala
     angle = 0.0
     n_avalanches = 0
     while h >= h_min:
-        angle, h_after = _tilt_to_avalanche(
-            h, angle, start, stop, law, res_a, max_angle, trigger_noise, stop_noise
+        angle, h_after, kind = _tilt_to_avalanche(
+            h, angle, start, stop, law, res_a, max_angle, noise
         )
         if h_after is None:
             break  # the layer held up to the tilt limit: a censored run
@@ -167,6 +196,8 @@ def _simulate_run(run: int, p: dict, rng, trigger_noise, stop_noise, rows, avala
                 collected_g,
             ]
         )
+        if kind:
+            contaminated.append([run, n_avalanches, kind])
         h = h_after
     residual_g = h * g_per_mm
     if p["weigh_residual"]:
@@ -185,17 +216,24 @@ def _simulate_run(run: int, p: dict, rng, trigger_noise, stop_noise, rows, avala
 
 
 def _tilt_to_avalanche(
-    h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, trigger_noise, stop_noise
-) -> tuple[float, float | None]:
+    h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise
+) -> tuple[float, float | None, str]:
     """Tilt on from ``angle_deg`` until the layer of thickness ``h_mm`` avalanches.
 
-    The layer starts at its scattered trigger angle (never below the angle already reached);
-    a stop draw that would leave it as thick as before does not release it, and the tilt goes
-    on by one reading.  Returns (avalanche angle, thickness left, >= 0), or (max_angle_deg,
-    None) when the tilt limit is passed first.
+    The layer starts at its scattered trigger angle, less an early trigger's offset (never
+    below the angle already reached); a stop draw that would leave it as thick as before does
+    not release it, and the tilt goes on by one reading; an outlying release leaves the
+    contamination's fraction of the layer whatever the angle.  Returns (avalanche angle,
+    thickness left, >= 0, the contamination: "", "early_trigger" or "outlier"), or
+    (max_angle_deg, None, "") when the tilt limit is passed first.
     """
-    trigger = _theta_start(h_mm, start, law) + trigger_noise()
+    trigger_noise, stop_noise, contamination = noise
+    early_deg, kept = contamination()
+    trigger = _theta_start(h_mm, start, law) + trigger_noise() - early_deg
     angle_deg = max(angle_deg, trigger)
+    if kept is not None and angle_deg <= max_angle_deg:
+        return angle_deg, kept * h_mm, "outlier"
+    kind = "early_trigger" if early_deg > 0 else ""
     h_after = math.nan
     while angle_deg <= max_angle_deg:
         h_after = _h_stop(angle_deg + stop_noise(angle_deg, h_mm), stop, law)
@@ -203,8 +241,8 @@ def _tilt_to_avalanche(
             break
         angle_deg += step_deg  # not released by this perturbation: tilt on
     if angle_deg > max_angle_deg:
-        return max_angle_deg, None
-    return angle_deg, max(h_after, 0.0)
+        return max_angle_deg, None, ""
+    return angle_deg, max(h_after, 0.0), kind
 
 
 def _truth(p: dict, seed: int, runs_truth: list[dict], avalanches: list[list]) -> dict:

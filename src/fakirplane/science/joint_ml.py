@@ -50,7 +50,7 @@ Pure functions: data in, results out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +60,7 @@ from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import law as law_mod
 from .intervals import exp_or_nan
+from .likelihood import contamination as mix_mod
 from .likelihood_solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
@@ -113,6 +114,14 @@ class SeriesML:
     success: bool
     message: str
     n_censored: dict
+    # The contamination of the series per curve (share, offsets' mean; empty: no mixture) and
+    # each term's outlier probability (science.likelihood.contamination).
+    contamination: dict = field(default_factory=dict)
+    mixture: mix_mod.Mixture | None = None
+
+    def outlier_probability(self, plane: PlaneData) -> np.ndarray:
+        """The outlier probability of every row of ``plane.points`` (NaN: no mixture)."""
+        return mix_mod.point_probabilities(self.design, self.mixture, plane.plane, plane.points)
 
     @property
     def grain_diameter_mm(self) -> float:
@@ -247,6 +256,7 @@ class SeriesML:
                 "theta1_sd_deg": float(sds["theta1_deg"]),
                 "theta2_sd_deg": float(sds["theta2_deg"]),
                 "log_lambda_sd": float(sds["log_lambda"]),
+                "contamination_share": self.contamination.get(curve, {}).get("share", math.nan),
                 "settings": {"packing_fraction": dict(self.packing)},
             }
         )
@@ -311,8 +321,11 @@ def fit_series_ml(
     curves=CURVES,
     truncation: bool = True,
     clamp: bool = True,
+    contamination: bool = True,
 ) -> SeriesML:
-    """The maximum-likelihood fit of one series' planes (module doc)."""
+    """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
+    point a mixture of its curve's terms and a contaminated component
+    (``science.likelihood.contamination``), False: the curve's terms alone."""
     law_mod._check_law(law)
     _check_series(planes)
     planes = canonical_order(planes)
@@ -333,6 +346,7 @@ def fit_series_ml(
             for gi in range(len(design.sigma_keys))
         ]
     )
+    mixture = mix_mod.start_mixture(design, v, sigma) if contamination else None
     estimate_s = bool(design.estimated_runs.any())
     s_est, s_ci, s_at_bound = (PACKING_REL_SD_START, (math.nan, math.nan), False)
     # Alternate a few steps of the parameters at fixed noise levels with the noise levels at
@@ -360,13 +374,21 @@ def fit_series_ml(
                 new_s = float(np.clip(np.exp(jump[-1]), *PACKING_REL_SD_BOUNDS))
             history = []
         sigma, s_est = new_sigma, new_s
+        if mixture is not None:
+            mixture, moved = mix_mod.mixture_step(design, v, sigma, mixture)
+            change = max(change, moved)
         if change < SETTLED:
             break
     run_sd = design.run_rel_sd(s_est)
     res = minimise(design, v, sigma, run_sd, lo, hi)
     v = res.x
     try:
-        cov = np.linalg.inv(information(design, res))[: design.n_fixed, : design.n_fixed]
+        info = information(design, res)
+        if mixture is not None and np.any(mixture.share > 0):
+            cov = mix_mod.covariance(design, res, info, design.weight)
+        else:
+            cov = np.linalg.inv(info)
+        cov = cov[: design.n_fixed, : design.n_fixed]
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
@@ -392,6 +414,8 @@ def fit_series_ml(
             "drained_stop_points": int((design.kind == Term.DRAINED).sum()),
             "runs_at_tilt_limit": int((design.kind == Term.TILT_LIMIT).sum()),
         },
+        contamination={} if mixture is None else mix_mod.curve_summary(design, mixture),
+        mixture=mixture,
     )
 
 
@@ -542,6 +566,7 @@ def _empty_curve(curve: str, law: str, fakir: bool) -> dict:
         corr_theta1_theta2=nan,
         corr_theta1_log_lambda=nan,
         theta1_fit_sd_deg=nan,
+        contamination_share=nan,
         dtheta1_dtheta2=nan,
         dtheta1_dlog_lambda=nan,
         reference_uncertainty_included=False,

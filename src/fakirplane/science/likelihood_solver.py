@@ -157,21 +157,28 @@ def update_sigma(design: Design, opt: Optimum, sigma):
     trunc_group = design.sigma_group[design.trunc_rows]
     new = sigma.copy()
     dof = np.zeros(sigma.size)
+    # Each term counts by its weight (1 - its outlier probability under a mixture; else 1).
+    weight, trunc_weight = design.weight, design.weight[design.trunc_rows]
     for gi in range(sigma.size):
         group = design.sigma_group == gi
         exact = design.exact & group
-        dof[gi] = max(float(exact.sum() - leverage[exact].sum()), 1.0)
-        ss = float(np.sum(d[exact] ** 2))
+        dof[gi] = max(float(weight[exact].sum() - leverage[exact].sum()), 1.0)
+        ss = float(np.sum(weight[exact] * d[exact] ** 2))
         censored = d[~design.exact & group]
+        w_censored = weight[~design.exact & group]
         truncated = d_trunc[trunc_group == gi]
+        w_truncated = trunc_weight[trunc_group == gi]
 
-        def minus_log_l(log_s, ss=ss, n=dof[gi], censored=censored, truncated=truncated):
+        def minus_log_l(
+            log_s, ss=ss, n=dof[gi], censored=censored, truncated=truncated, wc=w_censored,
+            wt=w_truncated,
+        ):
             s_ = math.exp(log_s)
             return (
                 n * log_s
                 + 0.5 * ss / s_**2
-                - float(np.sum(log_phi(censored / s_)))
-                + float(np.sum(log_phi(truncated / s_)))
+                - float(np.sum(wc * log_phi(censored / s_)))
+                + float(np.sum(wt * log_phi(truncated / s_)))
             )
 
         floor = math.log(design.resolution_floor[gi])

@@ -40,6 +40,9 @@ class Term(IntEnum):
 
 
 EXACT_TERMS = (Term.START, Term.STOP)
+# The terms a contaminated log can hold off their curve (science.likelihood.contamination): an
+# early trigger below the angle already reached is a start censored there.
+CONTAMINABLE_TERMS = (Term.START, Term.STOP, Term.DRAINED, Term.START_CLAMPED)
 
 
 @dataclass
@@ -315,6 +318,17 @@ class Design:
         self.trunc_rows = np.isin(self.kind, (Term.STOP, Term.DRAINED))
         if not truncation:
             self.trunc_rows[:] = False
+        self.contaminable = np.isin(self.kind, CONTAMINABLE_TERMS)
+        # Each term's weight in the fit: 1 - its outlier probability (all 1 without a mixture).
+        self.weight = np.ones(self.kind.size)
+
+    def row_weights(self) -> np.ndarray | None:
+        """The square roots of the terms' weights on every residual row (the point, its
+        Jacobian and truncation pseudo-residuals; the runs' penalties 1); None when all are 1."""
+        if np.all(self.weight == 1.0):
+            return None
+        w = np.sqrt(self.weight)
+        return np.concatenate([w, w[self.jac_rows], w[self.trunc_rows], np.ones(self.n_runs)])
 
     def run_rel_sd(self, packing_rel_sd: float) -> np.ndarray:
         """The relative packing sd of every run: stated, or the estimate where not."""
@@ -368,7 +382,9 @@ class Design:
             trunc = np.sqrt(2.0 * np.maximum(_LOG_OFFSET + log_phi(zt), 0.0))
         penalty = self.unpack(v)[2] / run_sd
         r = np.concatenate([out, jac, trunc, penalty])
-        return np.where(np.isfinite(r), r, 1e3)
+        r = np.where(np.isfinite(r), r, 1e3)
+        w = self.row_weights()
+        return r if w is None else r * w
 
     def columns(self, rows):
         """The parameter columns of the given terms: theta1 (the curve's, or the fakir
@@ -390,7 +406,10 @@ class Design:
         s = sigma[self.sigma_group]
         kind = self.kind
         diffs = self.differences(v)
+        w = self.row_weights()
         r = self.residuals(v, sigma, run_sd, diffs)
+        if w is not None:
+            r = r / np.where(w > 0, w, 1.0)  # the terms' own residuals: weighted at the end
         n, n_jac, n_tr = self.n_points, int(self.jac_rows.sum()), int(self.trunc_rows.sum())
         cols = np.zeros((r.size, 4), dtype=int)
         vals = np.zeros((r.size, 4))
@@ -439,6 +458,8 @@ class Design:
         vals[penalty, 0] = 1.0 / run_sd
         bad = ~np.isfinite(vals) | ~np.isfinite(r)[:, None] | (r >= 1e3)[:, None]
         vals[bad] = 0.0
+        if w is not None:
+            r, vals = r * w, vals * w[:, None]
         return r, cols, vals
 
     def jacobian(self, v, sigma, run_sd):

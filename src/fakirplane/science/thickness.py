@@ -249,6 +249,7 @@ def thickness_points(ds: Dataset, rel_sd_run: float | None = None) -> pd.DataFra
             "h_over_d": h / d_g,
             "h_over_d_sd": h_sd / d_g,
             "h_rel_sd_run": rel_phi,
+            "outlier_probability": math.nan,  # the likelihood's, once fitted
         }
     )
     for name in extras:

@@ -1,0 +1,1 @@
+"""The likelihood of a series: its terms, solver and contamination."""
