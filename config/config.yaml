@@ -192,6 +192,56 @@ study:
       slope: [3.0, 5.0]
       bench: {packing_fraction_sd: 0.003, state_packing_fraction_sd: false}
       n_replicates: 200
+    # Contaminated logs (bench early_trigger_* and outlier_*): a grid of two shares and two sizes
+    # of early triggers, and isolated outlying points of both kinds.
+    small_early_5pc_0.75deg:
+      description: "the small design, 5 % of the avalanches triggered early by an exponential offset of mean 0.75 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.05, early_trigger_mean_deg: 0.75}
+      n_replicates: 200
+    small_early_5pc_1.5deg:
+      description: "the small design, 5 % early triggers of mean 1.5 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.05, early_trigger_mean_deg: 1.5}
+      n_replicates: 200
+    small_early_10pc_0.75deg:
+      description: "the small design, 10 % early triggers of mean 0.75 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.1, early_trigger_mean_deg: 0.75}
+      n_replicates: 200
+    small_early_10pc_1.5deg:
+      description: "the small design, 10 % early triggers of mean 1.5 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.1, early_trigger_mean_deg: 1.5}
+      n_replicates: 200
+    small_outliers_drained:
+      description: "the small design, 5 % of the layers let out early (mean 1.5 deg) and drained completely"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {outlier_share: 0.05, outlier_kind: drained}
+      n_replicates: 200
+    small_outliers_cap:
+      description: "the small design, 5 % of the layers let out early (mean 1.5 deg) losing only their top fifth"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {outlier_share: 0.05, outlier_kind: cap, outlier_cap_fraction: 0.2}
+      n_replicates: 200
     tilt_limit:
       description: "3 grain sizes in 0.13-0.5 mm, theta2 above the 45 deg tilt limit (declared), 16 runs"
       grains: {n: 3, range_mm: [0.13, 0.5]}

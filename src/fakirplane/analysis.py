@@ -190,6 +190,7 @@ def fit_series(
     law: str = "hyperbolic",
     packing_sd: str = "stated",
     compare_laws: bool = True,
+    contamination: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -200,7 +201,9 @@ def fit_series(
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
     ``packing_sd``: "stated" or "estimate" (``science.joint_ml.plane_data``); ``kwargs``: the
     least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
-    laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
+    laws (the study, which does not score it); ``contamination``: False fits each point by its
+    curve's terms alone, without the mixture (``science.likelihood.contamination``).  Where the
+    likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
     least-squares fits use it.  Returns (points, qc, the series' results).
     """
@@ -220,7 +223,7 @@ def fit_series(
     qc_all = pd.concat(qc_tables, ignore_index=True)
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
-    fit = fit_series_ml(planes, law=law)
+    fit = fit_series_ml(planes, law=law, contamination=contamination)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:
         for dataset_id in point_tables:

@@ -157,10 +157,16 @@ def _variant_row(fit: dict, truth: dict) -> dict:
 
 
 def run_estimators(
-    calibration: dict, design: dict, replicate: int, seed: int, method: str = "covariance"
+    calibration: dict,
+    design: dict,
+    replicate: int,
+    seed: int,
+    method: str = "covariance",
+    contamination: bool = True,
 ) -> pd.DataFrame:
     """Simulate one replicate of a design and analyse it as the workflow does: its records
-    (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method."""
+    (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method;
+    ``contamination``: False, the likelihood without its mixture (how it was chosen)."""
     from .. import analysis
     from ..domain import catalog_of
     from ..science.collapse import collapse_points, collapse_summary
@@ -191,7 +197,12 @@ def run_estimators(
     try:
         catalog = catalog_of(datasets.values())
         table, summary, bundles = analysis.reported(
-            catalog, datasets, method=method, seed=truth["seed"], compare_laws=False
+            catalog,
+            datasets,
+            method=method,
+            seed=truth["seed"],
+            compare_laws=False,
+            contamination=contamination,
         )
         seconds = time.perf_counter() - started
         add(
