@@ -269,7 +269,7 @@ def _with_outlier_probability(point_tables: dict, planes: list, fit) -> None:
     for plane in planes:
         probability[plane.points.index.to_numpy()] = fit.outlier_probability(plane)
     start = 0
-    for dataset_id, table in point_tables.items():
+    for table in point_tables.values():
         table["outlier_probability"] = probability[start : start + len(table)]
         start += len(table)
 

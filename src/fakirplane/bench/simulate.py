@@ -12,13 +12,13 @@ from ..errors import InputError, Problem
 from ..io.events import decimals
 from ..science.law import h_from_theta, theta_from_h
 from .params import (
+    CONTAMINATION_COLUMNS,
     DEFAULT_DESCRIPTION,
     DEFAULTS,
     EVENT_COLUMNS,
     GENERATOR,
     LATER_OPTIONS,
     TRUTH_AVALANCHE_COLUMNS,
-    CONTAMINATION_COLUMNS,
     dataset_id,
     plane_text,
     resolve_params,

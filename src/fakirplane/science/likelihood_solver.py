@@ -170,7 +170,12 @@ def update_sigma(design: Design, opt: Optimum, sigma):
         w_truncated = trunc_weight[trunc_group == gi]
 
         def minus_log_l(
-            log_s, ss=ss, n=dof[gi], censored=censored, truncated=truncated, wc=w_censored,
+            log_s,
+            ss=ss,
+            n=dof[gi],
+            censored=censored,
+            truncated=truncated,
+            wc=w_censored,
             wt=w_truncated,
         ):
             s_ = math.exp(log_s)

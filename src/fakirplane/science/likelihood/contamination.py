@@ -128,7 +128,6 @@ def _group_fit(log_f, d, exact, sigma, share0, mean0, bounds):
     return float(x[0]), float(math.exp(x[1]))
 
 
-
 def update_mixture(design, v, sigma: np.ndarray, mixture: Mixture) -> Mixture:
     """The mixture at fixed parameters ``v`` and noise levels: per curve the share and the mean
     that maximise its log-likelihood, then every term's outlier probability."""
