@@ -22,7 +22,11 @@ The model of a log, as the procedure makes it (raw_data/README.md):
 - a run that ended at the plane's tilt limit with a layer h_res still at rest says that layer
   would have started above the limit: Phi((theta_start(h_res) - theta_max)/sigma);
 - a start at (or one reading above) the previous avalanche's angle says only that the layer's
-  own trigger lay below the angle already reached: Phi((angle - theta_start(h))/sigma).
+  own trigger lay below the angle already reached: Phi((angle - theta_start(h))/sigma);
+- every one of these but the run ends is, with a share estimated per curve, contaminated
+  instead (an early trigger, a layer let out early): a two-component mixture per point fitted
+  by expectation-maximisation, each point's outlier probability its responsibility
+  (``science.likelihood.contamination``; ``contamination=False`` leaves it out).
 
 Parameters of a series (eq. 4 of the paper): theta1_inf, theta2 and log lambda per curve, shared
 by every plane of the grain size; theta1 of each (fakir plane, curve); sigma per curve of the
@@ -156,6 +160,9 @@ class SeriesML:
         out = {}
         for p in d.planes:
             out[p.plane] = {c: self._curve_result(p, c) for c in self.requested_curves}
+            for c, result in out[p.plane].items():
+                if d.slots[(p.plane, c)].fitted and c in self.contamination:
+                    result["contamination_share"] = self.contamination[c]["share"]
         return out
 
     @property
@@ -256,7 +263,6 @@ class SeriesML:
                 "theta1_sd_deg": float(sds["theta1_deg"]),
                 "theta2_sd_deg": float(sds["theta2_deg"]),
                 "log_lambda_sd": float(sds["log_lambda"]),
-                "contamination_share": self.contamination.get(curve, {}).get("share", math.nan),
                 "settings": {"packing_fraction": dict(self.packing)},
             }
         )
@@ -383,11 +389,7 @@ def fit_series_ml(
     res = minimise(design, v, sigma, run_sd, lo, hi)
     v = res.x
     try:
-        info = information(design, res)
-        if mixture is not None and np.any(mixture.share > 0):
-            cov = mix_mod.covariance(design, res, info, design.weight)
-        else:
-            cov = np.linalg.inv(info)
+        cov = mix_mod.covariance(design, res, information(design, res), mixture)
         cov = cov[: design.n_fixed, : design.n_fixed]
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)

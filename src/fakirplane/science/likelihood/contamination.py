@@ -39,12 +39,13 @@ from scipy import optimize, special
 
 # The share is bounded: a curve half of whose points were outliers would be no curve.
 SHARE_BOUNDS = (0.0, 0.5)
-SHARE_START = 0.05
 # The contaminated offsets' mean, in units of the curve's sigma (lower bound: broader than the
 # curve's own scatter, else the two components are one) and in degrees (upper bound).
 MEAN_MIN_OVER_SIGMA = 3.0
 MEAN_MAX_DEG = 15.0
-MEAN_START_OVER_SIGMA = 5.0
+# The means tried before the best one is refined (to 1 % of it), and the steps of the share.
+_MEAN_GRID = 12
+_NEWTON_STEPS = 30
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
@@ -63,15 +64,15 @@ class Mixture:
 
 
 def start_mixture(design, v, sigma: np.ndarray) -> Mixture:
-    """The mixture at the starting values (fitted to the points with h > 0 only): from the same
-    small share on every curve, one step of ``mixture_step``, so that the first parameter steps
-    already weigh a drained layer far below theta2 as what it is (the design's weights set)."""
-    guess = Mixture(
-        share=np.full(sigma.size, SHARE_START),
-        mean_deg=MEAN_START_OVER_SIGMA * np.asarray(sigma, float),
+    """The mixture at the starting values (fitted to the points with h > 0 only), so that the
+    first parameter steps already weigh a drained layer far below theta2 as what it is (the
+    design's weights set)."""
+    nothing = Mixture(
+        share=np.zeros(sigma.size),
+        mean_deg=np.full(sigma.size, math.nan),
         outlier_probability=np.zeros(design.n_points),
     )
-    return mixture_step(design, v, sigma, guess)[0]
+    return mixture_step(design, v, sigma, nothing)[0]
 
 
 def _mean_bounds(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -105,27 +106,62 @@ def _log_g(d, exact, sigma, mu):
     return np.where(exact, tail - np.log(mu), np.logaddexp(special.log_ndtr(d / sigma), tail))
 
 
-def _group_fit(log_f, d, exact, sigma, share0, mean0, bounds):
+def _best_share(log_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of ``log_ratio`` (log g - log f of each point, one column per mean): the share
+    that maximises sum log(1 - share + share g/f), and that maximum.  The sum is concave in the
+    share, so its derivative, sum t with t = (r - 1) / (1 - share + share r), decreases: 0 where
+    it is <= 0 at share 0, the upper bound where it is >= 0 there, else its root by Newton's
+    steps (the second derivative is -sum t^2) kept inside a shrinking bracket."""
+    r = np.exp(np.minimum(log_ratio, 600.0))  # g/f, finite (the sums need no more)
+    lo = np.full(r.shape[1], SHARE_BOUNDS[0])
+    hi = np.full(r.shape[1], SHARE_BOUNDS[1])
+
+    def slope(share):
+        t = (r - 1.0) / (1.0 - share + share * r)
+        return np.sum(t, axis=0), np.sum(t * t, axis=0)
+
+    rises_at_0, rises_at_top = slope(lo)[0] > 0, slope(hi)[0] > 0
+    share = 0.5 * (lo + hi)
+    for _ in range(_NEWTON_STEPS):
+        first, second = slope(share)
+        lo, hi = np.where(first > 0, share, lo), np.where(first > 0, hi, share)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = share + first / second
+        inside = np.isfinite(step) & (step > lo) & (step < hi)
+        new = np.where(inside, step, 0.5 * (lo + hi))
+        if np.all(np.abs(new - share) < 1e-12):
+            share = new
+            break
+        share = new
+    share = np.where(rises_at_top, SHARE_BOUNDS[1], np.where(rises_at_0, share, 0.0))
+    value = np.sum(np.log1p(share * (r - 1.0)), axis=0)
+    return share, value
+
+
+def _group_fit(log_f, d, exact, sigma, bounds):
     """The share and mean of one curve maximising its mixture log-likelihood at fixed
-    parameters (L-BFGS-B on (share, log mean), the share bounded; concave in the share)."""
-
-    def minus_log_l(x):
-        share, mu = x[0], math.exp(x[1])
-        log_g = _log_g(d, exact, sigma, mu)
-        a = np.log1p(-share) + log_f
-        b = math.log(share) + log_g if share > 0 else np.full(log_f.size, -np.inf)
-        return -float(np.sum(np.logaddexp(a, b)))
-
+    parameters: the best share at each mean of a log grid between the bounds, then the mean
+    refined between the best one's neighbours (Brent).  A share of 0 at every mean of the grid
+    (a clean curve) ends it there."""
     lo, hi = bounds
-    x0 = np.array([min(max(share0, 1e-3), SHARE_BOUNDS[1]), math.log(min(max(mean0, lo), hi))])
-    box = [SHARE_BOUNDS, (math.log(lo), math.log(hi))]
-    best = optimize.minimize(minus_log_l, x0, method="L-BFGS-B", bounds=box)
-    x = best.x if best.fun <= minus_log_l(x0) else x0
-    # The share's optimum may be the bound 0 itself (no contamination): take it when it is.
-    at_zero = np.array([0.0, x[1]])
-    if minus_log_l(at_zero) <= minus_log_l(x):
-        x = at_zero
-    return float(x[0]), float(math.exp(x[1]))
+    grid = np.geomspace(lo, hi, _MEAN_GRID)
+    log_ratio = _log_g(d[:, None], exact[:, None], sigma, grid[None, :]) - log_f[:, None]
+    share, value = _best_share(log_ratio)
+    if not np.any(share > 0):
+        return 0.0, float(grid[0])
+    best = int(np.argmax(value))
+    a, b = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, grid.size - 1)])
+
+    def minus_profile(log_mu):
+        mu = math.exp(log_mu)
+        return -float(_best_share((_log_g(d, exact, sigma, mu) - log_f)[:, None])[1][0])
+
+    refined = optimize.minimize_scalar(
+        minus_profile, bounds=(a, b), method="bounded", options={"xatol": 1e-2}
+    )
+    mu = math.exp(float(refined.x)) if refined.fun <= -value[best] else float(grid[best])
+    final = _best_share((_log_g(d, exact, sigma, mu) - log_f)[:, None])[0][0]
+    return float(final), mu
 
 
 def update_mixture(design, v, sigma: np.ndarray, mixture: Mixture) -> Mixture:
@@ -149,8 +185,6 @@ def update_mixture(design, v, sigma: np.ndarray, mixture: Mixture) -> Mixture:
                 d[rows],
                 design.exact[rows],
                 float(sigma[gi]),
-                float(share[gi]),
-                float(mean[gi]),
                 (float(lo[gi]), float(hi[gi])),
             )
     probability = np.zeros(design.n_points)
@@ -176,10 +210,13 @@ def missing_information(design, opt, weights: np.ndarray) -> np.ndarray:
     return design.normal_equations(opt.cols[:n], vals, np.zeros(n))[0]
 
 
-def covariance(design, opt, information: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """The inverse of the mixture's information; the weighted information's inverse where
-    the missing part would leave it not positive definite."""
-    corrected = information - missing_information(design, opt, weights)
+def covariance(design, opt, information: np.ndarray, mixture: Mixture | None) -> np.ndarray:
+    """The inverse of the likelihood's information: without a mixture (or with every share 0)
+    the information's own, else the weighted information less its missing part, or the
+    weighted information alone where that would not be positive definite."""
+    if mixture is None or not np.any(mixture.share > 0):
+        return np.linalg.inv(information)
+    corrected = information - missing_information(design, opt, mixture.weights())
     try:
         np.linalg.cholesky(corrected)
         return np.linalg.inv(corrected)
