@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
+from scipy import special
 
 # The share is bounded: a curve half of whose points were outliers would be no curve.
 SHARE_BOUNDS = (0.0, 0.5)
@@ -43,8 +43,8 @@ SHARE_BOUNDS = (0.0, 0.5)
 # curve's own scatter, else the two components are one) and in degrees (upper bound).
 MEAN_MIN_OVER_SIGMA = 3.0
 MEAN_MAX_DEG = 15.0
-# The means tried before the best one is refined (to 1 % of it), and the steps of the share.
-_MEAN_GRID = 12
+# The means tried (a log grid between the bounds), and the steps of the share.
+_MEAN_GRID = 16
 _NEWTON_STEPS = 30
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -122,7 +122,7 @@ def _best_share(log_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     rises_at_0, rises_at_top = slope(lo)[0] > 0, slope(hi)[0] > 0
     share = 0.5 * (lo + hi)
-    for _ in range(_NEWTON_STEPS):
+    for _ in range(_NEWTON_STEPS if np.any(rises_at_0 & ~rises_at_top) else 0):
         first, second = slope(share)
         lo, hi = np.where(first > 0, share, lo), np.where(first > 0, hi, share)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -140,28 +140,13 @@ def _best_share(log_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _group_fit(log_f, d, exact, sigma, bounds):
     """The share and mean of one curve maximising its mixture log-likelihood at fixed
-    parameters: the best share at each mean of a log grid between the bounds, then the mean
-    refined between the best one's neighbours (Brent).  A share of 0 at every mean of the grid
-    (a clean curve) ends it there."""
-    lo, hi = bounds
-    grid = np.geomspace(lo, hi, _MEAN_GRID)
+    parameters: the best share at each mean of a log grid between the bounds (steps of about
+    18 %, finer than the likelihood can tell means apart), and the best of them."""
+    grid = np.geomspace(bounds[0], bounds[1], _MEAN_GRID)
     log_ratio = _log_g(d[:, None], exact[:, None], sigma, grid[None, :]) - log_f[:, None]
     share, value = _best_share(log_ratio)
-    if not np.any(share > 0):
-        return 0.0, float(grid[0])
-    best = int(np.argmax(value))
-    a, b = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, grid.size - 1)])
-
-    def minus_profile(log_mu):
-        mu = math.exp(log_mu)
-        return -float(_best_share((_log_g(d, exact, sigma, mu) - log_f)[:, None])[1][0])
-
-    refined = optimize.minimize_scalar(
-        minus_profile, bounds=(a, b), method="bounded", options={"xatol": 1e-2}
-    )
-    mu = math.exp(float(refined.x)) if refined.fun <= -value[best] else float(grid[best])
-    final = _best_share((_log_g(d, exact, sigma, mu) - log_f)[:, None])[0][0]
-    return float(final), mu
+    best = int(np.argmax(value)) if np.any(share > 0) else 0
+    return float(share[best]), float(grid[best])
 
 
 def update_mixture(design, v, sigma: np.ndarray, mixture: Mixture) -> Mixture:
