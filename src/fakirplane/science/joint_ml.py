@@ -59,12 +59,13 @@ from pathlib import Path
 
 import numpy as np
 
+from fakirplane.science.likelihood import contamination as mix_mod
+
 from ..domain import CURVES, Catalog, Entry, build_catalog, same_grain
 from ..errors import InputError, Problem
 from . import identifiability as ident
 from . import law as law_mod
 from .intervals import exp_or_nan
-from .likelihood import contamination as mix_mod
 from .likelihood_solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
