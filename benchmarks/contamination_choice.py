@@ -28,7 +28,8 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from fakirplane.contracts import PLOTTED_FLOAT_FORMAT  # noqa: E402
+from fakirplane.contracts import CONTAMINATION_CHOICE  # noqa: E402
+from fakirplane.io.files import write_table  # noqa: E402
 from fakirplane.study.designs import resolve_designs  # noqa: E402
 from fakirplane.study.estimators import (  # noqa: E402
     REPORTED,
@@ -38,24 +39,6 @@ from fakirplane.study.estimators import (  # noqa: E402
 )
 
 VARIANTS = {"mixture": True, "gaussian": False}
-COLUMNS = (
-    "design",
-    "variant",
-    "parameter",
-    "curve",
-    "n_replicates",
-    "n_estimates",
-    "n_failed",
-    "bias",
-    "bias_se",
-    "rmse",
-    "coverage95",
-    "coverage95_lo",
-    "coverage95_hi",
-    "sd_over_spread",
-    "mse_efficiency",
-    "seconds_per_replicate",
-)
 
 
 def records(calibration, design, replicates, seed) -> pd.DataFrame:
@@ -90,7 +73,7 @@ def scores(frame: pd.DataFrame) -> pd.DataFrame:
             for k in keys
         ]
     table.loc[table["variant"] != "mixture", "mse_efficiency"] = float("nan")
-    return table[list(COLUMNS)]
+    return table[list(CONTAMINATION_CHOICE.columns)]
 
 
 def main() -> None:
@@ -108,8 +91,7 @@ def main() -> None:
         for name in args.designs
     ]
     table = scores(pd.concat(frames, ignore_index=True))
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(args.out, index=False, float_format=PLOTTED_FLOAT_FORMAT)
+    write_table(args.out, table, CONTAMINATION_CHOICE)
     print(table.to_string(index=False))
 
 

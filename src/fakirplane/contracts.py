@@ -513,6 +513,24 @@ COLLAPSE_ESTIMATORS = Table(
     text_columns=("design", "estimator", "setting", "parameter", "curve"),
     float_format=PLOTTED_FLOAT_FORMAT,
 )
+# The likelihood with its mixture per point against its curves' terms alone, on the same
+# replicates (benchmarks/contamination_choice.py): the estimator scores per variant, and the
+# mixture's MSE efficiency (MSE without / MSE with).
+CONTAMINATION_CHOICE = Table(
+    "contamination_choice",
+    (
+        "design",
+        "variant",
+        *(
+            c
+            for c in COLLAPSE_ESTIMATORS.columns
+            if c not in ("design", "estimator", "setting", "reported", "tau", "efficiency_crlb_mse")
+        ),
+        "mse_efficiency",
+    ),
+    text_columns=("design", "variant", "parameter", "curve"),
+    float_format=PLOTTED_FLOAT_FORMAT,
+)
 
 JOINT_VS_TWO_STAGE = Table(
     "joint_vs_two_stage",
