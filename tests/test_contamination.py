@@ -217,3 +217,29 @@ def test_the_contaminated_component_is_a_density_and_its_distribution_function()
     for d in (-30.0, -3.0, -0.5, 0.0, 1.0):
         cdf = math.exp(mix.contaminated_log_density(Censored, np.array([d]), sigma, mean)[0])
         assert cdf == pytest.approx(np.interp(d, grid, integral), abs=1e-6)
+
+
+def test_the_points_table_and_the_fits_carry_the_outlier_probability_and_the_share():
+    from fakirplane import analysis
+    from fakirplane.gather import fits_table
+
+    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
+    datasets, groups = {}, {}
+    for did, params, s in bench.params.expand_config(calibration):
+        if params["grain_diameter_mm"] != 0.75:
+            continue
+        meta, events, _ = bench.simulate_dataset({**params, "outlier_share": 0.08}, s + 3)
+        md = parse_metadata(bench.format_metadata(meta), f"{did}/dataset.yaml")
+        ev = parse_avalanches(bench.format_events(events, meta), f"{did}/avalanches.csv", md)
+        datasets[did] = Dataset(id=did, folder=Path(did), metadata=md, events=ev)
+        groups[did] = {"datasets": [did], "reference": None if "bottom" in did else "dg0.75_bottom"}
+    groups = dict(sorted(groups.items(), key=lambda kv: kv[1]["reference"] is not None))
+    points, _, result = analysis.fit_series(groups, datasets, 0.01, 0.05, method="covariance")
+    probability = points["outlier_probability"].to_numpy(float)
+    assert np.all((probability >= 0) & (probability <= 1))  # every point fitted: no NaN
+    drained_low = (points["curve"] == "stop") & (points["h_mm"] == 0) & (points["angle_deg"] < 40)
+    assert drained_low.sum() >= 5 and np.all(probability[drained_low.to_numpy()] > 0.9)
+    table = fits_table(result["groups"].values())
+    share = result["likelihood"]["contamination"]["stop"]["share"]
+    assert share > 0.02
+    assert np.all(table.loc[table["curve"] == "stop", "contamination_share"] == share)
