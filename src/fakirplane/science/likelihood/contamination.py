@@ -41,7 +41,7 @@ from scipy import special
 SHARE_BOUNDS = (0.0, 0.5)
 # The contaminated offsets' mean, in units of the curve's sigma (lower bound: broader than the
 # curve's own scatter, else the two components are one) and in degrees (upper bound).
-MEAN_MIN_OVER_SIGMA = 3.0
+MEAN_MIN_OVER_SIGMA = 5.0
 MEAN_MAX_DEG = 15.0
 # The means tried (a log grid between the bounds), and the steps of the share.
 _MEAN_GRID = 16
