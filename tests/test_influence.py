@@ -155,7 +155,14 @@ def first_start_of_a_run(pts):
 def test_an_early_trigger_gets_a_large_influence_and_is_named(clean):
     planes, fit_clean = clean
     early, row = moved(planes, "S7", first_start_of_a_run, "angle_deg", lambda a: a - 3.0)
-    fit = fit_series_ml(early)
+    # The reported likelihood takes the point for an early trigger: its outlier probability is
+    # high and the fit does not lean on it.
+    robust = fit_series_ml(early)
+    s7_plane = next(p for p in robust.design.planes if p.plane == "S7")
+    assert robust.outlier_probability(s7_plane)[s7_plane.points.index.get_loc(row)] > 0.9
+    assert abs(points_influence(robust)["S7"].loc[row]) < POINT_INFLUENCE_THRESHOLD_SD
+    # Without the mixture the same point is one the fit leans on.
+    fit = fit_series_ml(early, contamination=False)
     influence = points_influence(fit)
     value = influence["S7"].loc[row]
     # Left out, theta1 of the plane's start curve rises back by more than its sd ...
@@ -183,7 +190,8 @@ def test_a_layer_drained_early_moves_theta1_and_the_full_refit_without_it_agrees
         return pts.index == pts[(pts["curve"] == "stop") & (pts["h_mm"] > 0)].index[3]
 
     off, row = moved(planes, "S14", a_stop, "h_mm", lambda h: 0.0)
-    fit = fit_series_ml(off)
+    # Without the mixture, which would take the point for an outlier (tests/test_contamination.py).
+    fit = fit_series_ml(off, contamination=False)
     value = points_influence(fit)["S14"].loc[row]
     assert value == pytest.approx(exact_change_sd(fit, term_of(fit, "S14", row)), rel=0.2)
     theta1 = fit.plane_results()["S14"]["stop"]
@@ -192,7 +200,7 @@ def test_a_layer_drained_early_moves_theta1_and_the_full_refit_without_it_agrees
         p if p.plane != "S14" else dataclasses.replace(p, points=p.points.drop(index=row))
         for p in off
     ]
-    refit = fit_series_ml(without).plane_results()["S14"]["stop"]["theta1_deg"]
+    refit = fit_series_ml(without, contamination=False).plane_results()["S14"]["stop"]["theta1_deg"]
     full_change = (refit - theta1["theta1_deg"]) / theta1["theta1_sd_deg"]
     assert full_change > value > 2.0 * POINT_INFLUENCE_THRESHOLD_SD
     assert value > 0.6 * full_change
@@ -357,7 +365,15 @@ def test_the_fits_stage_carries_an_early_trigger_into_points_fits_and_its_log():
         d: {"datasets": [d], "reference": None if d.endswith("bottom") else "dg0.75_bottom"}
         for d in datasets
     }
-    points, _, result = analysis.fit_series(groups, datasets, 0.01, 0.05, method="covariance")
+    # The reported likelihood takes the point for an early trigger ...
+    robust, _, _ = analysis.fit_series(groups, datasets, 0.01, 0.05, method="covariance")
+    early = robust[(robust["dataset"] == "dg0.75_S7") & (robust["curve"] == "start")]
+    assert early.loc[early["outlier_probability"].idxmax(), "run"] == 3
+    assert early["outlier_probability"].max() > 0.9
+    # ... and without the mixture the fit leans on it, which the influence names.
+    points, _, result = analysis.fit_series(
+        groups, datasets, 0.01, 0.05, method="covariance", contamination=False
+    )
     influence = points["theta1_influence_sd"]
     assert influence.notna().all()
     top = points.loc[influence.abs().idxmax()]

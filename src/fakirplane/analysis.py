@@ -150,6 +150,7 @@ def likelihood_summary(fit) -> dict:
         "success": fit.success,
         "message": fit.message,
         **fit.n_censored,
+        "contamination": dict(fit.contamination),
         "collapse_inputs": {
             "keys": [list(k) for k in keys],
             "x": [float(v) for v in x],
@@ -258,6 +259,7 @@ def fit_series(
     packing_sd: str = "stated",
     compare_laws: bool = True,
     influence: bool = True,
+    contamination: bool = True,
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -266,9 +268,11 @@ def fit_series(
 
     ``series_groups``: {group: {"datasets": [ids], "reference": bottom group or None}} in the
     catalog's order (the bottom group first); ``datasets``: the loaded datasets by id;
-    ``packing_sd``: "stated" or "estimate" (``science.likelihood.series.plane_data``); ``kwargs``:
-    the least-squares fits' options; ``compare_laws``: False leaves out the comparison of the two
-    laws (the study, which does not score it).  Where the likelihood estimated the packing sd,
+    ``packing_sd``: "stated" or "estimate" (``science.likelihood.series.plane_data``);
+    ``kwargs``: the least-squares fits' options; ``compare_laws``: False leaves out the comparison
+    of the two laws (the study, which does not score it); ``contamination``: False fits each point
+    by its curve's terms alone, without the mixture (``science.likelihood.contamination``).  Where
+    the likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
     least-squares fits use it.  ``influence``: False leaves each point's influence on theta1
     unmeasured (NaN; the study, which does not score it).  Returns (points, qc, the series'
@@ -292,7 +296,7 @@ def fit_series(
     qc_all = pd.concat(qc_tables, ignore_index=True)
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
-    fit = fit_series_ml(planes, law=law)
+    fit = fit_series_ml(planes, law=law, contamination=contamination)
     point_influence = points_influence(fit, measured=influence)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:
@@ -301,6 +305,7 @@ def fit_series(
                 packing_rel_sd(datasets[dataset_id].metadata)
             ):
                 point_tables[dataset_id] = thickness_points(datasets[dataset_id], estimate)
+    _with_outlier_probability(point_tables, planes, fit)
     per_plane = with_diagnostics(fit.plane_results(), fit, point_influence)
     results, two_stage, comparison = {}, {}, {}
     for group, members in series_groups.items():
@@ -351,6 +356,20 @@ def _tilt_limits(limits: Mapping) -> dict:
         }
         for d, t in sorted(limits.items())
     }
+
+
+def _with_outlier_probability(point_tables: dict, planes: list, fit) -> None:
+    """Each dataset's points with the likelihood's outlier probability of each point.  The
+    planes' points are rows of the datasets' tables concatenated in their order (``fit_series``),
+    so a plane's index locates its rows there."""
+    n = sum(len(t) for t in point_tables.values())
+    probability = np.full(n, math.nan)
+    for plane in planes:
+        probability[plane.points.index.to_numpy()] = fit.outlier_probability(plane)
+    start = 0
+    for table in point_tables.values():
+        table["outlier_probability"] = probability[start : start + len(table)]
+        start += len(table)
 
 
 def two_stage_fits(

@@ -143,6 +143,9 @@ POINTS = Table(
         "h_over_d_sd",
         # The relative sd of h shared by every point of the run (science.thickness.weighings).
         "h_rel_sd_run",
+        # The probability that the point is contaminated (an early trigger, a layer let out
+        # early), by the series' likelihood (science.likelihood.contamination); NaN before it.
+        "outlier_probability",
     ),
     text_columns=("dataset", "curve"),
     open_ended=True,
@@ -241,6 +244,8 @@ FITS_DIAGNOSTICS = (
     "corr_theta1_theta2",
     "corr_theta1_log_lambda",
     "theta1_fit_sd_deg",
+    # The curve's estimated share of contaminated points (the series' likelihood).
+    "contamination_share",
     "dtheta1_dtheta2",
     "dtheta1_dlog_lambda",
     "reference_uncertainty_included",
@@ -535,6 +540,24 @@ COLLAPSE_ESTIMATORS = Table(
         "seconds_per_replicate",
     ),
     text_columns=("design", "estimator", "setting", "parameter", "curve"),
+    float_format=PLOTTED_FLOAT_FORMAT,
+)
+# The likelihood with its mixture per point against its curves' terms alone, on the same
+# replicates (benchmarks/contamination_choice.py): the estimator scores per variant, and the
+# mixture's MSE efficiency (MSE without / MSE with).
+CONTAMINATION_CHOICE = Table(
+    "contamination_choice",
+    (
+        "design",
+        "variant",
+        *(
+            c
+            for c in COLLAPSE_ESTIMATORS.columns
+            if c not in ("design", "estimator", "setting", "reported", "tau", "efficiency_crlb_mse")
+        ),
+        "mse_efficiency",
+    ),
+    text_columns=("design", "variant", "parameter", "curve"),
     float_format=PLOTTED_FLOAT_FORMAT,
 )
 

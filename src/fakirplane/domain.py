@@ -490,7 +490,8 @@ def scatter_caveat(collapse: Mapping) -> str | None:
     )
 
 
-# The conversion of a weighing into a layer thickness (science.thickness, io.plausibility).
+# The conversion of a weighing into a layer thickness (science.thickness.weighings,
+# science.likelihood.censoring, io.plausibility).
 def mm_per_g(metadata: dict) -> float:
     """Thickness of 1 g of grains spread over the plane at the nominal packing, in mm."""
     area_m2 = metadata["plane_length_mm"] * metadata["plane_width_mm"] * 1e-6

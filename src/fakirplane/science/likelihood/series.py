@@ -22,7 +22,11 @@ The model of a log, as the procedure makes it (raw_data/README.md):
 - a run that ended at the plane's tilt limit with a layer h_res still at rest says that layer
   would have started above the limit: Phi((theta_start(h_res) - theta_max)/sigma);
 - a start at (or one reading above) the previous avalanche's angle says only that the layer's
-  own trigger lay below the angle already reached: Phi((angle - theta_start(h))/sigma).
+  own trigger lay below the angle already reached: Phi((angle - theta_start(h))/sigma);
+- every one of these but the run ends is, with a share estimated per curve, contaminated
+  instead (an early trigger, a layer let out early): a two-component mixture per point fitted
+  by expectation-maximisation, each point's outlier probability its responsibility
+  (``science.likelihood.contamination``; ``contamination=False`` leaves it out).
 
 Parameters of a series (eq. 4 of the paper): theta1_inf, theta2 and log lambda per curve, shared
 by every plane of the grain size; theta1 of each (fakir plane, curve); sigma per curve of the
@@ -50,7 +54,7 @@ Pure functions: data in, results out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +64,7 @@ from ...errors import InputError, Problem
 from .. import identifiability as ident
 from .. import law as law_mod
 from ..stats import Z95, exp_or_nan
+from . import contamination as mix_mod
 from .solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
@@ -112,6 +117,14 @@ class SeriesML:
     success: bool
     message: str
     n_censored: dict
+    # The contamination of the series per curve (share, offsets' mean; empty: no mixture) and
+    # each term's outlier probability (science.likelihood.contamination).
+    contamination: dict = field(default_factory=dict)
+    mixture: mix_mod.Mixture | None = None
+
+    def outlier_probability(self, plane: PlaneData) -> np.ndarray:
+        """The outlier probability of every row of ``plane.points`` (NaN: no mixture)."""
+        return mix_mod.point_probabilities(self.design, self.mixture, plane.plane, plane.points)
 
     @property
     def grain_diameter_mm(self) -> float:
@@ -146,6 +159,9 @@ class SeriesML:
         out = {}
         for p in d.planes:
             out[p.plane] = {c: self._curve_result(p, c) for c in self.requested_curves}
+            for c, result in out[p.plane].items():
+                if d.slots[(p.plane, c)].fitted and c in self.contamination:
+                    result["contamination_share"] = self.contamination[c]["share"]
         return out
 
     @property
@@ -310,8 +326,11 @@ def fit_series_ml(
     curves=CURVES,
     truncation: bool = True,
     clamp: bool = True,
+    contamination: bool = True,
 ) -> SeriesML:
-    """The maximum-likelihood fit of one series' planes (module doc)."""
+    """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
+    point a mixture of its curve's terms and a contaminated component
+    (``science.likelihood.contamination``), False: the curve's terms alone."""
     law_mod._check_law(law)
     _check_series(planes)
     planes = canonical_order(planes)
@@ -332,6 +351,7 @@ def fit_series_ml(
             for gi in range(len(design.sigma_keys))
         ]
     )
+    mixture = mix_mod.start_mixture(design, v, sigma) if contamination else None
     estimate_s = bool(design.estimated_runs.any())
     s_est, s_ci, s_at_bound = (PACKING_REL_SD_START, (math.nan, math.nan), False)
     # Alternate a few steps of the parameters at fixed noise levels with the noise levels at
@@ -359,13 +379,17 @@ def fit_series_ml(
                 new_s = float(np.clip(np.exp(jump[-1]), *PACKING_REL_SD_BOUNDS))
             history = []
         sigma, s_est = new_sigma, new_s
+        if mixture is not None:
+            mixture, moved = mix_mod.mixture_step(design, v, sigma, mixture)
+            change = max(change, moved)
         if change < SETTLED:
             break
     run_sd = design.run_rel_sd(s_est)
     res = minimise(design, v, sigma, run_sd, lo, hi)
     v = res.x
     try:
-        cov = np.linalg.inv(information(design, res))[: design.n_fixed, : design.n_fixed]
+        cov = mix_mod.covariance(design, res, information(design, res), mixture)
+        cov = cov[: design.n_fixed, : design.n_fixed]
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
@@ -388,6 +412,8 @@ def fit_series_ml(
         success=bool(res.success),
         message=str(res.message),
         n_censored=censored_counts(design),
+        contamination={} if mixture is None else mix_mod.curve_summary(design, mixture),
+        mixture=mixture,
     )
 
 
@@ -548,6 +574,7 @@ def _empty_curve(curve: str, law: str, fakir: bool) -> dict:
         corr_theta1_theta2=nan,
         corr_theta1_log_lambda=nan,
         theta1_fit_sd_deg=nan,
+        contamination_share=nan,
         dtheta1_dtheta2=nan,
         dtheta1_dlog_lambda=nan,
         reference_uncertainty_included=False,
