@@ -74,7 +74,7 @@ def replicate_planes(seed: int):
 def planes_report(draws: int) -> None:
     from fakirplane import analysis
     from fakirplane.science.collapse.gls import collapse_gls
-    from fakirplane.science.likelihood.series import collapse_inputs, fit_joint_ml
+    from fakirplane.science.likelihood.series import collapse_inputs, fit_likelihood
 
     bundles = [
         json.loads(Path(p).read_text()) for p in sorted(glob.glob("results/series/*/fits.json"))
@@ -82,7 +82,7 @@ def planes_report(draws: int) -> None:
     keys, x, y, cov = analysis.collapse_inputs(bundles)
     fitted = collapse_gls(x, y, cov, [k[0] for k in keys], "correlated", "hksj")
     bundled = null_maxima(keys, x, cov, fitted["slope"], fitted["tau"], fitted["rho"], draws, 7)
-    keys, x, _, cov = collapse_inputs(fit_joint_ml(replicate_planes(20121212)))
+    keys, x, _, cov = collapse_inputs(fit_likelihood(replicate_planes(20121212)))
     small = null_maxima(keys, x, cov, 5.5, 0.013, 0.5, draws, 8)
     print(f"planes: share of {draws} draws with some plane above the threshold")
     print("| threshold | bundled design | small design |")
@@ -92,12 +92,12 @@ def planes_report(draws: int) -> None:
 
 def points_report(replicates: int) -> None:
     from fakirplane.science.likelihood.influence import term_influence
-    from fakirplane.science.likelihood.series import fit_joint_ml
+    from fakirplane.science.likelihood.series import fit_likelihood
 
     maxima = []
     for i in range(replicates):
         progress(f"replicate {i + 1}/{replicates}")
-        for fit in fit_joint_ml(replicate_planes(1000 + i)):
+        for fit in fit_likelihood(replicate_planes(1000 + i)):
             maxima.append(float(np.nanmax(np.abs(term_influence(fit)))))
     bundled = [
         float(pd.read_csv(p)["theta1_influence_sd"].abs().max())

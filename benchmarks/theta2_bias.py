@@ -28,9 +28,9 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from fakirplane.science.likelihood import series as joint_ml
+from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
-from fakirplane.science.likelihood.series import fit_joint_ml, plane_data
+from fakirplane.science.likelihood.series import fit_likelihood, plane_data
 from fakirplane.science.stats import Z95
 from fakirplane.science.thickness.weighings import thickness_points
 from fakirplane.study.designs import resolve_designs
@@ -52,7 +52,7 @@ BENCH = {
     "no_censoring": {"max_angle_deg": 75.0},
     "runs_64": {"n_runs": 64},
 }
-REAL_STARTS = joint_ml.starts
+REAL_STARTS = likelihood_series.starts
 
 
 def _planes(datasets):
@@ -100,14 +100,16 @@ def _rows(arm, replicate, fits, truths):
 
 def _fit_arm(arm, replicate, truth, datasets, truths):
     if arm in SAME_LOGS:
-        joint_ml.starts = _truth_starts(truths) if arm == "truth_starts" else REAL_STARTS
+        likelihood_series.starts = _truth_starts(truths) if arm == "truth_starts" else REAL_STARTS
         try:
-            return _rows(arm, replicate, fit_joint_ml(_planes(datasets), **SAME_LOGS[arm]), truths)
+            return _rows(
+                arm, replicate, fit_likelihood(_planes(datasets), **SAME_LOGS[arm]), truths
+            )
         finally:
-            joint_ml.starts = REAL_STARTS
+            likelihood_series.starts = REAL_STARTS
     changed = {**truth, "defaults": {**truth["defaults"], **BENCH[arm]}}
     logs, logs_truths = simulate_replicate(changed)
-    return _rows(arm, replicate, fit_joint_ml(_planes(logs)), logs_truths)
+    return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
 
 
 def summary(rows: pd.DataFrame) -> pd.DataFrame:

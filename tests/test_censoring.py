@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from test_joint_ml import CENSORED_PLANE, bench_dataset, draining_series
+from test_likelihood import CENSORED_PLANE, bench_dataset, draining_series
 
 from fakirplane import analysis
 from fakirplane.science.likelihood import censoring

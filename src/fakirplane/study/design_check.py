@@ -7,7 +7,7 @@ reported estimator models it); each replicate has its own seed (``replicates.rep
 so a replicate is the same whichever chunk of the study runs it.  Its logs go through the raw
 file format (``replicates.simulate_replicate``), the thickness inference, the run ends that carry
 the censoring at the tilt limit, then ``science.likelihood.series``: the likelihood of every series
-(``fit_joint_ml``), and the collapse of ``science.collapse.gls`` with the structure and interval
+(``fit_likelihood``), and the collapse of ``science.collapse.gls`` with the structure and interval
 the pipeline reports, so that theta1(Delta) of every plane is scored too.
 
 ``score_check`` compares the replicates' errors with the fast answer: the RMSE with its 95 %
@@ -107,7 +107,7 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
     from ..domain import catalog_of
     from ..science.collapse.gls import REPORTED_INTERVAL, REPORTED_STRUCTURE, collapse_gls
     from ..science.likelihood.censoring import run_ends
-    from ..science.likelihood.series import collapse_inputs, fit_joint_ml, plane_data
+    from ..science.likelihood.series import collapse_inputs, fit_likelihood, plane_data
     from ..science.thickness.weighings import thickness_points
     from .replicates import simulate_replicate
 
@@ -125,7 +125,7 @@ def check_replicate(design: Design, replicate: int, seed: int) -> pd.DataFrame:
             )
             for d in ids
         ]
-        fits = fit_joint_ml(planes, law=design.law, catalog=catalog_of(datasets.values()))
+        fits = fit_likelihood(planes, law=design.law, catalog=catalog_of(datasets.values()))
         keys, x, y, cov = collapse_inputs(fits)
         collapse = collapse_gls(
             x,

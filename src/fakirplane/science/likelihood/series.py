@@ -38,7 +38,7 @@ release-conditioned density turning into an exponential one, and its sigma runs 
 the planes of a series it cannot.)  Nothing is shared between grain sizes, so the likelihood of
 the whole
 experiment is the product of its series' and each series is fitted on its own
-(``fit_series_ml``); ``fit_joint_ml`` fits every series of a list of planes.
+(``fit_series_ml``); ``fit_likelihood`` fits every series of a list of planes.
 
 A curve the points cannot fit (fewer exact points than its parameters plus one, the rule of
 ``identifiability.too_few_points``) is left out with its reason, and so are the fakir curves of
@@ -95,7 +95,7 @@ __all__ = [
     "Term",
     "canonical_order",
     "collapse_inputs",
-    "fit_joint_ml",
+    "fit_likelihood",
     "fit_series_ml",
     "plane_data",
     "planes_catalog",
@@ -520,7 +520,7 @@ def canonical_order(planes: list[PlaneData]) -> list[PlaneData]:
     return sorted(planes, key=lambda p: (p.x > 0, p.plane))
 
 
-def fit_joint_ml(
+def fit_likelihood(
     planes: list[PlaneData], law: str = "hyperbolic", catalog: Catalog | None = None, **options
 ) -> list[SeriesML]:
     """Every series of a list of planes fitted by its likelihood: one SeriesML per series of

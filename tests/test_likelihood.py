@@ -25,7 +25,7 @@ from fakirplane.science.likelihood.censoring import (
 )
 from fakirplane.science.likelihood.series import (
     collapse_inputs,
-    fit_joint_ml,
+    fit_likelihood,
     fit_series_ml,
     plane_data,
     planes_catalog,
@@ -102,7 +102,7 @@ def test_the_censoring_term_removes_the_bias_of_theta2_at_a_low_tilt_limit():
         ds = bench_dataset(CENSORED_PLANE, seed)
         pts = thickness_points(ds)
         for label, ends in (("with", run_ends(ds)), ("without", None)):
-            (fit,) = fit_joint_ml([plane_data("x", ds.metadata, pts, ends)])
+            (fit,) = fit_likelihood([plane_data("x", ds.metadata, pts, ends)])
             start = fit.group_table()[0]
             assert start["curve"] == "start"
             errors[label].append(start["theta2_deg"] - 39.0)
@@ -125,7 +125,7 @@ def replicate():
 
 def test_the_series_likelihood_recovers_the_slope_at_the_cramer_rao_bound(replicate):
     truth, truths, planes = replicate
-    fits = fit_joint_ml(planes)
+    fits = fit_likelihood(planes)
     assert len(fits) == 3 and all(f.success for f in fits)
     keys, x, y, cov = collapse_inputs(fits)
     assert len(keys) == 12  # 3 grain sizes x 2 fakir planes x 2 curves
@@ -152,7 +152,7 @@ def test_the_series_likelihood_recovers_the_slope_at_the_cramer_rao_bound(replic
 
 def test_the_per_plane_results_carry_intervals_and_the_reference_decomposition(replicate):
     _, truths, planes = replicate
-    fit = fit_joint_ml(planes)[0]
+    fit = fit_likelihood(planes)[0]
     results = fit.plane_results()
     bottom = next(p.plane for p in fit.design.planes if p.x == 0)
     for plane, curves in results.items():
@@ -219,9 +219,9 @@ def test_nothing_to_fit_is_a_clear_error():
         "packing_fraction": 0.6,
     }
     with pytest.raises(InputError, match="no points"):
-        fit_joint_ml([plane_data("x", meta, empty)])
+        fit_likelihood([plane_data("x", meta, empty)])
     with pytest.raises(InputError, match="no points"):
-        fit_joint_ml([])
+        fit_likelihood([])
 
 
 def test_the_planes_of_a_series_are_the_catalogs(replicate):
@@ -253,7 +253,7 @@ def test_a_fakir_plane_without_its_bottom_is_a_clear_error(replicate):
     _, _, planes = replicate
     fakir_only = [p for p in planes if p.x > 0]
     with pytest.raises(InputError, match="has no reference") as caught:
-        fit_joint_ml(fakir_only)
+        fit_likelihood(fakir_only)
     assert caught.value.title == "missing bottom reference"
 
 
@@ -405,7 +405,7 @@ def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
             plane_data(d, ds.metadata, thickness_points(ds), run_ends(ds))
             for d, ds in sorted(datasets.items())
         ]
-        keys, x, y, cov = collapse_inputs(fit_joint_ml(planes))
+        keys, x, y, cov = collapse_inputs(fit_likelihood(planes))
         out = collapse_gls(x, y, cov, [k[0] for k in keys], REPORTED_STRUCTURE, REPORTED_INTERVAL)
         lo, hi = out["slope_ci95"]
         covered += lo <= truth["collapse_slope"] <= hi
