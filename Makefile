@@ -2,7 +2,9 @@
 VENV    ?= .venv
 PYTHON  := $(VENV)/bin/python
 CORES   ?= 2
-SNAKE   := $(VENV)/bin/snakemake --profile profiles/default --cores $(CORES)
+# Snakemake loads profiles/default by itself (the workflow profile beside the Snakefile); naming it
+# again with --profile would load it twice.
+SNAKE   := $(VENV)/bin/snakemake --cores $(CORES)
 
 # The exact versions (with their hashes) that make the committed results and baselines.
 LOCK    := requirements.lock
@@ -10,12 +12,28 @@ LOCK    := requirements.lock
 .PHONY: paper test lint unit data bench clean lock
 
 # Install the locked versions, then the project itself (editable, built with the locked
-# setuptools: nothing unpinned is fetched).
+# setuptools: nothing unpinned is fetched). uv installs them, hashes checked, several times faster
+# than pip; uv itself is the lock's own pin, installed by pip with its hashes. Where uv cannot be
+# had (no wheel for the platform) or fails, pip installs the lock instead.
 $(VENV)/.installed: $(LOCK) pyproject.toml
+	@echo "make: creating $(VENV) and installing $(LOCK) into it"
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --require-hashes -r $(LOCK)
-	$(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e .
-	touch $@
+	@started=$$(date +%s); \
+	awk '/^uv==/ {keep = 1; print; next} keep && /^ / {print; next} {keep = 0}' $(LOCK) \
+	  > $(VENV)/uv-requirement.txt; \
+	if $(VENV)/bin/pip install --quiet --require-hashes -r $(VENV)/uv-requirement.txt \
+	  && echo "make: installing the locked packages with uv" \
+	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
+	    --require-hashes -r $(LOCK) \
+	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
+	    --no-deps --no-build-isolation -e .; then :; \
+	else \
+	  echo "make: uv is not available here; installing the locked packages with pip (minutes)"; \
+	  $(VENV)/bin/pip install --quiet --require-hashes -r $(LOCK) \
+	  && $(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e . || exit 1; \
+	fi; \
+	echo "make: environment ready in $$(( $$(date +%s) - started )) s"
+	@touch $@
 
 # Regenerate the lock from pyproject.toml's ranges after changing a dependency (pins that still
 # fit are kept); `make lock LOCK_ARGS=--upgrade` moves every pin to the newest allowed version.
