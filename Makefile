@@ -43,8 +43,9 @@ lock: $(VENV)/.installed
 	  --no-emit-index-url --no-emit-find-links --extra workflow --extra cluster --extra dev \
 	  $(LOCK_ARGS) --output-file $(LOCK) pyproject.toml
 
+# One line per job (src/snakemake_logger_plugin_fakirplane); the full log is in .snakemake/log/.
 paper: $(VENV)/.installed
-	$(SNAKE)
+	$(SNAKE) --logger fakirplane
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check src tests workflow/scripts $(wildcard benchmarks)

@@ -123,6 +123,8 @@ def fresh_clone(dest: Path) -> Path:
 
 
 BUILD_OUTPUT = "build_output.txt"
+# The options `make paper` gives Snakemake besides --cores (Makefile, target paper).
+PAPER_OPTIONS = ("--logger", "fakirplane")
 
 
 @pytest.fixture(scope="session")
@@ -130,7 +132,7 @@ def built_repo(tmp_path_factory) -> Path:
     """One full build of the bundled data (manuscript included when TeX is present) in a fresh
     clone, by the command `make paper` runs; its output is kept beside it (BUILD_OUTPUT)."""
     work = fresh_clone(tmp_path_factory.mktemp("build") / "clone")
-    proc = run_snakemake(work)
+    proc = run_snakemake(work, *PAPER_OPTIONS)
     (work.parent / BUILD_OUTPUT).write_text(proc.stdout + proc.stderr, encoding="utf-8")
     assert proc.returncode == 0, proc.stderr[-5000:]
     return work

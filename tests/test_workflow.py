@@ -69,6 +69,28 @@ def test_bad_config_key_is_one_clear_message(tmp_path):
     assert "Traceback" not in text
 
 
+def test_misspelt_config_keys_are_named_with_the_closest_valid_ones(tmp_path):
+    """A misspelt key, at the top or nested, is a few lines naming it and the key meant, not the
+    validator's dump of the schema; nothing is built."""
+    work = copy_repo(tmp_path / "w")
+    config = work / "config/config.yaml"
+    text = config.read_text(encoding="utf-8")
+    config.write_text(text.replace("\nlaw:", "\nlaww:", 1), encoding="utf-8")
+    proc = run_snakemake(work, "--dry-run")
+    output = (proc.stdout + proc.stderr).strip()
+    assert proc.returncode == 1
+    assert len(output.splitlines()) <= 5, output
+    assert "unknown config key 'laww'" in output and "did you mean 'law'?" in output
+    assert "Traceback" not in output and "Building DAG" not in output
+    config.write_text(text, encoding="utf-8")
+    proc = run_snakemake(work, "--dry-run", "--config", "forest={reference_grain_diametr_mm: 0.75}")
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 1 and len(output.strip().splitlines()) <= 5, output
+    assert "'forest.reference_grain_diametr_mm'" in output
+    assert "did you mean 'forest.reference_grain_diameter_mm'?" in output
+    assert not (work / "results/series").exists()
+
+
 def planned_series(work, *targets: str) -> set[str]:
     """The series whose fits job a dry run of the targets plans."""
     proc = run_snakemake(work, *targets, "--dry-run")
@@ -288,7 +310,25 @@ def test_paper_build_of_a_fresh_clone_leaves_the_repository_untouched(built_repo
     assert status == "", status
     assert (built_repo / "results/tables/fits.csv").is_file()
     output = (built_repo.parent / BUILD_OUTPUT).read_text(encoding="utf-8")
-    assert "Finished jobid" in output and "study_chunk" not in output
+    assert "steps (100%) done" in output and "study_chunk" not in output
+
+
+def test_make_paper_prints_the_step_counter_and_one_line_per_job(built_repo):
+    """`make paper` (its Snakemake options, PAPER_OPTIONS, are the Makefile's) prints at most 60
+    lines: no job's list of inputs, and "N of M steps" for every step, with the job's rule."""
+    from conftest import BUILD_OUTPUT, PAPER_OPTIONS
+
+    makefile = (REPO / "Makefile").read_text(encoding="utf-8")
+    assert re.search(r"^paper:.*\n\t\$\(SNAKE\) " + " ".join(PAPER_OPTIONS) + "$", makefile, re.M)
+    output = (built_repo.parent / BUILD_OUTPUT).read_text(encoding="utf-8")
+    lines = output.splitlines()
+    assert len(lines) <= 60 - 1, output  # make prints its command line too
+    assert not [line for line in lines if "input:" in line or "src/fakirplane/" in line]
+    steps = re.findall(r"^(\d+) of (\d+) steps \(\d+%\) done: (\w+)", output, re.M)
+    total = int(steps[-1][1])
+    assert [int(done) for done, _, _ in steps] == list(range(1, total + 1)), output
+    assert {"fits", "collapse", "figure", "validate"} <= {rule for _, _, rule in steps}
+    assert re.search(rf"^{total} jobs: figure \d+, fits \d+", output, re.M), output
 
 
 def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
