@@ -8,6 +8,8 @@ SNAKE   := $(VENV)/bin/snakemake --cores $(CORES)
 
 # The exact versions (with their hashes) that make the committed results and baselines.
 LOCK    := requirements.lock
+# What installs them: uv, or pip (`make INSTALLER=pip ...`, also where uv cannot be had).
+INSTALLER ?= uv
 
 .PHONY: paper test lint unit data bench clean lock
 
@@ -21,14 +23,15 @@ $(VENV)/.installed: $(LOCK) pyproject.toml
 	@started=$$(date +%s); \
 	awk '/^uv==/ {keep = 1; print; next} keep && /^ / {print; next} {keep = 0}' $(LOCK) \
 	  > $(VENV)/uv-requirement.txt; \
-	if $(VENV)/bin/pip install --quiet --require-hashes -r $(VENV)/uv-requirement.txt \
+	if [ "$(INSTALLER)" = uv ] \
+	  && $(VENV)/bin/pip install --quiet --require-hashes -r $(VENV)/uv-requirement.txt \
 	  && echo "make: installing the locked packages with uv" \
 	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
 	    --require-hashes -r $(LOCK) \
 	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
 	    --no-deps --no-build-isolation -e .; then :; \
 	else \
-	  echo "make: uv is not available here; installing the locked packages with pip (minutes)"; \
+	  echo "make: installing the locked packages with pip (a few minutes)"; \
 	  $(VENV)/bin/pip install --quiet --require-hashes -r $(LOCK) \
 	  && $(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e . || exit 1; \
 	fi; \

@@ -6,10 +6,14 @@ Times, as medians of several runs (each figure against its target):
 - a clean build without the PDF, a no-op rerun, the rerun after one dataset is added (a new
   grain size on the plane without nails), and `results/figures/fig4.pdf` alone from clean;
 - a one-process script doing the same fits and collapse (written here, run in the same
-  session), and the clean build's ratio to it.
+  session), and the clean build's ratio to it;
+- the set-up: `make .venv/.installed` on a fresh clone with uv (the default) and with pip
+  (INSTALLER=pip), and `make paper` on a fresh clone, the environment included. The installers'
+  download caches are as this machine has them (warm after a first run): the times are those of
+  installing, not of downloading.
 
 Usage (from the repository root; commit first, the clone is of HEAD):
-    .venv/bin/python benchmarks/pipeline_speed.py [--repeats 3]
+    .venv/bin/python benchmarks/pipeline_speed.py [--repeats 3] [--only build|setup]
 """
 
 from __future__ import annotations
@@ -37,6 +41,11 @@ TARGETS_S = {
     "fig4.pdf alone, from clean": 6.0,
 }
 RATIO_TARGET = 15.0
+SETUP_TARGETS_S = {
+    "environment, uv": None,
+    "environment, pip": None,
+    "make paper, fresh clone": 45.0,
+}
 CLEAN = ("results/series", "results/tables", "results/figures", "results/tex", "results/forest")
 NO_PDF = ("--config", "manuscript=false")
 
@@ -144,6 +153,36 @@ def one_process(work: Path) -> tuple[float, float]:
     return wall, float(out.stdout.split()[-1])
 
 
+def make(work: Path, *args: str) -> tuple[float, str]:
+    """Wall seconds and output of one `make` call in ``work``, outside this environment."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["SOURCE_DATE_EPOCH"] = "0"
+    start = time.perf_counter()
+    proc = subprocess.run(["make", *args], cwd=work, capture_output=True, text=True, env=env)
+    elapsed = time.perf_counter() - start
+    if proc.returncode != 0:
+        sys.exit(f"make {' '.join(args)} failed in {work}:\n{proc.stderr[-3000:]}")
+    return elapsed, proc.stdout + proc.stderr
+
+
+def setup_times(tmp: Path, repeats: int) -> tuple[dict[str, list[float]], list[int]]:
+    """The set-up's times on fresh clones (module doc), and the lines `make paper` printed."""
+    times: dict[str, list[float]] = {name: [] for name in SETUP_TARGETS_S}
+    printed = []
+    for i in range(repeats):
+        for installer in ("uv", "pip"):
+            work = fresh_clone(tmp / f"setup-{installer}{i}")
+            seconds, _ = make(work, ".venv/.installed", f"INSTALLER={installer}")
+            times[f"environment, {installer}"].append(seconds)
+            shutil.rmtree(work)
+        work = fresh_clone(tmp / f"paper{i}")
+        seconds, output = make(work, "paper")
+        times["make paper, fresh clone"].append(seconds)
+        printed.append(len(output.splitlines()))
+        shutil.rmtree(work)
+    return times, printed
+
+
 def line(name: str, values: list[float], target: float | None) -> str:
     med = statistics.median(values)
     text = f"{name:<30} median {med:6.2f} s  (min {min(values):6.2f}, max {max(values):6.2f})"
@@ -152,41 +191,38 @@ def line(name: str, values: list[float], target: float | None) -> str:
     return text
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+def build_times(tmp: Path, repeats: int):
+    """The build's times on fresh clones (module doc), the one-process script's, the jobs run."""
     times: dict[str, list[float]] = {name: [] for name in TARGETS_S}
     script_wall, script_work = [], []
     jobs: dict[str, dict[str, int]] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for i in range(args.repeats):
-            work = fresh_clone(Path(tmp) / f"clone{i}")
-            seconds, log = run(work)
-            times["fresh clone, PDF included"].append(seconds)
-            jobs["fresh clone"] = job_counts(log)
-            clean(work)
-            seconds, log = run(work, *NO_PDF)
-            times["clean build, no PDF"].append(seconds)
-            jobs["clean build"] = job_counts(log)
-            times["no-op rerun"].append(run(work, *NO_PDF)[0])
-            added = add_dataset(work)
-            seconds, log = run(work, *NO_PDF)
-            times["one dataset added"].append(seconds)
-            jobs[f"after adding {added}"] = job_counts(log)
-            shutil.rmtree(work / "raw_data" / added)
-            clean(work)
-            seconds, log = run(work, "results/figures/fig4.pdf")
-            times["fig4.pdf alone, from clean"].append(seconds)
-            jobs["fig4.pdf"] = job_counts(log)
-            wall, work_s = one_process(work)
-            script_wall.append(wall)
-            script_work.append(work_s)
-            shutil.rmtree(work)
-    load = os.getloadavg()
-    print(f"machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}, ")
-    print(f"load average after the runs: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"{args.repeats} repeats, medians; clean builds start without results/ or .snakemake/")
+    for i in range(repeats):
+        work = fresh_clone(tmp / f"clone{i}")
+        seconds, log = run(work)
+        times["fresh clone, PDF included"].append(seconds)
+        jobs["fresh clone"] = job_counts(log)
+        clean(work)
+        seconds, log = run(work, *NO_PDF)
+        times["clean build, no PDF"].append(seconds)
+        jobs["clean build"] = job_counts(log)
+        times["no-op rerun"].append(run(work, *NO_PDF)[0])
+        added = add_dataset(work)
+        seconds, log = run(work, *NO_PDF)
+        times["one dataset added"].append(seconds)
+        jobs[f"after adding {added}"] = job_counts(log)
+        shutil.rmtree(work / "raw_data" / added)
+        clean(work)
+        seconds, log = run(work, "results/figures/fig4.pdf")
+        times["fig4.pdf alone, from clean"].append(seconds)
+        jobs["fig4.pdf"] = job_counts(log)
+        wall, work_s = one_process(work)
+        script_wall.append(wall)
+        script_work.append(work_s)
+        shutil.rmtree(work)
+    return times, script_wall, script_work, jobs
+
+
+def print_build(times, script_wall, script_work, jobs) -> None:
     for name, target in TARGETS_S.items():
         print(line(name, times[name], target))
     print(line("one-process script (process)", script_wall, None))
@@ -201,6 +237,29 @@ def main() -> None:
         )
     for name, counts in jobs.items():
         print(f"jobs run, {name}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--only", choices=("build", "setup"), help="run one of the two parts")
+    args = parser.parse_args()
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        build = build_times(Path(tmp), args.repeats) if args.only != "setup" else None
+        setup = setup_times(Path(tmp), args.repeats) if args.only != "build" else None
+    load = os.getloadavg()
+    print(f"machine: {os.cpu_count()} cores, {platform.processor() or platform.machine()}")
+    print(f"load average before the runs: {' '.join(f'{x:.2f}' for x in load_before)}")
+    print(f"load average after the runs: {' '.join(f'{x:.2f}' for x in load)}")
+    print(f"{args.repeats} repeats, medians; clean builds start without results/ or .snakemake/")
+    if build is not None:
+        print_build(*build)
+    if setup is not None:
+        times, printed = setup
+        for name, target in SETUP_TARGETS_S.items():
+            print(line(name, times[name], target))
+        print(f"lines printed by make paper on a fresh clone: {printed}")
 
 
 if __name__ == "__main__":
