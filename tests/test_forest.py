@@ -224,13 +224,18 @@ def test_very_dense_forest_lifts_theta1_above_theta2_and_says_what_it_means():
 # ---------------------------------------------------------------- limits and lattices
 
 
-def test_rocks_in_a_trunk_forest_are_inside_the_paper_ranges():
+def test_rocks_in_a_trunk_forest_are_inside_the_paper_ranges_but_h_c_is_not():
     # 0.2 m trunks, 4 m apart, 5 cm rocks: D/d_g = 4 and (Delta - D)/d_g = 3800/50 = 76.
     res = run({"obstacle_diameter_mm": 200, "spacing_mm": 4000, "grain_diameter_mm": 50})
     assert res["forest"]["D_over_d"] == pytest.approx(4.0)
     assert res["forest"]["gap_over_d"] == pytest.approx(76.0)
     assert all(lim["inside"] for lim in res["limits"])
-    assert res["extrapolation"] is False
+    # ...but h_c lies beyond the thickest layers measured (below): that is an extrapolation,
+    # and the text says so once, not "extrapolation: no" and then a note saying otherwise.
+    assert res["extrapolation"] is True
+    assert [r.split(":")[0] for r in res["extrapolation_reasons"]] == ["start", "stop"]
+    text = forest_text.format_text(res)
+    assert "EXTRAPOLATION: yes" in text and "extrapolation: no" not in text
     x = 200 * 50 / 4000**2  # 6.25e-4
     start = res["curves"]["start"]
     assert start["delta_theta1_deg"] == pytest.approx(
@@ -245,7 +250,24 @@ def test_rocks_in_a_trunk_forest_are_inside_the_paper_ranges():
     assert start["h_c_eq6_over_d"] == pytest.approx(span / 5 / x, rel=1e-12)
     assert start["h_c_eq6_over_d"] == pytest.approx(188.9, abs=0.1)
     assert start["h_c_eq5_over_d"] == pytest.approx(0.71 * 50 / 0.75 * (span / (5.5 * x) - 1) / 50)
-    assert any("h_c (eq. 5)" in n and "beyond" in n for n in res["notes"])
+    assert any("h_c (eq. 5)" in r and "beyond" in r for r in res["extrapolation_reasons"])
+    assert not any("h_c (eq. 5)" in n for n in res["notes"])
+
+
+def test_the_paper_own_design_is_inside_the_paper_ranges():
+    """The paper states 1.5 <~ D/d_g <~ 15 and 4 <~ (Delta - D)/d_g <~ 100, rounded: its finest
+    beads (0.13 mm) on its 2 mm nails are D/d_g = 15.4, inside; a little beyond is not."""
+    for grain in (0.13, 1.2):
+        for spacing in (5 * math.sqrt(2), 10 * math.sqrt(2)):
+            res = run(
+                {"obstacle_diameter_mm": 2.0, "spacing_mm": spacing, "grain_diameter_mm": grain}
+            )
+            assert all(lim["inside"] for lim in res["limits"]), res["limits"]
+    paper = {"obstacle_diameter_mm": 2.0, "spacing_mm": 7.0711, "grain_diameter_mm": 0.13}
+    d_limit = run(paper)["limits"][0]
+    assert d_limit["message"] == "D/d_g = 15.4 is inside the paper's range 1.5-15.4"
+    finer = run({"obstacle_diameter_mm": 2.0, "spacing_mm": 7.0711, "grain_diameter_mm": 0.125})
+    assert "D/d_g = 16.0 is OUTSIDE" in " ".join(finer["extrapolation_reasons"])
 
 
 def test_snow_grains_with_trunks_are_an_extrapolation():
@@ -548,7 +570,9 @@ def test_cli_reads_fits_and_collapse_files(tmp_path):
         str(tmp_path / "collapse.json"),
     )
     assert out.returncode == 0, out.stderr
-    assert "extrapolation: no" in out.stdout
+    # the ratios are inside the paper's ranges; h_c (160-190 d_g) is not, and said once
+    assert "EXTRAPOLATION: yes" in out.stdout and "extrapolation: no" not in out.stdout
+    assert "h_c (eq. 5)" in out.stdout
     assert "dataset bare" in out.stdout
     assert "lambda is scaled" in out.stdout
 

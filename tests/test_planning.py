@@ -270,9 +270,9 @@ def test_priors_far_from_the_data_are_flagged_as_the_forest_calculator_does():
     raw = {**SMALL, "grain_diameters_mm": [0.75, 2.0], "priors": "results"}
     result = planning.plan(check_design(raw, bench.DEFAULTS, joint), 3, additions=False)
     assert result["extrapolation"]
-    assert any(
-        "d_g = 2 mm" in m and "OUTSIDE the fitted grain sizes 0.5-0.75" in m
-        for m in result["extrapolation_reasons"]
+    assert (
+        "d_g (priors extrapolated in log d_g) = 2.00 is OUTSIDE the fitted grain sizes 0.5-0.75"
+        in result["extrapolation_reasons"]
     )
     raw = {**SMALL, "priors": {"collapse_slope": 8.0}}
     result = planning.plan(check_design(raw, bench.DEFAULTS, joint), 3, additions=False)
@@ -281,6 +281,50 @@ def test_priors_far_from_the_data_are_flagged_as_the_forest_calculator_does():
         for m in result["extrapolation_reasons"]
     )
     assert "the predictions rest on the virtual bench's noise model" in result["basis"].lower()
+
+
+def fitted_joint(grains_mm):
+    """A joint fit's summary with the 0.75 mm beads' curves at every grain size."""
+    curves = ("start", "stop")
+    groups = [
+        {
+            "grain_diameter_mm": g,
+            "curve": c,
+            "theta1_inf_deg": BEADS[c]["theta1_deg"],
+            "theta2_deg": BEADS[c]["theta2_deg"],
+            "lambda_mm": BEADS[c]["lambda_over_d"] * g,
+        }
+        for g in grains_mm
+        for c in curves
+    ]
+    return {"groups": groups, "slope": 5.5, "slope_ci95": [5.2, 5.8], "tau": 0.01,
+            "tau_ci95": [0.005, 0.02]}  # fmt: skip
+
+
+def test_the_paper_design_is_inside_the_paper_ranges():
+    """The bundled design (scenario paper) against the ranges: its 0.13 mm beads on 2 mm nails
+    are D/d_g = 15.4, which the paper's rounded "<~ 15" covers; nothing is an extrapolation."""
+    config = yaml.safe_load(
+        (Path(__file__).resolve().parents[1] / "config/config.yaml").read_text()
+    )
+    paper = config["planning"]["scenarios"]["paper"]
+    fitted = fitted_joint(paper["grain_diameters_mm"])
+    limits = planning.design_limits(check_design(paper, bench.DEFAULTS, fitted))
+    assert [c["message"] for c in limits if not c["inside"]] == []
+    messages = [c["message"] for c in limits]
+    finest = "D/d_g (d_g = 0.13 mm, D = 2 mm, Delta = 7.07 mm) = 15.4"
+    assert f"{finest} is inside the paper's range 1.5-15.4" in messages
+    assert not any("extrapolated" in m for m in messages)
+
+
+def test_a_grain_size_beyond_the_one_fitted_is_called_extrapolated():
+    raw = {**SMALL, "grain_diameters_mm": [0.6, 1.2], "priors": "results"}
+    limits = planning.design_limits(check_design(raw, bench.DEFAULTS, fitted_joint([0.6])))
+    grains = {c["value"]: c["message"] for c in limits if c["quantity"] == "grain_diameter_mm"}
+    assert grains == {
+        0.6: "d_g (priors interpolated in log d_g) = 0.600 is inside the fitted grain sizes 0.6",
+        1.2: "d_g (priors extrapolated in log d_g) = 1.20 is OUTSIDE the fitted grain sizes 0.6",
+    }
 
 
 def test_priors_are_interpolated_in_log_grain_size():

@@ -36,6 +36,12 @@ def _n(value, digits: int = 3) -> str:
     return "n/a" if value is None else readable_number(value, digits)
 
 
+def _span(low, high) -> str:
+    """A range as 'low-high', or one number when both ends read the same."""
+    lo, hi = _n(low), _n(high)
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
 def _plane(row) -> str:
     if row["nail_spacing_mm"] is None:
         return "no nails"
@@ -182,8 +188,8 @@ def _checked_lines(result: dict) -> list[str]:
     if a["median_predicted_over_rmse"] is not None:
         lines.append(
             f"  every scored quantity: predicted sd / RMSE median "
-            f"{_n(a['median_predicted_over_rmse'])}, range {_n(a['range_predicted_over_rmse'][0])}"
-            f"-{_n(a['range_predicted_over_rmse'][1])}; "
+            f"{_n(a['median_predicted_over_rmse'])}, "
+            f"range {_span(*a['range_predicted_over_rmse'])}; "
             f"{100 * a['fraction_inside_rmse_interval']:.0f}% inside the RMSE's 95% interval"
         )
     return lines

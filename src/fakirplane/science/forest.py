@@ -46,10 +46,34 @@ from .forest_inputs import CURVES, DEFAULT_ALPHA, DEFAULT_ALPHA_SD, check_inputs
 from .law import h_from_theta, theta1_on_plane_deg, theta_from_h
 from .stats import Z95
 
-# Ranges covered by the paper's experiments (its set-up section), and by its thickness data.
-PAPER_D_OVER_D_RANGE = (1.5, 15.0)
-PAPER_GAP_OVER_D_RANGE = (4.0, 100.0)
+# The paper's experiments (its set-up section): nails of D = 2 mm at Delta = 10 sqrt(2) and
+# 5 sqrt(2) mm, glass beads of d_g = 0.13 to 1.2 mm. It states the ranges they cover as
+# "1.5 <~ D/d_g <~ 15 and 4 <~ (Delta - D)/d_g <~ 100", rounded: its own finest beads give
+# D/d_g = 15.4. A range here is the stated one widened to hold the paper's own design.
+PAPER_NAIL_DIAMETER_MM = 2.0
+PAPER_NAIL_SPACINGS_MM = (5.0 * math.sqrt(2.0), 10.0 * math.sqrt(2.0))
+PAPER_GRAIN_DIAMETERS_MM = (0.13, 1.2)
+
+
+def _paper_range(stated: tuple[float, float], values: list[float]) -> tuple[float, float]:
+    return (min(stated[0], *values), max(stated[1], *values))
+
+
+PAPER_D_OVER_D_RANGE = _paper_range(
+    (1.5, 15.0), [PAPER_NAIL_DIAMETER_MM / g for g in PAPER_GRAIN_DIAMETERS_MM]
+)
+PAPER_GAP_OVER_D_RANGE = _paper_range(
+    (4.0, 100.0),
+    [
+        (s - PAPER_NAIL_DIAMETER_MM) / g
+        for s in PAPER_NAIL_SPACINGS_MM
+        for g in PAPER_GRAIN_DIAMETERS_MM
+    ],
+)
+# ...and by its thickness data.
 PAPER_H_OVER_D_MAX = 20.0
+# A value equal to a bound but for rounding (the same ratio computed two ways) is inside.
+RANGE_TOLERANCE = 1e-9
 
 
 # --------------------- Eq. (3) and what a curve holds (h_c, eqs. (5) and (6): science.critical)
@@ -115,11 +139,13 @@ def readable_number(x: float | None, digits: int = 3) -> str:
 def range_check(quantity, value, low, high, text, against: str = "the paper's range") -> dict:
     """Whether a value lies inside the range the data covered, said in words (``against``
     names that range); None for a missing bound."""
-    inside = (low is None or value >= low) and (high is None or value <= high)
+    slack = RANGE_TOLERANCE * abs(value)
+    inside = (low is None or value >= low - slack) and (high is None or value <= high + slack)
     if low is not None and high is not None:
-        rng = f"{low:g}-{high:g}"
+        lo_text, hi_text = f"{low:.3g}", f"{high:.3g}"
+        rng = lo_text if lo_text == hi_text else f"{lo_text}-{hi_text}"
     else:
-        rng = f">= {low:g}" if high is None else f"<= {high:g}"
+        rng = f">= {low:.3g}" if high is None else f"<= {high:.3g}"
     where = "inside" if inside else "OUTSIDE"
     return {
         "quantity": quantity,
@@ -210,8 +236,10 @@ def _curve_result(curve, p, lambda_scale, v, x, notes, reasons) -> dict:
         lo = ends[0].h_c_mm if ends[0].regime == CROSSOVER else 0.0
         hi = ends[1].h_c_mm if ends[1].regime == CROSSOVER else math.inf
         c["h_c_eq5_ci95_mm"] = [lo, hi]
+    # An h_c beyond the thickest layers measured is the model's answer where it was never
+    # tested: an extrapolation, as a requested thickness there is (_thickness_rows).
     if h5.crossover and c["h_c_eq5_over_d"] > PAPER_H_OVER_D_MAX:
-        notes.append(
+        reasons.append(
             f"{curve}: h_c (eq. 5) = {readable_number(c['h_c_eq5_over_d'])} d_g lies beyond "
             f"h/d_g = {PAPER_H_OVER_D_MAX:g}, the thickest layers measured: the forest's effect "
             "sets in only where the model has not been tested."

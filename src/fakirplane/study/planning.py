@@ -353,7 +353,7 @@ def _grain_limits(design: Design, grains, data) -> list[dict]:
             g,
             lo,
             hi,
-            f"d_g = {g:g} mm, whose priors are interpolated in log d_g,",
+            f"d_g (priors {'interpolated' if lo <= g <= hi else 'extrapolated'} in log d_g)",
             against="the fitted grain sizes",
         )
         for g in grains
