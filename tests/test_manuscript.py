@@ -113,21 +113,23 @@ def write_dummy_results(root: Path) -> None:
     fig_dir = root / manuscript.FIGURES_DIR
     tex_dir.mkdir(parents=True)
     fig_dir.mkdir(parents=True)
+    # The last row is as wide as the bundled table's widest cells (its quantity and source).
     validation = pd.DataFrame(
         {
-            "quantity": ["theta1 start, d_g = 0.75 mm", "collapse slope"],
-            "source": ["Fig. 2", "Fig. 6"],
-            "unit": ["deg", ""],
-            "published": [25.4, 5.5],
-            "reproduced": [25.43, 5.61],
-            "ci_lo": [25.1, 5.2],
-            "ci_hi": [25.8, 6.0],
-            "tolerance": [0.5, 0.3],
-            "pass": [True, True],
-            "paper_method": [25.47, 5.51],
-            "paper_method_pass": [True, True],
+            "quantity": ["theta1 start, d_g = 0.75 mm", "collapse slope",
+                         "theta1_start_dg0.75_spacing14"],
+            "source": ["Fig. 2", "Fig. 6", "Section Modelling"],
+            "unit": ["deg", "", "deg"],
+            "published": [25.4, 5.5, 26.7],
+            "reproduced": [25.43, 5.61, 26.61],
+            "ci_lo": [25.1, 5.2, 26.44],
+            "ci_hi": [25.8, 6.0, 26.79],
+            "tolerance": [0.5, 0.3, 0.7],
+            "pass": [True, True, True],
+            "paper_method": [25.47, 5.51, 26.77],
+            "paper_method_pass": [True, True, True],
         }
-    )
+    )  # fmt: skip
     comparison = pd.DataFrame(
         [
             {"dataset": "glass_0.75_bare", "curve": c, "law": law, "aic": a, "bic": a + 3.0,
@@ -270,6 +272,7 @@ def test_full_report_compiles_with_all_figures_and_identical_bytes_twice(tmp_pat
     assert log.is_file() and pdf_a.read_bytes().startswith(b"%PDF")
     log_text = log.read_text(errors="replace")
     assert "undefined" not in log_text.lower().replace("undefined references", "")
+    assert "Overfull \\hbox" not in log_text, overfull_boxes(log_text)
     # Nothing is written beside the sources: auxiliary files go to the build folder.
     assert sorted(p.name for p in (root / "manuscript").iterdir()) == ["manuscript.tex"]
 
@@ -305,6 +308,22 @@ def test_full_report_compiles_with_all_figures_and_identical_bytes_twice(tmp_pat
     ).stdout.splitlines()[2:]
     report_fonts = [f for f in fonts if "Helvetica" not in f]  # the placeholders' own font
     assert report_fonts and all("Type 1" in f and " yes " in f for f in report_fonts), fonts
+
+
+def overfull_boxes(log_text: str) -> list[str]:
+    """The TeX log's overfull-box warnings, each with the line after it (what overflows)."""
+    lines = log_text.splitlines()
+    return [" ".join(lines[i : i + 2]) for i, x in enumerate(lines) if x.startswith("Overfull")]
+
+
+@needs_tex
+def test_the_built_manuscript_has_no_overfull_box(built_repo):
+    """The manuscript of the bundled results (a table that runs into the margin is an overfull
+    box in the TeX log: the validation table was one, 38 pt wide, four times)."""
+    log = built_repo / "logs/manuscript_build/manuscript.log"
+    log_text = log.read_text(errors="replace")
+    assert "Output written on" in log_text
+    assert overfull_boxes(log_text) == []
 
 
 @needs_tex

@@ -264,7 +264,7 @@ def stand_in_results() -> dict:
         "curves": {"start": {"theta1_forest_deg": 25.6, "delta_theta1_deg": 0.16,
                              "delta_theta1_ci95_deg": [0.15, 0.17], "h_c_eq6_mm": 9475.3,
                              "crossover": True, "h_c_eq5_mm": 7910.4}},
-        "extrapolation_reasons": ["D/d_g beyond the experiments"],
+        "extrapolation_reasons": ["D/d_g beyond the experiments", "start: h_c beyond h/d_g = 20."],
     }  # fmt: skip
     return {
         "fits": fits,
@@ -314,7 +314,8 @@ def test_manuscript_values_compute_every_registered_macro_from_the_results():
     assert values["spacing_wide_mm"] == 14.14 and values["slope_dense_per_mm"] == 0.22
     assert values["n_validated_pass"] == 2 and values["n_prefer_hyperbolic"] == 1
     assert values["forest_scenario"] == "trunks rocks"
-    assert values["forest_caveat"] == "D/d_g beyond the experiments"
+    # the reasons as sentences, each closed once
+    assert values["forest_caveat"] == "D/d_g beyond the experiments. start: h_c beyond h/d_g = 20."
     out = macros.render_macros(values)
     # A study number not measured prints "--"; one measured, its value in the macro's format.
     assert r"\newcommand{\EstimatorsNDesigns}{--}% estimators\_n\_designs" in out
@@ -332,7 +333,7 @@ def test_manuscript_values_compute_every_registered_macro_from_the_results():
     assert values["hc_no_crossover_cases"] == none
     assert values["hc_scaling_ratio_min"] == pytest.approx(1.0)
     assert values["hc_scaling_ratio_max"] == pytest.approx(2.0)
-    assert r"\newcommand{\ForestCaveat}{D/d\_g beyond the experiments}" in out
+    assert r"\newcommand{\ForestCaveat}{D/d\_g beyond the experiments. start: h\_c" in out
 
 
 def test_templates_are_read_from_the_installed_package():

@@ -247,10 +247,11 @@ def _n_grain_sizes(grains: np.ndarray) -> int:
 
 
 def _forest_caveat(r: Results) -> str:
-    reasons = r.scenario.get("extrapolation_reasons") or []
-    if reasons:
-        return "; ".join(reasons)
-    return "every ratio of this scenario lies within the ranges the experiments covered"
+    """The calculator's reasons as sentences (the manuscript goes on with a new one)."""
+    reasons = r.scenario.get("extrapolation_reasons") or [
+        "every ratio of this scenario lies within the ranges the experiments covered"
+    ]
+    return " ".join(reason if reason.endswith(".") else f"{reason}." for reason in reasons)
 
 
 def _forest_input(name: str) -> Callable[[Results], float]:
