@@ -70,8 +70,9 @@ def yaml_problems(text: str):
     return info.value.problems
 
 
-def find(problems, *words, line="any", column="any"):
-    """The one problem whose message holds every word; checks it names file, line and a fix."""
+def find(problems, *words, line="any", column="any", key="any"):
+    """The one problem whose message holds every word; checks it names file, line and a fix,
+    and the CSV column or the YAML key it is about."""
     hits = [p for p in problems if all(w.lower() in p.message.lower() for w in words)]
     assert len(hits) == 1, f"expected one problem with {words}, got:\n" + "\n".join(
         p.render() for p in problems
@@ -83,6 +84,9 @@ def find(problems, *words, line="any", column="any"):
         assert p.line == line, p.render()
     if column != "any":
         assert p.column == column, p.render()
+    if key != "any":
+        assert p.key == key and p.column is None, p.render()
+        assert f"key '{key}'" in p.render() and "column" not in p.render(), p.render()
     return p
 
 
@@ -128,13 +132,13 @@ def test_metadata_defaults_filled_and_types():
 
 def test_metadata_missing_required_key():
     text = GOOD_YAML.replace("packing_fraction: 0.6\n", "")
-    p = find(yaml_problems(text), "packing_fraction", "missing", column="packing_fraction")
+    p = find(yaml_problems(text), "packing_fraction", "missing", key="packing_fraction")
     assert "packing_fraction:" in p.fix
 
 
 def test_metadata_unknown_key_did_you_mean():
     text = GOOD_YAML + "grain_diamter_sd_mm: 0.07\n"
-    p = find(yaml_problems(text), "unknown key", line=10, column="grain_diamter_sd_mm")
+    p = find(yaml_problems(text), "unknown key", line=10, key="grain_diamter_sd_mm")
     assert "grain_diameter_sd_mm" in p.fix
 
 
@@ -152,7 +156,7 @@ def test_metadata_out_of_physical_range(key, value, line):
     text = "\n".join(
         f"{key}: {value}" if ln.startswith(f"{key}:") else ln for ln in GOOD_YAML.splitlines()
     )
-    p = find(yaml_problems(text), key, "physical range", line=line, column=key)
+    p = find(yaml_problems(text), key, "physical range", line=line, key=key)
     assert "unit" in p.fix
 
 
@@ -163,7 +167,7 @@ def test_metadata_nan_is_refused():
 
 def test_metadata_spacing_not_larger_than_diameter():
     text = GOOD_YAML.replace("nail_spacing_mm: 7.07", "nail_spacing_mm: 2.0")
-    p = find(yaml_problems(text), "not larger", line=9, column="nail_spacing_mm")
+    p = find(yaml_problems(text), "not larger", line=9, key="nail_spacing_mm")
     assert "centre-to-centre" in p.fix
 
 
@@ -173,7 +177,7 @@ def test_metadata_spacing_not_larger_than_diameter():
 )
 def test_metadata_nails_need_both_diameter_and_spacing(drop, given, line):
     text = "\n".join(ln for ln in GOOD_YAML.splitlines() if not ln.startswith(drop)) + "\n"
-    p = find(yaml_problems(text), f"'{given}' is given", line=line, column=given)
+    p = find(yaml_problems(text), f"'{given}' is given", line=line, key=given)
     assert drop in p.fix
 
 
@@ -198,7 +202,7 @@ def test_metadata_unquoted_version_gets_quote_fix():
 
 def test_metadata_number_written_with_unit():
     text = GOOD_YAML.replace("grain_diameter_mm: 0.75", "grain_diameter_mm: 0.75 mm")
-    p = find(yaml_problems(text), "must be a number", line=3, column="grain_diameter_mm")
+    p = find(yaml_problems(text), "must be a number", line=3, key="grain_diameter_mm")
     assert "without quotes or unit" in p.fix
 
 
@@ -525,7 +529,10 @@ def test_load_dataset_committed_case():
 def test_load_dataset_committed_malformed_case():
     with pytest.raises(InputError) as info:
         load_dataset(CASES / "malformed")
-    found = {(Path(p.file).name, p.line, p.column) for p in info.value.problems}
+    # a YAML file's problems name its key, a table's its column
+    found = {(Path(p.file).name, p.line, p.key or p.column) for p in info.value.problems}
+    assert all(p.key is None for p in info.value.problems if p.file.endswith(".csv"))
+    assert all(p.column is None for p in info.value.problems if p.file.endswith(".yaml"))
     assert found == {
         ("dataset.yaml", 3, "grain_diameter_mm"),
         ("dataset.yaml", 9, "nail_spacing_mm"),

@@ -7,11 +7,15 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Problem:
+    """One problem of a file. ``column`` names a table's column (CSV), ``key`` a YAML key
+    (dataset.yaml, the config): the message says which it is."""
+
     file: str
     message: str
     fix: str = ""
     line: int | None = None
     column: str | None = None
+    key: str | None = None
 
     def render(self) -> str:
         where = self.file
@@ -19,6 +23,8 @@ class Problem:
             where += f", line {self.line}"
         if self.column is not None:
             where += f", column '{self.column}'"
+        if self.key is not None:
+            where += f", key '{self.key}'"
         text = f"  - {where}: {self.message}"
         if self.fix:
             text += f"\n    fix: {self.fix}"

@@ -259,7 +259,7 @@ def resolve_params(params: dict, source: str = "bench parameters") -> dict:
     problems: list[Problem] = []
 
     def bad(key: str, message: str, fix: str = "") -> None:
-        problems.append(Problem(source, message, fix, column=key))
+        problems.append(Problem(source, message, fix, key=key))
 
     if not isinstance(params, dict):
         raise InputError([Problem(source, "parameters must be a mapping", "give key: value pairs")])

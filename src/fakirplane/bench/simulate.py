@@ -237,11 +237,7 @@ def _metadata(p: dict, seed: int) -> dict:
         description = template.format(**fields)
     except (KeyError, IndexError, ValueError) as error:
         raise InputError(
-            [
-                Problem(
-                    "bench parameters", f"bad description template: {error}", column="description"
-                )
-            ]
+            [Problem("bench parameters", f"bad description template: {error}", key="description")]
         ) from None
     if "synthetic" not in description.lower():
         description = "Synthetic data. " + description

@@ -32,7 +32,7 @@ def _unknown_keys(data: dict, props: dict, filename: str, lines: dict) -> list[P
             else "remove it, or use 'notes:' for free text; known keys: " + ", ".join(props)
         )
         problems.append(
-            Problem(filename, f"unknown key '{extra}'", fix, line=lines.get(extra), column=extra)
+            Problem(filename, f"unknown key '{extra}'", fix, line=lines.get(extra), key=extra)
         )
     return problems
 
@@ -50,7 +50,7 @@ def _missing_keys(err, data: dict, props: dict, filename: str, lines: dict) -> l
                 f"required key '{k}' is missing{why}",
                 f"add a line '{k}: ...' ({hint})",
                 line=lines.get("synthetic") if in_then else None,
-                column=k,
+                key=k,
             )
         )
     return problems
@@ -68,7 +68,7 @@ def _wrong_type(err, key: str, desc: str, filename: str, line) -> Problem:
             "decimal point in YAML, e.g. 1.0e-5"
         )
     return Problem(
-        filename, f"'{key}' must be a {want}, not {err.instance!r}", fix, line=line, column=key
+        filename, f"'{key}' must be a {want}, not {err.instance!r}", fix, line=line, key=key
     )
 
 
@@ -82,7 +82,7 @@ def _out_of_range(err, key: str, desc: str, spec: dict, filename: str, line) -> 
         f"'{key}' = {err.instance} is outside the physical range ({lo_txt} and {hi_txt})",
         f"check the value and its unit: {desc}",
         line=line,
-        column=key,
+        key=key,
     )
 
 
@@ -113,12 +113,12 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
                     f"'{key}' = {err.instance!r} is not one of {err.validator_value}",
                     f"use one of {err.validator_value} ({desc})",
                     line=line,
-                    column=key,
+                    key=key,
                 )
             )
         elif v == "minLength":
             problems.append(
-                Problem(filename, f"'{key}' is empty", f"write {desc}", line=line, column=key)
+                Problem(filename, f"'{key}' is empty", f"write {desc}", line=line, key=key)
             )
         elif v in ("if", "allOf"):
             continue  # the failing "then" branch is reported as its own "required" error
@@ -126,7 +126,7 @@ def _schema_problems(data: dict, filename: str, lines: dict[str, int]) -> list[P
             problems.append(Problem(filename, err.message, "see the dataset schema"))
         else:
             problems.append(
-                Problem(filename, f"'{key}': {err.message}", f"{desc}", line=line, column=key)
+                Problem(filename, f"'{key}': {err.message}", f"{desc}", line=line, key=key)
             )
     return problems
 
@@ -146,7 +146,7 @@ def _cross_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pr
                     f"'{key}' is {value}, not a finite number",
                     f"write the measured value of {key}, or remove the line if it is optional",
                     line=lines.get(key),
-                    column=key,
+                    key=key,
                 )
             )
     d, s = data.get("nail_diameter_mm"), data.get("nail_spacing_mm")
@@ -163,7 +163,7 @@ def _cross_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pr
                 "or neither",
                 f"add '{absent}', or set both to null for a plane without nails",
                 line=lines.get(given),
-                column=given,
+                key=given,
             )
         )
     elif _is_number(d) and _is_number(s) and d > 0 and s <= d:
@@ -175,7 +175,7 @@ def _cross_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pr
                 "nail_spacing_mm is the centre-to-centre distance of neighbouring nails; "
                 "check both values and their units",
                 line=lines.get("nail_spacing_mm"),
-                column="nail_spacing_mm",
+                key="nail_spacing_mm",
             )
         )
     g, gsd = data.get("grain_diameter_mm"), data.get("grain_diameter_sd_mm")
@@ -186,7 +186,7 @@ def _cross_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pr
                 f"grain_diameter_sd_mm = {gsd} is not smaller than grain_diameter_mm = {g}",
                 "grain_diameter_sd_mm is the spread of the sizes in mm (typically 0.1 d_g)",
                 line=lines.get("grain_diameter_sd_mm"),
-                column="grain_diameter_sd_mm",
+                key="grain_diameter_sd_mm",
             )
         )
     return problems

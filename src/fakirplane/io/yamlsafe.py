@@ -143,7 +143,7 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
                     f"key '{key}' appears twice (first on line {seen[key]})",
                     "keep one of the two lines",
                     line=line,
-                    column=key,
+                    key=key,
                 )
             )
         else:

@@ -142,7 +142,7 @@ def _select_grains(
                 f"no dataset {planes} has grain_diameter_mm = {short_number(as_float(grain))} "
                 f"(datasets {planes} have: {have})",
                 f"set {config_key} to grain sizes present in the raw data",
-                column=config_key,
+                key=config_key,
             )
         )
     if problems:

@@ -62,7 +62,7 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
                     "config/config.yaml",
                     f"figures.fig1.{key} must be a positive number, got {geometry.get(key)!r}",
                     "set it in mm (degrees for tilt_deg)",
-                    column=f"figures.fig1.{key}",
+                    key=f"figures.fig1.{key}",
                 )
             )
         values[key] = value
@@ -73,7 +73,7 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
                     "config/config.yaml",
                     "figures.fig1.nail_spacing_mm must exceed nail_diameter_mm",
                     "the spacing is centre to centre: Delta > D",
-                    column="figures.fig1.nail_spacing_mm",
+                    key="figures.fig1.nail_spacing_mm",
                 )
             )
         if values["tilt_deg"] >= 90:
@@ -82,7 +82,7 @@ def fig1(geometry: Mapping[str, Any]) -> tuple[Figure, pd.DataFrame]:
                     "config/config.yaml",
                     "figures.fig1.tilt_deg must be < 90",
                     "use a tilt such as 25",
-                    column="figures.fig1.tilt_deg",
+                    key="figures.fig1.tilt_deg",
                 )
             )
     if problems:

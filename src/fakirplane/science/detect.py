@@ -116,7 +116,7 @@ class DetectorSettings:
                         source,
                         f"detector setting '{key}' = {value!r} is out of range",
                         f"a number like its default, {known[key]}",
-                        column=key,
+                        key=key,
                     )
                 )
         return out

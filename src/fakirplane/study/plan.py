@@ -201,7 +201,7 @@ def estimator_plan(config: dict | None, source: str = "config.yaml (study)") -> 
                 f"{source}.estimators",
                 f"unknown key '{key}'",
                 "use chunk_size and method (replicates are set per design, study.designs)",
-                column=key,
+                key=key,
             )
         )
     if not _positive_int(cfg["chunk_size"]):
@@ -209,7 +209,7 @@ def estimator_plan(config: dict | None, source: str = "config.yaml (study)") -> 
             Problem(
                 f"{source}.estimators",
                 f"'chunk_size' must be an integer >= 1, got {cfg['chunk_size']!r}",
-                column="chunk_size",
+                key="chunk_size",
             )
         )
     if cfg["method"] not in SETTING_OPTION:
@@ -255,7 +255,7 @@ def study_plan(config: dict | None, source: str = "config.yaml (study)") -> list
     problems = []
 
     def bad(key, message, fix=""):
-        problems.append(Problem(source, message, fix, column=key))
+        problems.append(Problem(source, message, fix, key=key))
 
     for key in ("n_replicates", "chunk_size", "max_chunks"):
         if not _positive_int(cfg[key]):

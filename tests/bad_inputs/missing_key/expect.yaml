@@ -3,6 +3,6 @@ fails_at: parse
 failing: []
 fragments:
 - dataset.yaml
-- column 'packing_fraction'
+- key 'packing_fraction'
 - required key 'packing_fraction' is missing
 - 'add a line ''packing_fraction: ...'''

@@ -2,5 +2,5 @@ about: a packing fraction written .nan
 fails_at: parse
 failing: []
 fragments:
-- dataset.yaml, line 5, column 'packing_fraction'
+- dataset.yaml, line 5, key 'packing_fraction'
 - '''packing_fraction'' is nan, not a finite number'
