@@ -320,7 +320,12 @@ def test_make_paper_prints_the_step_counter_and_one_line_per_job(built_repo):
 
     makefile = (REPO / "Makefile").read_text(encoding="utf-8")
     assert re.search(r"^paper:.*\n\t\$\(SNAKE\) " + " ".join(PAPER_OPTIONS) + "$", makefile, re.M)
+    # Snakemake loads profiles/default by itself, as the workflow profile: named again with
+    # --profile it is loaded, and announced, twice
+    snake = re.search(r"^SNAKE\s*:=(.*)$", makefile, re.M).group(1)
+    assert "--profile" not in snake, snake
     output = (built_repo.parent / BUILD_OUTPUT).read_text(encoding="utf-8")
+    assert output.count("profile") == 1 and "workflow specific profile profiles/default" in output
     lines = output.splitlines()
     assert len(lines) <= 60 - 1, output  # make prints its command line too
     assert not [line for line in lines if "input:" in line or "src/fakirplane/" in line]
