@@ -325,8 +325,9 @@ def test_make_paper_prints_the_step_counter_and_one_line_per_job(built_repo):
     snake = re.search(r"^SNAKE\s*:=(.*)$", makefile, re.M).group(1)
     assert "--profile" not in snake, snake
     output = (built_repo.parent / BUILD_OUTPUT).read_text(encoding="utf-8")
-    assert output.count("profile") == 1 and "workflow specific profile profiles/default" in output
     lines = output.splitlines()
+    announced = [line for line in lines if "profile" in line]
+    assert len(announced) == 1 and "workflow specific profile profiles/default" in announced[0]
     assert len(lines) <= 60 - 1, output  # make prints its command line too
     assert not [line for line in lines if "input:" in line or "src/fakirplane/" in line]
     steps = re.findall(r"^(\d+) of (\d+) steps \(\d+%\) done: (\w+)", output, re.M)
