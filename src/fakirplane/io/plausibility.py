@@ -54,7 +54,7 @@ def plane_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pro
                     f"length looks like metres ({value:g} m = {value * 1e3:g} mm)",
                     f"give {key} in millimetres, e.g. {key}: {value * 1e3:g}",
                     line=lines.get(key),
-                    column=key,
+                    key=key,
                 )
             )
         elif grain is not None and value < PLANE_MIN_GRAINS * grain:
@@ -65,7 +65,7 @@ def plane_problems(data: dict, filename: str, lines: dict[str, int]) -> list[Pro
                     f"grain_diameter_mm = {grain:g}: a layer needs at least {PLANE_MIN_GRAINS}",
                     f"check both units: {key} and grain_diameter_mm are in millimetres",
                     line=lines.get(key),
-                    column=key,
+                    key=key,
                 )
             )
     return problems

@@ -118,7 +118,7 @@ def settings_problems(cls, options: dict | None, source: str, may_be_zero, what:
                     source,
                     f"{what} '{key}' = {value!r} is out of range",
                     f"a number like its default, {known[key]}",
-                    column=key,
+                    key=key,
                 )
             )
     return out
