@@ -409,12 +409,10 @@ def test_small_test_config_differs_from_the_main_one_only_where_it_must():
     assert small["validate"] is False and small["manuscript"] is False
     assert 2 <= len(small["include"]) <= 3
     assert all((REPO / "raw_data" / name).is_dir() for name in small["include"])
-    figures = small["figures"]
-    assert figures["fig4"]["grain_diameter_mm"] in figures["fig2"]["grain_diameters_mm"]
+    # The figures' grain sizes are derived from the datasets included (domain.py), in both.
     allowed = {"raw_data", "published", "validate", "manuscript", "include"}
     differing = {key for key in main.keys() | small.keys() if main.get(key) != small.get(key)}
-    assert differing - allowed == {"figures", "study"}
-    assert {k for k in main["figures"] if main["figures"][k] != small["figures"][k]} == {"fig2"}
+    assert differing - allowed == {"study"}
     assert {k for k in main["study"] if main["study"][k] != small["study"][k]} == {"calibration"}
 
 

@@ -25,6 +25,9 @@ mass_balance:
 # avalanches are found. The defaults suit a 10 Hz balance of 0.05 g noise; see
 # docs/detection.md for which setting to change when.
 detection:
+  method: episodes         # episodes (one flow episode, one avalanche) | rates (the earlier detector)
+  flagged: keep            # keep | merge | drop the events flagged small or near_noise (measured best: keep)
+  # the settings below are the rates detector's; the episode detector's go under `episodes:`
   rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
   split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
   settling_s: 5.0          # wait after a flow before the balance is read as settled (s)
@@ -55,10 +58,6 @@ figures:   # each figure's options, declared (with their defaults) by its module
     nail_spacing_mm: 7.0710678
     nail_height_mm: 35
     tilt_deg: 25
-  fig2:
-    grain_diameters_mm: [0.75]
-  fig4:
-    grain_diameter_mm: 0.75
 
 # Compare the results with config/published.yaml and fail when out of tolerance.
 # Turn off (--config validate=false) when analysing logs other than the bundled ones.
@@ -70,7 +69,7 @@ manuscript: false
 
 # Forest design scenarios: results/forest/<name>.{json,pdf}
 forest:
-  reference_grain_diameter_mm: 0.75
+  reference_grain_diameter_mm: null   # derived from the datasets: Fig. 4's grain size (config/README.md)
   scenarios:
     trunks_rocks:
       description: "0.2 m trunks at 4 m spacing holding 5 cm rocks"
@@ -193,6 +192,56 @@ study:
       slope: [3.0, 5.0]
       bench: {packing_fraction_sd: 0.003, state_packing_fraction_sd: false}
       n_replicates: 200
+    # Contaminated logs (bench early_trigger_* and outlier_*): a grid of two shares and two sizes
+    # of early triggers, and isolated outlying points of both kinds.
+    small_early_5pc_0.75deg:
+      description: "the small design, 5 % of the avalanches triggered early by an exponential offset of mean 0.75 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.05, early_trigger_mean_deg: 0.75}
+      n_replicates: 200
+    small_early_5pc_1.5deg:
+      description: "the small design, 5 % early triggers of mean 1.5 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.05, early_trigger_mean_deg: 1.5}
+      n_replicates: 200
+    small_early_10pc_0.75deg:
+      description: "the small design, 10 % early triggers of mean 0.75 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.1, early_trigger_mean_deg: 0.75}
+      n_replicates: 200
+    small_early_10pc_1.5deg:
+      description: "the small design, 10 % early triggers of mean 1.5 deg"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {early_trigger_share: 0.1, early_trigger_mean_deg: 1.5}
+      n_replicates: 200
+    small_outliers_drained:
+      description: "the small design, 5 % of the layers let out early (mean 1.5 deg) and drained completely"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {outlier_share: 0.05, outlier_kind: drained}
+      n_replicates: 200
+    small_outliers_cap:
+      description: "the small design, 5 % of the layers let out early (mean 1.5 deg) losing only their top fifth"
+      grains: {n: 3, range_mm: [0.3, 1.2]}
+      planes: [{nail_diameter_mm: 3.0, nail_spacing_mm: 12.0}, {nail_diameter_mm: 3.0, nail_spacing_mm: 24.0}]
+      runs: 7
+      slope: [3.0, 5.0]
+      bench: {outlier_share: 0.05, outlier_kind: cap, outlier_cap_fraction: 0.2}
+      n_replicates: 200
     tilt_limit:
       description: "3 grain sizes in 0.13-0.5 mm, theta2 above the 45 deg tilt limit (declared), 16 runs"
       grains: {n: 3, range_mm: [0.13, 0.5]}
@@ -212,23 +261,50 @@ study:
   # the same runs' event tables. A condition: {traces: {option: value}, detection: {...}};
   # perfect: true fits the traces' true events instead of the detected ones.
   traces:
-    default: {}
-    perfect_detection: {perfect: true}   # a control: the fits of the traces' own true events
-    rate_2hz: {traces: {sampling_hz: 2}}
-    rate_5hz: {traces: {sampling_hz: 5}}
-    rate_20hz: {traces: {sampling_hz: 20}}
-    noise_0.02g: {traces: {balance_noise_g: 0.02}}
-    noise_0.1g: {traces: {balance_noise_g: 0.1}}
-    noise_0.2g: {traces: {balance_noise_g: 0.2}}
-    threshold_4sd: {detection: {rate_threshold_sd: 4}}
-    threshold_6sd: {detection: {rate_threshold_sd: 6}}
-    threshold_9sd: {detection: {rate_threshold_sd: 9}}
-    settling_2s: {detection: {settling_s: 2}}
-    settling_10s: {detection: {settling_s: 10}}
-    slow_pan_3s: {traces: {settling_time_s: 3}}
-    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {settling_s: 10}}
-    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {rate_threshold_sd: 8}}
-    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {rate_window_s: 1.5}}
-    tilt_log_1hz: {traces: {tilt_log_hz: 1}}   # the inclinometer's own log at 1 Hz, interpolated
-    tilt_on_during_flow: {traces: {tilt_hold_s: 0}}   # the motor tilts on while the plane flows
-    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true}   # its control
+    # the rates detector on the bench's own trace model (docs/detection.md, "The trade")
+    default: {detection: {method: rates}}
+    perfect_detection: {perfect: true, detection: {method: rates}}   # a control: the fits of the traces' own true events
+    rate_2hz: {traces: {sampling_hz: 2}, detection: {method: rates}}
+    rate_5hz: {traces: {sampling_hz: 5}, detection: {method: rates}}
+    rate_20hz: {traces: {sampling_hz: 20}, detection: {method: rates}}
+    noise_0.02g: {traces: {balance_noise_g: 0.02}, detection: {method: rates}}
+    noise_0.1g: {traces: {balance_noise_g: 0.1}, detection: {method: rates}}
+    noise_0.2g: {traces: {balance_noise_g: 0.2}, detection: {method: rates}}
+    threshold_4sd: {detection: {method: rates, rate_threshold_sd: 4}}
+    threshold_6sd: {detection: {method: rates, rate_threshold_sd: 6}}
+    threshold_9sd: {detection: {method: rates, rate_threshold_sd: 9}}
+    settling_2s: {detection: {method: rates, settling_s: 2}}
+    settling_10s: {detection: {method: rates, settling_s: 10}}
+    slow_pan_3s: {traces: {settling_time_s: 3}, detection: {method: rates}}
+    slow_pan_3s_settling_10s: {traces: {settling_time_s: 3}, detection: {method: rates, settling_s: 10}}
+    noise_0.2g_threshold_8sd: {traces: {balance_noise_g: 0.2}, detection: {method: rates, rate_threshold_sd: 8}}
+    rate_2hz_window_1.5s: {traces: {sampling_hz: 2}, detection: {method: rates, rate_window_s: 1.5}}
+    tilt_log_1hz: {traces: {tilt_log_hz: 1}, detection: {method: rates}}   # the inclinometer's own log at 1 Hz, interpolated
+    tilt_on_during_flow: {traces: {tilt_hold_s: 0}, detection: {method: rates}}   # the motor tilts on while the plane flows
+    tilt_on_during_flow_perfect: {traces: {tilt_hold_s: 0}, perfect: true, detection: {method: rates}}   # its control
+    # the bench's family (bench.trace_features): per dataset, these features on, their
+    # parameters drawn at random (seeded by the condition's seed and the dataset's)
+    family_front_tail_s1: {family: {features: [front, tail], seed: 1}}
+    family_pan_filter_impact_s1: {family: {features: [pan, filter, impact], seed: 1}}
+    family_vibration_clumps_s1: {family: {features: [vibration, clumps], seed: 1}}
+    family_drift_bumps_s1: {family: {features: [drift, bumps], seed: 1}}
+    family_jitter_watch_s1: {family: {features: [jitter, watch], seed: 1}}
+    family_tilts_on_s1: {family: {features: [front, tail, tilts_on], seed: 1}}
+    family_quiet_s1: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_noisy_s1: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 1}}
+    family_all_watch_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_all_watch_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 1}}
+    family_all_tilts_on_s1_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 1}}
+    family_front_tail_s2: {family: {features: [front, tail], seed: 2}}
+    family_pan_filter_impact_s2: {family: {features: [pan, filter, impact], seed: 2}}
+    family_vibration_clumps_s2: {family: {features: [vibration, clumps], seed: 2}}
+    family_drift_bumps_s2: {family: {features: [drift, bumps], seed: 2}}
+    family_jitter_watch_s2: {family: {features: [jitter, watch], seed: 2}}
+    family_tilts_on_s2: {family: {features: [front, tail, tilts_on], seed: 2}}
+    family_quiet_s2: {traces: {balance_noise_g: 0.03, flicker_noise_g: 0.03}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_noisy_s2: {traces: {balance_noise_g: 0.08, flicker_noise_g: 0.08}, family: {features: [front, tail, pan, filter], seed: 2}}
+    family_all_watch_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2: {family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}
+    family_all_watch_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, watch], seed: 2}}
+    family_all_tilts_on_s2_rates: {detection: {method: rates}, family: {features: [front, tail, impact, pan, filter, noise, vibration, clumps, drift, bumps, jitter, tilts_on], seed: 2}}
