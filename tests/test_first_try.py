@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO
+from conftest import REPO, readme_blocks
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
@@ -78,8 +78,7 @@ def shell(script: str, cwd: Path) -> subprocess.CompletedProcess:
 
 def section_blocks(heading: str) -> list[tuple[str, str]]:
     """(language, text) of every fenced block of one "###" section of the README."""
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    return list(_fenced(text.split(f"### {heading}\n", 1)[1].split("\n### ", 1)[0]))
+    return [(lang, text) for head, lang, text in readme_blocks() if head == heading and lang]
 
 
 @pytest.fixture(scope="session")
@@ -178,17 +177,3 @@ def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert git_head(fresh / "fakirplane") == git_head(project / "fakirplane")
     assert (fresh / "fakirplane/workflow/Snakefile").is_file()
-
-
-def _fenced(text: str):
-    lines = iter(text.splitlines())
-    for line in lines:
-        stripped = line.strip()
-        if stripped.startswith("```") and stripped != "```":
-            indent = len(line) - len(line.lstrip())
-            body = []
-            for inner in lines:
-                if inner.strip() == "```":
-                    break
-                body.append(inner[indent:])
-            yield stripped[3:], "\n".join(body)
