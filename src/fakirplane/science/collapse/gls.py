@@ -414,30 +414,7 @@ def collapse_summary_gls(
         )
 
     main = fit(rows, x[sel])
-    per_spacing = []
-    geometry = sorted(
-        {(float(r["nail_spacing_mm"]), float(r["nail_diameter_mm"])) for _, r in rows}
-    )
-    for spacing, diameter in geometry:
-        members = [
-            (i, r)
-            for i, r in rows
-            if float(r["nail_spacing_mm"]) == spacing and float(r["nail_diameter_mm"]) == diameter
-        ]
-        f = fit(members, np.array([float(r["grain_diameter_mm"]) for _, r in members]))
-        per_spacing.append(
-            {
-                "nail_spacing_mm": spacing,
-                "nail_diameter_mm": diameter,
-                "slope_per_mm": f["slope"],
-                "slope_ci95": f["slope_ci95"],
-                "slope_sd_per_mm": f["slope_sd"],
-                "n_points": f["n_points"],
-                "tau": f["tau"],
-                # What the collapse slope predicts for this lattice: slope * D / Delta^2.
-                "slope_from_collapse_per_mm": main["slope"] * diameter / spacing**2,
-            }
-        )
+    per_spacing = _per_spacing(rows, fit, main["slope"])
     by_curve = {}
     for curve in sorted({str(r["curve"]) for _, r in rows}):
         members = [(i, r) for i, r in rows if str(r["curve"]) == curve]
@@ -469,6 +446,36 @@ def collapse_summary_gls(
         **h_s_columns(s, s_sd, main["slope_ci95"], alpha, alpha_sd),
         "power_law": power_law_fit(x[sel], y[sel], sd_points),
     }
+
+
+def _per_spacing(rows, fit, collapse_slope: float) -> list[dict]:
+    """The slope of Delta tan(theta1) against d_g for each lattice (Fig. 5), by the same model
+    (``fit``: the collapse's GLS on a subset of its rows and an abscissa)."""
+    out = []
+    geometry = sorted(
+        {(float(r["nail_spacing_mm"]), float(r["nail_diameter_mm"])) for _, r in rows}
+    )
+    for spacing, diameter in geometry:
+        members = [
+            (i, r)
+            for i, r in rows
+            if float(r["nail_spacing_mm"]) == spacing and float(r["nail_diameter_mm"]) == diameter
+        ]
+        f = fit(members, np.array([float(r["grain_diameter_mm"]) for _, r in members]))
+        out.append(
+            {
+                "nail_spacing_mm": spacing,
+                "nail_diameter_mm": diameter,
+                "slope_per_mm": f["slope"],
+                "slope_ci95": f["slope_ci95"],
+                "slope_sd_per_mm": f["slope_sd"],
+                "n_points": f["n_points"],
+                "tau": f["tau"],
+                # What the collapse slope predicts for this lattice: slope * D / Delta^2.
+                "slope_from_collapse_per_mm": collapse_slope * diameter / spacing**2,
+            }
+        )
+    return out
 
 
 def _plane_influence(main, x, y, cov, rows, structure, interval) -> dict:

@@ -1,6 +1,7 @@
 """Table contracts: the columns, types and number format of every table the pipeline writes.
 
-Each table is defined once, here, and that definition is used both to write it (column order,
+Each table is defined once, here (the study's and the planner's in ``contracts.study``, read
+from here too), and that definition is used both to write it (column order,
 float format) and to read it back (required columns, text columns). Numbers are written with
 ``float_format``; analysis tables keep 10 significant digits, the tables of plotted numbers and
 of Monte-Carlo scores 6 (their own noise is far larger), so identical data give identical bytes.
@@ -10,45 +11,23 @@ No pandas at import time: the workflow reads this module while it builds its job
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass
-
-# Significant digits of the numbers written to files.
-ANALYSIS_DIGITS = 10
-PLOTTED_DIGITS = 6
-JSON_DIGITS = 12
-FLOAT_FORMAT = f"%.{ANALYSIS_DIGITS}g"
-PLOTTED_FLOAT_FORMAT = f"%.{PLOTTED_DIGITS}g"
-
-
-@dataclass(frozen=True)
-class Table:
-    """One table: its columns in order, which of them hold text, and its float format.
-
-    ``open_ended`` tables may carry further columns after the contracted ones (the points table
-    keeps the extra columns of a raw log; the fits table its diagnostics). ``flag_columns`` are
-    yes/no columns: ``io.files.read_table`` reads them as booleans (pandas' nullable
-    ``boolean``, an empty cell NA) with ``domain.parse_flag``, so that a table read from disk
-    has booleans whatever words wrote them.
-    """
-
-    name: str
-    columns: tuple[str, ...]
-    text_columns: tuple[str, ...] = ()
-    float_format: str = FLOAT_FORMAT
-    open_ended: bool = False
-    flag_columns: tuple[str, ...] = ()
-
-    def missing(self, present: Iterable[str]) -> list[str]:
-        present = set(present)
-        return [c for c in self.columns if c not in present]
-
-    def ordered(self, present: Iterable[str]) -> list[str]:
-        """The columns to write: the contracted ones, then (open-ended tables) the others."""
-        present = list(present)
-        extra = [c for c in present if c not in self.columns] if self.open_ended else []
-        return [*self.columns, *extra]
-
+from .base import (  # noqa: F401 (the contracts' form, read from here)
+    ANALYSIS_DIGITS,
+    FLOAT_FORMAT,
+    JSON_DIGITS,
+    PLOTTED_DIGITS,
+    PLOTTED_FLOAT_FORMAT,
+    Table,
+)
+from .study import (  # noqa: F401 (the study's and the planner's tables, in contracts/study.py)
+    COLLAPSE_ESTIMATORS,
+    CONTAMINATION_CHOICE,
+    JOINT_VS_TWO_STAGE,
+    PLANNING_PRECISION,
+    PLANNING_RECORDS,
+    SPEED_ACCURACY,
+    STUDY_RECORDS,
+)
 
 # A traces dataset's detected avalanches (results/series/<series>/detected/<dataset>/): every
 # event's onset, settled mass and sd, the flags of the unsure ones; and the run summary, with
@@ -447,192 +426,5 @@ FOREST_FIGURE_DATA = Table(
     "forest_figure_data",
     ("curve", "h_over_d", "theta_without_forest_deg", "theta_with_forest_deg"),
     text_columns=("curve",),
-    float_format=PLOTTED_FLOAT_FORMAT,
-)
-
-# The speed/accuracy study: raw estimate records (one chunk job each) and the scored tables.
-STUDY_RECORDS = Table(
-    "study_records",
-    (
-        "replicate",
-        "estimator",
-        "method",
-        "setting",
-        "parameter",
-        "dataset",
-        "curve",
-        "grain_diameter_mm",
-        "truth",
-        "estimate",
-        "lo",
-        "hi",
-        "identified",
-        "seconds",
-        "n_datasets",
-        "slope_crlb_sd",
-        "error",
-        "tau",
-        "sd",
-        "design",
-    ),
-    text_columns=(
-        "estimator",
-        "method",
-        "setting",
-        "parameter",
-        "dataset",
-        "curve",
-        "error",
-        "design",
-    ),
-    flag_columns=("identified",),
-)
-
-SPEED_ACCURACY = Table(
-    "speed_accuracy",
-    (
-        "method",
-        "setting",
-        "default",
-        "parameter",
-        "seconds_per_dataset",
-        "bias",
-        "rmse",
-        "coverage95",
-        "ci_width",
-        "n_replicates",
-        "n_estimates",
-        "n_with_ci",
-        "n_failed",
-        "coverage95_lo",
-        "coverage95_hi",
-        "rel_rmse",
-        "crlb_sd",
-        "efficiency_crlb",
-    ),
-    text_columns=("method", "setting", "parameter"),
-    float_format=PLOTTED_FLOAT_FORMAT,
-)
-
-# The estimators of every reported number scored on bench replicates, per design (study.designs).
-COLLAPSE_ESTIMATORS = Table(
-    "collapse_estimators",
-    (
-        "design",
-        "estimator",
-        "setting",
-        "parameter",
-        "curve",
-        "reported",
-        "tau",
-        "n_failed",
-        "n_replicates",
-        "n_estimates",
-        "bias",
-        "bias_se",
-        "rmse",
-        "coverage95",
-        "coverage95_lo",
-        "coverage95_hi",
-        # root mean square of the reported sds over the sd of the errors
-        "sd_over_spread",
-        "efficiency_crlb_mse",
-        "seconds_per_replicate",
-    ),
-    text_columns=("design", "estimator", "setting", "parameter", "curve"),
-    float_format=PLOTTED_FLOAT_FORMAT,
-)
-# The likelihood with its mixture per point against its curves' terms alone, on the same
-# replicates (benchmarks/contamination_choice.py): the estimator scores per variant, and the
-# mixture's MSE efficiency (MSE without / MSE with).
-CONTAMINATION_CHOICE = Table(
-    "contamination_choice",
-    (
-        "design",
-        "variant",
-        *(
-            c
-            for c in COLLAPSE_ESTIMATORS.columns
-            if c not in ("design", "estimator", "setting", "reported", "tau", "efficiency_crlb_mse")
-        ),
-        "mse_efficiency",
-    ),
-    text_columns=("design", "variant", "parameter", "curve"),
-    float_format=PLOTTED_FLOAT_FORMAT,
-)
-
-JOINT_VS_TWO_STAGE = Table(
-    "joint_vs_two_stage",
-    (
-        "parameter",
-        "rmse_joint",
-        "rmse_two_stage",
-        "rmse_ratio_joint_over_two_stage",
-        "n_replicates",
-        "n_estimates",
-        "bias_joint",
-        "bias_two_stage",
-        "coverage95_joint",
-        "coverage95_two_stage",
-        "ci_width_joint",
-        "ci_width_two_stage",
-        "efficiency_crlb_joint",
-        "efficiency_crlb_two_stage",
-        "crlb_sd",
-        "seconds_per_dataset_joint",
-        "seconds_per_dataset_two_stage",
-        "two_stage_method",
-    ),
-    text_columns=("parameter", "two_stage_method"),
-    float_format=PLOTTED_FLOAT_FORMAT,
-)
-
-# The planner's checked answer: one row per (replicate, scored quantity) of a design simulated
-# and analysed by the reported estimator (study.design_check), and the precision table of a
-# plan (study.planning): the fast answer's sd beside the replicates' RMSE.
-PLANNING_RECORDS = Table(
-    "planning_records",
-    (
-        "replicate",
-        "runs_per_dataset",
-        "quantity",
-        "grain_diameter_mm",
-        "nail_diameter_mm",
-        "nail_spacing_mm",
-        "curve",
-        "truth",
-        "estimate",
-        "sd",
-        "seconds",
-        "error",
-    ),
-    text_columns=("quantity", "curve", "error"),
-)
-
-PLANNING_PRECISION = Table(
-    "planning_precision",
-    (
-        "quantity",
-        "grain_diameter_mm",
-        "nail_diameter_mm",
-        "nail_spacing_mm",
-        "curve",
-        "prior",
-        "predicted_sd",
-        "identified",
-        "reason",
-        "runs_per_dataset",
-        "n_replicates",
-        "rmse",
-        "rmse_lo",
-        "rmse_hi",
-        "bias",
-        "coverage95",
-        "coverage95_lo",
-        "coverage95_hi",
-        "mean_reported_sd",
-        "predicted_over_rmse",
-    ),
-    text_columns=("quantity", "curve", "reason"),
     float_format=PLOTTED_FLOAT_FORMAT,
 )
