@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..domain import bottom_rows, same_grain, scatter_caveat
+from ..domain import bottom_rows, grain_key, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from .latex import (
@@ -285,6 +285,16 @@ def _influence_note(r: Results) -> str:
     return " ".join(parts)
 
 
+def _curve_shares(r: Results) -> list[float]:
+    """The likelihood's estimated contamination share of each (grain size, curve): one share per
+    curve of a series, carried on every plane's fits row (the first row's is taken)."""
+    if "contamination_share" not in r.fits:
+        return []
+    shares = r.fits.assign(grain=grain_key(r.fits["grain_diameter_mm"]))
+    first = shares.drop_duplicates(["grain", "curve"])["contamination_share"]
+    return [float(v) for v in first.astype(float) if math.isfinite(float(v))]
+
+
 def _scatter_note(r: Results) -> str:
     """After the collapse slope's interval: nothing where the planes' scatter was estimated,
     else a parenthesis saying that it is unknown (domain.scatter_caveat)."""
@@ -395,6 +405,13 @@ _ENTRIES = [
           lambda r: r.collapse.get("n_planes", 0)),
     Macro("influence_note", "the planes and points above their influence thresholds, in words "
           "(empty when none)", TEXT, _influence_note),
+    Macro("n_series_curves", "number of (grain size, curve) pairs fitted by the likelihood",
+          INTEGER, lambda r: len(_curve_shares(r))),
+    Macro("n_contaminated_curves", "(grain size, curve) pairs whose estimated share of "
+          "contaminated points is above 0", INTEGER,
+          lambda r: sum(v > 0 for v in _curve_shares(r))),
+    Macro("contamination_share_max", "largest estimated share of contaminated points of a "
+          "(grain size, curve)", fixed(3), lambda r: max(_curve_shares(r), default=math.nan)),
     Macro("two_stage_slope", "collapse slope by the paper's two-stage procedure", fixed(2),
           lambda r: nan_if_none(r.two_stage.get("slope"))),
     Macro("two_stage_slope_ci_lo", "lower 95% bound of two_stage_slope", fixed(2),
