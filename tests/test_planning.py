@@ -564,3 +564,112 @@ def test_the_plan_says_when_its_answer_assumes_tau_zero():
     assert "assumes tau = 0" in unstated.tau_caveat
     over_fit = check_design({**SMALL, "priors": {"collapse_slope": 5.0}}, bench.DEFAULTS, one_plane)
     assert over_fit.priors.tau_caveat == fitted.tau_caveat
+
+
+# ---------------------------------------------------------------- the datasets' own design
+
+
+def newcomer_tables(sd_start=0.45, sd_stop=0.35):
+    """The fits and points of a design that is not the paper's: d_g = 0.6 mm (16 runs) and
+    1.1 mm (8 runs), each on the plane without nails and on D = 2 mm nails at 10 mm."""
+    import pandas as pd
+
+    fits, points = [], []
+    for grain, runs in ((0.6, 16), (1.1, 8)):
+        for plane, (d, s) in (("bottom", (None, None)), ("D2_S10", (2.0, 10.0))):
+            dataset = f"dg{grain:g}_{plane}"
+            for curve, sd in (("start", sd_start), ("stop", sd_stop)):
+                fits.append(
+                    {"dataset": dataset, "curve": curve, "grain_diameter_mm": grain,
+                     "nail_diameter_mm": d, "nail_spacing_mm": s, "n_runs": runs,
+                     "residual_sd_deg": sd, "tilt_limit_deg": 42.0}
+                )  # fmt: skip
+            for run in range(1, runs + 1):
+                poured = 5.0 + run  # h0/d_g 6 ... 5 + runs
+                for k, h in enumerate((poured, poured / 2, poured / 4)):
+                    points.append({"dataset": dataset, "run": run, "avalanche": k + 1,
+                                   "curve": "start", "h_over_d": h})  # fmt: skip
+                    points.append({"dataset": dataset, "run": run, "avalanche": k + 1,
+                                   "curve": "stop", "h_over_d": h / 2})  # fmt: skip
+    return pd.DataFrame(fits), pd.DataFrame(points)
+
+
+def test_the_scenario_derived_from_the_data_is_the_datasets_own_design():
+    from fakirplane.report.planning_text import format_text
+    from fakirplane.study.design_from_data import DERIVED_SOURCE, scenario_from_data
+
+    fits, points = newcomer_tables()
+    scenario = scenario_from_data(fits, points, angle_resolution_deg=0.1)
+    assert scenario["grain_diameters_mm"] == [0.6, 1.1]
+    assert scenario["planes"] == [{"nail_diameter_mm": 2.0, "nail_spacing_mm": 10.0}]
+    # 16 and 8 runs: as many datasets of each, the larger is the design's, the other a grain's
+    assert scenario["runs_per_dataset"] == 16
+    assert scenario["runs_by_grain"] == [{"grain_diameter_mm": 1.1, "runs": 8}]
+    # the pours are the runs' thickest start points: 6 ... 21 grains
+    assert scenario["h0_over_d"] == [6.0, 21.0]
+    assert scenario["max_tilt_deg"] == 42.0
+    # the fits' angle scatter, the reading's 0.1^2/12 taken out
+    assert scenario["trigger_sd_deg"] == pytest.approx(math.sqrt(0.45**2 - 0.01 / 12), abs=1e-3)
+    assert scenario["stop_sd_deg"] == pytest.approx(math.sqrt(0.35**2 - 0.01 / 12), abs=1e-3)
+    d = check_design(scenario, bench.DEFAULTS, fitted_joint([0.6, 1.1]), DERIVED_SOURCE)
+    assert d.setup["trigger_sd_deg"] == scenario["trigger_sd_deg"]
+    assert d.runs_of(1.1) == 8 and d.runs_of(0.6) == 16
+    result = planning.plan(d, 3, None, None, None)
+    assert result["design"]["source"] == DERIVED_SOURCE
+    assert [x["dataset"] for x in result["datasets"]] == [
+        "d_g = 0.6 mm, no nails",
+        "d_g = 0.6 mm, D = 2 mm, Delta = 10 mm",
+        "d_g = 1.1 mm, no nails",
+        "d_g = 1.1 mm, D = 2 mm, Delta = 10 mm",
+    ]
+    text = format_text(result)
+    assert f"Scenario: {DERIVED_SOURCE}" in text
+    assert "a trigger scatter of 0.449 deg (start)" in text
+    assert "2 grain size(s), d_g = 0.6, 1.1 mm" in text
+
+
+def test_a_noisier_bench_in_the_fits_predicts_a_less_precise_slope():
+    """The measured scatter is used: the same design with twice the angle scatter in its fits
+    predicts a larger sd of the collapse slope."""
+    from fakirplane.study.design_from_data import scenario_from_data
+
+    sds = []
+    for factor in (1.0, 2.0):
+        fits, points = newcomer_tables(0.4 * factor, 0.3 * factor)
+        scenario = scenario_from_data(fits, points, angle_resolution_deg=0.1)
+        # the planes on the line (tau = 0): the slope's sd is the fits' own
+        joint = {**fitted_joint([0.6, 1.1]), "tau": 0.0}
+        d = check_design(scenario, bench.DEFAULTS, joint)
+        sds.append(fast(d)["slope"]["sd"])
+    assert sds[1] > 1.5 * sds[0], sds
+
+
+@pytest.mark.e2e
+def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenario(tmp_path):
+    """The small configuration without planning.scenarios: one plan job, "data", whose design
+    is the three datasets' own (one grain size, two fakir planes, 16 runs), read from the
+    fits and points when it runs, and which says so."""
+    from conftest import SMALL_RUN, copy_repo, run_snakemake
+
+    from fakirplane.study.design_from_data import DERIVED_SOURCE
+
+    work = copy_repo(tmp_path / "w")
+    config_file = work / ".test/config/config.yaml"
+    config = yaml.safe_load(config_file.read_text())
+    del config["planning"]["scenarios"]
+    config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    proc = run_snakemake(work, *SMALL_RUN, "planning")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = work / ".test/results/planning"
+    assert sorted(p.name for p in out.iterdir()) == ["data.csv", "data.json", "data.pdf"]
+    result = json.loads((out / "data.json").read_text())
+    d = result["design"]
+    assert d["source"] == DERIVED_SOURCE
+    assert d["grain_diameters_mm"] == [0.75]
+    assert [p["nail_spacing_mm"] for p in d["planes"]] == [14.1421, 7.0711]
+    assert d["runs_per_dataset"] == 16 and d["runs_by_grain"] == []
+    assert d["h0_over_d"] == [4.0, 20.0]
+    # the bench that wrote the logs scatters starts by 0.4 deg and stops by 0.3 deg
+    assert d["trigger_sd_deg"] == pytest.approx(0.4, abs=0.05)
+    assert d["stop_sd_deg"] == pytest.approx(0.3, abs=0.05)
+    assert result["checked"] is None or result["checked"].get("n_replicates", 0) == 0

@@ -14,6 +14,7 @@ from fakirplane.domain import EVENTS_FILE, METADATA_FILE, compares_with_paper
 from fakirplane.io.logs import discover
 from fakirplane.codedeps import modules_of
 from fakirplane.study.plan import chunks as replicate_chunks
+from fakirplane.study.design_from_data import DERIVED_SCENARIO
 from fakirplane.report import figures as figure_registry
 from fakirplane.errors import InputError
 
@@ -134,13 +135,18 @@ def forest_scenario(wildcards):
 # The experiment planner's scenarios (planning.smk): each one's chunks of checked replicates.
 
 PLANNING = config["planning"]
-PLANNING_SCENARIOS = PLANNING.get("scenarios", {})
+# A config without scenarios plans the datasets' own design: the plan job derives it from the
+# fits and points it reads (study.design_from_data), so its scenario here is None.
+PLANNING_SCENARIOS = PLANNING.get("scenarios") or {DERIVED_SCENARIO: None}
 PLANNING_NAMES = "|".join(map(re.escape, PLANNING_SCENARIOS)) or "no-scenario"
 
 
 def planning_checks(scenario):
-    """{(runs per dataset, chunk index): replicates} of one scenario's checked answer."""
+    """{(runs per dataset, chunk index): replicates} of one scenario's checked answer (none
+    for the derived scenario, whose runs are not known before its plan job reads the fits)."""
     s = PLANNING_SCENARIOS[scenario]
+    if s is None:
+        return {}
     runs = s.get("check_runs") or [s["runs_per_dataset"]]
     split = replicate_chunks(
         int(s.get("check_replicates", 0)), int(PLANNING["chunk_size"])
@@ -153,6 +159,17 @@ def planning_check_files(wildcards):
         f"results/planning/checks/{wildcards.scenario}/runs{runs}/chunk{i}.csv"
         for runs, i in planning_checks(wildcards.scenario)
     ]
+
+
+def planning_data(wildcards):
+    """The tables the derived scenario is read from (study.design_from_data); none for a
+    scenario of the config."""
+    if PLANNING_SCENARIOS[wildcards.scenario] is not None:
+        return {}
+    return {
+        "fits": "results/tables/fits.csv",
+        "points": series_files(sorted(CATALOG.series), "points.csv"),
+    }
 
 
 def planning_chunk_minutes(wildcards):

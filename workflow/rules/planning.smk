@@ -3,6 +3,8 @@
 # (its checked answer fits hundreds of replicates by maximum likelihood, minutes):
 #     snakemake planning --cores 2
 # One job per chunk of checked replicates (planning.chunk_size), then one job for the plan.
+# A config without scenarios gets one, "data", that the plan job derives from the fits and
+# points of the datasets (the fast answer only).
 localrules:
     planning,
 
@@ -44,6 +46,7 @@ rule planning_check:
 
 rule plan:
     input:
+        unpack(planning_data),
         code=code("planning"),
         joint="results/priors.json",
         checks=planning_check_files,

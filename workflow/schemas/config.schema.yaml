@@ -224,6 +224,8 @@ properties:
             angle_resolution_deg: {type: number, exclusiveMinimum: 0}
             balance_resolution_g: {type: number, exclusiveMinimum: 0}
             packing_fraction_sd: {type: number, minimum: 0}
+            trigger_sd_deg: {type: number, minimum: 0, description: angle scatter of a start}
+            stop_sd_deg: {type: number, minimum: 0, description: angle scatter of a stop}
             priors:
               description: "'results' (results/collapse.json), or values that override it"
               anyOf:

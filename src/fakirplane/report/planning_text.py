@@ -64,7 +64,8 @@ def _design_lines(result: dict) -> list[str]:
             )
             + ")"
         )
-    lines = [
+    lines = [f"Scenario: {d['source']}"] if d.get("source") else []
+    lines += [
         f"Design: {len(d['grain_diameters_mm'])} grain size(s), d_g = {grains} mm; planes: "
         + "; ".join(planes),
         f"  {len(result['datasets'])} datasets, {d['runs_per_dataset']} runs per dataset{extra}: "

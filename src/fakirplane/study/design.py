@@ -36,6 +36,9 @@ SETUP_KEYS = {
     "angle_resolution_deg": "angle_resolution_deg",
     "balance_resolution_g": "balance_resolution_g",
     "packing_fraction_sd": "packing_fraction_sd",
+    # the angle scatter of a start and of a stop (the fits measure it: study.design_from_data)
+    "trigger_sd_deg": "trigger_sd_deg",
+    "stop_sd_deg": "stop_sd_deg",
 }
 # The bench's noise model, quoted in every answer (the predictions rest on it).
 NOISE_KEYS = ("trigger_sd_deg", "stop_sd_deg", "packing_fraction_sd", "angle_resolution_deg")
@@ -121,6 +124,7 @@ class Design:
     law: str = "hyperbolic"
     description: str = ""
     skipped: tuple[str, ...] = field(default=())  # datasets left out, and why
+    source: str = ""  # where the scenario came from: a config key, the command line, the data
 
     def runs_of(self, grain_diameter_mm: float, runs_per_dataset: float | None = None) -> float:
         """Runs on each plane of one grain size, when the design has ``runs_per_dataset``
@@ -149,6 +153,7 @@ class Design:
             "noise_model": {k: self.setup[k] for k in NOISE_KEYS},
             "law": self.law,
             "skipped": list(self.skipped),
+            "source": self.source,
         }
 
 
@@ -557,5 +562,6 @@ def check_design(
         runs_by_grain=by_grain,
         law=str(setup.get("law", "hyperbolic")),
         description=str(raw.get("description", "")),
+        source=where,
     )
     return replace(design, skipped=tuple(unmeasurable_planes(design)))
