@@ -398,3 +398,138 @@ def test_without_tex_the_targets_are_the_same_and_the_manuscript_job_says_what_t
 
     off = snakemake("--config", "manuscript=false", env=no_tex)
     assert off.returncode == 0, off.stderr[-3000:]
+
+
+# ---------------------------------------------------------------------------------------------
+# the text of a design that is not the paper's
+# ---------------------------------------------------------------------------------------------
+
+# a condition, its else and its end, with the {} or the space that ends a number or a word
+_BRANCH = re.compile(
+    r"\\ifnum\\([A-Za-z]+)([=<>])(\d+)(?:\{\}| )?|\\else(?![A-Za-z]) ?|\\fi(?![A-Za-z])(?:\{\})?"
+)
+
+
+def resolve_source(template: str, values: dict[str, str]) -> str:
+    """The template as TeX reads it for these macro values (name -> rendered value): each
+    ``\\ifnum\\Flag=N ... \\else ... \\fi`` resolved, then each macro replaced by its value."""
+    out, stack, at = [], [], 0  # stack: (this branch printed, its condition held)
+    for match in _BRANCH.finditer(template):
+        if all(printed for printed, _ in stack):
+            out.append(template[at : match.start()])
+        at = match.end()
+        if match.group(1):
+            flag, op, number = int(values[match.group(1)]), match.group(2), int(match.group(3))
+            held = {"=": flag == number, "<": flag < number, ">": flag > number}[op]
+            stack.append((held, held))
+        elif match.group(0).startswith("\\else"):
+            _, held = stack.pop()
+            stack.append((not held, held))
+        else:
+            stack.pop()
+    assert not stack, "unbalanced \\ifnum ... \\fi"
+    out.append(template[at:])
+    text = re.sub(r"(?<!\\)%.*", "", "".join(out))  # comments are not text
+    names = sorted(values, key=len, reverse=True)
+    pattern = re.compile(r"\\(" + "|".join(map(re.escape, names)) + r")(?![A-Za-z])(\{\})?")
+    return pattern.sub(lambda m: values[m.group(1)], text)
+
+
+def rendered_values(**changes) -> dict[str, str]:
+    """Every macro's rendered value for the stand-in results of test_tables, changed."""
+    from test_tables import stand_in_results
+
+    results = {**stand_in_results(), **changes}
+    values = macros.manuscript_values(**results)
+    lines = macros.render_macros(values).splitlines()
+    found = [re.match(r"\\newcommand\{\\([A-Za-z]+)\}\{(.*)\}% ", line) for line in lines]
+    return {m.group(1): m.group(2) for m in found if m}
+
+
+def newcomer_results() -> dict:
+    """One grain size that is not the paper's, d_g = 0.6 mm, on the plane without nails and
+    one fakir plane at 10 mm, simulated, compared with nothing."""
+    from test_tables import fit_row, stand_in_results
+
+    base = stand_in_results()
+    fits = pd.DataFrame(
+        [
+            fit_row(dataset="dg0.6_bottom", grain_diameter_mm=0.6, n_runs=16,
+                    residual_sd_deg=0.4),
+            fit_row(dataset="dg0.6_bottom", grain_diameter_mm=0.6, curve="stop",
+                    theta1_deg=22.0, n_runs=16, residual_sd_deg=0.3),
+            fit_row(dataset="dg0.6_D2_S10", grain_diameter_mm=0.6, nail_diameter_mm=2.0,
+                    nail_spacing_mm=10.0, theta1_deg=28.0, n_runs=16),
+        ]
+    )  # fmt: skip
+    per_spacing = [{"nail_spacing_mm": 10.0, "slope_per_mm": 0.066, "slope_ci95": [0.06, 0.072]}]
+    collapse = {**base["collapse"], "per_spacing": per_spacing, "n_planes": 1,
+                "scatter_estimated": False, "tau": 0.0, "tau_ci95": None}  # fmt: skip
+    design = {"compares_with_paper": False, "paper_design": False, "fig2_grains_mm": [0.6],
+              "fig4_grain_mm": 0.6}  # fmt: skip
+    return {
+        "fits": fits,
+        "collapse": collapse,
+        "validation": pd.DataFrame({"pass": []}),
+        "datasets": pd.DataFrame({"grain_diameter_mm": [0.6, 0.6], "synthetic": [True, True]}),
+        "settings": {**base["settings"], "design": design},
+    }
+
+
+# Sentences that hold only for the paper's design, or for a comparison with its numbers.
+PAPER_ONLY = (
+    "published values that the pipeline reproduces",
+    "in the original work",
+    "as in fig.~2 of the original",
+    "the two fakir planes",
+    "for the two spacings",
+    "On the bundled logs",
+    "The bundled logs were generated",
+    "Every log bundled",
+    "in the paper (lines fitted",
+    "published (",
+    "0.33, 0.75 and 1.2",
+    "denser the forest",
+)
+
+
+def test_the_text_of_a_design_that_is_not_the_papers_claims_only_what_it_supports():
+    text = resolve_source(TEX.read_text(), rendered_values(**newcomer_results()))
+    flat = re.sub(r"\s+", " ", text)
+    for sentence in PAPER_ONLY:
+        assert sentence not in flat, sentence
+    # the design's own numbers and words
+    assert "a design that is not the paper's: 1 grain size(s) on the plane without nails and 1 fakir plane(s)" in flat
+    assert "for one grain size, $\\dg=0.60$\\,mm" in flat
+    assert "the fakir plane has a spacing of 10.00\\,mm" in flat
+    assert "shows one grain size, and fig." in flat
+    assert "for $d_g=0.6$\\,mm. Open symbols" in flat
+    assert "for $\\dg=0.6$\\,mm on the plane without nails and on its fakir plane." in flat
+    assert "for the spacing; open symbols" in flat
+    assert "0.066\\,mm$^{-1}$ [0.060,\\,0.072] at $\\Delta=10.00$\\,mm" in flat
+    assert "The logs analysed here are \\emph{synthetic}: a simulator wrote them." in flat
+    assert "fits the collapse of the nail effect" in flat
+    # one plane: the slope's interval assumes the planes on the line, wherever it is quoted
+    caveat = "unknown (1 plane, fewer than 3)"
+    assert flat.count(caveat) >= 4, flat.count(caveat)
+    assert "On these logs $s=5.50$ [5.10,\\,5.90] over 1 plane(s) (the scatter" in flat.replace(
+        "\\CI{5.10}{5.90}", "[5.10,\\,5.90]"
+    )
+
+
+def test_the_text_of_the_papers_design_keeps_its_comparisons():
+    from test_tables import fit_row, stand_in_results
+
+    base = stand_in_results()
+    wide = fit_row(dataset="g_0.75_D2_S14", nail_diameter_mm=2.0, nail_spacing_mm=14.14)
+    paper = {
+        "fits": pd.concat([base["fits"], pd.DataFrame([wide])], ignore_index=True),
+        "datasets": base["datasets"].assign(synthetic=True),
+    }
+    text = re.sub(r"\s+", " ", resolve_source(TEX.read_text(), rendered_values(**paper)))
+    for sentence in PAPER_ONLY[:6]:
+        assert sentence in text, sentence
+    assert "as in fig.~2 of the original, and fig." in text
+    assert "for $d_g=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
+    assert "Of the 3 published values that the pipeline reproduces, 2 lie within" in text
+    assert "against 5.5 in the original work, and it adds" in text

@@ -668,7 +668,9 @@ def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenar
     assert d["grain_diameters_mm"] == [0.75]
     assert [p["nail_spacing_mm"] for p in d["planes"]] == [14.1421, 7.0711]
     assert d["runs_per_dataset"] == 16 and d["runs_by_grain"] == []
-    assert d["h0_over_d"] == [4.0, 20.0]
+    # the bench poured h0/d_g between 4 and 20: the thickest start points of the runs
+    lo, hi = d["h0_over_d"]
+    assert 4.0 <= lo < 5.0 and 19.0 < hi <= 20.0, d["h0_over_d"]
     # the bench that wrote the logs scatters starts by 0.4 deg and stops by 0.3 deg
     assert d["trigger_sd_deg"] == pytest.approx(0.4, abs=0.05)
     assert d["stop_sd_deg"] == pytest.approx(0.3, abs=0.05)

@@ -292,7 +292,9 @@ def stand_in_results() -> dict:
         "published": {"quantities": [{"quantity": "collapse_slope", "value": 5.5}]},
         "forest_results": {"trunks_rocks": forest},
         "settings": {"software_version": "0.1.0", "uncertainty_method": "profile",
-                     "alpha": 5.0, "alpha_sd": 1.0},
+                     "alpha": 5.0, "alpha_sd": 1.0,
+                     "design": {"compares_with_paper": True, "paper_design": True,
+                                "fig2_grains_mm": [0.33, 0.75, 1.2], "fig4_grain_mm": 0.75}},
         "study": {
             "values": {
                 **study_plan.manuscript_values(Path("no/such/table.csv"))["values"],

@@ -404,6 +404,15 @@ PAPER_SHOWN_GRAIN_MM = 0.75
 SHOWN_GRAINS_MAX = 3
 
 
+def shows_papers_grains(grains_mm: Iterable[float]) -> bool:
+    """Whether a figure's grain sizes are the paper's three of Fig. 2 (then the text may say
+    "as in fig. 2 of the original")."""
+    grains = sorted(float(g) for g in grains_mm)
+    return len(grains) == len(PAPER_SHOWN_GRAINS_MM) and all(
+        same_grain(a, b) for a, b in zip(grains, PAPER_SHOWN_GRAINS_MM, strict=True)
+    )
+
+
 def is_paper_design(entry: Entry) -> bool:
     """Whether a dataset is one of the paper's: one of its grain sizes on one of its planes."""
     if not any(same_grain(entry.grain_diameter_mm, g) for g in PAPER_GRAINS_MM):

@@ -1,6 +1,7 @@
 # Stage "tables": LaTeX tables and the macros file holding every number the manuscript quotes.
 
 
+from fakirplane.domain import datasets_are_the_papers
 from fakirplane.study.plan import manuscript_values as study_manuscript_values
 from fakirplane.report.manuscript import TEX_TABLES
 
@@ -32,6 +33,13 @@ rule tables:
         names=TEX_TABLES,
         # Read at parse time: the committed study tables are sources, never remade by this build.
         study=study_manuscript_values(committed_study_table("collapse_estimators.csv")),
+        # what the text may claim of the design (report.design_macros)
+        design={
+            "compares_with_paper": bool(VALIDATION_TABLE),
+            "paper_design": datasets_are_the_papers(CATALOG),
+            "fig2_grains_mm": FIGURE_CONTEXT.fig2_grains_mm(),
+            "fig4_grain_mm": FIGURE_CONTEXT.fig4_grain_mm(),
+        },
         config_values={
             "law": config["law"],
             "uncertainty_method": config["uncertainty"]["method"],

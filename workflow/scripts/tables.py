@@ -36,7 +36,11 @@ def main(snakemake):
         datasets=datasets,
         published=published,
         forest_results={Path(p).stem: read_json(p) for p in inp.forest},
-        settings={**snakemake.params.config_values, "software_version": __version__},
+        settings={
+            **snakemake.params.config_values,
+            "design": snakemake.params.design,
+            "software_version": __version__,
+        },
         study=snakemake.params.study,
     )
     rendered = {

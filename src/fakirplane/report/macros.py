@@ -22,6 +22,7 @@ import pandas as pd
 from ..domain import bottom_rows, grain_key, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
+from . import design_macros as dm
 from .latex import (
     MISSING,
     NOT_IDENTIFIED,
@@ -299,7 +300,8 @@ def _scatter_note(r: Results) -> str:
     """After the collapse slope's interval: nothing where the planes' scatter was estimated,
     else a parenthesis saying that it is unknown (domain.scatter_caveat)."""
     caveat = scatter_caveat(r.collapse)
-    return f" ({caveat})" if caveat else ""
+    # escaped here, the space kept: a TEXT value is stripped, which would glue it to the "]"
+    return TexSafe(f" ({tex_escape(caveat)})") if caveat else ""
 
 
 def _forest_input(name: str) -> Callable[[Results], float]:
@@ -487,6 +489,28 @@ _ENTRIES = [
           _forest_start("h_c_eq6_mm")),
     Macro("forest_caveat", "the calculator's warning on extrapolation, in words", TEXT,
           _forest_caveat),
+    # the design the data have: which sentences apply (report.design_macros)
+    Macro("compares_with_paper", "1 if the run compares with published values, else 0",
+          INTEGER, dm.compares_with_paper),
+    Macro("paper_design", "1 if every dataset is of the paper's design, else 0", INTEGER,
+          dm.paper_design),
+    Macro("synthetic_logs", "1 if every dataset was written by a simulator, else 0", INTEGER,
+          dm.synthetic_logs),
+    Macro("bundled_logs", "1 for the bundled logs: simulated, of the paper's design", INTEGER,
+          dm.bundled_logs),
+    Macro("scatter_estimated", "0 where too few planes left the planes' scatter unknown",
+          INTEGER, dm.scatter_estimated),
+    Macro("fig2_as_paper", "1 if Fig. 2 draws the paper's three grain sizes", INTEGER,
+          dm.fig2_as_paper),
+    Macro("fig2_grains", "the grain sizes of Fig. 2, d_g in math", TEXT, dm.fig2_grains),
+    Macro("fig2_shows", "how many grain sizes it shows, in words", TEXT, dm.fig2_shows),
+    Macro("fig4_grain_mm", "the grain size of Fig. 4, mm", TEXT, dm.fig4_grain_mm),
+    Macro("fig4_planes", "the fakir planes it is drawn on, in words", TEXT, dm.fig4_planes),
+    Macro("n_fakir_planes", "number of fakir planes (D, Delta)", INTEGER, dm.n_fakir_planes),
+    Macro("fakir_planes_word", "the same in words", TEXT, dm.fakir_planes_word),
+    Macro("spacings_mm", "their spacings, widest first, mm", TEXT, dm.spacings_mm),
+    Macro("per_spacing_slopes", "the slopes against d_g of every spacing, in words", TEXT,
+          dm.per_spacing_slopes),
 ]  # fmt: skip
 
 # Every macro of the manuscript, by key.

@@ -1,0 +1,148 @@
+"""The manuscript's words for the design the data have: which sentences apply, and the grain
+sizes, planes and spacings they name.
+
+The text (manuscript/manuscript.tex) says "as in fig. 2 of the original", compares with the
+published values or names "the two fakir planes" only where the data and the config support it:
+each such sentence is conditional on a flag (``\\ifnum\\ComparesWithPaper=1``) or built from the
+data (``\\SpacingsMm``).  The rules behind the flags are the domain's
+(``domain.compares_with_paper``, ``domain.datasets_are_the_papers``,
+``domain.shows_papers_grains``, ``domain.scatter_caveat``); the workflow evaluates the ones that
+need the catalog while it builds its graph and hands them to the tables job as the settings'
+``design``: ``compares_with_paper`` and ``paper_design`` (the two rules), ``fig2_grains_mm`` and
+``fig4_grain_mm`` (the grain sizes the figures draw).  Each function here takes the macros'
+``Results``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from ..domain import (
+    fakir_rows,
+    parse_flag,
+    same_grain,
+    scatter_caveat,
+    shows_papers_grains,
+)
+from .latex import TexSafe
+
+_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+
+
+def number_word(n: int) -> str:
+    """A small count in words (the text's "two fakir planes"), larger ones in digits."""
+    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
+
+
+def listing(items: Iterable[str]) -> str:
+    """'a', 'a and b', 'a, b and c'."""
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _design(r: Any) -> Mapping:
+    return r.settings["design"]
+
+
+def compares_with_paper(r: Any) -> int:
+    return int(bool(_design(r)["compares_with_paper"]))
+
+
+def paper_design(r: Any) -> int:
+    return int(bool(_design(r)["paper_design"]))
+
+
+def synthetic_logs(r: Any) -> int:
+    """1 when every dataset says it was written by a simulator (datasets.csv, synthetic)."""
+    flags = [parse_flag(v, False) for v in r.datasets.get("synthetic", [])]
+    return int(bool(flags) and all(flags))
+
+
+def bundled_logs(r: Any) -> int:
+    """1 for the bundled logs: simulated, every one of the paper's design (what the text says
+    of the virtual bench that wrote them holds only for them)."""
+    return int(paper_design(r) and synthetic_logs(r))
+
+
+def scatter_estimated(r: Any) -> int:
+    """0 where the collapse could not estimate the planes' scatter (too few planes)."""
+    return int(scatter_caveat(r.collapse) is None)
+
+
+def fig2_as_paper(r: Any) -> int:
+    """1 when Fig. 2 draws the paper's three grain sizes (its equivalence claim holds)."""
+    return int(shows_papers_grains(_design(r)["fig2_grains_mm"]))
+
+
+def fig2_grains(r: Any) -> TexSafe:
+    """The grain sizes Fig. 2 draws, d_g in math: '$d_g=0.33$, 0.75 and 1.2'."""
+    grains = [f"{g:g}" for g in _design(r)["fig2_grains_mm"]]
+    return TexSafe(listing([f"$d_g={grains[0]}$", *grains[1:]]))
+
+
+def fig2_shows(r: Any) -> str:
+    """What Fig. 2 shows: 'three grain sizes', 'one grain size'."""
+    n = len(_design(r)["fig2_grains_mm"])
+    return f"{number_word(n)} grain size{'' if n == 1 else 's'}"
+
+
+def fig4_grain_mm(r: Any) -> str:
+    return f"{_design(r)['fig4_grain_mm']:g}"
+
+
+def _planes(fits: Any) -> list[tuple[float, float, float]]:
+    """(grain, nail diameter, spacing) of every fakir row of the fits, once each."""
+    rows = [row for row, f in zip(fits.to_dict("records"), fakir_rows(fits), strict=True) if f]
+    return sorted(
+        {
+            (float(r["grain_diameter_mm"]), float(r["nail_diameter_mm"]), float(r["nail_spacing_mm"]))
+            for r in rows
+        }
+    )
+
+
+def fakir_planes(r: Any) -> list[tuple[float, float]]:
+    """The fakir planes (D, Delta) of the data, the widest spacing first."""
+    return sorted({(d, s) for _, d, s in _planes(r.fits)}, key=lambda p: (-p[1], p[0]))
+
+
+def n_fakir_planes(r: Any) -> int:
+    return len(fakir_planes(r))
+
+
+def fakir_planes_word(r: Any) -> str:
+    return number_word(n_fakir_planes(r))
+
+
+def spacings_mm(r: Any) -> str:
+    """The planes' spacings, widest first: '14.14 and 7.07'."""
+    return listing(f"{s:.2f}" for _, s in fakir_planes(r)) if fakir_planes(r) else "--"
+
+
+def fig4_planes(r: Any) -> str:
+    """The fakir planes Fig. 4's grain size is drawn on: 'the two fakir planes', 'its fakir
+    plane'."""
+    grain = _design(r)["fig4_grain_mm"]
+    n = sum(1 for g, _, _ in _planes(r.fits) if same_grain(g, grain))
+    if n == 1:
+        return "its fakir plane"
+    return f"the {number_word(n)} fakir planes"
+
+
+def per_spacing_slopes(r: Any) -> TexSafe:
+    """The lines through the origin of Fig. 5, each with its interval and spacing, in words."""
+    entries = sorted(
+        r.collapse.get("per_spacing", []), key=lambda e: -float(e["nail_spacing_mm"])
+    )
+    parts = []
+    for e in entries:
+        ci = e.get("slope_ci95") or [None, None]
+        interval = (
+            f" [{ci[0]:.3f},\\,{ci[1]:.3f}]" if None not in ci else ""
+        )  # as the text's \CI writes it
+        parts.append(
+            f"{float(e['slope_per_mm']):.3f}\\,mm$^{{-1}}${interval} at "
+            f"$\\Delta={float(e['nail_spacing_mm']):.2f}$\\,mm"
+        )
+    return TexSafe(listing(parts) if parts else "--")
