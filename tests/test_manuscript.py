@@ -499,7 +499,8 @@ def test_the_text_of_a_design_that_is_not_the_papers_claims_only_what_it_support
     for sentence in PAPER_ONLY:
         assert sentence not in flat, sentence
     # the design's own numbers and words
-    assert "a design that is not the paper's: 1 grain size(s) on the plane without nails and 1 fakir plane(s)" in flat
+    design = "one grain size on the plane without nails and one fakir plane"
+    assert f"a design that is not the paper's: {design}." in flat
     assert "for one grain size, $\\dg=0.60$\\,mm" in flat
     assert "the fakir plane has a spacing of 10.00\\,mm" in flat
     assert "shows one grain size, and fig." in flat

@@ -143,7 +143,8 @@ PLANNING_NAMES = "|".join(map(re.escape, PLANNING_SCENARIOS)) or "no-scenario"
 
 def planning_checks(scenario):
     """{(runs per dataset, chunk index): replicates} of one scenario's checked answer (none
-    for the derived scenario, whose runs are not known before its plan job reads the fits)."""
+    for the derived scenario, whose runs are not known before its plan job reads the fits).
+    """
     s = PLANNING_SCENARIOS[scenario]
     if s is None:
         return {}
@@ -197,7 +198,7 @@ def figure_settings(wildcards):
 
 
 def figure_caption(wildcards):
-    return figure_registry.figure(wildcards.figure).caption
+    return figure_registry.caption_of(wildcards.figure, FIGURE_CONTEXT)
 
 
 def all_targets():

@@ -15,30 +15,19 @@ need the catalog while it builds its graph and hands them to the tables job as t
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 from ..domain import (
     fakir_rows,
+    grain_key,
     parse_flag,
     same_grain,
     scatter_caveat,
     shows_papers_grains,
 )
 from .latex import TexSafe
-
-_WORDS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
-
-
-def number_word(n: int) -> str:
-    """A small count in words (the text's "two fakir planes"), larger ones in digits."""
-    return _WORDS[n] if 0 <= n < len(_WORDS) else str(n)
-
-
-def listing(items: Iterable[str]) -> str:
-    """'a', 'a and b', 'a, b and c'."""
-    items = list(items)
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+from .words import listing, number_word, plural
 
 
 def _design(r: Any) -> Mapping:
@@ -83,8 +72,7 @@ def fig2_grains(r: Any) -> TexSafe:
 
 def fig2_shows(r: Any) -> str:
     """What Fig. 2 shows: 'three grain sizes', 'one grain size'."""
-    n = len(_design(r)["fig2_grains_mm"])
-    return f"{number_word(n)} grain size{'' if n == 1 else 's'}"
+    return plural(len(_design(r)["fig2_grains_mm"]), "grain size")
 
 
 def fig4_grain_mm(r: Any) -> str:
@@ -96,7 +84,11 @@ def _planes(fits: Any) -> list[tuple[float, float, float]]:
     rows = [row for row, f in zip(fits.to_dict("records"), fakir_rows(fits), strict=True) if f]
     return sorted(
         {
-            (float(r["grain_diameter_mm"]), float(r["nail_diameter_mm"]), float(r["nail_spacing_mm"]))
+            (
+                float(r["grain_diameter_mm"]),
+                float(r["nail_diameter_mm"]),
+                float(r["nail_spacing_mm"]),
+            )
             for r in rows
         }
     )
@@ -109,6 +101,15 @@ def fakir_planes(r: Any) -> list[tuple[float, float]]:
 
 def n_fakir_planes(r: Any) -> int:
     return len(fakir_planes(r))
+
+
+def design_in_words(r: Any) -> str:
+    """'one grain size on the plane without nails and one fakir plane'."""
+    grains = {grain_key(g) for g in r.bottom["grain_diameter_mm"]}
+    return (
+        f"{plural(len(grains), 'grain size')} on the plane without nails and "
+        f"{plural(n_fakir_planes(r), 'fakir plane')}"
+    )
 
 
 def fakir_planes_word(r: Any) -> str:
@@ -132,9 +133,7 @@ def fig4_planes(r: Any) -> str:
 
 def per_spacing_slopes(r: Any) -> TexSafe:
     """The lines through the origin of Fig. 5, each with its interval and spacing, in words."""
-    entries = sorted(
-        r.collapse.get("per_spacing", []), key=lambda e: -float(e["nail_spacing_mm"])
-    )
+    entries = sorted(r.collapse.get("per_spacing", []), key=lambda e: -float(e["nail_spacing_mm"]))
     parts = []
     for e in entries:
         ci = e.get("slope_ci95") or [None, None]

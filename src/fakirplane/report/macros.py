@@ -508,6 +508,8 @@ _ENTRIES = [
     Macro("fig4_planes", "the fakir planes it is drawn on, in words", TEXT, dm.fig4_planes),
     Macro("n_fakir_planes", "number of fakir planes (D, Delta)", INTEGER, dm.n_fakir_planes),
     Macro("fakir_planes_word", "the same in words", TEXT, dm.fakir_planes_word),
+    Macro("design_in_words", "the grain sizes and fakir planes, in words", TEXT,
+          dm.design_in_words),
     Macro("spacings_mm", "their spacings, widest first, mm", TEXT, dm.spacings_mm),
     Macro("per_spacing_slopes", "the slopes against d_g of every spacing, in words", TEXT,
           dm.per_spacing_slopes),

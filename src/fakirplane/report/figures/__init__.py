@@ -2,7 +2,9 @@
 
 A figure module (``fakirplane.report.figures.<name>``) declares ``FIGURE = Figure(...)``:
 
-- ``caption``, the text of the report and of the rule's documentation;
+- ``caption``, the text of the report and of the rule's documentation: a string, or a function
+  of the context for a caption that states what the figure draws of the data (its grain sizes,
+  planes, the few-plane caveat); ``caption_of`` gives it;
 - ``inputs(context)``, the result files it plots, by role (the rule's inputs; a figure asks only
   for what it draws, so that ``snakemake results/figures/fig4.pdf`` runs only that figure's
   series);
@@ -30,7 +32,16 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...domain import Catalog, bottom_grains_mm, same_grain, shown_grain_mm, shown_grains_mm
+from ...domain import (
+    MIN_PLANES_FOR_SCATTER,
+    Catalog,
+    Plane,
+    bottom_grains_mm,
+    same_grain,
+    scatter_caveat,
+    shown_grain_mm,
+    shown_grains_mm,
+)
 from ...errors import InputError, Problem
 
 Files = Mapping[str, "str | list[str]"]
@@ -119,6 +130,25 @@ class Context:
     def series(self) -> list[str]:
         return sorted(self.catalog.series)
 
+    def fakir_planes(self, grain_mm: float | None = None) -> list[Plane]:
+        """The fakir planes of the data (of one grain size), once each, the widest first."""
+        groups = [
+            self.catalog.group_entry(g)
+            for g in self.catalog.fakir_groups()
+            if grain_mm is None
+            or same_grain(self.catalog.group_entry(g).grain_diameter_mm, grain_mm)
+        ]
+        planes = {e.plane.key: e.plane for e in groups}
+        return [planes[k] for k in sorted(planes, key=lambda k: (-k[1], k[0]))]
+
+    def few_planes_note(self) -> str:
+        """The few-plane caveat of a caption quoting the collapse, or nothing: the collapse has
+        a plane per fakir group, and fewer than domain.MIN_PLANES_FOR_SCATTER leave the planes'
+        scatter about its line unknown (domain.scatter_caveat)."""
+        n = len(self.catalog.fakir_groups())
+        caveat = scatter_caveat({"scatter_estimated": n >= MIN_PLANES_FOR_SCATTER, "n_planes": n})
+        return f" Here {caveat}." if caveat else ""
+
     def series_with_grains(self, grains_mm: Iterable[float]) -> list[str]:
         """The series of these grain sizes (each a grain size of the data)."""
         return sorted(
@@ -157,7 +187,7 @@ def _nothing(context: Context) -> dict:
 class Figure:
     """One figure's declaration (the module docstring says what each field is)."""
 
-    caption: str
+    caption: str | Callable[[Context], str]
     draw: Callable[[Files, Mapping], tuple]
     inputs: Callable[[Context], Files] = field(default=_nothing)
     settings: Callable[[Context], Mapping] = field(default=_nothing)
@@ -236,6 +266,12 @@ def figure_options(given: Mapping) -> dict[str, dict]:
     if problems:
         raise InputError(problems, title="invalid figure settings")
     return resolved
+
+
+def caption_of(name: str, context: Context) -> str:
+    """Figure ``name``'s caption for these data (its declaration's text, or its function's)."""
+    caption = figure(name).caption
+    return caption(context) if callable(caption) else caption
 
 
 def paper_figures() -> list[str]:

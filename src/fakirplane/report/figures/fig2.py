@@ -1,5 +1,6 @@
 """Fig. 2: the stability curves of the planes without nails, for the configured grain sizes."""
 
+from ..words import listing
 from . import Figure, fits_and_points
 
 
@@ -14,9 +15,16 @@ def draw(files, settings):
     return fig2(*curve_tables(files), settings["grains_mm"])
 
 
+def _caption(context) -> str:
+    grains = listing(f"{g:g}" for g in _grains(context))
+    return (
+        f"Fig. 2: h/d_g against theta without nails for d_g = {grains} mm; open symbols start, "
+        "filled stop; dashed and solid lines are the fits of eq. (1)."
+    )
+
+
 FIGURE = Figure(
-    caption="Fig. 2: h/d_g against theta without nails for up to three grain sizes; open symbols "
-    "start, filled stop; dashed and solid lines are the fits of eq. (1).",
+    caption=_caption,
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains(_grains(c))),
     settings=lambda c: {"grains_mm": _grains(c), "law": c.config["law"]},

@@ -1,5 +1,6 @@
 """Fig. 4: the curves of one grain size without nails and on its fakir planes."""
 
+from ..words import listing, plural
 from . import Figure, fits_and_points
 
 
@@ -14,10 +15,18 @@ def draw(files, settings):
     return fig4(*curve_tables(files), settings["grain_mm"])
 
 
+def _caption(context) -> str:
+    planes = context.fakir_planes(_grain(context))
+    spacings = listing(f"{p.nail_spacing_mm:.3g}" for p in planes) if planes else ""
+    on = f"on its {plural(len(planes), 'fakir plane')} (Delta = {spacings} mm)" if planes else ""
+    return (
+        f"Fig. 4: (a) starting and (b) stopping curves of d_g = {_grain(context):g} mm on the "
+        f"plane without nails and {on}, with the fits (theta1 free, theta2 and lambda held)."
+    )
+
+
 FIGURE = Figure(
-    caption="Fig. 4: (a) starting and (b) stopping curves of one grain size (the paper's "
-    "d_g = 0.75 mm) on the plane without nails and on its fakir planes, with the fits (theta1 "
-    "free, theta2 and lambda held).",
+    caption=_caption,
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains([_grain(c)])),
     settings=lambda c: {"grain_mm": _grain(c), "law": c.config["law"]},

@@ -12,8 +12,10 @@ def draw(files, settings):
 
 
 FIGURE = Figure(
-    caption="Fig. 6: tan theta1 - tan theta1(inf) against D d_g / Delta^2, with the collapse "
-    "line and its 95% band.",
+    caption=lambda c: (
+        "Fig. 6: tan theta1 - tan theta1(inf) against D d_g / Delta^2, with the "
+        f"collapse line and its 95% band.{c.few_planes_note()}"
+    ),
     draw=draw,
     inputs=lambda c: INPUTS,
     paper=True,

@@ -46,8 +46,10 @@ def draw(files, settings):
 
 
 FIGURE = Figure(
-    caption="Fig. 8: a forest design scenario from config: the stability curves h(theta) with "
-    "and without the forest, start and stop.",
+    caption=lambda c: (
+        "Fig. 8: a forest design scenario from config: the stability curves "
+        f"h(theta) with and without the forest, start and stop.{c.few_planes_note()}"
+    ),
     draw=draw,
     inputs=_inputs,
     settings=_settings,
