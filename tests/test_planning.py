@@ -477,7 +477,12 @@ def test_cli_reads_a_scenario_of_the_config_and_its_seed(tmp_path):
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["seed"] == 7 and data["design"]["runs_per_dataset"] == 8
+    assert data["design"]["source"] == "c.yaml (planning.scenarios.small)"
     assert data["fast"]["slope"]["sd"] == pytest.approx(fast(design(), seed=7)["slope"]["sd"])
+    more = cli("--scenario", "small", "--config", "c.yaml", "--runs", "9", cwd=tmp_path)
+    assert "Scenario: c.yaml (planning.scenarios.small), with the command line's options" in (
+        more.stdout
+    )
     missing = cli("--scenario", "large", "--config", "c.yaml", cwd=tmp_path)
     assert missing.returncode == 2 and "use one of: small" in missing.stderr
 

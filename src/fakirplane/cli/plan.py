@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 CURVES = ("start", "stop")
@@ -226,6 +227,24 @@ def _mapping(value, where: str) -> dict:
     return dict(value)
 
 
+# The options that change the design itself (beside the questions asked of it).
+_DESIGN_OPTIONS = ("grain_diameters_mm", "planes", "runs_per_dataset", "runs_by_grain",
+                   "h0_over_d", "max_tilt_deg", "angle_resolution_deg", "balance_resolution_g",
+                   "packing_fraction_sd")  # fmt: skip
+
+
+def _source(args: argparse.Namespace, given: dict) -> str:
+    """Where the plan's scenario came from, as its output says it."""
+    if args.design is not None:
+        origin = str(args.design)
+    elif args.scenario is not None:
+        origin = f"{args.config} (planning.scenarios.{args.scenario})"
+    else:
+        return "the command line's options"
+    typed = any(given.get(k) is not None for k in _DESIGN_OPTIONS)
+    return f"{origin}, with the command line's options" if typed else origin
+
+
 def _scenario(args: argparse.Namespace) -> dict:
     """The scenario mapping: the --design file or --scenario, then the options typed."""
     from ..errors import InputError, Problem
@@ -277,6 +296,7 @@ def _scenario(args: argparse.Namespace) -> dict:
         "check_runs": args.check_runs,
     }
     scenario.update({k: v for k, v in given.items() if v is not None})
+    args.scenario_source = _source(args, given)
     direct = {
         c: {
             k: getattr(args, _prior_dest(k, c))
@@ -356,6 +376,7 @@ def run(args: argparse.Namespace) -> int:
         design = check_design(
             scenario, bench.DEFAULTS, _joint(args.fitted), where="command line", labels=LABELS
         )
+        design = replace(design, source=args.scenario_source)
         if args.figure and args.figure.suffix.lower() not in (".pdf", ".png"):
             raise InputError(
                 [
