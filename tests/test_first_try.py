@@ -145,7 +145,17 @@ def test_readme_module_path_builds_a_design_of_its_own(newcomer):
     assert not (project / "results/validation.csv").exists()
     tex = (project / "results/tex/validation_table.tex").read_text(encoding="utf-8")
     assert "No comparison with the values published" in tex
-    assert (project / "results/manuscript/manuscript.pdf").stat().st_size > 10_000
+    pdf = project / "results/manuscript/manuscript.pdf"
+    assert pdf.stat().st_size > 10_000
+    # The text claims of the design only what it has: no paper's comparison, its own plane.
+    printed = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True)
+    if printed.returncode == 0:
+        words = " ".join(printed.stdout.split())
+        for paper_only in ("published values", "in the original work", "On the bundled logs"):
+            assert paper_only not in words, paper_only
+        assert "a design that is not the paper" in words
+        assert "the fakir plane has a spacing of 10.00" in words
+        assert "unknown (1 plane, fewer than 3)" in words
 
 
 def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):
