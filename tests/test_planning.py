@@ -633,6 +633,16 @@ def test_the_scenario_derived_from_the_data_is_the_datasets_own_design():
     assert "2 grain size(s), d_g = 0.6, 1.1 mm" in text
 
 
+def test_fits_without_runs_give_no_derived_scenario_and_say_why():
+    from fakirplane.study.design_from_data import scenario_from_data
+
+    fits, points = newcomer_tables()
+    with pytest.raises(InputError) as error:
+        scenario_from_data(fits.assign(n_runs=np.nan), points, angle_resolution_deg=0.1)
+    text = error.value.render()
+    assert "results/tables/fits.csv" in text and "no dataset has its number of runs" in text
+
+
 def test_a_noisier_bench_in_the_fits_predicts_a_less_precise_slope():
     """The measured scatter is used: the same design with twice the angle scatter in its fits
     predicts a larger sd of the collapse slope."""

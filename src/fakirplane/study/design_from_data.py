@@ -23,6 +23,7 @@ from collections import Counter
 import pandas as pd
 
 from ..domain import fakir_rows, grain_key
+from ..errors import InputError, Problem
 
 # The name of the plan of the datasets' own design (results/planning/<name>.*), made when the
 # config names no scenario of its own (planning.scenarios).
@@ -42,6 +43,12 @@ def _runs(fits: pd.DataFrame) -> tuple[int, list[dict]]:
     per_dataset = fits.drop_duplicates("dataset")[["dataset", "grain_diameter_mm", "n_runs"]]
     per_dataset = per_dataset.dropna(subset=["n_runs"])
     counts = Counter(int(n) for n in per_dataset["n_runs"])
+    if not counts:
+        raise InputError(
+            [Problem("results/tables/fits.csv", "no dataset has its number of runs (n_runs)",
+                     "rebuild the fits (make paper)", None, "n_runs")],
+            title="cannot derive the planner's scenario",
+        )  # fmt: skip
     common = max(counts, key=lambda n: (counts[n], n))
     by_grain = []
     grains = grain_key(per_dataset["grain_diameter_mm"])
