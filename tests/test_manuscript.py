@@ -492,6 +492,7 @@ PAPER_ONLY = (
     "denser the forest",
     "last column of table",
     "All points fall on one line",
+    "as the paper concluded",
 )
 
 
@@ -535,6 +536,7 @@ def test_the_text_of_the_papers_design_keeps_its_comparisons():
     assert "as in fig.~2 of the original, and fig." in text
     assert "gives the last column of table~\\ref{tab:validation}. Figure" in text
     assert "All points fall on one line in that variable (fig." in text
+    assert "a flowing depth of about one grain, as the paper concluded." in text
     assert "for $d_g=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
     assert "Of the 3 published values that the pipeline reproduces, 2 lie within" in text
     assert "against 5.5 in the original work, and it adds" in text
