@@ -15,13 +15,14 @@ from .io.events import format_avalanches
 from .io.logs import Dataset, load_dataset
 from .io.traces import read_traces
 from .science.detection.choice import detection_of
-from .science.detection.detector import detect_dataset
+from .science.detection.lag import detect_with_lag
 
 
 def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Dataset:
     """A dataset given as traces, its avalanches detected with the ``detection`` settings (the
     config's ``detection`` block; None: the defaults).  ``Dataset.detection`` holds the
-    detections and the run summary; every problem of every file is one InputError."""
+    detections, the run summary and the lag taken off the onsets (its value, sd and source:
+    ``science.detection.lag``); every problem of every file is one InputError."""
     folder = Path(folder)
     metadata, problems = {}, []
     try:
@@ -33,14 +34,15 @@ def load_traces_dataset(folder: str | Path, detection: dict | None = None) -> Da
     if problems:
         raise InputError(problems, title=f"cannot load dataset {folder}")
     chosen = detection_of(detection, "the detection settings", metadata.get("balance_lag_s"))
-    events, detections, summary = detect_dataset(
+    events, detections, summary, lag = detect_with_lag(
         runs,
         traces,
-        chosen.settings,
+        chosen,
+        metadata.get("balance_lag_s"),
+        chosen.estimate_lag,
         angle_resolution_deg=metadata["angle_resolution_deg"],
         balance_resolution_g=metadata["balance_resolution_g"],
-        flagged=chosen.flagged,
     )
     return load_dataset(
-        folder, detected=(format_avalanches(events, metadata), (detections, summary))
+        folder, detected=(format_avalanches(events, metadata), (detections, summary, lag))
     )

@@ -19,10 +19,9 @@ log = logging.getLogger("fakirplane")
 def main(snakemake):
     folder = Path(snakemake.input.metadata).parent
     dataset = load_traces_dataset(folder, snakemake.params.settings)
-    detections, runs = dataset.detection
-    lag_s = dataset.metadata.get("balance_lag_s") or 0.0
-    policy = detection_of(snakemake.params.settings).flagged
-    qc = detection_qc(detections, runs, lag_s, policy)
+    detections, runs, lag = dataset.detection
+    chosen = detection_of(snakemake.params.settings)
+    qc = detection_qc(detections, runs, lag, chosen.flagged, dict(chosen.qc))
     if not qc["passed"]:
         log.warning(
             "dataset %s fails its detection QC: %s; look at its check figure "

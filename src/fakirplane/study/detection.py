@@ -45,12 +45,17 @@ def match_events(
 
 
 def _true(truth: pd.DataFrame, k: int) -> dict:
-    return {"true_angle_deg": truth["onset_angle_deg"][k], "true_mass_g": truth["mass_g"][k]}
+    return {
+        "true_angle_deg": truth["onset_angle_deg"][k],
+        "true_mass_g": truth["mass_g"][k],
+        "true_time_s": truth["onset_time_s"][k],
+    }
 
 
 def _found(detected: pd.DataFrame, k: int) -> dict:
     return {c: detected[c][k] for c in ("mass_g", "mass_sd_g", "flags")} | {
-        "angle_deg": detected["onset_angle_deg"][k]
+        "angle_deg": detected["onset_angle_deg"][k],
+        "time_s": detected["onset_time_s"][k],
     }
 
 
@@ -176,20 +181,24 @@ def traces_condition(
     detection: dict | None,
     perfect: bool = False,
     family: dict | None = None,
+    lag: str = "declared",
 ) -> tuple[dict, pd.DataFrame, float, dict]:
     """The same runs recorded as traces under ``trace_options`` and detected with the
     ``detection`` settings: (datasets from the detected event tables, the detections matched
     to the traces' truth, the detector's median seconds per run, datasets of the traces' true
     events with the same metadata: what a detector without error would give, the reference of
     the detector's own effect).  ``perfect``: the datasets hold the traces' true events instead
-    (the detector still runs, for its scores)."""
+    (the detector still runs, for its scores).  ``lag``: the balance lag the episode detector
+    takes off, ``declared`` (the bench's dataset.yaml), ``estimated`` from the traces or
+    ``none``; the matched table carries it (lag_s, lag_sd_s)."""
     import time
 
     from ..bench.files import trace_metadata
     from ..bench.traces import resolve_trace_options, simulate_traces
     from ..io.events import format_avalanches
     from ..science.detection.choice import detection_of
-    from ..science.detection.detector import detect_dataset
+    from ..science.detection.lag import detect_with_lag
+    from ..science.detection.qc import detection_qc
     from .replicates import dataset_from_texts
 
     datasets, matched, seconds, own = {}, [], [], {}
@@ -197,15 +206,17 @@ def traces_condition(
         options = resolve_trace_options(_member_options(trace_options, family, seed))
         table, traces, trace_truth = simulate_traces(truth, events, options, seed)
         meta = trace_metadata(metadata, options)
-        chosen = detection_of(detection, lag_s=meta.get("balance_lag_s"))
+        declared = meta.get("balance_lag_s") if lag == "declared" else None
+        chosen = detection_of(detection, lag_s=declared)
         started = time.perf_counter()
-        detected, detections, _ = detect_dataset(
+        detected, detections, summary, record = detect_with_lag(
             table,
             traces,
-            chosen.settings,
+            chosen,
+            declared,
+            lag == "estimated",
             angle_resolution_deg=meta["angle_resolution_deg"],
             balance_resolution_g=meta["balance_resolution_g"],
-            flagged=chosen.flagged,
         )
         seconds.append((time.perf_counter() - started) / max(1, len(traces)))
         true_events = truth_events(table, trace_truth, meta)
@@ -215,7 +226,16 @@ def traces_condition(
             if perfect
             else dataset_from_texts(did, meta, format_avalanches(detected, meta))
         )
-        matched.append(matched_table(detections, trace_truth).assign(dataset=did))
+        qc = detection_qc(detections, summary, record, chosen.flagged, dict(chosen.qc))
+        matched.append(
+            matched_table(detections, trace_truth).assign(
+                dataset=did,
+                lag_s=record["lag_s"],
+                lag_sd_s=record["lag_sd_s"],
+                qc_flagged_share=qc["doubtful_share"],
+                qc_worst_closure=qc["worst_closure_fraction"],
+            )
+        )
     return datasets, pd.concat(matched, ignore_index=True), float(np.median(seconds)), own
 
 

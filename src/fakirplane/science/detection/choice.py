@@ -6,7 +6,9 @@ unsure of: the config's ``detection`` block, checked.
 settings are the block's other keys (``episodes``: under ``episodes:``).  ``flagged``: what the
 event table the fits read does with an event whose existence the detector doubts (flagged
 ``small`` or ``near_noise``): ``keep`` it, ``merge`` its mass into the run's avalanche before it
-(the first into the one after), or ``drop`` it.  The defaults are the ones that score best on the
+(the first into the one after), or ``drop`` it.  ``estimate_lag``: estimate the balance's lag from
+the traces when dataset.yaml does not declare it (``science.detection.lag``).  ``qc``: the
+detection QC's thresholds (``science.detection.qc``).  The defaults are the ones that score best on the
 bench's family of traces (docs/detection.md).
 """
 
@@ -20,6 +22,7 @@ import pandas as pd
 from ...errors import InputError, Problem
 from .detector import DetectorSettings
 from .episodes import EpisodeSettings
+from .qc import qc_problems, qc_thresholds
 
 METHODS = ("episodes", "rates")
 POLICIES = ("keep", "merge", "drop")
@@ -28,7 +31,8 @@ DEFAULT_POLICY = "keep"
 # The flags of an event that may not be an avalanche at all (the others say its mass or onset
 # is less precise).
 DOUBTFUL = ("small", "near_noise")
-_OWN_KEYS = ("method", "flagged", "episodes")
+DEFAULT_ESTIMATE_LAG = False
+_OWN_KEYS = ("method", "flagged", "episodes", "estimate_lag", "qc")
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,8 @@ class Detection:
     method: str
     settings: DetectorSettings | EpisodeSettings
     flagged: str
+    estimate_lag: bool = DEFAULT_ESTIMATE_LAG
+    qc: tuple[tuple[str, float], ...] = ()
 
 
 def detection_problems(options: dict | None, source: str) -> list[Problem]:
@@ -60,6 +66,10 @@ def detection_problems(options: dict | None, source: str) -> list[Problem]:
                 "one of " + ", ".join(POLICIES),
             )
         )
+    estimate = options.get("estimate_lag", DEFAULT_ESTIMATE_LAG)
+    if not isinstance(estimate, bool):
+        problems.append(Problem(source, f"estimate_lag {estimate!r} is not true or false", "true or false"))
+    problems += qc_problems(options.get("qc"), f"{source} (qc)")
     episodes = options.get("episodes") or {}
     if not isinstance(episodes, dict):
         problems.append(
@@ -89,7 +99,13 @@ def detection_of(
         settings = EpisodeSettings(**episodes)
     else:
         settings = DetectorSettings(**{k: v for k, v in options.items() if k not in _OWN_KEYS})
-    return Detection(method, settings, options.get("flagged", DEFAULT_POLICY))
+    return Detection(
+        method,
+        settings,
+        options.get("flagged", DEFAULT_POLICY),
+        options.get("estimate_lag", DEFAULT_ESTIMATE_LAG),
+        tuple(sorted(qc_thresholds(options.get("qc")).items())),
+    )
 
 
 def apply_policy(events: pd.DataFrame, policy: str) -> tuple[pd.DataFrame, int]:
