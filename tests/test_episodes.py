@@ -95,9 +95,17 @@ def test_detection_qc_names_what_fails():
 
     detections = pd.DataFrame({"flags": ["", "small", "", "near_noise;small", "split"]})
     runs = pd.DataFrame({"run": [1, 2], "closure_fraction": [0.001, -0.04]})
-    qc = detection_qc(detections, runs, 0.2, "keep")
+    runs = pd.DataFrame({"run": [1, 2], "closure_fraction": [0.001, -0.06]})
+    lag = {"lag_s": 0.2, "lag_sd_s": None, "lag_source": "declared", "lag_episodes": 0}
+    qc = detection_qc(detections, runs, lag, "keep")
     assert qc["doubtful"] == 2 and qc["doubtful_share"] == pytest.approx(0.4)
     assert not qc["passed"] and len(qc["reasons"]) == 2
-    assert "run 2" in qc["reasons"][1] and "4.0%" in qc["reasons"][1]
-    good = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], 0.0, "keep")
+    assert "run 2" in qc["reasons"][1] and "6.0%" in qc["reasons"][1]
+    assert qc["lag_source"] == "declared" and qc["balance_lag_s"] == 0.2
+    none = {**lag, "lag_s": 0.0, "lag_source": "none"}
+    good = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep")
     assert good["passed"] and good["reasons"] == []
+    # the thresholds are the config's: a stricter closure fails the same run 1
+    strict = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep",
+                          {"max_closure_fraction": 0.0005})
+    assert not strict["passed"] and "run 1" in strict["reasons"][0]

@@ -204,13 +204,39 @@ def influential_point_rows(points: pd.DataFrame) -> list[dict]:
     return influential_points(points, POINT_INFLUENCE)[keep].to_dict("records")
 
 
+def with_detection_qc(result: dict, series_groups: Mapping[str, Mapping], qcs: Mapping) -> dict:
+    """The series' results with each fit group's detection QC (``qcs``: the QC of each dataset
+    given as traces, by id; ``science.detection.qc.group_detection_qc``), carried into
+    fits.json and fits.csv."""
+    from .science.detection.qc import group_detection_qc
+
+    groups = {
+        group: {
+            **entry,
+            "detection_qc": group_detection_qc(
+                [{"dataset": d, **qcs[d]} for d in series_groups[group]["datasets"] if d in qcs]
+            ),
+        }
+        for group, entry in result["groups"].items()
+    }
+    return {**result, "groups": groups}
+
+
 def fits_messages(result: Mapping) -> list[str]:
-    """The lines the fits job writes for a series (terminal and log): each dataset's tilt limit
-    that dataset.yaml does not declare, each reported curve left out of the fit with why, every
-    point above the influence threshold and every row at a bound."""
+    """The lines the fits job writes for a series (terminal and log): each fit group whose
+    detection QC failed, each dataset's tilt limit that dataset.yaml does not declare, each
+    reported curve left out of the fit with why, every point above the influence threshold and
+    every row at a bound."""
+    from .science.detection.qc import FAILED
     from .science.likelihood.influence import point_message
 
-    lines = [t["note"] for t in result["likelihood"].get("tilt_limits", {}).values() if t["note"]]
+    lines = [
+        f"dataset {group}: its detection QC failed ({entry['detection_qc']['detection_qc_reasons']});"
+        " its fits are made from events to look at (results/figures/traces/)"
+        for group, entry in sorted(result["groups"].items())
+        if entry.get("detection_qc", {}).get("detection_qc") == FAILED
+    ]
+    lines += [t["note"] for t in result["likelihood"].get("tilt_limits", {}).values() if t["note"]]
     for group, entry in sorted(result["groups"].items()):
         for curve, fit in sorted(entry["curves"].items()):
             if not math.isfinite(float(fit["theta1_deg"])):

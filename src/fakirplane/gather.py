@@ -12,11 +12,20 @@ from collections.abc import Iterable, Mapping
 
 import pandas as pd
 
-from .contracts import FITS, FITS_DIAGNOSTICS, MODEL_COMPARISON, MODEL_RESIDUALS
+from .contracts import (
+    FITS,
+    FITS_DETECTION_QC,
+    FITS_DIAGNOSTICS,
+    MODEL_COMPARISON,
+    MODEL_RESIDUALS,
+)
 from .domain import is_fakir
 from .science import law as law_mod
 
 GROUP_IDENTITY = ("dataset", "grain_diameter_mm", "nail_diameter_mm", "nail_spacing_mm")
+
+
+_QC_NUMBERS = set(FITS_DETECTION_QC) - set(FITS.text_columns)
 
 
 def _nan_if_none(x) -> float:
@@ -27,7 +36,9 @@ def fits_table(results: Iterable[dict]) -> pd.DataFrame:
     """results/tables/fits.csv from fit-group results: one row per (group, curve).
 
     The columns of ``contracts.FITS``, then its diagnostics, then the reasons a fit is not
-    identified.  ``reference_dataset`` and ``is_fakir`` carry the catalog's link forward.
+    identified, then the group's detection QC where the results carry one
+    (``contracts.FITS_DETECTION_QC``).  ``reference_dataset`` and ``is_fakir`` carry the
+    catalog's link forward.
     """
     rows = []
     for result in results:
@@ -44,6 +55,9 @@ def fits_table(results: Iterable[dict]) -> pd.DataFrame:
             row["identified"] = bool(d["identified"])
             row.update({k: d[k] for k in FITS_DIAGNOSTICS if k in d})
             row["reasons"] = "; ".join(d.get("reasons", []))
+            qc = result.get("detection_qc")
+            if qc is not None:
+                row.update({k: _nan_if_none(qc[k]) if k in _QC_NUMBERS else qc[k] for k in qc})
             rows.append(row)
     df = pd.DataFrame(rows)
     if df.empty:

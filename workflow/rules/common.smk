@@ -86,11 +86,17 @@ def events_file(dataset):
 
 
 def series_raw_inputs(wildcards):
-    """The metadata and the event table of every dataset of one series."""
+    """The metadata and the event table of every dataset of one series, and the detection QC
+    of those given as traces (none when every dataset is an event table)."""
     datasets = CATALOG.series_datasets(wildcards.series)
     return {
         "metadata": [RAW / d / METADATA_FILE for d in datasets],
         "events": [events_file(d) for d in datasets],
+        "detection_qc": [
+            detected_file("detection_qc.json", wildcards.series, d)
+            for d in datasets
+            if CATALOG.entries[d].from_traces
+        ],
     }
 
 

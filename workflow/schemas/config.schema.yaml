@@ -61,6 +61,14 @@ properties:
     properties:
       method: {enum: [episodes, rates], description: "episodes: an avalanche is one flow episode; rates: rate peaks and plateau steps (the earlier detector)"}
       flagged: {enum: [keep, merge, drop], description: "what the fits' event table does with events flagged small or near_noise: keep them, merge their mass into the avalanche before, or drop them"}
+      estimate_lag: {type: boolean, description: "estimate the balance's lag from the traces when dataset.yaml declares no balance_lag_s (science/detection/lag.py; measured not to pay on the bench's family, docs/detection.md: off)"}
+      qc:
+        type: object
+        additionalProperties: false
+        description: the detection QC's thresholds (science/detection/qc.py QC_DEFAULTS, their one home; docs/detection.md says why these values)
+        properties:
+          max_flagged_share: {type: number, exclusiveMinimum: 0, maximum: 1, description: "a dataset with a larger share of events flagged small or near_noise fails (default 0.04)"}
+          max_closure_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, description: "a dataset with a run whose detected outflows and residual miss its pour by more than this fraction fails (default 0.05)"}
       episodes:
         type: object
         description: the episode detector's settings (EpisodeSettings; checked there)

@@ -4,10 +4,10 @@ its planes (the reported fits), and the paper's least-squares fits beside it."""
 import logging
 from pathlib import Path
 
-from fakirplane.analysis import fit_options, fit_series, fits_messages
+from fakirplane.analysis import fit_options, fit_series, fits_messages, with_detection_qc
 from fakirplane.contracts import POINTS, QC
 from fakirplane.errors import InputError
-from fakirplane.io.files import write_json, write_table
+from fakirplane.io.files import read_json, write_json, write_table
 from fakirplane.io.logs import dataset_row, load_dataset
 from fakirplane.io.script import run_script
 
@@ -34,6 +34,9 @@ def main(snakemake):
         packing_sd=p.packing_sd,
         **fit_options(p.uncertainty),
     )
+    # each traces dataset's detection QC (the detect job's), carried onto its fit group
+    qcs = {Path(path).parent.name: read_json(path) for path in snakemake.input.detection_qc}
+    fits = with_detection_qc(fits, p.groups, qcs)
     fits = {
         "series": p.series,
         **fits,

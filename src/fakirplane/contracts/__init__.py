@@ -189,9 +189,26 @@ FITS = Table(
         "tilt_limit_source",
         "bound_reason",
         "influential_points",
+        "detection_qc",
+        "detection_lag_source",
+        "detection_qc_reasons",
     ),
     open_ended=True,
     flag_columns=("identified", "is_fakir", "at_bound"),
+)
+# The detection QC of a fit group's datasets given as balance traces (science.detection.qc,
+# group_detection_qc), carried on each of its rows after the diagnostics: the verdict (pass,
+# fail, or "not applicable" for event tables, whose numbers here are then empty), the share of
+# events flagged small or near_noise, the worst run closure against runs.csv, the balance lag
+# taken off the onsets (s) and where it came from (declared, estimated, configured, none), and
+# the reasons of a failure (empty when it passed).
+FITS_DETECTION_QC = (
+    "detection_qc",
+    "detection_flagged_share",
+    "detection_worst_closure_fraction",
+    "detection_lag_s",
+    "detection_lag_source",
+    "detection_qc_reasons",
 )
 # The paper's least-squares fits, beside the reported ones: the same columns.
 FITS_TWO_STAGE = Table(

@@ -285,6 +285,24 @@ def _influence_note(r: Results) -> str:
     return " ".join(parts)
 
 
+def _detection_qc_note(r: Results) -> str:
+    """A sentence naming each fit group whose detection QC failed, with its reasons (fits.csv's
+    ``detection_qc``); empty when every traces dataset passed or none is traces."""
+    if "detection_qc" not in r.fits:
+        return ""
+    failed = r.fits[r.fits["detection_qc"].astype(str) == "fail"]
+    failed = failed.drop_duplicates("dataset").sort_values("dataset", kind="mergesort")
+    if failed.empty:
+        return ""
+    named = "; ".join(
+        f"{row['dataset']} ({row['detection_qc_reasons']})" for row in failed.to_dict("records")
+    )
+    return (
+        "The avalanches detected in the balance traces of these datasets fail the detection's "
+        f"check, and their fits are made from them nonetheless: {named}."
+    )
+
+
 def _curve_shares(r: Results) -> list[float]:
     """The likelihood's estimated contamination share of each (grain size, curve): one share per
     curve of a series, carried on every plane's fits row (the first row's is taken)."""
@@ -405,6 +423,8 @@ _ENTRIES = [
           lambda r: r.collapse.get("n_planes", 0)),
     Macro("influence_note", "the planes and points above their influence thresholds, in words "
           "(empty when none)", TEXT, _influence_note),
+    Macro("detection_qc_note", "the datasets given as traces whose detection QC failed, with "
+          "why, in a sentence (empty when none)", TEXT, _detection_qc_note),
     Macro("n_series_curves", "number of (grain size, curve) pairs fitted by the likelihood",
           INTEGER, lambda r: len(_curve_shares(r))),
     Macro("n_contaminated_curves", "(grain size, curve) pairs whose estimated share of "

@@ -14,10 +14,12 @@ import pandas as pd
 from ...errors import Problem
 
 # The thresholds (the config's ``detection.qc``; these defaults their one home).  Beyond them a
-# dataset's detection is not to be trusted without a look at its check figure.  Measured on the
-# bench's family (docs/detection.md, "The detection QC's thresholds"): no clean member comes
-# near either, the members with a broken detection or a mis-weighed pour are beyond them.
-QC_DEFAULTS = {"max_flagged_share": 0.10, "max_closure_fraction": 0.02}
+# dataset's detection is not to be trusted without a look at its check figure.  Set on the
+# bench's family (docs/detection.md, "The detection QC's thresholds"; 40 members detected by
+# the episode detector): the clean members reach 1.8 % flagged and a worst closure of 4.1 %;
+# the rates detector on the all-features members flags 5-20 %, and a pour mis-weighed by 10 %
+# misses by at least 5.4 %.
+QC_DEFAULTS = {"max_flagged_share": 0.04, "max_closure_fraction": 0.05}
 
 # The QC's verdicts, as fits.csv carries them (an event-table dataset has no detection).
 PASSED, FAILED, NOT_APPLICABLE = "pass", "fail", "not applicable"
