@@ -23,6 +23,11 @@ REPO = Path(__file__).resolve().parents[1]
 LAGS = ("declared", "estimated", "none")
 
 
+def _number(x) -> float:
+    """None (no sd: the lag was not estimated) as NaN."""
+    return float("nan") if x is None else float(x)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", nargs="+", default=["dg0.75_bottom", "dg0.2_D2_S14.14"])
@@ -53,7 +58,7 @@ def main() -> None:
         da = (ok["angle_deg"] - ok["true_angle_deg"]).to_numpy(float)
         own = matched.groupby("dataset", sort=False).first()
         per = "; ".join(
-            f"{r.lag_s:.3f} ({r.lag_sd_s if r.lag_sd_s == r.lag_sd_s and r.lag_sd_s is not None else float('nan'):.3f}), "
+            f"{r.lag_s:.3f} ({_number(r.lag_sd_s):.3f}), "
             f"{r.qc_flagged_share:.3f}, {r.qc_worst_closure:.4f}"
             for r in own.itertuples()
         )

@@ -16,26 +16,52 @@ from fakirplane.science.detection.choice import detection_of, detection_problems
 from fakirplane.science.detection.lag import detect_with_lag, pooled_lag
 from fakirplane.science.detection.qc import group_detection_qc
 
-PASSING = {"events": 100, "doubtful": 1, "worst_closure_fraction": 0.01, "balance_lag_s": 0.2,
-           "lag_source": "declared", "passed": True, "reasons": []}
-FAILING = {"events": 50, "doubtful": 9, "worst_closure_fraction": 0.07, "balance_lag_s": 0.1,
-           "lag_source": "estimated", "passed": False,
-           "reasons": ["18% of the events are flagged small or near_noise (more than 4%)"]}
+PASSING = {
+    "events": 100,
+    "doubtful": 1,
+    "worst_closure_fraction": 0.01,
+    "balance_lag_s": 0.2,
+    "lag_source": "declared",
+    "passed": True,
+    "reasons": [],
+}
+FAILING = {
+    "events": 50,
+    "doubtful": 9,
+    "worst_closure_fraction": 0.07,
+    "balance_lag_s": 0.1,
+    "lag_source": "estimated",
+    "passed": False,
+    "reasons": ["18% of the events are flagged small or near_noise (more than 4%)"],
+}
 
 
 def _curve(theta1=20.0):
-    return {"dataset": None, "curve": "start", "theta1_deg": theta1, "identified": True,
-            "reasons": [], "fixed": []}
+    return {
+        "dataset": None,
+        "curve": "start",
+        "theta1_deg": theta1,
+        "identified": True,
+        "reasons": [],
+        "fixed": [],
+    }
 
 
 def _results():
     """A series of two fit groups: one of an event table, one pooling two traces datasets."""
-    ident = {"grain_diameter_mm": 0.5, "nail_diameter_mm": None, "nail_spacing_mm": None,
-             "reference_dataset": None}
-    return {"groups": {
-        "events_only": {**ident, "dataset": "events_only", "curves": {"start": _curve()}},
-        "pooled": {**ident, "dataset": "pooled", "curves": {"start": _curve(22.0)}},
-    }, "likelihood": {}}
+    ident = {
+        "grain_diameter_mm": 0.5,
+        "nail_diameter_mm": None,
+        "nail_spacing_mm": None,
+        "reference_dataset": None,
+    }
+    return {
+        "groups": {
+            "events_only": {**ident, "dataset": "events_only", "curves": {"start": _curve()}},
+            "pooled": {**ident, "dataset": "pooled", "curves": {"start": _curve(22.0)}},
+        },
+        "likelihood": {},
+    }
 
 
 GROUPS = {"events_only": {"datasets": ["table_a"]}, "pooled": {"datasets": ["tr_a", "tr_b"]}}
@@ -62,7 +88,7 @@ def test_a_group_pools_its_datasets_and_fails_with_each_failing_ones_reasons():
 def test_fits_rows_carry_the_qc_and_the_fits_job_names_the_failing_group():
     result = with_detection_qc(_results(), GROUPS, {"tr_a": PASSING, "tr_b": FAILING})
     table = fits_table(result["groups"].values()).set_index("dataset")
-    assert list(table.columns[-len(FITS_DETECTION_QC):]) == list(FITS_DETECTION_QC)
+    assert list(table.columns[-len(FITS_DETECTION_QC) :]) == list(FITS_DETECTION_QC)
     assert table.loc["events_only", "detection_qc"] == "not applicable"
     assert math.isnan(table.loc["events_only", "detection_flagged_share"])
     assert table.loc["pooled", "detection_qc"] == "fail"
@@ -90,9 +116,12 @@ def test_the_manuscript_sentence_names_failing_datasets_and_is_empty_otherwise()
 
 def test_the_qc_thresholds_and_the_lag_switch_are_checked_config():
     assert detection_of({"qc": {"max_flagged_share": 0.2}}).qc == (
-        ("max_closure_fraction", 0.05), ("max_flagged_share", 0.2))
-    problems = detection_problems({"qc": {"max_share": 0.2, "max_closure_fraction": 2},
-                                   "estimate_lag": "yes"}, "config.yaml")
+        ("max_closure_fraction", 0.05),
+        ("max_flagged_share", 0.2),
+    )
+    problems = detection_problems(
+        {"qc": {"max_share": 0.2, "max_closure_fraction": 2}, "estimate_lag": "yes"}, "config.yaml"
+    )
     assert len(problems) == 3, problems
 
 
@@ -111,13 +140,15 @@ def test_the_pooled_lag_is_what_the_largest_avalanches_do_not_lose():
 
 
 def _dataset(options, n_runs=4):
-    avalanches = pd.DataFrame({"angle_deg": [18.0, 21.0, 24.5, 27.0, 30.0],
-                               "collected_g": [40.0, 6.0, 80.0, 12.0, 25.0]})
+    avalanches = pd.DataFrame(
+        {"angle_deg": [18.0, 21.0, 24.5, 27.0, 30.0], "collected_g": [40.0, 6.0, 80.0, 12.0, 25.0]}
+    )
     o = resolve_trace_options(options)
     traces, truths, runs = {}, [], []
     for run in range(1, n_runs + 1):
-        trace, truth = simulate_run_trace(avalanches, 32.0, o, np.random.default_rng(run),
-                                          np.random.default_rng(run + 10))
+        trace, truth = simulate_run_trace(
+            avalanches, 32.0, o, np.random.default_rng(run), np.random.default_rng(run + 10)
+        )
         traces[run] = trace
         truths.append(truth.assign(run=run))
         runs.append((run, 200.0, 32.0, 200.0 - float(avalanches["collected_g"].sum())))

@@ -106,6 +106,7 @@ def test_detection_qc_names_what_fails():
     good = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep")
     assert good["passed"] and good["reasons"] == []
     # the thresholds are the config's: a stricter closure fails the same run 1
-    strict = detection_qc(detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep",
-                          {"max_closure_fraction": 0.0005})
+    strict = detection_qc(
+        detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep", {"max_closure_fraction": 0.0005}
+    )
     assert not strict["passed"] and "run 1" in strict["reasons"][0]

@@ -231,8 +231,9 @@ def fits_messages(result: Mapping) -> list[str]:
     from .science.likelihood.influence import point_message
 
     lines = [
-        f"dataset {group}: its detection QC failed ({entry['detection_qc']['detection_qc_reasons']});"
-        " its fits are made from events to look at (results/figures/traces/)"
+        f"dataset {group}: its detection QC failed "
+        f"({entry['detection_qc']['detection_qc_reasons']}); its fits are made from events to "
+        "look at (results/figures/traces/)"
         for group, entry in sorted(result["groups"].items())
         if entry.get("detection_qc", {}).get("detection_qc") == FAILED
     ]

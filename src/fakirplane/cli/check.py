@@ -148,7 +148,9 @@ def _report_detection(dataset) -> None:
     unsure of."""
     detections, summary, lag = dataset.detection
     print(f"  {dataset.id}: avalanches detected from traces (run: events, closure, unsure)")
-    spread = f" (sd {lag['lag_sd_s']:.3g} s, {lag['lag_episodes']} episodes)" if lag["lag_sd_s"] else ""
+    spread = (
+        f" (sd {lag['lag_sd_s']:.3g} s, {lag['lag_episodes']} episodes)" if lag["lag_sd_s"] else ""
+    )
     print(f"    onsets less a balance lag of {lag['lag_s']:.3g} s, {lag['lag_source']}{spread}")
     for row in summary.itertuples(index=False):
         unsure = detections[(detections["run"] == row.run) & (detections["flags"] != "")]

@@ -48,8 +48,8 @@ def fig_traces(
         if qc is not None:
             verdict = (
                 f"\ndetection QC passed: {qc['doubtful']} of {qc['events']} events doubtful, "
-                f"worst closure {qc['worst_closure_fraction']:.1%}, lag {qc['balance_lag_s']:.3g} s "
-                f"({qc.get('lag_source', 'declared')})"
+                f"worst closure {qc['worst_closure_fraction']:.1%}, "
+                f"lag {qc['balance_lag_s']:.3g} s ({qc.get('lag_source', 'declared')})"
                 if qc["passed"]
                 else "\ndetection QC FAILED: " + "; ".join(qc["reasons"])
             )

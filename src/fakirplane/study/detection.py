@@ -189,8 +189,10 @@ def traces_condition(
     events with the same metadata: what a detector without error would give, the reference of
     the detector's own effect).  ``perfect``: the datasets hold the traces' true events instead
     (the detector still runs, for its scores).  ``lag``: the balance lag the episode detector
-    takes off, ``declared`` (the bench's dataset.yaml), ``estimated`` from the traces or
-    ``none``; the matched table carries it (lag_s, lag_sd_s)."""
+    takes off, ``declared`` (the bench's dataset.yaml, else as the workflow does: estimated when
+    the detection's ``estimate_lag`` says so), ``estimated`` from the traces, or ``none``; the
+    matched table carries it (lag_s, lag_sd_s) and each dataset's QC measures (qc_flagged_share,
+    qc_worst_closure)."""
     import time
 
     from ..bench.files import trace_metadata
@@ -214,7 +216,7 @@ def traces_condition(
             traces,
             chosen,
             declared,
-            lag == "estimated",
+            lag == "estimated" or (lag == "declared" and chosen.estimate_lag),
             angle_resolution_deg=meta["angle_resolution_deg"],
             balance_resolution_g=meta["balance_resolution_g"],
         )

@@ -8,8 +8,8 @@ event table the fits read does with an event whose existence the detector doubts
 ``small`` or ``near_noise``): ``keep`` it, ``merge`` its mass into the run's avalanche before it
 (the first into the one after), or ``drop`` it.  ``estimate_lag``: estimate the balance's lag from
 the traces when dataset.yaml does not declare it (``science.detection.lag``).  ``qc``: the
-detection QC's thresholds (``science.detection.qc``).  The defaults are the ones that score best on the
-bench's family of traces (docs/detection.md).
+detection QC's thresholds (``science.detection.qc``).  The defaults are the ones that score best
+on the bench's family of traces (docs/detection.md).
 """
 
 from __future__ import annotations
@@ -68,7 +68,9 @@ def detection_problems(options: dict | None, source: str) -> list[Problem]:
         )
     estimate = options.get("estimate_lag", DEFAULT_ESTIMATE_LAG)
     if not isinstance(estimate, bool):
-        problems.append(Problem(source, f"estimate_lag {estimate!r} is not true or false", "true or false"))
+        problems.append(
+            Problem(source, f"estimate_lag {estimate!r} is not true or false", "true or false")
+        )
     problems += qc_problems(options.get("qc"), f"{source} (qc)")
     episodes = options.get("episodes") or {}
     if not isinstance(episodes, dict):

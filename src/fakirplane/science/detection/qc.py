@@ -30,7 +30,9 @@ def qc_problems(options: dict | None, source: str) -> list[Problem]:
     if options is None:
         return []
     if not isinstance(options, dict):
-        return [Problem(source, "'qc' must map thresholds to values", "e.g. {max_flagged_share: 0.1}")]
+        return [
+            Problem(source, "'qc' must map thresholds to values", "e.g. {max_flagged_share: 0.1}")
+        ]
     problems = []
     for key, value in options.items():
         if key not in QC_DEFAULTS:
@@ -39,7 +41,11 @@ def qc_problems(options: dict | None, source: str) -> list[Problem]:
             )
         elif isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= 1:
             problems.append(
-                Problem(source, f"QC threshold {key} = {value!r} is not a fraction", "a number in (0, 1]")
+                Problem(
+                    source,
+                    f"QC threshold {key} = {value!r} is not a fraction",
+                    "a number in (0, 1]",
+                )
             )
     return problems
 
