@@ -87,7 +87,12 @@ def test_a_group_pools_its_datasets_and_fails_with_each_failing_ones_reasons():
 
 def test_fits_rows_carry_the_qc_and_the_fits_job_names_the_failing_group():
     result = with_detection_qc(_results(), GROUPS, {"tr_a": PASSING, "tr_b": FAILING})
-    table = fits_table(result["groups"].values()).set_index("dataset")
+    # as fits.json gives them back: keys sorted
+    groups = [
+        {**g, "detection_qc": dict(sorted(g["detection_qc"].items()))}
+        for g in result["groups"].values()
+    ]
+    table = fits_table(groups).set_index("dataset")
     assert list(table.columns[-len(FITS_DETECTION_QC) :]) == list(FITS_DETECTION_QC)
     assert table.loc["events_only", "detection_qc"] == "not applicable"
     assert math.isnan(table.loc["events_only", "detection_flagged_share"])

@@ -57,7 +57,13 @@ def fits_table(results: Iterable[dict]) -> pd.DataFrame:
             row["reasons"] = "; ".join(d.get("reasons", []))
             qc = result.get("detection_qc")
             if qc is not None:
-                row.update({k: _nan_if_none(qc[k]) if k in _QC_NUMBERS else qc[k] for k in qc})
+                # in the contract's order (fits.json keeps its keys sorted)
+                row.update(
+                    {
+                        k: _nan_if_none(qc[k]) if k in _QC_NUMBERS else qc[k]
+                        for k in FITS_DETECTION_QC
+                    }
+                )
             rows.append(row)
     df = pd.DataFrame(rows)
     if df.empty:
