@@ -32,7 +32,7 @@ FAILING = {
     "balance_lag_s": 0.1,
     "lag_source": "estimated",
     "passed": False,
-    "reasons": ["18% of the events are flagged small or near_noise (more than 4%)"],
+    "reasons": ["18% of the events are flagged small or near_noise (more than 4.0%)"],
 }
 
 

@@ -382,6 +382,11 @@ def test_traces_dataset_in_a_build(built_repo, tmp_path):
     assert (work / figure).stat().st_size > 10_000
     runs = pd.read_csv(work / "results/series/dg0.75/detected/dg0.75_bottom/runs.csv")
     assert len(runs) == 16 and (runs["closure_fraction"].abs() < 0.01).all()
+    # the detection QC carried onto the fits: passed for the traces, not applicable elsewhere
+    qc = pd.read_csv(work / "results/tables/fits.csv").set_index("dataset")["detection_qc"]
+    assert (qc.loc["dg0.75_bottom"] == "pass").all()
+    assert (qc.drop(index="dg0.75_bottom") == "not applicable").all()
+    assert "detection QC failed" not in proc.stderr
 
     before = pd.read_csv(built_repo / "results/tables/fits.csv").set_index(["dataset", "curve"])
     after = pd.read_csv(work / "results/tables/fits.csv").set_index(["dataset", "curve"])

@@ -232,8 +232,8 @@ def fits_messages(result: Mapping) -> list[str]:
 
     lines = [
         f"dataset {group}: its detection QC failed "
-        f"({entry['detection_qc']['detection_qc_reasons']}); its fits are made from events to "
-        "look at (results/figures/traces/)"
+        f"({entry['detection_qc']['detection_qc_reasons']}); its fits use these events: look at "
+        "its check figure (results/figures/traces/)"
         for group, entry in sorted(result["groups"].items())
         if entry.get("detection_qc", {}).get("detection_qc") == FAILED
     ]

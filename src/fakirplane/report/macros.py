@@ -298,8 +298,8 @@ def _detection_qc_note(r: Results) -> str:
         f"{row['dataset']} ({row['detection_qc_reasons']})" for row in failed.to_dict("records")
     )
     return (
-        "The avalanches detected in the balance traces of these datasets fail the detection's "
-        f"check, and their fits are made from them nonetheless: {named}."
+        "The avalanches detected in the balance traces of these datasets fail the check of "
+        f"their detection, and their fits are made from them nonetheless: {named}."
     )
 
 

@@ -33,8 +33,8 @@ Per run:
    just before or after it joins that one.
 7. **Onset.** Where the reading leaves the line of the plateau before it by ``onset_sd`` of
    that plateau's scatter (looking back from the episode's peak), minus the balance's lag
-   (``lag_s``: the firmware filter's and the pan's delay, declared by the lab); its angle is the
-   despiked tilt at that time.
+   (``lag_s``: the firmware filter's and the pan's delay, declared by the lab, or estimated from
+   the traces by ``lag``); its angle is the despiked tilt at that time.
 
 Everything here is arrays in, a table out: no files.
 """

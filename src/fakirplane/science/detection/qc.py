@@ -77,13 +77,13 @@ def detection_qc(
     if share > limits["max_flagged_share"]:
         reasons.append(
             f"{share:.0%} of the events are flagged small or near_noise "
-            f"(more than {limits['max_flagged_share']:.0%})"
+            f"(more than {limits['max_flagged_share']:.1%})"
         )
     if worst > limits["max_closure_fraction"]:
         run = int(runs["run"].to_numpy()[int(np.nanargmax(np.abs(closure)))])
         reasons.append(
-            f"run {run}'s outflows and residual miss its pour by {worst:.1%} "
-            f"(more than {limits['max_closure_fraction']:.0%})"
+            f"the outflows and residual of run {run} miss its pour by {worst:.1%} "
+            f"(more than {limits['max_closure_fraction']:.1%})"
         )
     return {
         "events": int(len(detections)),
