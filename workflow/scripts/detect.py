@@ -22,6 +22,14 @@ def main(snakemake):
     detections, runs, lag = dataset.detection
     chosen = detection_of(snakemake.params.settings)
     qc = detection_qc(detections, runs, lag, chosen.flagged, dict(chosen.qc))
+    if lag["lag_source"] == "estimated":
+        log.info(
+            "dataset %s: balance lag estimated from its traces, %.3f s (sd %.3f s, %d avalanches)",
+            folder.name,
+            lag["lag_s"],
+            lag["lag_sd_s"],
+            lag["lag_episodes"],
+        )
     if not qc["passed"]:
         log.warning(
             "dataset %s fails its detection QC: %s; look at its check figure "
