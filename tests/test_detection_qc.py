@@ -144,10 +144,11 @@ def test_the_pooled_lag_is_what_the_largest_avalanches_do_not_lose():
     assert pooled_lag([(0.1, 1.0)] * 4) is None
 
 
-def _dataset(options, n_runs=4):
+def _dataset(options, n_runs=4, n_avalanches=5):
     avalanches = pd.DataFrame(
         {"angle_deg": [18.0, 21.0, 24.5, 27.0, 30.0], "collected_g": [40.0, 6.0, 80.0, 12.0, 25.0]}
     )
+    avalanches = avalanches.iloc[:n_avalanches]
     o = resolve_trace_options(options)
     traces, truths, runs = {}, [], []
     for run in range(1, n_runs + 1):
@@ -177,3 +178,13 @@ def test_the_lag_is_estimated_only_when_none_is_declared_and_for_the_episode_det
     assert declared["lag_source"] == "declared" and declared["lag_s"] == 0.3
     rates = detection_of({"method": "rates", "estimate_lag": True})
     assert detect_with_lag(runs, traces, rates, None, True, **kw)[3]["lag_source"] == "none"
+
+
+def test_too_few_clean_avalanches_give_no_estimate_and_no_lag():
+    runs, traces, _ = _dataset({"firmware_filter_s": 0.6}, n_runs=1, n_avalanches=3)
+    kw = {"angle_resolution_deg": 0.01, "balance_resolution_g": 0.01}
+    chosen = detection_of({})
+    _, plain, _, _ = detect_with_lag(runs, traces, chosen, None, False, **kw)
+    _, found, _, record = detect_with_lag(runs, traces, chosen, None, True, **kw)
+    assert record["lag_source"] == "none" and record["lag_episodes"] == 0
+    pd.testing.assert_frame_equal(plain, found)

@@ -108,15 +108,19 @@ def detect_with_lag(runs, traces, chosen, declared_lag_s, estimate: bool, **reso
     episodes = isinstance(settings, EpisodeSettings)
     record = {"lag_s": 0.0, "lag_sd_s": None, "lag_source": "none", "lag_episodes": 0}
     if episodes and declared_lag_s is not None:
+        settings = replace(settings, lag_s=float(declared_lag_s))
         record.update(lag_s=float(declared_lag_s), lag_source="declared")
     elif episodes and estimate:
         first = replace(settings, lag_s=0.0)
-        _, found, _ = detect_dataset(runs, traces, first, flagged=chosen.flagged, **resolutions)
+        passed = detect_dataset(runs, traces, first, flagged=chosen.flagged, **resolutions)
+        found = passed[1]
         gaps = []
         for run, own in found.groupby("run", sort=True):
             trace = traces[int(run)]
             gaps += episode_gaps(trace["time_s"], trace["mass_g"], own, first)
         pooled = pooled_lag(gaps)
+        if pooled is None and settings.lag_s == 0:  # nothing to change: the first pass stands
+            return (*passed, record)
         if pooled is not None:
             lag, sd, n = pooled
             settings = replace(settings, lag_s=lag)
