@@ -27,6 +27,10 @@ mass_balance:
 detection:
   method: episodes         # episodes (one flow episode, one avalanche) | rates (the earlier detector)
   flagged: keep            # keep | merge | drop the events flagged small or near_noise (measured best: keep)
+  estimate_lag: false      # estimate the balance lag from the traces when dataset.yaml declares none (measured: does not pay)
+  qc:                      # a traces dataset fails its detection QC beyond these (docs/detection.md: why these values)
+    max_flagged_share: 0.04      # share of events flagged small or near_noise
+    max_closure_fraction: 0.05   # a run's outflows + residual against its pour
   # the settings below are the rates detector's; the episode detector's go under `episodes:`
   rate_threshold_sd: 5.0   # a rate peak above this many noise sd is an avalanche
   split_ratio: 0.7         # two rate peaks split when the rate between falls to this fraction
