@@ -47,13 +47,14 @@ lock: $(VENV)/.installed
 	  $(LOCK_ARGS) --output-file $(LOCK) pyproject.toml
 
 # One line per job (src/snakemake_logger_plugin_fakirplane); the full log is in .snakemake/log/.
-# Python's bytecode cache on for the build, as on a default install: uv installs no bytecode,
-# and where PYTHONDONTWRITEBYTECODE is set (as in many containers) every job compiled numpy,
-# scipy, pandas, matplotlib and the package from source again, 2.5 of a fits job's 4.2 CPU
-# seconds (docs/speed.md). The first job to import a module now writes its cache (in .venv/ and
-# the ignored __pycache__/ of src/) and the others read it.
+# Python's bytecode cache on for the build, as on a default install (an empty value is unset):
+# uv installs no bytecode, and where PYTHONDONTWRITEBYTECODE is set (as in many containers) every
+# job compiled numpy, scipy, pandas, matplotlib and the package from source again, 2.5 of a fits
+# job's 4.2 CPU seconds (docs/speed.md). The first job to import a module now writes its cache
+# (in .venv/ and the ignored __pycache__/ of src/) and the others read it.
+paper: export PYTHONDONTWRITEBYTECODE =
 paper: $(VENV)/.installed
-	PYTHONDONTWRITEBYTECODE= $(SNAKE) --logger fakirplane
+	$(SNAKE) --logger fakirplane
 
 # Style, formatting, and the architecture's import contracts (pyproject.toml, [tool.importlinter]).
 lint: $(VENV)/.installed

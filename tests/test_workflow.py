@@ -337,6 +337,28 @@ def test_make_paper_prints_the_step_counter_and_one_line_per_job(built_repo):
     assert re.search(rf"^{total} jobs: figure \d+, fits \d+", output, re.M), output
 
 
+def test_make_paper_builds_with_the_bytecode_cache_on(tmp_path):
+    """`make paper` runs Snakemake with Python's bytecode cache on where the environment turns it
+    off (PYTHONDONTWRITEBYTECODE): uv installs no bytecode, so every job would compile numpy,
+    scipy, pandas and the package from source again (docs/speed.md). The Makefile's own paper
+    recipe is run, its Snakemake replaced by a Python that reports what its jobs would see."""
+    import os
+    import subprocess
+    import sys
+
+    shutil.copy2(REPO / "Makefile", tmp_path / "Makefile")
+    probe = f"{sys.executable} -c 'import sys; print(sys.dont_write_bytecode)'"
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    args = ["make", "-s", "-C", str(tmp_path), "-o", ".venv/.installed", "paper"]
+    proc = subprocess.run(
+        [*args, f"SNAKE={probe}"], capture_output=True, text=True, env=env, check=True
+    )
+    assert proc.stdout.split() == ["False"], proc.stdout + proc.stderr
+    # the probe itself sees the variable when it is not run by the paper target
+    direct = subprocess.run(probe, shell=True, capture_output=True, text=True, env=env)
+    assert direct.stdout.split() == ["True"], direct.stdout + direct.stderr
+
+
 def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
     """collapse.alpha of the config sets the eq. (6) scaling of the critical-height table and
     collapse.alpha_sd the interval of h_s (they once stopped at the script and the library's
