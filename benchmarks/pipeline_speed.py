@@ -8,9 +8,14 @@ Times, as medians of several runs (each figure against its target):
 - a one-process script doing the same fits and collapse (written here, run in the same
   session), and the clean build's ratio to it;
 - the set-up: `make .venv/.installed` on a fresh clone with uv (the default) and with pip
-  (INSTALLER=pip), and `make paper` on a fresh clone, the environment included. The installers'
-  download caches are as this machine has them (warm after a first run): the times are those of
-  installing, not of downloading.
+  (INSTALLER=pip), and `make paper` on a fresh clone, the environment included, with the CPU
+  seconds its jobs' benchmark files record (the fits jobs' and all jobs' sums: a figure that the
+  load of a shared machine disturbs less than wall time). The installers' download caches are as
+  this machine has them (warm after a first run): the times are those of installing, not of
+  downloading.
+
+Snakemake runs here as `make paper` runs it, with Python's bytecode cache on
+(``PYTHONDONTWRITEBYTECODE`` unset: the Makefile's paper target).
 
 Usage (from the repository root; commit first, the clone is of HEAD):
     .venv/bin/python benchmarks/pipeline_speed.py [--repeats 3] [--only build|setup]
@@ -48,6 +53,8 @@ SETUP_TARGETS_S = {
 }
 CLEAN = ("results/series", "results/tables", "results/figures", "results/tex", "results/forest")
 NO_PDF = ("--config", "manuscript=false")
+# As `make paper` (Makefile): the bytecode cache on, else every job compiles its imports anew.
+BYTECODE = {"PYTHONDONTWRITEBYTECODE": ""}
 
 # The same analysis in one process: load the 21 logs, thickness, the two-stage fits with the
 # configured interval method, the collapse. It prints the seconds of the work itself.
@@ -78,7 +85,7 @@ ONE_PROCESS_SCRIPT = textwrap.dedent(
 
 def run(work: Path, *args: str) -> tuple[float, str]:
     """Wall seconds of one snakemake call in ``work`` (fails loudly)."""
-    env = {**os.environ, "PYTHONPATH": str(work / "src"), "SOURCE_DATE_EPOCH": "0"}
+    env = {**os.environ, "PYTHONPATH": str(work / "src"), "SOURCE_DATE_EPOCH": "0", **BYTECODE}
     start = time.perf_counter()
     proc = subprocess.run(
         [SNAKEMAKE, "--cores", "2", *args], cwd=work, capture_output=True, text=True, env=env
@@ -139,7 +146,7 @@ def add_dataset(work: Path) -> str:
 
 def one_process(work: Path) -> tuple[float, float]:
     """(wall seconds of the script as a process, seconds of its work after the imports)."""
-    env = {**os.environ, "PYTHONPATH": str(work / "src")}
+    env = {**os.environ, "PYTHONPATH": str(work / "src"), **BYTECODE}
     start = time.perf_counter()
     out = subprocess.run(
         [sys.executable, "-c", ONE_PROCESS_SCRIPT],
@@ -165,9 +172,26 @@ def make(work: Path, *args: str) -> tuple[float, str]:
     return elapsed, proc.stdout + proc.stderr
 
 
+def benchmark_cpu_s(work: Path) -> tuple[float, float]:
+    """The CPU seconds (column cpu_time) of a build's benchmark files: the fits jobs' sum and
+    every job's.  Snakemake samples a job's CPU (every 0.5 s for 15 s, then every 30 s), so a
+    job's last stretch can be missing; short jobs, as these, are nearly whole."""
+    sums = {"fits": 0.0, "all": 0.0}
+    for path in sorted((work / "logs" / "benchmarks").rglob("*.tsv")):
+        header, *rows = path.read_text(encoding="utf-8").splitlines()
+        column = header.split("\t").index("cpu_time")
+        cpu = sum(float(row.split("\t")[column]) for row in rows if row.split("\t")[column] != "NA")
+        sums["all"] += cpu
+        if path.parent.name == "series":
+            sums["fits"] += cpu
+    return sums["fits"], sums["all"]
+
+
 def setup_times(tmp: Path, repeats: int) -> tuple[dict[str, list[float]], list[int]]:
-    """The set-up's times on fresh clones (module doc), and the lines `make paper` printed."""
+    """The set-up's times on fresh clones (module doc), the lines `make paper` printed and the
+    CPU seconds of its jobs (``benchmark_cpu_s``)."""
     times: dict[str, list[float]] = {name: [] for name in SETUP_TARGETS_S}
+    times |= {"fits jobs' CPU, summed": [], "all jobs' CPU, summed": []}
     printed = []
     for i in range(repeats):
         for installer in ("uv", "pip"):
@@ -178,6 +202,9 @@ def setup_times(tmp: Path, repeats: int) -> tuple[dict[str, list[float]], list[i
         work = fresh_clone(tmp / f"paper{i}")
         seconds, output = make(work, "paper")
         times["make paper, fresh clone"].append(seconds)
+        fits_cpu, all_cpu = benchmark_cpu_s(work)
+        times["fits jobs' CPU, summed"].append(fits_cpu)
+        times["all jobs' CPU, summed"].append(all_cpu)
         printed.append(len(output.splitlines()))
         shutil.rmtree(work)
     return times, printed
@@ -259,6 +286,8 @@ def main() -> None:
         times, printed = setup
         for name, target in SETUP_TARGETS_S.items():
             print(line(name, times[name], target))
+        for name in ("fits jobs' CPU, summed", "all jobs' CPU, summed"):
+            print(line(name, times[name], None).replace(" s ", " core-s ", 1))
         print(f"lines printed by make paper on a fresh clone: {printed}")
 
 
