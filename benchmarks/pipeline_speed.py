@@ -8,9 +8,10 @@ Times, as medians of several runs (each figure against its target):
 - a one-process script doing the same fits and collapse (written here, run in the same
   session), and the clean build's ratio to it;
 - the set-up: `make .venv/.installed` on a fresh clone with uv (the default) and with pip
-  (INSTALLER=pip), and `make paper` on a fresh clone, the environment included, with the CPU
-  seconds its jobs' benchmark files record (the fits jobs' and all jobs' sums: a figure that the
-  load of a shared machine disturbs less than wall time). The installers' download caches are as
+  (INSTALLER=pip), and `make paper` on a fresh clone, the environment included, with its CPU
+  seconds (make and every process it ran) and those its jobs' benchmark files record (the fits
+  jobs' and all jobs' sums): figures that the load of a shared machine disturbs less than wall
+  time. The installers' download caches are as
   this machine has them (warm after a first run): the times are those of installing, not of
   downloading.
 
@@ -27,6 +28,7 @@ import argparse
 import os
 import platform
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -160,16 +162,20 @@ def one_process(work: Path) -> tuple[float, float]:
     return wall, float(out.stdout.split()[-1])
 
 
-def make(work: Path, *args: str) -> tuple[float, str]:
-    """Wall seconds and output of one `make` call in ``work``, outside this environment."""
+def make(work: Path, *args: str) -> tuple[float, str, float]:
+    """Wall seconds, output and CPU seconds (user and system, of make and every process it ran)
+    of one `make` call in ``work``, outside this environment."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["SOURCE_DATE_EPOCH"] = "0"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     proc = subprocess.run(["make", *args], cwd=work, capture_output=True, text=True, env=env)
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         sys.exit(f"make {' '.join(args)} failed in {work}:\n{proc.stderr[-3000:]}")
-    return elapsed, proc.stdout + proc.stderr
+    return elapsed, proc.stdout + proc.stderr, cpu
 
 
 def benchmark_cpu_s(work: Path) -> tuple[float, float]:
@@ -191,17 +197,18 @@ def setup_times(tmp: Path, repeats: int) -> tuple[dict[str, list[float]], list[i
     """The set-up's times on fresh clones (module doc), the lines `make paper` printed and the
     CPU seconds of its jobs (``benchmark_cpu_s``)."""
     times: dict[str, list[float]] = {name: [] for name in SETUP_TARGETS_S}
-    times |= {"fits jobs' CPU, summed": [], "all jobs' CPU, summed": []}
+    times |= {"make paper's CPU": [], "fits jobs' CPU, summed": [], "all jobs' CPU, summed": []}
     printed = []
     for i in range(repeats):
         for installer in ("uv", "pip"):
             work = fresh_clone(tmp / f"setup-{installer}{i}")
-            seconds, _ = make(work, ".venv/.installed", f"INSTALLER={installer}")
+            seconds, _, _ = make(work, ".venv/.installed", f"INSTALLER={installer}")
             times[f"environment, {installer}"].append(seconds)
             shutil.rmtree(work)
         work = fresh_clone(tmp / f"paper{i}")
-        seconds, output = make(work, "paper")
+        seconds, output, cpu = make(work, "paper")
         times["make paper, fresh clone"].append(seconds)
+        times["make paper's CPU"].append(cpu)
         fits_cpu, all_cpu = benchmark_cpu_s(work)
         times["fits jobs' CPU, summed"].append(fits_cpu)
         times["all jobs' CPU, summed"].append(all_cpu)
@@ -286,7 +293,7 @@ def main() -> None:
         times, printed = setup
         for name, target in SETUP_TARGETS_S.items():
             print(line(name, times[name], target))
-        for name in ("fits jobs' CPU, summed", "all jobs' CPU, summed"):
+        for name in ("make paper's CPU", "fits jobs' CPU, summed", "all jobs' CPU, summed"):
             print(line(name, times[name], None).replace(" s ", " core-s ", 1))
         print(f"lines printed by make paper on a fresh clone: {printed}")
 
