@@ -25,9 +25,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import yaml
+from scipy import special
 
+from fakirplane.bench import simulate
 from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.series import fit_likelihood, plane_data
@@ -43,6 +46,17 @@ SAME_LOGS = {
     "no_truncation": {"truncation": False},
     "no_clamp": {"clamp": False},
     "truth_starts": {},
+    "no_mixture": {"contamination": False},
+}
+# The bench made to write logs from the likelihood's own model: the stop drawn given the release
+# (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no
+# run-shared packing error and no spill; only the tilt limit and the runs then vary.
+MODEL = {
+    "release": "conditioned",
+    "angle_resolution_deg": 1e-4,
+    "packing_fraction_sd": 1e-4,
+    "spill_fraction_min": 0.0,
+    "spill_fraction_max": 0.0,
 }
 # Arms whose logs the bench writes with one parameter changed.
 BENCH = {
@@ -51,8 +65,71 @@ BENCH = {
     "release_conditioned": {"release": "conditioned"},
     "no_censoring": {"max_angle_deg": 75.0},
     "runs_64": {"n_runs": 64},
+    "model": MODEL,
+    "model_limit_50": {**MODEL, "max_angle_deg": 50.0},
+    "model_limit_55": {**MODEL, "max_angle_deg": 55.0},
+    "model_runs_64": {**MODEL, "n_runs": 64},
+    "limit_50": {"max_angle_deg": 50.0},
+    "limit_55": {"max_angle_deg": 55.0},
+}
+# Arms whose logs come from one procedure at the release, the same draws in each (paired): the
+# bench's (a failed release tilts on by one reading, a layer that fails up to the limit is held
+# there), the stop drawn given the release at the avalanche's angle (the likelihood's model, no
+# failed release), and the bench's but released at the last reading below the limit (no layer
+# held by failed releases; the starts stepped on by them stay).
+PAIRED = {
+    "paired_tilt_on": "tilt_on",
+    "paired_conditioned": "conditioned",
+    "paired_not_held": "not_held",
 }
 REAL_STARTS = likelihood_series.starts
+REAL_BENCH = (simulate._stop_noise, simulate._tilt_to_avalanche)
+
+
+def _paired_bench(mode: str):
+    """The bench's stop draw and tilt with the release done by ``mode`` (PAIRED): every mode
+    takes the trigger, the first release draw (a uniform) and the spill from the bench's stream,
+    the later release draws of a failed release from a stream of their own, so that the logs of
+    the modes differ only where a release failed."""
+
+    def stop_noise(p, rng, stop, law):
+        side = np.random.default_rng(int(rng.integers(2**32)))
+        sd = p["stop_sd_deg"]
+
+        def draw(angle, h, first=True, conditioned=False):
+            u = float(rng.random() if first else side.random())
+            if not conditioned:
+                return sd * float(special.ndtri(u))
+            lo = (simulate._theta_start(h, stop, law) - angle) / sd
+            if lo > 8.0:
+                return sd * lo  # on the stop curve at h: not released (as the bench)
+            low = special.ndtr(lo)
+            return sd * float(special.ndtri(low + u * (1.0 - low)))
+
+        return draw
+
+    def tilt(h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise):
+        trigger_noise, stop_draw, contamination = noise
+        contamination()  # no share in these designs: draws nothing
+        angle_deg = max(angle_deg, simulate._theta_start(h_mm, start, law) + trigger_noise())
+        first = True
+        while angle_deg <= max_angle_deg:
+            last = angle_deg + step_deg > max_angle_deg
+            conditioned = mode == "conditioned" or (mode == "not_held" and last and not first)
+            h_after = simulate._h_stop(
+                angle_deg + stop_draw(angle_deg, h_mm, first, conditioned), stop, law
+            )
+            if h_after >= h_mm and mode == "not_held" and last and first:
+                h_after = simulate._h_stop(
+                    angle_deg + stop_draw(angle_deg, h_mm, False, True), stop, law
+                )
+            first = False
+            if h_after < h_mm:
+                return angle_deg, max(h_after, 0.0), ""
+            angle_deg += step_deg
+        return max_angle_deg, None, ""
+
+    return stop_noise, tilt
 
 
 def _planes(datasets):
@@ -107,16 +184,23 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
             )
         finally:
             likelihood_series.starts = REAL_STARTS
+    if arm in PAIRED:
+        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(PAIRED[arm])
+        try:
+            logs, logs_truths = simulate_replicate(truth)
+        finally:
+            simulate._stop_noise, simulate._tilt_to_avalanche = REAL_BENCH
+        return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
     changed = {**truth, "defaults": {**truth["defaults"], **BENCH[arm]}}
     logs, logs_truths = simulate_replicate(changed)
     return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
 
 
-def summary(rows: pd.DataFrame) -> pd.DataFrame:
+def summary(rows: pd.DataFrame, reference: str = "reported") -> pd.DataFrame:
     """Per arm and curve: bias, its se, coverage, and the mean paired difference from the
-    reported arm (with its se)."""
+    ``reference`` arm (with its se)."""
     key = ["replicate", "grain_diameter_mm", "curve"]
-    reported = rows[rows["arm"] == "reported"].set_index(key)["error_deg"]
+    reported = rows[rows["arm"] == reference].set_index(key)["error_deg"]
     out = []
     for (arm, curve), g in rows.groupby(["arm", "curve"], sort=False):
         error = g.set_index(key)["error_deg"]
@@ -144,34 +228,37 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--design", default="tilt_limit")
     parser.add_argument("--replicates", type=int, default=60)
+    parser.add_argument("--first", type=int, default=0, help="the first replicate's number")
     parser.add_argument("--arms", default=",".join([*SAME_LOGS, *BENCH]))
+    parser.add_argument("--reference", default="reported", help="the arm differences are from")
     parser.add_argument("--out", type=Path, default=None, help="write the rows here")
     args = parser.parse_args()
     arms = args.arms.split(",")
-    unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH))
+    unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH) - set(PAIRED))
     if unknown:
         parser.error(
-            f"unknown arm(s) {', '.join(unknown)}; known: {', '.join([*SAME_LOGS, *BENCH])}"
+            f"unknown arm(s) {', '.join(unknown)}; known: "
+            f"{', '.join([*SAME_LOGS, *BENCH, *PAIRED])}"
         )
     config = yaml.safe_load((REPO / "config/config.yaml").read_text())
     calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
     design = resolve_designs(config["study"]["designs"])[args.design]
     seed = config["study"]["seed"]
     progress, started, rows = sys.stderr.isatty(), time.perf_counter(), []
-    for r in range(args.replicates):
+    for r in range(args.first, args.first + args.replicates):
         truth = replicate_truth(calibration, r, seed, design=design)
         datasets, truths = simulate_replicate(truth)
         for arm in arms:
             rows += _fit_arm(arm, r, truth, datasets, truths)
+        if args.out:  # every replicate's rows written as it ends: a long run can be read early
+            pd.DataFrame(rows).to_csv(args.out, index=False)
         if progress:
-            line = f"\rreplicate {r + 1}/{args.replicates}, {time.perf_counter() - started:.0f} s"
+            line = f"\rreplicate {r + 1 - args.first}/{args.replicates}, {time.perf_counter() - started:.0f} s"
             print(line, end="", file=sys.stderr)
     if progress:
         print(file=sys.stderr)
     frame = pd.DataFrame(rows)
-    if args.out:
-        frame.to_csv(args.out, index=False)
-    print(summary(frame).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
+    print(summary(frame, args.reference).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
 
 
 if __name__ == "__main__":
