@@ -72,15 +72,19 @@ BENCH = {
     "limit_50": {"max_angle_deg": 50.0},
     "limit_55": {"max_angle_deg": 55.0},
 }
-# Arms whose logs come from one procedure at the release, the same draws in each (paired): the
-# bench's (a failed release tilts on by one reading, a layer that fails up to the limit is held
-# there), the stop drawn given the release at the avalanche's angle (the likelihood's model, no
-# failed release), and the bench's but released at the last reading below the limit (no layer
-# held by failed releases; the starts stepped on by them stay).
+# Arms whose logs come from one procedure at the release, the same draws in each (paired), and
+# bench parameters: the bench's procedure (a failed release tilts on by one reading, a layer
+# that fails up to the limit is held there), the stop drawn given the release at the
+# avalanche's angle (the likelihood's model, no failed release), and the bench's but released
+# at the last reading below the limit (no layer held by failed releases); each on the design's
+# logs or on exact ones (EXACT: no quantisation, run-shared packing error or spill).
+EXACT = {k: v for k, v in MODEL.items() if k != "release"}
 PAIRED = {
-    "paired_tilt_on": "tilt_on",
-    "paired_conditioned": "conditioned",
-    "paired_not_held": "not_held",
+    "paired_tilt_on": ("tilt_on", {}),
+    "paired_conditioned": ("conditioned", {}),
+    "paired_not_held": ("not_held", {}),
+    "paired_tilt_on_exact": ("tilt_on", EXACT),
+    "paired_model": ("conditioned", EXACT),
 }
 REAL_STARTS = likelihood_series.starts
 REAL_BENCH = (simulate._stop_noise, simulate._tilt_to_avalanche)
@@ -185,9 +189,12 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
         finally:
             likelihood_series.starts = REAL_STARTS
     if arm in PAIRED:
-        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(PAIRED[arm])
+        mode, changed = PAIRED[arm]
+        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(mode)
         try:
-            logs, logs_truths = simulate_replicate(truth)
+            logs, logs_truths = simulate_replicate(
+                {**truth, "defaults": {**truth["defaults"], **changed}}
+            )
         finally:
             simulate._stop_noise, simulate._tilt_to_avalanche = REAL_BENCH
         return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
