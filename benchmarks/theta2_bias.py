@@ -85,6 +85,9 @@ PAIRED = {
     "paired_not_held": ("not_held", {}),
     "paired_tilt_on_exact": ("tilt_on", EXACT),
     "paired_model": ("conditioned", EXACT),
+    "paired_fine_reading": ("tilt_on", {"angle_resolution_deg": 1e-4}),
+    "paired_no_run_effect": ("tilt_on", {"packing_fraction_sd": 1e-4}),
+    "paired_no_spill": ("tilt_on", {"spill_fraction_min": 0.0, "spill_fraction_max": 0.0}),
 }
 REAL_STARTS = likelihood_series.starts
 REAL_BENCH = (simulate._stop_noise, simulate._tilt_to_avalanche)
