@@ -2,19 +2,27 @@
 
 Arms on the same simulated logs (paired with the reported fit): the reported likelihood; without
 the release truncation term (``truncation=False``); without the left-censored starts
-(``clamp=False``); started from the true values.  Arms whose logs differ in one bench piece
-(the same truths and seeds): no run-shared packing error (sd 1e-4, stated); an angle reading of
-1e-4 deg (no quantisation, the sigma floor near 0); stops drawn given the release (``release:
-conditioned``); the tilt limit at 75 deg (no run held at it, every curve measured up to
-theta2); 64 runs a dataset instead of the design's (a bias of the estimator's finite sample
-shrinks as 1/runs, a misspecified term's does not).
+(``clamp=False``); started from the true values; without the contamination mixture.  Arms whose
+logs differ in one bench piece (the same truths and seeds): no run-shared packing error (sd 1e-4,
+stated); an angle reading of 1e-4 deg (no quantisation, the sigma floor near 0); stops drawn
+given the release (``release: conditioned``); the tilt limit at 50, 55 or 75 deg; 64 runs a
+dataset instead of the design's (a bias of the estimator's finite sample shrinks as 1/runs, a
+misspecified term's does not); and ``model*``, the bench writing logs from the likelihood's own
+model (MODEL), at the design's limit, at 50 and 55 deg and with 64 runs.
+
+The ``paired_*`` arms draw their logs by one release procedure on the same draws (PAIRED): the
+bench's (a failed release tilts on by a reading, a layer that fails up to the limit is held
+there), the stop drawn given the release (the likelihood's model), and the bench's released at
+the last reading below the limit (no layer held by failed releases); on the design's logs, on
+exact ones (EXACT), or with one of the reading, the run effect and the spill switched off.  Their
+differences from ``--reference paired_tilt_on`` are what the procedure's piece does to the fit.
 
 One process; prints, per arm and curve, theta2's bias with its standard error, the coverage of
 its 95 % interval, and its mean difference from the reported fit on the same replicates.
 
 Usage (from the repository root):
     .venv/bin/python benchmarks/theta2_bias.py [--design tilt_limit] [--replicates 60]
-        [--arms reported,no_censoring] [--out rows.csv]
+        [--arms reported,no_censoring] [--first 0] [--reference reported] [--out rows.csv]
 """
 
 from __future__ import annotations
@@ -263,7 +271,8 @@ def main() -> None:
         if args.out:  # every replicate's rows written as it ends: a long run can be read early
             pd.DataFrame(rows).to_csv(args.out, index=False)
         if progress:
-            line = f"\rreplicate {r + 1 - args.first}/{args.replicates}, {time.perf_counter() - started:.0f} s"
+            seconds = time.perf_counter() - started
+            line = f"\rreplicate {r + 1 - args.first}/{args.replicates}, {seconds:.0f} s"
             print(line, end="", file=sys.stderr)
     if progress:
         print(file=sys.stderr)
