@@ -28,6 +28,7 @@ Usage (from the repository root):
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import sys
 import time
@@ -147,6 +148,47 @@ def _paired_bench(mode: str):
     return stop_noise, tilt
 
 
+def _counting_tilt(counts: collections.Counter):
+    """The bench's ``_tilt_to_avalanche`` (its draws in its order, no contamination) counting
+    what happens at the release: held runs, held ones whose trigger lay at or below the limit
+    (held by failed releases), avalanches after k failed releases, triggers below the angle
+    already reached (clamped) and those logged two or more readings above it."""
+
+    def tilt(h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise):
+        trigger_noise, stop_noise, contamination = noise
+        contamination()  # no share in these designs: draws nothing
+        trigger = simulate._theta_start(h_mm, start, law) + trigger_noise()
+        clamped, angle, failed = trigger < angle_deg, max(angle_deg, trigger), 0
+        while angle <= max_angle_deg:
+            h_after = simulate._h_stop(angle + stop_noise(angle, h_mm), stop, law)
+            if h_after < h_mm:
+                counts.update(
+                    avalanches=1,
+                    after_failed_releases=failed > 0,
+                    clamped=clamped,
+                    clamped_logged_2_readings_above=clamped and failed >= 2,
+                )
+                counts[f"failed_releases_{failed}"] += 1
+                return angle, max(h_after, 0.0), ""
+            angle, failed = angle + step_deg, failed + 1
+        counts.update(held=1, held_by_failed_releases=trigger <= max_angle_deg)
+        return max_angle_deg, None, ""
+
+    return tilt
+
+
+def tally(truths: list[dict]) -> collections.Counter:
+    """What happens at the release in the bench's own procedure on these replicates' truths."""
+    counts: collections.Counter = collections.Counter()
+    simulate._tilt_to_avalanche = _counting_tilt(counts)
+    try:
+        for truth in truths:
+            simulate_replicate(truth)
+    finally:
+        simulate._tilt_to_avalanche = REAL_BENCH[1]
+    return counts
+
+
 def _planes(datasets):
     return [
         plane_data(d, ds.metadata, thickness_points(ds), run_ends(ds))
@@ -250,6 +292,9 @@ def main() -> None:
     parser.add_argument("--arms", default=",".join([*SAME_LOGS, *BENCH]))
     parser.add_argument("--reference", default="reported", help="the arm differences are from")
     parser.add_argument("--out", type=Path, default=None, help="write the rows here")
+    parser.add_argument(
+        "--tally", action="store_true", help="count what the bench does at the release; no fits"
+    )
     args = parser.parse_args()
     arms = args.arms.split(",")
     unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH) - set(PAIRED))
@@ -262,6 +307,12 @@ def main() -> None:
     calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
     design = resolve_designs(config["study"]["designs"])[args.design]
     seed = config["study"]["seed"]
+    if args.tally:
+        replicates = range(args.first, args.first + args.replicates)
+        counts = tally([replicate_truth(calibration, r, seed, design=design) for r in replicates])
+        for key, value in sorted(counts.items()):
+            print(f"{key}: {value}")
+        return
     progress, started, rows = sys.stderr.isatty(), time.perf_counter(), []
     for r in range(args.first, args.first + args.replicates):
         truth = replicate_truth(calibration, r, seed, design=design)
