@@ -56,6 +56,7 @@ SAME_LOGS = {
     "no_clamp": {"clamp": False},
     "truth_starts": {},
     "no_mixture": {"contamination": False},
+    "laplace_step": {},
 }
 # The bench made to write logs from the likelihood's own model: the stop drawn given the release
 # (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no
@@ -212,11 +213,48 @@ def _truth_starts(truths):
     return starts
 
 
+def _laplace_step(fit) -> np.ndarray:
+    """The fixed parameters moved by one Newton step from the fit (the joint mode of parameters
+    and run effects) towards the mode of the Laplace approximation of the run effects' integral:
+    the objective gains half the sum over runs of log H_r, H_r the Gauss-Newton curvature in the
+    run's effect (its points' and its penalty's squared derivatives), which the joint mode
+    leaves out.  Its gradient in the fixed parameters by central differences at the run effects
+    found, the step -covariance . gradient."""
+    design = fit.design
+    sigma = np.empty(len(design.sigma_keys))
+    for key, gi in design.sigma_of.items():
+        sigma[gi] = fit.sigma_deg[key][0]
+    rel_sd = fit.packing["rel_sd"] if fit.packing["estimated"] else 0.0
+    run_sd = design.run_rel_sd(rel_sd)
+
+    def half_log_det(v):
+        jac = design.jacobian(v, sigma, run_sd)
+        curvature = np.asarray(jac.multiply(jac).sum(axis=0)).ravel()[design.n_fixed :]
+        return 0.5 * float(np.sum(np.log(curvature)))
+
+    grad = np.zeros(fit.values.size)
+    for k in range(fit.values.size):
+        step = np.zeros(fit.values.size)
+        step[k] = 1e-4
+        grad[k] = (half_log_det(fit.values + step) - half_log_det(fit.values - step)) / 2e-4
+    # The run effects follow the fixed parameters (their joint mode): d delta / d theta =
+    # -H_dd^-1 H_dt from the Gauss-Newton information.
+    jac = design.jacobian(fit.values, sigma, run_sd)
+    info = (jac.T @ jac).toarray()
+    n = design.n_fixed
+    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
+    grad = grad[:n] + follow.T @ grad[n:]
+    return fit.values[: design.n_fixed] - fit.covariance @ grad
+
+
 def _rows(arm, replicate, fits, truths):
     out = []
     for fit in fits:
         bottom = next(p.plane for p in fit.design.planes if p.x == 0)
-        for g in fit.group_table():
+        moved = _laplace_step(fit) if arm == "laplace_step" else None
+        for ci, g in enumerate(fit.group_table()):
+            if moved is not None:
+                g["theta2_deg"] = float(moved[3 * ci + 1])
             true = truths[bottom]["curves"][g["curve"]]["theta2_deg"]
             out.append(
                 {
