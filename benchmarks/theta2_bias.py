@@ -42,6 +42,7 @@ from scipy import special
 from fakirplane.bench import simulate
 from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
+from fakirplane.science.likelihood.laplace import laplace_step, noise_of
 from fakirplane.science.likelihood.series import fit_likelihood, plane_data
 from fakirplane.science.stats import Z95
 from fakirplane.science.thickness.weighings import thickness_points
@@ -214,37 +215,8 @@ def _truth_starts(truths):
 
 
 def _laplace_step(fit) -> np.ndarray:
-    """The fixed parameters moved by one Newton step from the fit (the joint mode of parameters
-    and run effects) towards the mode of the Laplace approximation of the run effects' integral:
-    the objective gains half the sum over runs of log H_r, H_r the Gauss-Newton curvature in the
-    run's effect (its points' and its penalty's squared derivatives), which the joint mode
-    leaves out.  Its gradient in the fixed parameters by central differences at the run effects
-    found, the step -covariance . gradient."""
-    design = fit.design
-    sigma = np.empty(len(design.sigma_keys))
-    for key, gi in design.sigma_of.items():
-        sigma[gi] = fit.sigma_deg[key][0]
-    rel_sd = fit.packing["rel_sd"] if fit.packing["estimated"] else 0.0
-    run_sd = design.run_rel_sd(rel_sd)
-
-    def half_log_det(v):
-        jac = design.jacobian(v, sigma, run_sd)
-        curvature = np.asarray(jac.multiply(jac).sum(axis=0)).ravel()[design.n_fixed :]
-        return 0.5 * float(np.sum(np.log(curvature)))
-
-    grad = np.zeros(fit.values.size)
-    for k in range(fit.values.size):
-        step = np.zeros(fit.values.size)
-        step[k] = 1e-4
-        grad[k] = (half_log_det(fit.values + step) - half_log_det(fit.values - step)) / 2e-4
-    # The run effects follow the fixed parameters (their joint mode): d delta / d theta =
-    # -H_dd^-1 H_dt from the Gauss-Newton information.
-    jac = design.jacobian(fit.values, sigma, run_sd)
-    info = (jac.T @ jac).toarray()
-    n = design.n_fixed
-    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
-    grad = grad[:n] + follow.T @ grad[n:]
-    return fit.values[: design.n_fixed] - fit.covariance @ grad
+    """The fit's fixed parameters one step towards the run effects' Laplace mode."""
+    return laplace_step(fit.design, fit.values, fit.covariance, *noise_of(fit))
 
 
 def _rows(arm, replicate, fits, truths):
