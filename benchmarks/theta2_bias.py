@@ -2,34 +2,47 @@
 
 Arms on the same simulated logs (paired with the reported fit): the reported likelihood; without
 the release truncation term (``truncation=False``); without the left-censored starts
-(``clamp=False``); started from the true values.  Arms whose logs differ in one bench piece
-(the same truths and seeds): no run-shared packing error (sd 1e-4, stated); an angle reading of
-1e-4 deg (no quantisation, the sigma floor near 0); stops drawn given the release (``release:
-conditioned``); the tilt limit at 75 deg (no run held at it, every curve measured up to
-theta2); 64 runs a dataset instead of the design's (a bias of the estimator's finite sample
-shrinks as 1/runs, a misspecified term's does not).
+(``clamp=False``); started from the true values; without the contamination mixture.  Arms whose
+logs differ in one bench piece (the same truths and seeds): no run-shared packing error (sd 1e-4,
+stated); an angle reading of 1e-4 deg (no quantisation, the sigma floor near 0); stops drawn
+given the release (``release: conditioned``); the tilt limit at 50, 55 or 75 deg; 64 runs a
+dataset instead of the design's (a bias of the estimator's finite sample shrinks as 1/runs, a
+misspecified term's does not); and ``model*``, the bench writing logs from the likelihood's own
+model (MODEL), at the design's limit, at 50 and 55 deg and with 64 runs.
+
+The ``paired_*`` arms draw their logs by one release procedure on the same draws (PAIRED): the
+bench's (a failed release tilts on by a reading, a layer that fails up to the limit is held
+there), the stop drawn given the release (the likelihood's model), and the bench's released at
+the last reading below the limit (no layer held by failed releases); on the design's logs, on
+exact ones (EXACT), or with one of the reading, the run effect and the spill switched off.  Their
+differences from ``--reference paired_tilt_on`` are what the procedure's piece does to the fit.
 
 One process; prints, per arm and curve, theta2's bias with its standard error, the coverage of
 its 95 % interval, and its mean difference from the reported fit on the same replicates.
 
 Usage (from the repository root):
     .venv/bin/python benchmarks/theta2_bias.py [--design tilt_limit] [--replicates 60]
-        [--arms reported,no_censoring] [--out rows.csv]
+        [--arms reported,no_censoring] [--first 0] [--reference reported] [--out rows.csv]
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import yaml
+from scipy import special
 
+from fakirplane.bench import simulate
 from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
+from fakirplane.science.likelihood.laplace import laplace_step, noise_of
 from fakirplane.science.likelihood.series import fit_likelihood, plane_data
 from fakirplane.science.stats import Z95
 from fakirplane.science.thickness.weighings import thickness_points
@@ -43,6 +56,18 @@ SAME_LOGS = {
     "no_truncation": {"truncation": False},
     "no_clamp": {"clamp": False},
     "truth_starts": {},
+    "no_mixture": {"contamination": False},
+    "laplace_step": {},
+}
+# The bench made to write logs from the likelihood's own model: the stop drawn given the release
+# (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no
+# run-shared packing error and no spill; only the tilt limit and the runs then vary.
+MODEL = {
+    "release": "conditioned",
+    "angle_resolution_deg": 1e-4,
+    "packing_fraction_sd": 1e-4,
+    "spill_fraction_min": 0.0,
+    "spill_fraction_max": 0.0,
 }
 # Arms whose logs the bench writes with one parameter changed.
 BENCH = {
@@ -51,8 +76,119 @@ BENCH = {
     "release_conditioned": {"release": "conditioned"},
     "no_censoring": {"max_angle_deg": 75.0},
     "runs_64": {"n_runs": 64},
+    "model": MODEL,
+    "model_limit_50": {**MODEL, "max_angle_deg": 50.0},
+    "model_limit_55": {**MODEL, "max_angle_deg": 55.0},
+    "model_runs_64": {**MODEL, "n_runs": 64},
+    "limit_50": {"max_angle_deg": 50.0},
+    "limit_55": {"max_angle_deg": 55.0},
+}
+# Arms whose logs come from one procedure at the release, the same draws in each (paired), and
+# bench parameters: the bench's procedure (a failed release tilts on by one reading, a layer
+# that fails up to the limit is held there), the stop drawn given the release at the
+# avalanche's angle (the likelihood's model, no failed release), and the bench's but released
+# at the last reading below the limit (no layer held by failed releases); each on the design's
+# logs or on exact ones (EXACT: no quantisation, run-shared packing error or spill).
+EXACT = {k: v for k, v in MODEL.items() if k != "release"}
+PAIRED = {
+    "paired_tilt_on": ("tilt_on", {}),
+    "paired_conditioned": ("conditioned", {}),
+    "paired_not_held": ("not_held", {}),
+    "paired_tilt_on_exact": ("tilt_on", EXACT),
+    "paired_model": ("conditioned", EXACT),
+    "paired_fine_reading": ("tilt_on", {"angle_resolution_deg": 1e-4}),
+    "paired_no_run_effect": ("tilt_on", {"packing_fraction_sd": 1e-4}),
+    "paired_no_spill": ("tilt_on", {"spill_fraction_min": 0.0, "spill_fraction_max": 0.0}),
 }
 REAL_STARTS = likelihood_series.starts
+REAL_BENCH = (simulate._stop_noise, simulate._tilt_to_avalanche)
+
+
+def _paired_bench(mode: str):
+    """The bench's stop draw and tilt with the release done by ``mode`` (PAIRED): every mode
+    takes the trigger, the first release draw (a uniform) and the spill from the bench's stream,
+    the later release draws of a failed release from a stream of their own, so that the logs of
+    the modes differ only where a release failed."""
+
+    def stop_noise(p, rng, stop, law):
+        side = np.random.default_rng(int(rng.integers(2**32)))
+        sd = p["stop_sd_deg"]
+
+        def draw(angle, h, first=True, conditioned=False):
+            u = float(rng.random() if first else side.random())
+            if not conditioned:
+                return sd * float(special.ndtri(u))
+            lo = (simulate._theta_start(h, stop, law) - angle) / sd
+            if lo > 8.0:
+                return sd * lo  # on the stop curve at h: not released (as the bench)
+            low = special.ndtr(lo)
+            return sd * float(special.ndtri(low + u * (1.0 - low)))
+
+        return draw
+
+    def tilt(h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise):
+        trigger_noise, stop_draw, contamination = noise
+        contamination()  # no share in these designs: draws nothing
+        angle_deg = max(angle_deg, simulate._theta_start(h_mm, start, law) + trigger_noise())
+        first = True
+        while angle_deg <= max_angle_deg:
+            last = angle_deg + step_deg > max_angle_deg
+            conditioned = mode == "conditioned" or (mode == "not_held" and last and not first)
+            h_after = simulate._h_stop(
+                angle_deg + stop_draw(angle_deg, h_mm, first, conditioned), stop, law
+            )
+            if h_after >= h_mm and mode == "not_held" and last and first:
+                h_after = simulate._h_stop(
+                    angle_deg + stop_draw(angle_deg, h_mm, False, True), stop, law
+                )
+            first = False
+            if h_after < h_mm:
+                return angle_deg, max(h_after, 0.0), ""
+            angle_deg += step_deg
+        return max_angle_deg, None, ""
+
+    return stop_noise, tilt
+
+
+def _counting_tilt(counts: collections.Counter):
+    """The bench's ``_tilt_to_avalanche`` (its draws in its order, no contamination) counting
+    what happens at the release: held runs, held ones whose trigger lay at or below the limit
+    (held by failed releases), avalanches after k failed releases, triggers below the angle
+    already reached (clamped) and those logged two or more readings above it."""
+
+    def tilt(h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise):
+        trigger_noise, stop_noise, contamination = noise
+        contamination()  # no share in these designs: draws nothing
+        trigger = simulate._theta_start(h_mm, start, law) + trigger_noise()
+        clamped, angle, failed = trigger < angle_deg, max(angle_deg, trigger), 0
+        while angle <= max_angle_deg:
+            h_after = simulate._h_stop(angle + stop_noise(angle, h_mm), stop, law)
+            if h_after < h_mm:
+                counts.update(
+                    avalanches=1,
+                    after_failed_releases=failed > 0,
+                    clamped=clamped,
+                    clamped_logged_2_readings_above=clamped and failed >= 2,
+                )
+                counts[f"failed_releases_{failed}"] += 1
+                return angle, max(h_after, 0.0), ""
+            angle, failed = angle + step_deg, failed + 1
+        counts.update(held=1, held_by_failed_releases=trigger <= max_angle_deg)
+        return max_angle_deg, None, ""
+
+    return tilt
+
+
+def tally(truths: list[dict]) -> collections.Counter:
+    """What happens at the release in the bench's own procedure on these replicates' truths."""
+    counts: collections.Counter = collections.Counter()
+    simulate._tilt_to_avalanche = _counting_tilt(counts)
+    try:
+        for truth in truths:
+            simulate_replicate(truth)
+    finally:
+        simulate._tilt_to_avalanche = REAL_BENCH[1]
+    return counts
 
 
 def _planes(datasets):
@@ -78,11 +214,19 @@ def _truth_starts(truths):
     return starts
 
 
+def _laplace_step(fit) -> np.ndarray:
+    """The fit's fixed parameters one step towards the run effects' Laplace mode."""
+    return laplace_step(fit.design, fit.values, fit.covariance, *noise_of(fit))
+
+
 def _rows(arm, replicate, fits, truths):
     out = []
     for fit in fits:
         bottom = next(p.plane for p in fit.design.planes if p.x == 0)
-        for g in fit.group_table():
+        moved = _laplace_step(fit) if arm == "laplace_step" else None
+        for ci, g in enumerate(fit.group_table()):
+            if moved is not None:
+                g["theta2_deg"] = float(moved[3 * ci + 1])
             true = truths[bottom]["curves"][g["curve"]]["theta2_deg"]
             out.append(
                 {
@@ -107,16 +251,26 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
             )
         finally:
             likelihood_series.starts = REAL_STARTS
+    if arm in PAIRED:
+        mode, changed = PAIRED[arm]
+        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(mode)
+        try:
+            logs, logs_truths = simulate_replicate(
+                {**truth, "defaults": {**truth["defaults"], **changed}}
+            )
+        finally:
+            simulate._stop_noise, simulate._tilt_to_avalanche = REAL_BENCH
+        return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
     changed = {**truth, "defaults": {**truth["defaults"], **BENCH[arm]}}
     logs, logs_truths = simulate_replicate(changed)
     return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
 
 
-def summary(rows: pd.DataFrame) -> pd.DataFrame:
+def summary(rows: pd.DataFrame, reference: str = "reported") -> pd.DataFrame:
     """Per arm and curve: bias, its se, coverage, and the mean paired difference from the
-    reported arm (with its se)."""
+    ``reference`` arm (with its se)."""
     key = ["replicate", "grain_diameter_mm", "curve"]
-    reported = rows[rows["arm"] == "reported"].set_index(key)["error_deg"]
+    reported = rows[rows["arm"] == reference].set_index(key)["error_deg"]
     out = []
     for (arm, curve), g in rows.groupby(["arm", "curve"], sort=False):
         error = g.set_index(key)["error_deg"]
@@ -144,34 +298,47 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--design", default="tilt_limit")
     parser.add_argument("--replicates", type=int, default=60)
+    parser.add_argument("--first", type=int, default=0, help="the first replicate's number")
     parser.add_argument("--arms", default=",".join([*SAME_LOGS, *BENCH]))
+    parser.add_argument("--reference", default="reported", help="the arm differences are from")
     parser.add_argument("--out", type=Path, default=None, help="write the rows here")
+    parser.add_argument(
+        "--tally", action="store_true", help="count what the bench does at the release; no fits"
+    )
     args = parser.parse_args()
     arms = args.arms.split(",")
-    unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH))
+    unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH) - set(PAIRED))
     if unknown:
         parser.error(
-            f"unknown arm(s) {', '.join(unknown)}; known: {', '.join([*SAME_LOGS, *BENCH])}"
+            f"unknown arm(s) {', '.join(unknown)}; known: "
+            f"{', '.join([*SAME_LOGS, *BENCH, *PAIRED])}"
         )
     config = yaml.safe_load((REPO / "config/config.yaml").read_text())
     calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
     design = resolve_designs(config["study"]["designs"])[args.design]
     seed = config["study"]["seed"]
+    if args.tally:
+        replicates = range(args.first, args.first + args.replicates)
+        counts = tally([replicate_truth(calibration, r, seed, design=design) for r in replicates])
+        for key, value in sorted(counts.items()):
+            print(f"{key}: {value}")
+        return
     progress, started, rows = sys.stderr.isatty(), time.perf_counter(), []
-    for r in range(args.replicates):
+    for r in range(args.first, args.first + args.replicates):
         truth = replicate_truth(calibration, r, seed, design=design)
         datasets, truths = simulate_replicate(truth)
         for arm in arms:
             rows += _fit_arm(arm, r, truth, datasets, truths)
+        if args.out:  # every replicate's rows written as it ends: a long run can be read early
+            pd.DataFrame(rows).to_csv(args.out, index=False)
         if progress:
-            line = f"\rreplicate {r + 1}/{args.replicates}, {time.perf_counter() - started:.0f} s"
+            seconds = time.perf_counter() - started
+            line = f"\rreplicate {r + 1 - args.first}/{args.replicates}, {seconds:.0f} s"
             print(line, end="", file=sys.stderr)
     if progress:
         print(file=sys.stderr)
     frame = pd.DataFrame(rows)
-    if args.out:
-        frame.to_csv(args.out, index=False)
-    print(summary(frame).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
+    print(summary(frame, args.reference).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
 
 
 if __name__ == "__main__":
