@@ -833,24 +833,25 @@ def test_captions_state_what_each_figure_draws_of_the_data():
 
     config = {"forest": {"reference_grain_diameter_mm": None}, "figures": {}}
     newcomer = Context(config, build_catalog(entries_of({0.6: [None, 10.0]})))
-    assert "for d_g = 0.6 mm;" in caption_of("fig2", newcomer)
+    assert "without nails for d_g = 0.6 mm. Open" in caption_of("fig2", newcomer)
     fig4 = caption_of("fig4", newcomer)
     assert (
-        "of d_g = 0.6 mm on the plane without nails and on its one fakir plane (Delta = 10 mm)"
+        "for d_g = 0.6 mm on the plane without nails and on its fakir plane (Delta = 10.00 mm)."
         in fig4
     )
     assert "0.75" not in fig4
     fig5 = caption_of("fig5", newcomer)
-    assert "for the one nail spacing (Delta = 10 mm)" in fig5
+    assert "for the spacing (Delta = 10.00 mm);" in fig5
     # one plane: the captions quoting the collapse say that its scatter is unknown
     for name in ("fig5", "fig6", "fig8"):
         assert "unknown (1 plane, fewer than 3)" in caption_of(name, newcomer), name
         assert "tau = 0" in caption_of(name, newcomer), name
+    assert caption_of("fig8", newcomer).startswith("Fig. 8: Forest scenario (none configured):")
     paper = {g: [None, 14.1421, 7.0711] for g in (0.13, 0.2, 0.33, 0.5, 0.75, 1.0, 1.2)}
     bundled = Context(config, build_catalog(entries_of(paper)))
-    assert "for d_g = 0.33, 0.75 and 1.2 mm;" in caption_of("fig2", bundled)
-    assert "on its two fakir planes (Delta = 14.1 and 7.07 mm)" in caption_of("fig4", bundled)
-    assert "for the two nail spacings (Delta = 14.1 and 7.07 mm)" in caption_of("fig5", bundled)
+    assert "for d_g = 0.33, 0.75 and 1.2 mm. Open" in caption_of("fig2", bundled)
+    assert "on the two fakir planes (Delta = 14.14 and 7.07 mm)." in caption_of("fig4", bundled)
+    assert "for the two spacings (Delta = 14.14 and 7.07 mm);" in caption_of("fig5", bundled)
     for name in ("fig5", "fig6", "fig8"):
         assert "unknown" not in caption_of(name, bundled), name
     # a caption that draws nothing of the data stays as declared

@@ -60,7 +60,9 @@ def dummy_macros() -> dict:
     """A value of the right kind for every macro the report uses."""
     values: dict = {}
     for i, (key, macro) in enumerate(macros.MACROS.items()):
-        if macro.format == macros.TEXT:
+        if key.endswith("_with_noun"):  # a count and its noun, as words.plural writes them
+            values[key] = f"{10 + i} items"
+        elif macro.format == macros.TEXT:
             values[key] = f"{key} text with 50% of_specials & more."
         elif macro.format == macros.INTEGER:
             values[key] = 10 + i
@@ -446,6 +448,17 @@ def rendered_values(**changes) -> dict[str, str]:
     return {m.group(1): m.group(2) for m in found if m}
 
 
+def newcomer_context():
+    """The figures' context of the newcomer's catalog (its one forest scenario)."""
+    from test_figures import entries_of
+
+    from fakirplane.domain import build_catalog
+    from fakirplane.report.figures import Context
+
+    config = {"forest": {"scenarios": {"trunks_rocks": {}}}, "figures": {}}
+    return Context(config, build_catalog(entries_of({0.6: [None, 10.0]})))
+
+
 def newcomer_results() -> dict:
     """One grain size that is not the paper's, d_g = 0.6 mm, on the plane without nails and
     one fakir plane at 10 mm, simulated, compared with nothing."""
@@ -465,8 +478,8 @@ def newcomer_results() -> dict:
     per_spacing = [{"nail_spacing_mm": 10.0, "slope_per_mm": 0.066, "slope_ci95": [0.06, 0.072]}]
     collapse = {**base["collapse"], "per_spacing": per_spacing, "n_planes": 1,
                 "scatter_estimated": False, "tau": 0.0, "tau_ci95": None}  # fmt: skip
-    design = {"compares_with_paper": False, "paper_design": False, "fig2_grains_mm": [0.6],
-              "fig4_grain_mm": 0.6}  # fmt: skip
+    design = {"compares_with_paper": False, "paper_design": False,
+              "caption_facts": newcomer_context().caption_facts()}  # fmt: skip
     return {
         "fits": fits,
         "collapse": collapse,
@@ -507,16 +520,21 @@ def test_the_text_of_a_design_that_is_not_the_papers_claims_only_what_it_support
     assert "for one grain size, $\\dg=0.60$\\,mm" in flat
     assert "the fakir plane has a spacing of 10.00\\,mm" in flat
     assert "shows one grain size, and fig." in flat
-    assert "for $d_g=0.6$\\,mm. Open symbols" in flat
-    assert "for $\\dg=0.6$\\,mm on the plane without nails and on its fakir plane." in flat
-    assert "for the spacing; open symbols" in flat
+    assert "for $\\dg=0.6$\\,mm. Open symbols" in flat
+    assert (
+        "for $\\dg=0.6$\\,mm on the plane without nails and on its fakir plane ($\\Delta=10.00$"
+        in flat
+    )
+    assert "for the spacing ($\\Delta=10.00$\\,mm); open symbols" in flat
+    # a count and its noun agree (words.plural)
+    assert "Of 1 curve, " in flat and "1 curves" not in flat
     assert "0.066\\,mm$^{-1}$ [0.060,\\,0.072] at $\\Delta=10.00$\\,mm" in flat
     assert "The logs analysed here are \\emph{synthetic}: a simulator wrote them." in flat
     assert "fits the collapse of the nail effect" in flat
     # one plane: the slope's interval assumes the planes on the line, wherever it is quoted
     caveat = "unknown (1 plane, fewer than 3)"
     assert flat.count(caveat) >= 4, flat.count(caveat)
-    assert "On these logs $s=5.50$ [5.10,\\,5.90] over 1 plane(s) (the scatter" in flat.replace(
+    assert "On these logs $s=5.50$ [5.10,\\,5.90] over 1 plane (the scatter" in flat.replace(
         "\\CI{5.10}{5.90}", "[5.10,\\,5.90]"
     )
 
@@ -537,6 +555,7 @@ def test_the_text_of_the_papers_design_keeps_its_comparisons():
     assert "gives the last column of table~\\ref{tab:validation}. Figure" in text
     assert "All points fall on one line in that variable (fig." in text
     assert "a flowing depth of about one grain, as the paper concluded." in text
-    assert "for $d_g=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
+    assert "for $\\dg=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
+    assert "on the two fakir planes ($\\Delta=14.14$ and 7.07\\,mm)" in text
     assert "Of the 3 published values that the pipeline reproduces, 2 lie within" in text
     assert "against 5.5 in the original work, and it adds" in text

@@ -294,7 +294,7 @@ def stand_in_results() -> dict:
         "settings": {"software_version": "0.1.0", "uncertainty_method": "profile",
                      "alpha": 5.0, "alpha_sd": 1.0,
                      "design": {"compares_with_paper": True, "paper_design": True,
-                                "fig2_grains_mm": [0.33, 0.75, 1.2], "fig4_grain_mm": 0.75}},
+                                "caption_facts": PAPER_CAPTION_FACTS}},
         "study": {
             "values": {
                 **study_plan.manuscript_values(Path("no/such/table.csv"))["values"],
@@ -303,6 +303,17 @@ def stand_in_results() -> dict:
             "rows": [],
         },
     }  # fmt: skip
+
+
+# What the figures of the paper's design draw (figures.Context.caption_facts of its catalog).
+PAPER_CAPTION_FACTS = {
+    "fig2_grains_mm": [0.33, 0.75, 1.2],
+    "fig4_grain_mm": 0.75,
+    "fig4_spacings_mm": [14.1421, 7.0711],
+    "spacings_mm": [14.1421, 7.0711],
+    "n_collapse_planes": 14,
+    "forest_scenario": "trunks_rocks",
+}
 
 
 def test_manuscript_values_compute_every_registered_macro_from_the_results():

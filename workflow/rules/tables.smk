@@ -37,8 +37,8 @@ rule tables:
         design={
             "compares_with_paper": bool(VALIDATION_TABLE),
             "paper_design": datasets_are_the_papers(CATALOG),
-            "fig2_grains_mm": FIGURE_CONTEXT.fig2_grains_mm(),
-            "fig4_grain_mm": FIGURE_CONTEXT.fig4_grain_mm(),
+            # what the figures draw: the captions are written from it (report.captions)
+            "caption_facts": FIGURE_CONTEXT.caption_facts(),
         },
         config_values={
             "law": config["law"],

@@ -8,24 +8,25 @@ data (``\\SpacingsMm``).  The rules behind the flags are the domain's
 (``domain.compares_with_paper``, ``domain.datasets_are_the_papers``,
 ``domain.shows_papers_grains``, ``domain.scatter_caveat``); the workflow evaluates the ones that
 need the catalog while it builds its graph and hands them to the tables job as the settings'
-``design``: ``compares_with_paper`` and ``paper_design`` (the two rules), ``fig2_grains_mm`` and
-``fig4_grain_mm`` (the grain sizes the figures draw).  Each function here takes the macros'
-``Results``.
+``design``: ``compares_with_paper`` and ``paper_design`` (the two rules) and ``caption_facts``
+(what the figures draw of the data, ``figures.Context.caption_facts``: the captions of the
+manuscript are written from them by the same functions as the report's).  Each function here
+takes the macros' ``Results``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..domain import (
     fakir_rows,
     grain_key,
     parse_flag,
-    same_grain,
     scatter_caveat,
     shows_papers_grains,
 )
+from .figures import caption_tex
 from .latex import TexSafe
 from .words import listing, number_word, plural
 
@@ -59,24 +60,24 @@ def scatter_estimated(r: Any) -> int:
     return int(scatter_caveat(r.collapse) is None)
 
 
+def _fig2_grains_mm(r: Any) -> list[float]:
+    return _design(r)["caption_facts"]["fig2_grains_mm"]
+
+
 def fig2_as_paper(r: Any) -> int:
     """1 when Fig. 2 draws the paper's three grain sizes (its equivalence claim holds)."""
-    return int(shows_papers_grains(_design(r)["fig2_grains_mm"]))
-
-
-def fig2_grains(r: Any) -> TexSafe:
-    """The grain sizes Fig. 2 draws, d_g in math: '$d_g=0.33$, 0.75 and 1.2'."""
-    grains = [f"{g:g}" for g in _design(r)["fig2_grains_mm"]]
-    return TexSafe(listing([f"$d_g={grains[0]}$", *grains[1:]]))
+    return int(shows_papers_grains(_fig2_grains_mm(r)))
 
 
 def fig2_shows(r: Any) -> str:
     """What Fig. 2 shows: 'three grain sizes', 'one grain size'."""
-    return plural(len(_design(r)["fig2_grains_mm"]), "grain size")
+    return plural(len(_fig2_grains_mm(r)), "grain size")
 
 
-def fig4_grain_mm(r: Any) -> str:
-    return f"{_design(r)['fig4_grain_mm']:g}"
+def caption(name: str) -> Callable[[Any], TexSafe]:
+    """The manuscript's caption of figure ``name``: its module's words (as the report's), in
+    TeX, from the facts the workflow handed over."""
+    return lambda r: caption_tex(name, _design(r)["caption_facts"])
 
 
 def _planes(fits: Any) -> list[tuple[float, float, float]]:
@@ -119,16 +120,6 @@ def fakir_planes_word(r: Any) -> str:
 def spacings_mm(r: Any) -> str:
     """The planes' spacings, widest first: '14.14 and 7.07'."""
     return listing(f"{s:.2f}" for _, s in fakir_planes(r)) if fakir_planes(r) else "--"
-
-
-def fig4_planes(r: Any) -> str:
-    """The fakir planes Fig. 4's grain size is drawn on: 'the two fakir planes', 'its fakir
-    plane'."""
-    grain = _design(r)["fig4_grain_mm"]
-    n = sum(1 for g, _, _ in _planes(r.fits) if same_grain(g, grain))
-    if n == 1:
-        return "its fakir plane"
-    return f"the {number_word(n)} fakir planes"
 
 
 def per_spacing_slopes(r: Any) -> TexSafe:

@@ -11,8 +11,8 @@ of None means "not measured" and prints "--"; NaN means "not identified" and pri
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
@@ -23,18 +23,10 @@ from ..domain import bottom_rows, grain_key, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from . import design_macros as dm
-from .latex import (
-    MISSING,
-    NOT_IDENTIFIED,
-    TexSafe,
-    as_bool,
-    fmt,
-    fmt_int,
-    fmt_sig,
-    macro_name,
-    render_template,
-    tex_escape,
-)
+from .figures import data_captions
+from .latex import TexSafe, as_bool, render_template, tex_escape
+from .macro_kinds import INTEGER, TEXT, Format, Macro, fixed, registry, significant
+from .words import plural
 
 __all__ = [
     "Format",
@@ -49,49 +41,6 @@ __all__ = [
     "manuscript_values",
     "render_macros",
 ]
-
-
-# --------------------------------------------------------------------------------------------
-# Formats and entries
-# --------------------------------------------------------------------------------------------
-
-_KINDS = ("fixed", "significant", "text", "integer")
-
-
-@dataclass(frozen=True)
-class Format:
-    """How a value is written: ``digits`` decimals (fixed), ``digits`` significant digits, text
-    (escaped; a bool as yes/no) or an exact integer."""
-
-    kind: str
-    digits: int = 0
-
-    def __post_init__(self) -> None:
-        if self.kind not in _KINDS:
-            raise ValueError(f"format kind must be one of {', '.join(_KINDS)}, not {self.kind!r}")
-
-    def render(self, value: Any) -> TexSafe:
-        if value is None:
-            return TexSafe(MISSING)
-        if self.kind == "fixed":
-            return fmt(value, self.digits, missing=NOT_IDENTIFIED)
-        if self.kind == "significant":
-            return fmt_sig(value, self.digits, missing=NOT_IDENTIFIED)
-        if self.kind == "integer":
-            return fmt_int(value)
-        return tex_escape(value)  # as in a template: strings escaped, bools yes/no
-
-
-def fixed(digits: int) -> Format:
-    return Format("fixed", digits)
-
-
-def significant(digits: int) -> Format:
-    return Format("significant", digits)
-
-
-TEXT = Format("text")
-INTEGER = Format("integer")
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,37 +144,6 @@ class Results:
     @property
     def forest_start(self) -> Mapping:
         return self.scenario.get("curves", {}).get("start", {})
-
-
-@dataclass(frozen=True)
-class Macro:
-    """One number (or phrase) of the text: ``\\<name>`` defined from ``compute(results)``."""
-
-    key: str
-    description: str
-    format: Format
-    compute: Callable[[Results], Any] = field(repr=False)
-    name: str = field(init=False)  # the TeX name, without the backslash
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "name", macro_name(self.key))
-
-
-def registry(macros: Iterable[Macro]) -> dict[str, Macro]:
-    """The macros by key; two entries with the same key or the same TeX name are an error."""
-    by_key: dict[str, Macro] = {}
-    by_name: dict[str, str] = {}
-    for macro in macros:
-        if macro.key in by_key:
-            raise ValueError(f"macro key {macro.key!r} is registered twice")
-        if macro.name in by_name:
-            raise ValueError(
-                f"macro keys {by_name[macro.name]!r} and {macro.key!r} both map to "
-                f"\\{macro.name}; rename one"
-            )
-        by_key[macro.key] = macro
-        by_name[macro.name] = macro.key
-    return by_key
 
 
 # --------------------------------------------------------------------------------------------
@@ -522,10 +440,9 @@ _ENTRIES = [
           INTEGER, dm.scatter_estimated),
     Macro("fig2_as_paper", "1 if Fig. 2 draws the paper's three grain sizes", INTEGER,
           dm.fig2_as_paper),
-    Macro("fig2_grains", "the grain sizes of Fig. 2, d_g in math", TEXT, dm.fig2_grains),
-    Macro("fig2_shows", "how many grain sizes it shows, in words", TEXT, dm.fig2_shows),
-    Macro("fig4_grain_mm", "the grain size of Fig. 4, mm", TEXT, dm.fig4_grain_mm),
-    Macro("fig4_planes", "the fakir planes it is drawn on, in words", TEXT, dm.fig4_planes),
+    Macro("fig2_shows", "how many grain sizes Fig. 2 shows, in words", TEXT, dm.fig2_shows),
+    *(Macro(f"{name}_caption", f"the caption of {name} (its module's words, as the report's)",
+            TEXT, dm.caption(name)) for name in data_captions()),
     Macro("n_fakir_planes", "number of fakir planes (D, Delta)", INTEGER, dm.n_fakir_planes),
     Macro("fakir_planes_word", "the same in words", TEXT, dm.fakir_planes_word),
     Macro("design_in_words", "the grain sizes and fakir planes, in words", TEXT,
@@ -535,8 +452,27 @@ _ENTRIES = [
           dm.per_spacing_slopes),
 ]  # fmt: skip
 
+# The counts the text writes with their noun ("Of 14 curves", "1 plane"; words.plural): each
+# count's macro has a twin ``<key>_with_noun``.
+_NOUNS = {"n_datasets": "dataset", "n_runs": "run", "n_points": "point", "n_hc_cases":
+          "combination", "n_model_comparisons": "curve", "n_series_curves": "curve",
+          "n_validated": "published value", "collapse_n_planes": "plane",
+          "estimators_n_designs": "design"}  # fmt: skip
+
+
+def _with_noun(count: Macro, noun: str) -> Macro:
+    def compute(r: Results) -> str | None:
+        n = count.compute(r)
+        return None if n is None else plural(int(n), noun, in_words=False)
+
+    return Macro(f"{count.key}_with_noun", f"{count.description}, with its noun", TEXT, compute)
+
+
+_COUNTS = {m.key: m for m in _ENTRIES}
 # Every macro of the manuscript, by key.
-MACROS: dict[str, Macro] = registry(_ENTRIES)
+MACROS: dict[str, Macro] = registry(
+    [*_ENTRIES, *(_with_noun(_COUNTS[key], noun) for key, noun in _NOUNS.items())]
+)
 
 
 # --------------------------------------------------------------------------------------------

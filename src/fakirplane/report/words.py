@@ -21,6 +21,9 @@ def listing(items: Iterable[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def plural(n: int, noun: str) -> str:
-    """'one plane', 'two planes' (a regular plural)."""
-    return f"{number_word(n)} {noun}{'' if n == 1 else 's'}"
+def plural(n: int, noun: str, plural_noun: str | None = None, *, in_words: bool = True) -> str:
+    """A count with its noun, the one rule of the text: 'one plane', 'two planes', 'no planes';
+    'one grain size', '14 runs' (``in_words=False``: the count in digits, '1 curve').  The plural
+    is regular ('s' added) unless ``plural_noun`` is given ('1 series', '2 series')."""
+    count = number_word(n) if in_words else str(n)
+    return f"{count} {noun if n == 1 else plural_noun or noun + 's'}"

@@ -2,9 +2,11 @@
 
 A figure module (``fakirplane.report.figures.<name>``) declares ``FIGURE = Figure(...)``:
 
-- ``caption``, the text of the report and of the rule's documentation: a string, or a function
-  of the context for a caption that states what the figure draws of the data (its grain sizes,
-  planes, the few-plane caveat); ``caption_of`` gives it;
+- ``caption``, the text of the report and of the rule's documentation: a string, or, for a
+  caption that states what the figure draws of the data (its grain sizes, planes, the few-plane
+  caveat), a function of those facts (``Context.caption_facts``) giving its words once
+  (``report.captions``): ``caption_of`` renders them for the report, ``caption_tex`` for the
+  manuscript (whose ``\\FigTwoCaption`` and so on are written from the same facts);
 - ``inputs(context)``, the result files it plots, by role (the rule's inputs; a figure asks only
   for what it draws, so that ``snakemake results/figures/fig4.pdf`` runs only that figure's
   series);
@@ -28,17 +30,15 @@ from __future__ import annotations
 import copy
 import functools
 import importlib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...domain import (
-    MIN_PLANES_FOR_SCATTER,
     Catalog,
     Plane,
     bottom_grains_mm,
     same_grain,
-    scatter_caveat,
     shown_grain_mm,
     shown_grains_mm,
 )
@@ -141,13 +141,22 @@ class Context:
         planes = {e.plane.key: e.plane for e in groups}
         return [planes[k] for k in sorted(planes, key=lambda k: (-k[1], k[0]))]
 
-    def few_planes_note(self) -> str:
-        """The few-plane caveat of a caption quoting the collapse, or nothing: the collapse has
-        a plane per fakir group, and fewer than domain.MIN_PLANES_FOR_SCATTER leave the planes'
-        scatter about its line unknown (domain.scatter_caveat)."""
-        n = len(self.catalog.fakir_groups())
-        caveat = scatter_caveat({"scatter_estimated": n >= MIN_PLANES_FOR_SCATTER, "n_planes": n})
-        return f" Here {caveat}." if caveat else ""
+    def caption_facts(self) -> dict:
+        """What the data-driven captions state of the data, as plain values (the workflow hands
+        them to the manuscript's macros too, so that both captions say the same): the grain
+        sizes of Figs. 2 and 4, the spacings of Fig. 4's fakir planes and of all (widest
+        first), the planes of the collapse (one per fakir group) and Fig. 8's scenario."""
+        scenarios = sorted(self.config["forest"].get("scenarios") or {})
+        return {
+            "fig2_grains_mm": [float(g) for g in self.fig2_grains_mm()],
+            "fig4_grain_mm": float(self.fig4_grain_mm()),
+            "fig4_spacings_mm": [
+                float(p.nail_spacing_mm) for p in self.fakir_planes(self.fig4_grain_mm())
+            ],
+            "spacings_mm": sorted({float(p.nail_spacing_mm) for p in self.fakir_planes()})[::-1],
+            "n_collapse_planes": len(self.catalog.fakir_groups()),
+            "forest_scenario": scenarios[0] if scenarios else None,
+        }
 
     def series_with_grains(self, grains_mm: Iterable[float]) -> list[str]:
         """The series of these grain sizes (each a grain size of the data)."""
@@ -187,7 +196,7 @@ def _nothing(context: Context) -> dict:
 class Figure:
     """One figure's declaration (the module docstring says what each field is)."""
 
-    caption: str | Callable[[Context], str]
+    caption: str | Callable[[Mapping], Sequence]
     draw: Callable[[Files, Mapping], tuple]
     inputs: Callable[[Context], Files] = field(default=_nothing)
     settings: Callable[[Context], Mapping] = field(default=_nothing)
@@ -269,9 +278,27 @@ def figure_options(given: Mapping) -> dict[str, dict]:
 
 
 def caption_of(name: str, context: Context) -> str:
-    """Figure ``name``'s caption for these data (its declaration's text, or its function's)."""
+    """Figure ``name``'s caption in the report for these data (its declaration's text, or its
+    function's words in plain text after 'Fig. N: ')."""
+    from ..captions import plain_text
+
     caption = figure(name).caption
-    return caption(context) if callable(caption) else caption
+    if not callable(caption):
+        return caption
+    return f"Fig. {name.removeprefix('fig')}: {plain_text(caption(context.caption_facts()))}"
+
+
+def caption_tex(name: str, facts: Mapping):
+    """Figure ``name``'s caption in the manuscript, from the facts of ``Context.caption_facts``
+    (the same words as ``caption_of``; LaTeX numbers the figure)."""
+    from ..captions import latex
+
+    return latex(figure(name).caption(facts))
+
+
+def data_captions() -> list[str]:
+    """The figures whose caption is written from the data (a function, not a string)."""
+    return [name for name in MODULES if callable(figure(name).caption)]
 
 
 def paper_figures() -> list[str]:

@@ -1,6 +1,6 @@
 """Fig. 2: the stability curves of the planes without nails, for the configured grain sizes."""
 
-from ..words import listing
+from ..captions import EQ_LAW, MM, THETA, Caption, H, Sym, listed
 from . import Figure, fits_and_points
 
 
@@ -15,16 +15,20 @@ def draw(files, settings):
     return fig2(*curve_tables(files), settings["grains_mm"])
 
 
-def _caption(context) -> str:
-    grains = listing(f"{g:g}" for g in _grains(context))
-    return (
-        f"Fig. 2: h/d_g against theta without nails for d_g = {grains} mm; open symbols start, "
-        "filled stop; dashed and solid lines are the fits of eq. (1)."
-    )
+def caption(facts) -> Caption:
+    grains = [f"{g:g}" for g in facts["fig2_grains_mm"]]
+    return [
+        "Dimensionless thickness ", Sym("h/d_g", r"$h/\dg$"), " against the angle ", THETA,
+        " on the plane without nails for ",
+        *listed([Sym(f"d_g = {grains[0]}", f"$\\dg={grains[0]}$"), *grains[1:]]), MM,
+        ". Open symbols: starting points; filled symbols: stopping points. Dashed and solid "
+        "lines: fits of ", EQ_LAW, " to the starting and stopping points. Error bars: 95% "
+        "intervals of ", H, ".",
+    ]  # fmt: skip
 
 
 FIGURE = Figure(
-    caption=_caption,
+    caption=caption,
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains(_grains(c))),
     settings=lambda c: {"grains_mm": _grains(c), "law": c.config["law"]},

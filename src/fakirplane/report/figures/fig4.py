@@ -1,6 +1,6 @@
 """Fig. 4: the curves of one grain size without nails and on its fakir planes."""
 
-from ..words import listing, plural
+from ..captions import DELTA, EQ_LAW, LAMBDA, MM, THETA1, THETA2, Caption, Sym, counted, values_mm
 from . import Figure, fits_and_points
 
 
@@ -15,18 +15,22 @@ def draw(files, settings):
     return fig4(*curve_tables(files), settings["grain_mm"])
 
 
-def _caption(context) -> str:
-    planes = context.fakir_planes(_grain(context))
-    spacings = listing(f"{p.nail_spacing_mm:.3g}" for p in planes) if planes else ""
-    on = f"on its {plural(len(planes), 'fakir plane')} (Delta = {spacings} mm)" if planes else ""
-    return (
-        f"Fig. 4: (a) starting and (b) stopping curves of d_g = {_grain(context):g} mm on the "
-        f"plane without nails and {on}, with the fits (theta1 free, theta2 and lambda held)."
-    )
+def caption(facts) -> Caption:
+    spacings = facts["fig4_spacings_mm"]
+    # one plane is "its fakir plane"; a grain size without any is drawn on its bare plane only
+    planes = "its fakir plane" if len(spacings) == 1 else counted(len(spacings), "fakir plane")
+    on = [" and on ", planes, *values_mm(spacings, DELTA)] if spacings else []
+    grain = f"{facts['fig4_grain_mm']:g}"
+    return [
+        Sym("(a) ", "(a)~"), "Starting and ", Sym("(b) ", "(b)~"), "stopping points for ",
+        Sym(f"d_g = {grain}", f"$\\dg={grain}$"), MM, " on the plane without nails", *on,
+        ". Lines: ", EQ_LAW, " with ", THETA2, " and ", LAMBDA, " of the plane without nails "
+        "and ", THETA1, " fitted for each plane.",
+    ]  # fmt: skip
 
 
 FIGURE = Figure(
-    caption=_caption,
+    caption=caption,
     draw=draw,
     inputs=lambda c: fits_and_points(c.series_with_grains([_grain(c)])),
     settings=lambda c: {"grain_mm": _grain(c), "law": c.config["law"]},

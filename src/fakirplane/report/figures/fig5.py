@@ -1,6 +1,6 @@
 """Fig. 5: Delta tan theta1 against the grain size, per nail spacing."""
 
-from ..words import listing, plural
+from ..captions import DELTA, TAN_THETA1, Caption, counted, scatter_note, values_mm
 from . import Figure
 
 INPUTS = {"points": "results/tables/collapse_points.csv", "summary": "results/collapse.json"}
@@ -13,18 +13,18 @@ def draw(files, settings):
     return fig5(*collapse_tables(files))
 
 
-def _caption(context) -> str:
-    spacings = sorted({p.nail_spacing_mm for p in context.fakir_planes()}, reverse=True)
-    return (
-        "Fig. 5: tan theta1 - tan theta1(inf) against d_g for the "
-        f"{plural(len(spacings), 'nail spacing')} (Delta = "
-        f"{listing(f'{s:.3g}' for s in spacings)} mm), with the per-spacing lines through the "
-        f"origin.{context.few_planes_note()}"
-    )
+def caption(facts) -> Caption:
+    spacings = facts["spacings_mm"]
+    return [
+        "Increase of ", TAN_THETA1, " caused by the nails, against the grain diameter, for ",
+        counted(len(spacings), "spacing"), *values_mm(spacings, DELTA),
+        "; open symbols starting, filled symbols stopping. Lines: fits through the origin for "
+        "each spacing", *scatter_note(facts), ". Error bars: 95% intervals.",
+    ]  # fmt: skip
 
 
 FIGURE = Figure(
-    caption=_caption,
+    caption=caption,
     draw=draw,
     inputs=lambda c: INPUTS,
     paper=True,

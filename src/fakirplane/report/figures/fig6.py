@@ -1,5 +1,6 @@
 """Fig. 6: the collapse of Delta tan theta1 onto D d_g / Delta^2."""
 
+from ..captions import Caption, Sym, scatter_note
 from . import Figure
 from .fig5 import INPUTS
 
@@ -11,11 +12,17 @@ def draw(files, settings):
     return fig6(*collapse_tables(files))
 
 
+def caption(facts) -> Caption:
+    return [
+        "The data of ", Sym("Fig. 5", r"fig.~\ref{fig:dtan}"), " against ",
+        Sym("D d_g / Delta^2", r"$D\dg/\Delta^2$"), ". Line: generalised least squares through "
+        "the origin with the scatter of the planes about it, and its 95% band",
+        *scatter_note(facts), ".",
+    ]  # fmt: skip
+
+
 FIGURE = Figure(
-    caption=lambda c: (
-        "Fig. 6: tan theta1 - tan theta1(inf) against D d_g / Delta^2, with the "
-        f"collapse line and its 95% band.{c.few_planes_note()}"
-    ),
+    caption=caption,
     draw=draw,
     inputs=lambda c: INPUTS,
     paper=True,

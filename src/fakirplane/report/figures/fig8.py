@@ -1,5 +1,6 @@
 """Fig. 8: the first forest design scenario of the configuration."""
 
+from ..captions import THETA, Caption, H, Sym, scatter_note
 from . import Figure, series_files
 
 
@@ -45,11 +46,19 @@ def draw(files, settings):
     return fig8(result)
 
 
+def caption(facts) -> Caption:
+    name = facts["forest_scenario"]
+    scenario = [" ", Sym('"', "``"), name, Sym('"', "''")] if name else [" (none configured)"]
+    return [
+        "Forest scenario", *scenario, ": stability thickness ", H, " against slope angle ",
+        THETA, " with and without the forest, for the starting and stopping curves, from ",
+        Sym("eqs. (3) and (4)", r"eqs.~(\ref{eq:forest}) and (\ref{eq:fakirlaw})"),
+        *scatter_note(facts), ".",
+    ]  # fmt: skip
+
+
 FIGURE = Figure(
-    caption=lambda c: (
-        "Fig. 8: a forest design scenario from config: the stability curves "
-        f"h(theta) with and without the forest, start and stop.{c.few_planes_note()}"
-    ),
+    caption=caption,
     draw=draw,
     inputs=_inputs,
     settings=_settings,
