@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -559,3 +560,72 @@ def test_the_text_of_the_papers_design_keeps_its_comparisons():
     assert "on the two fakir planes ($\\Delta=14.14$ and 7.07\\,mm)" in text
     assert "Of the 3 published values that the pipeline reproduces, 2 lie within" in text
     assert "against 5.5 in the original work, and it adds" in text
+
+
+# ---------------------------------------------------------------------------------------------
+# one home for a caption, one rule for a count and its noun
+# ---------------------------------------------------------------------------------------------
+
+
+def test_the_report_and_the_manuscript_write_each_caption_from_one_function(monkeypatch):
+    from fakirplane.report import figures
+    from fakirplane.report.captions import Sym, latex, plain_text
+
+    context = newcomer_context()
+    facts = context.caption_facts()
+    values = rendered_values(**newcomer_results())
+    source = TEX.read_text()
+    names = figures.data_captions()
+    assert names == ["fig2", "fig4", "fig5", "fig6", "fig8"]
+    for name in names:
+        words = figures.figure(name).caption(facts)
+        tex_name = macros.MACROS[f"{name}_caption"].name
+        assert values[tex_name] == latex(words), name
+        assert figures.caption_of(name, context) == f"Fig. {name[3:]}: {plain_text(words)}"
+        # the figure environment quotes the macro and has no caption text of its own
+        assert f"\\caption{{\\{tex_name}}}" in source, name
+    # the same facts in both: d_g = 0.6 mm, its one plane at 10 mm, the collapse of one plane
+    assert "for d_g = 0.6 mm on the plane" in figures.caption_of("fig4", context)
+    assert "for $\\dg=0.6$\\,mm on the plane" in values["FigFourCaption"]
+    for name in ("FigFiveCaption", "FigSixCaption", "FigEightCaption"):
+        assert "unknown (1 plane, fewer than 3)" in values[name], name
+    # one function: a changed caption function changes both captions
+    marked = dataclasses.replace(
+        figures.figure("fig5"),
+        caption=lambda f: ["marked ", Sym("x", "$x$"), f" {f['spacings_mm']}"],
+    )
+    real = figures.figure
+    monkeypatch.setattr(figures, "figure", lambda name: marked if name == "fig5" else real(name))
+    assert figures.caption_of("fig5", context) == "Fig. 5: marked x [10.0]"
+    assert rendered_values(**newcomer_results())["FigFiveCaption"] == "marked $x$ [10.0]"
+
+
+def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():
+    from fakirplane.report.figures import caption_of, caption_tex
+
+    context = newcomer_context()
+    facts = {**context.caption_facts(), "forest_scenario": "slope_1 & 50%"}
+    tex = caption_tex("fig8", facts)
+    assert tex.startswith("Forest scenario ``slope\\_1 \\& 50\\%'': stability thickness $h$")
+    assert "from eqs.~(\\ref{eq:forest}) and (\\ref{eq:fakirlaw})" in tex
+    assert caption_of("fig8", context).startswith('Fig. 8: Forest scenario "trunks_rocks": ')
+    assert "($\\Delta=10.00$\\,mm)" in caption_tex("fig5", facts)
+
+
+def test_a_count_and_its_noun_follow_one_rule():
+    from fakirplane.report.words import plural
+
+    assert plural(1, "curve") == "one curve" and plural(2, "curve") == "two curves"
+    assert plural(0, "plane") == "no planes" and plural(11, "plane") == "11 planes"
+    assert plural(1, "curve", in_words=False) == "1 curve"
+    assert plural(14, "curve", in_words=False) == "14 curves"
+    assert plural(2, "series", "series") == "two series"
+    # each count the text writes before its noun is written by the rule, never as "\N{} nouns"
+    source = re.sub(r"\s+", " ", TEX.read_text())
+    for key, noun in macros._NOUNS.items():
+        name = macros.MACROS[key].name
+        assert not re.search(rf"\\{name}(\{{\}})? {noun}s?\b", source), name
+        assert f"\\{macros.MACROS[f'{key}_with_noun'].name}" in source, name
+    values = rendered_values(**newcomer_results())
+    assert values["NModelComparisonsWithNoun"] == "1 curve"
+    assert values["CollapseNPlanesWithNoun"] == "1 plane"
