@@ -606,9 +606,9 @@ def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():
     context = newcomer_context()
     facts = {**context.caption_facts(), "forest_scenario": "slope_1 & 50%"}
     tex = caption_tex("fig8", facts)
-    assert tex.startswith("Forest scenario ``slope\\_1 \\& 50\\%'': stability thickness $h$")
+    assert tex.startswith("Forest scenario ``slope 1 \\& 50\\%'': stability thickness $h$")
     assert "from eqs.~(\\ref{eq:forest}) and (\\ref{eq:fakirlaw})" in tex
-    assert caption_of("fig8", context).startswith('Fig. 8: Forest scenario "trunks_rocks": ')
+    assert caption_of("fig8", context).startswith('Fig. 8: Forest scenario "trunks rocks": ')
     assert "($\\Delta=10.00$\\,mm)" in caption_tex("fig5", facts)
 
 

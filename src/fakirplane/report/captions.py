@@ -95,6 +95,11 @@ def values_mm(values: Iterable[float], symbol: Sym, digits: int = 2) -> list[str
     return [" (", *listed([math, *rest]), MM, ")"]
 
 
+def scenario_in_words(name: str) -> str:
+    """A forest scenario's name as the text writes it: 'trunks rocks' for trunks_rocks."""
+    return name.replace("_", " ")
+
+
 def counted(n: int, noun: str) -> str:
     """'the spacing' for one, 'the two spacings' for more (a caption names what it draws)."""
     return f"the {noun}" if n == 1 else f"the {plural(n, noun)}"
@@ -109,4 +114,5 @@ __all__ = [
     "listed",
     "values_mm",
     "counted",
+    "scenario_in_words",
 ]

@@ -23,6 +23,7 @@ from ..domain import bottom_rows, grain_key, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from . import design_macros as dm
+from .captions import scenario_in_words
 from .figures import data_captions
 from .latex import TexSafe, as_bool, render_template, tex_escape
 from .macro_kinds import INTEGER, TEXT, Format, Macro, fixed, registry, significant
@@ -405,7 +406,7 @@ _ENTRIES = [
           lambda r: np.nanmax(r.hc_scaling_ratio)),
     # one forest scenario (start curve)
     Macro("forest_scenario", "name of the scenario shown", TEXT,
-          lambda r: r.scenario_name.replace("_", " ")),
+          lambda r: scenario_in_words(r.scenario_name)),
     Macro("forest_obstacle_diameter_mm", "trunk diameter D, mm", fixed(0),
           _forest_input("obstacle_diameter_mm")),
     Macro("forest_spacing_mm", "trunk spacing Delta, mm", fixed(0), _forest_input("spacing_mm")),

@@ -1,6 +1,6 @@
 """Fig. 8: the first forest design scenario of the configuration."""
 
-from ..captions import THETA, Caption, H, Sym, scatter_note
+from ..captions import THETA, Caption, H, Sym, scatter_note, scenario_in_words
 from . import Figure, series_files
 
 
@@ -48,7 +48,11 @@ def draw(files, settings):
 
 def caption(facts) -> Caption:
     name = facts["forest_scenario"]
-    scenario = [" ", Sym('"', "``"), name, Sym('"', "''")] if name else [" (none configured)"]
+    scenario = (
+        [" ", Sym('"', "``"), scenario_in_words(name), Sym('"', "''")]
+        if name
+        else [" (none configured)"]
+    )
     return [
         "Forest scenario", *scenario, ": stability thickness ", H, " against slope angle ",
         THETA, " with and without the forest, for the starting and stopping curves, from ",
