@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
@@ -60,7 +61,9 @@ def dummy_macros() -> dict:
     """A value of the right kind for every macro the report uses."""
     values: dict = {}
     for i, (key, macro) in enumerate(macros.MACROS.items()):
-        if macro.format == macros.TEXT:
+        if key.endswith("_with_noun"):  # a count and its noun, as words.plural writes them
+            values[key] = f"{10 + i} items"
+        elif macro.format == macros.TEXT:
             values[key] = f"{key} text with 50% of_specials & more."
         elif macro.format == macros.INTEGER:
             values[key] = 10 + i
@@ -446,6 +449,17 @@ def rendered_values(**changes) -> dict[str, str]:
     return {m.group(1): m.group(2) for m in found if m}
 
 
+def newcomer_context():
+    """The figures' context of the newcomer's catalog (its one forest scenario)."""
+    from test_figures import entries_of
+
+    from fakirplane.domain import build_catalog
+    from fakirplane.report.figures import Context
+
+    config = {"forest": {"scenarios": {"trunks_rocks": {}}}, "figures": {}}
+    return Context(config, build_catalog(entries_of({0.6: [None, 10.0]})))
+
+
 def newcomer_results() -> dict:
     """One grain size that is not the paper's, d_g = 0.6 mm, on the plane without nails and
     one fakir plane at 10 mm, simulated, compared with nothing."""
@@ -465,8 +479,8 @@ def newcomer_results() -> dict:
     per_spacing = [{"nail_spacing_mm": 10.0, "slope_per_mm": 0.066, "slope_ci95": [0.06, 0.072]}]
     collapse = {**base["collapse"], "per_spacing": per_spacing, "n_planes": 1,
                 "scatter_estimated": False, "tau": 0.0, "tau_ci95": None}  # fmt: skip
-    design = {"compares_with_paper": False, "paper_design": False, "fig2_grains_mm": [0.6],
-              "fig4_grain_mm": 0.6}  # fmt: skip
+    design = {"compares_with_paper": False, "paper_design": False,
+              "caption_facts": newcomer_context().caption_facts()}  # fmt: skip
     return {
         "fits": fits,
         "collapse": collapse,
@@ -507,16 +521,21 @@ def test_the_text_of_a_design_that_is_not_the_papers_claims_only_what_it_support
     assert "for one grain size, $\\dg=0.60$\\,mm" in flat
     assert "the fakir plane has a spacing of 10.00\\,mm" in flat
     assert "shows one grain size, and fig." in flat
-    assert "for $d_g=0.6$\\,mm. Open symbols" in flat
-    assert "for $\\dg=0.6$\\,mm on the plane without nails and on its fakir plane." in flat
-    assert "for the spacing; open symbols" in flat
+    assert "for $\\dg=0.6$\\,mm. Open symbols" in flat
+    assert (
+        "for $\\dg=0.6$\\,mm on the plane without nails and on its fakir plane ($\\Delta=10.00$"
+        in flat
+    )
+    assert "for the spacing ($\\Delta=10.00$\\,mm); open symbols" in flat
+    # a count and its noun agree (words.plural)
+    assert "Of 1 curve, " in flat and "1 curves" not in flat
     assert "0.066\\,mm$^{-1}$ [0.060,\\,0.072] at $\\Delta=10.00$\\,mm" in flat
     assert "The logs analysed here are \\emph{synthetic}: a simulator wrote them." in flat
     assert "fits the collapse of the nail effect" in flat
     # one plane: the slope's interval assumes the planes on the line, wherever it is quoted
     caveat = "unknown (1 plane, fewer than 3)"
     assert flat.count(caveat) >= 4, flat.count(caveat)
-    assert "On these logs $s=5.50$ [5.10,\\,5.90] over 1 plane(s) (the scatter" in flat.replace(
+    assert "On these logs $s=5.50$ [5.10,\\,5.90] over 1 plane (the scatter" in flat.replace(
         "\\CI{5.10}{5.90}", "[5.10,\\,5.90]"
     )
 
@@ -537,6 +556,76 @@ def test_the_text_of_the_papers_design_keeps_its_comparisons():
     assert "gives the last column of table~\\ref{tab:validation}. Figure" in text
     assert "All points fall on one line in that variable (fig." in text
     assert "a flowing depth of about one grain, as the paper concluded." in text
-    assert "for $d_g=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
+    assert "for $\\dg=0.33$, 0.75 and 1.2\\,mm. Open symbols" in text
+    assert "on the two fakir planes ($\\Delta=14.14$ and 7.07\\,mm)" in text
     assert "Of the 3 published values that the pipeline reproduces, 2 lie within" in text
     assert "against 5.5 in the original work, and it adds" in text
+
+
+# ---------------------------------------------------------------------------------------------
+# one home for a caption, one rule for a count and its noun
+# ---------------------------------------------------------------------------------------------
+
+
+def test_the_report_and_the_manuscript_write_each_caption_from_one_function(monkeypatch):
+    from fakirplane.report import figures
+    from fakirplane.report.captions import Sym, latex, plain_text
+
+    context = newcomer_context()
+    facts = context.caption_facts()
+    values = rendered_values(**newcomer_results())
+    source = TEX.read_text()
+    names = figures.data_captions()
+    assert names == ["fig2", "fig4", "fig5", "fig6", "fig8"]
+    for name in names:
+        words = figures.figure(name).caption(facts)
+        tex_name = macros.MACROS[f"{name}_caption"].name
+        assert values[tex_name] == latex(words), name
+        assert figures.caption_of(name, context) == f"Fig. {name[3:]}: {plain_text(words)}"
+        # the figure environment quotes the macro and has no caption text of its own
+        assert f"\\caption{{\\{tex_name}}}" in source, name
+    # the same facts in both: d_g = 0.6 mm, its one plane at 10 mm, the collapse of one plane
+    assert "for d_g = 0.6 mm on the plane" in figures.caption_of("fig4", context)
+    assert "for $\\dg=0.6$\\,mm on the plane" in values["FigFourCaption"]
+    for name in ("FigFiveCaption", "FigSixCaption", "FigEightCaption"):
+        assert "unknown (1 plane, fewer than 3)" in values[name], name
+    # one function: a changed caption function changes both captions
+    marked = dataclasses.replace(
+        figures.figure("fig5"),
+        caption=lambda f: ["marked ", Sym("x", "$x$"), f" {f['spacings_mm']}"],
+    )
+    real = figures.figure
+    monkeypatch.setattr(figures, "figure", lambda name: marked if name == "fig5" else real(name))
+    assert figures.caption_of("fig5", context) == "Fig. 5: marked x [10.0]"
+    assert rendered_values(**newcomer_results())["FigFiveCaption"] == "marked $x$ [10.0]"
+
+
+def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():
+    from fakirplane.report.figures import caption_of, caption_tex
+
+    context = newcomer_context()
+    facts = {**context.caption_facts(), "forest_scenario": "slope_1 & 50%"}
+    tex = caption_tex("fig8", facts)
+    assert tex.startswith("Forest scenario ``slope 1 \\& 50\\%'': stability thickness $h$")
+    assert "from eqs.~(\\ref{eq:forest}) and (\\ref{eq:fakirlaw})" in tex
+    assert caption_of("fig8", context).startswith('Fig. 8: Forest scenario "trunks rocks": ')
+    assert "($\\Delta=10.00$\\,mm)" in caption_tex("fig5", facts)
+
+
+def test_a_count_and_its_noun_follow_one_rule():
+    from fakirplane.report.words import plural
+
+    assert plural(1, "curve") == "one curve" and plural(2, "curve") == "two curves"
+    assert plural(0, "plane") == "no planes" and plural(11, "plane") == "11 planes"
+    assert plural(1, "curve", in_words=False) == "1 curve"
+    assert plural(14, "curve", in_words=False) == "14 curves"
+    assert plural(2, "series", "series") == "two series"
+    # each count the text writes before its noun is written by the rule, never as "\N{} nouns"
+    source = re.sub(r"\s+", " ", TEX.read_text())
+    for key, noun in macros._NOUNS.items():
+        name = macros.MACROS[key].name
+        assert not re.search(rf"\\{name}(\{{\}})? {noun}s?\b", source), name
+        assert f"\\{macros.MACROS[f'{key}_with_noun'].name}" in source, name
+    values = rendered_values(**newcomer_results())
+    assert values["NModelComparisonsWithNoun"] == "1 curve"
+    assert values["CollapseNPlanesWithNoun"] == "1 plane"
