@@ -272,14 +272,17 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
     The level before event k is its baseline at its onset.  The level after it is the line of
     the plateau after it over its first ``level_window_s`` from ``settling_s`` past the
     episode's end, at that window's end (so that the tail is in); when that plateau is too
-    short, the next event's level at its onset.  A mass is the difference, less the drift
-    between the two times: the median slope of the settled baselines around (a nonlinear
-    drift is locally straight)."""
+    short, the next event's level at its onset.  A mass is the difference.
+
+    No drift is taken off between the two reads: the slopes of the plateaus around an event
+    are mostly the stragglers still coming in, not the balance's drift, and taking them off
+    lost 0.1 g per event and half the coverage with a long tail (docs/detection.md, "Why the
+    masses under-covered"); the drift over one event (well under 0.01 g at the bench's 0.02
+    g/min) is within ``level_sd``, which is measured over a window's length on the trace."""
     n = len(t)
     settle = round(s.settling_s * per_s)
     level_n = max(3, round(s.level_window_s * per_s))
     before = [_at(line, onset, sigma) for (line, _), onset in zip(baselines, onsets, strict=True)]
-    slopes = np.array([line[1] if ok else np.nan for line, ok in baselines] + [np.nan])
     out = []
     for k, (_, hi) in enumerate(events):
         a = min(n, hi + settle)
@@ -290,26 +293,20 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         if b - a >= 5:
             line = _line(t[a:b], m[a:b])
             after, after_sd, settled_after = *_at(line, t[b - 1], sigma), True
-            after_t = float(t[b - 1])
             after_sd = 0.0  # a settled level's wander is in level_sd
             creep_slope = line[1]
         elif k + 1 < len(events):
-            (after, after_sd), after_t = before[k + 1], onsets[k + 1]
+            after, after_sd = before[k + 1]
             settled_after = baselines[k + 1][1]
             after_sd = after_sd if not settled_after else 0.0
         else:
-            after, after_sd, after_t, settled_after = float(np.median(m[-3:])), sigma, t[-1], False
-        near = slopes[max(0, k - 1) : k + 2]
-        near = near[np.isfinite(near)]
-        drift = float(np.median(near)) if len(near) else 0.0
-        drift_sd = float(np.std(near) / math.sqrt(len(near))) if len(near) > 1 else 0.0
-        span = after_t - onsets[k]
+            after, after_sd, settled_after = float(np.median(m[-3:])), sigma, False
         own_sd = before[k][1] if not baselines[k][1] else 0.0
-        mass = after - before[k][0] - drift * span
-        # stragglers still coming in on the plateau after: its creep beyond the drift, over a
-        # window's length, is the tail not counted
-        creep = max(0.0, creep_slope - drift) * s.level_window_s / 2 if creep_slope else 0.0
-        sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + (drift_sd * span) ** 2 + creep**2)
+        mass = after - before[k][0]
+        # stragglers still coming in on the plateau after: its creep over half a window's
+        # length is the tail not counted
+        creep = max(0.0, creep_slope) * s.level_window_s / 2 if creep_slope else 0.0
+        sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + creep**2)
         out.append((mass, sd, not (baselines[k][1] and settled_after)))
     return out
 
