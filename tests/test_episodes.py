@@ -110,3 +110,32 @@ def test_detection_qc_names_what_fails():
         detections.iloc[[0, 2, 4]], runs.iloc[[0]], none, "keep", {"max_closure_fraction": 0.0005}
     )
     assert not strict["passed"] and "run 1" in strict["reasons"][0]
+
+
+# Avalanches close together (1.2 degrees, 12 s apart): a 4 s straggler tail is still coming in
+# on the plateaus around the next ones.
+CLOSE = pd.DataFrame(
+    {"angle_deg": 18.0 + 1.2 * np.arange(10), "collected_g": np.tile([30.0, 6, 45, 12, 20], 2)}
+)
+
+
+@pytest.mark.parametrize("tilt_hold_s", [None, 0.0])
+def test_a_long_tail_does_not_pull_the_masses_low(tilt_hold_s):
+    """The stragglers still coming in tilt the plateaus around an avalanche; read as the
+    balance's drift and taken off, they made the masses 0.2 g low and half the intervals miss."""
+    o = resolve_trace_options({**SMOOTH, "straggler_time_s": 4.0, "tilt_hold_s": tilt_hold_s})
+    errors, sds = [], []
+    for seed in range(2, 8):
+        rngs = np.random.default_rng(seed), np.random.default_rng(seed + 1)
+        trace, truth = simulate_run_trace(CLOSE, 31.0, o, *rngs)
+        found = detect_run_episodes(
+            *(trace[c].to_numpy() for c in ("time_s", "angle_deg", "mass_g")), resolution_g=0.01
+        ).events
+        for i, j in match_events(found, truth)[0]:
+            errors.append(found["mass_g"][i] - truth["mass_g"][j])
+            sds.append(found["mass_sd_g"][i])
+    errors, sds = np.array(errors), np.array(sds)
+    assert len(errors) >= 55
+    assert abs(np.mean(errors)) <= 0.05, np.mean(errors)
+    covered = np.mean(np.abs(errors) <= 1.96 * sds)
+    assert covered >= 0.85, covered
