@@ -267,7 +267,8 @@ def _onset(t, m, lo: int, peak: int, line, sigma: float, s: EpisodeSettings) -> 
 
 
 def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
-    """Each event's mass, its sd and whether a level beside it was unsettled.
+    """Each event's mass, its sd, whether a level beside it was unsettled, and the mass and sd
+    that decide whether it is an avalanche at all (net of the local slope, below).
 
     The level before event k is its baseline at its onset.  The level after it is the line of
     the plateau after it over its first ``level_window_s`` from ``settling_s`` past the
@@ -278,11 +279,15 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
     are mostly the stragglers still coming in, not the balance's drift, and taking them off
     lost 0.1 g per event and half the coverage with a long tail (docs/detection.md, "Why the
     masses under-covered"); the drift over one event (well under 0.01 g at the bench's 0.02
-    g/min) is within ``level_sd``, which is measured over a window's length on the trace."""
+    g/min) is within ``level_sd``, which is measured over a window's length on the trace.
+    Whether an event is an avalanche is still decided net of that slope: a step inside a big
+    avalanche's tail is the tail's creep continued, and without the slope it would be kept as
+    a false event of its own."""
     n = len(t)
     settle = round(s.settling_s * per_s)
     level_n = max(3, round(s.level_window_s * per_s))
     before = [_at(line, onset, sigma) for (line, _), onset in zip(baselines, onsets, strict=True)]
+    slopes = np.array([line[1] if ok else np.nan for line, ok in baselines] + [np.nan])
     out = []
     for k, (_, hi) in enumerate(events):
         a = min(n, hi + settle)
@@ -293,22 +298,37 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         if b - a >= 5:
             line = _line(t[a:b], m[a:b])
             after, after_sd, settled_after = *_at(line, t[b - 1], sigma), True
+            after_t = float(t[b - 1])
             after_sd = 0.0  # a settled level's wander is in level_sd
             creep_slope = line[1]
         elif k + 1 < len(events):
-            after, after_sd = before[k + 1]
+            (after, after_sd), after_t = before[k + 1], onsets[k + 1]
             settled_after = baselines[k + 1][1]
             after_sd = after_sd if not settled_after else 0.0
         else:
-            after, after_sd, settled_after = float(np.median(m[-3:])), sigma, False
+            after, after_sd, after_t, settled_after = float(np.median(m[-3:])), sigma, t[-1], False
         own_sd = before[k][1] if not baselines[k][1] else 0.0
         mass = after - before[k][0]
         # stragglers still coming in on the plateau after: its creep over half a window's
         # length is the tail not counted
         creep = max(0.0, creep_slope) * s.level_window_s / 2 if creep_slope else 0.0
         sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + creep**2)
-        out.append((mass, sd, not (baselines[k][1] and settled_after)))
+        # whether it is an avalanche at all: its step beyond the creep of the plateaus around
+        # continued over it (a step within a big avalanche's tail is that tail, not an event)
+        slope, slope_sd = local_slope(slopes, k)
+        span = after_t - onsets[k]
+        net_creep = max(0.0, creep_slope - slope) * s.level_window_s / 2 if creep_slope else 0.0
+        net_sd = math.sqrt(sd**2 - creep**2 + (slope_sd * span) ** 2 + net_creep**2)
+        out.append((mass, sd, not (baselines[k][1] and settled_after), mass - slope * span, net_sd))
     return out
+
+
+def local_slope(slopes: np.ndarray, k: int) -> tuple[float, float]:
+    """The median slope (g/s) of the settled plateaus around event k and its sd."""
+    near = slopes[max(0, k - 1) : k + 2]
+    near = near[np.isfinite(near)]
+    slope = float(np.median(near)) if len(near) else 0.0
+    return slope, float(np.std(near) / math.sqrt(len(near))) if len(near) > 1 else 0.0
 
 
 def detect_run_episodes(
@@ -359,12 +379,12 @@ def detect_run_episodes(
         masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s)
         weak = [
             k
-            for k, (mass, sd, _) in enumerate(masses)
-            if mass < max(s.min_step_g, s.min_mass_sd * sd)
+            for k, (*_, net, net_sd) in enumerate(masses)
+            if net < max(s.min_step_g, s.min_mass_sd * net_sd)
         ]
         if not weak:
             break
-        k = min(weak, key=lambda i: masses[i][0])
+        k = min(weak, key=lambda i: masses[i][3])
         # a part of a flow cut off (it touches the avalanche before or after it): its mass is
         # that flow's, which now reaches over it; anything apart (a bump, a vibration) just goes
         touch = round(s.rest_s * per_s)
@@ -378,7 +398,7 @@ def detect_run_episodes(
 
 def _table(t, angle, rate, events, peaks, flags, onsets, masses, baselines, s, sigma, per_s):
     rows = []
-    for k, ((_lo, hi), own, onset, (mass, sd, unsettled)) in enumerate(
+    for k, ((_lo, hi), own, onset, (mass, sd, unsettled, *_)) in enumerate(
         zip(events, flags, onsets, masses, strict=True)
     ):
         onset = onset - s.lag_s
