@@ -61,8 +61,10 @@ lint: $(VENV)/.installed
 unit: $(VENV)/.installed
 	$(VENV)/bin/pytest -q -m "not slow"
 
+# Two workers; the tests sharing a build on one of them (xdist_group), and the units of work
+# handed out in the order tests/conftest.py sorts them, the longest first (docs/testing.md).
 test: lint
-	$(VENV)/bin/pytest -q -ra -n 2 --dist loadgroup --durations=15
+	$(VENV)/bin/pytest -q -ra -n 2 --dist loadgroup --no-loadscope-reorder --durations=15
 
 # Regenerate the bundled synthetic logs (byte-identical to the committed ones).
 data: $(VENV)/.installed

@@ -214,15 +214,33 @@ def locked_venv(tmp_path_factory) -> Path:
 
 
 # Session fixtures that run whole builds are built once per pytest-xdist worker: the tests that
-# share one are sent to the same worker, so that `pytest -n 2` builds each of them once.
+# share one are sent to the same worker, so that `pytest -n 2` builds each of them once. Listed
+# longest first (their tests' time added up, docs/testing.md): a worker takes the next unit of
+# work (a group, or one test outside any group) when it has two tests left, in the order the
+# tests are collected, so with `--no-loadscope-reorder` (make test) the two longest start at
+# once on the two workers and the short tests fill in at the end. Without that option xdist
+# orders the units by their number of tests instead, and a one-test unit of a minute or more
+# (the README's module path) could start last.
 SHARED_BUILDS = (
     "built_repo",
+    "slurm_cluster",
     "small_build",
     "corpus_runs",
-    "slurm_cluster",
+    "newcomer",
     "module_project",
     "locked_venv",
 )
+
+
+def _unit_rank(item) -> tuple[int, int]:
+    """Where a test's unit of work comes in the order the workers take them: the shared builds
+    in SHARED_BUILDS' order, then the other slow and end-to-end tests, then the rest."""
+    groups = [mark.args[0] for mark in item.iter_markers("xdist_group") if mark.args]
+    for rank, name in enumerate(SHARED_BUILDS):
+        if name in groups:
+            return rank, 0
+    slow = any(item.get_closest_marker(m) for m in ("slow", "e2e"))
+    return len(SHARED_BUILDS), 0 if slow else 1
 
 
 def pytest_collection_modifyitems(config, items):
@@ -231,9 +249,8 @@ def pytest_collection_modifyitems(config, items):
             if name in getattr(item, "fixturenames", ()):
                 item.add_marker(pytest.mark.xdist_group(name))
                 break
-    # The long tests first (xdist hands out the tests outside a group in this order), so the
-    # suite does not end on one of them with the other worker idle.
-    items.sort(key=lambda item: not any(item.get_closest_marker(m) for m in ("slow", "e2e")))
+    # sorted() is stable: within a unit, and among the tests of one rank, collection order stays.
+    items.sort(key=_unit_rank)
 
 
 def readme_blocks() -> list[tuple[str, str, str]]:

@@ -23,15 +23,22 @@ COMMAND = re.compile(r"^(make |\.venv/bin/|snakemake |snakedeploy |python3? )")
 SETUP = re.compile(r"^(#|set |cd |mkdir |[A-Z]+=)")
 # Commands run, in their local form, by another test (file::test).
 LOCKED_INSTALL = "test_install.py::test_lock_installs_exactly_the_versions_it_pins"
+FIRST_TRY = "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own"
 ELSEWHERE = {
     "python3 -m venv .venv": LOCKED_INSTALL,
+    # uv's pin installed by pip, uv's pin out of the lock, and uv installing the lock: the
+    # README's module path runs them as printed; the pip lines after them, uv's fall-back, are
+    # the locked venv's where uv cannot be had.
+    ".venv/bin/pip install --require-hashes -r .venv/uv.txt": FIRST_TRY,
+    "sed -n '/^uv==/": FIRST_TRY,
+    ".venv/bin/uv pip install": FIRST_TRY,
     ".venv/bin/pip install --require-hashes": LOCKED_INSTALL,
     ".venv/bin/pip install --no-deps --no-build-isolation": LOCKED_INSTALL,
     "snakedeploy deploy-workflow": (
         "test_deploy.py::test_snakedeploy_deploys_the_config_template_but_not_from_a_local_clone"
     ),
-    "git clone": "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own",
-    "git -C fakirplane": "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own",
+    "git clone": FIRST_TRY,
+    "git -C fakirplane": FIRST_TRY,
     "git submodule": (
         "test_first_try.py::test_readme_submodule_line_checks_out_the_recorded_commit"
     ),
