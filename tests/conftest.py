@@ -215,7 +215,8 @@ def locked_venv(tmp_path_factory) -> Path:
 
 # Session fixtures that run whole builds are built once per pytest-xdist worker: the tests that
 # share one are sent to the same worker, so that `pytest -n 2` builds each of them once. Listed
-# longest first (their tests' time added up, docs/testing.md): a worker takes the next unit of
+# about longest first (their tests' times added up in a measured run; the README's project and
+# the corpus come out close; docs/testing.md): a worker takes the next unit of
 # work (a group, or one test outside any group) when it has two tests left, in the order the
 # tests are collected, so with `--no-loadscope-reorder` (make test) the two longest start at
 # once on the two workers and the short tests fill in at the end. Without that option xdist
