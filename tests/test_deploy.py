@@ -281,8 +281,14 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     assert filled["detection"] == {}
     defaults = asdict(DetectorSettings())
     from fakirplane.science.detection import choice
+    from fakirplane.science.detection.qc import QC_DEFAULTS
 
-    defaults |= {"method": choice.DEFAULT_METHOD, "flagged": choice.DEFAULT_POLICY}
+    defaults |= {
+        "method": choice.DEFAULT_METHOD,
+        "flagged": choice.DEFAULT_POLICY,
+        "estimate_lag": choice.DEFAULT_ESTIMATE_LAG,
+        "qc": QC_DEFAULTS,
+    }
     assert main["detection"] and all(defaults[k] == v for k, v in main["detection"].items())
     # The figures' options: each figure's module declares their defaults, config.yaml's values.
     from fakirplane.report.figures import figure_options

@@ -26,7 +26,23 @@ def test_paths_are_read_from_backticks_and_placeholders_are_left_out():
     assert named_paths(text) == ["src/a.py"]
 
 
+def exists(path: str) -> bool:
+    """A path exists; a test's node id (`tests/test_x.py::test_name`) where its file defines it."""
+    file, _, test = path.partition("::")
+    if not (REPO / file).is_file() if test else not (REPO / file).exists():
+        return False
+    return not test or bool(
+        re.search(rf"^def {re.escape(test)}\(", (REPO / file).read_text(), re.M)
+    )
+
+
+def test_a_test_named_by_its_node_id_exists_where_its_file_defines_it():
+    assert exists("tests/test_docs.py::test_every_path_a_document_names_exists")
+    assert not exists("tests/test_docs.py::test_that_is_not_there")
+    assert not exists("tests/no_such_file.py::test_every_path_a_document_names_exists")
+
+
 @pytest.mark.parametrize("document", DOCUMENTS)
 def test_every_path_a_document_names_exists(document):
-    missing = [p for p in named_paths((REPO / document).read_text()) if not (REPO / p).exists()]
+    missing = [p for p in named_paths((REPO / document).read_text()) if not exists(p)]
     assert missing == [], f"{document} names paths that do not exist: {missing}"
