@@ -135,25 +135,15 @@ def _straggler_drift(t, added, events, onsets, baselines, s, per_s):
 
 def _read_times(t, events, s, per_s):
     """When the detector reads the level after each event (as episodes._masses does)."""
-    n = len(t)
     settle = round(s.settling_s * per_s)
     level_n = max(3, round(s.level_window_s * per_s))
-    out = []
-    for k, (_, hi) in enumerate(events):
-        a = min(n, hi + settle)
-        b = min(n, a + level_n)
-        if k + 1 < len(events):
-            b = min(b, events[k + 1][0])
-        out.append(float(t[b - 1]) if b - a >= 5 else np.nan)
-    return out
+    windows = episodes.read_windows(len(t), events, settle, level_n)
+    return [float(t[b - 1]) if b - a >= 5 else np.nan for a, b in windows]
 
 
 def decompose(matched, grains, reads):
-    (
-        """""Per matched event: (error g, tail after g, neighbour g, drift a local slope rule takes
+    """Per matched event: (error g, tail after g, neighbour g, drift a local slope rule takes
     off g, its stragglers' part g, sd g)."""
-        ""
-    )
     rows = []
     runs = sorted(matched["run"].unique())
     for i, run in enumerate(runs):

@@ -289,11 +289,7 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
     before = [_at(line, onset, sigma) for (line, _), onset in zip(baselines, onsets, strict=True)]
     slopes = np.array([line[1] if ok else np.nan for line, ok in baselines] + [np.nan])
     out = []
-    for k, (_, hi) in enumerate(events):
-        a = min(n, hi + settle)
-        b = min(n, a + level_n)
-        if k + 1 < len(events):
-            b = min(b, events[k + 1][0])
+    for k, (a, b) in enumerate(read_windows(n, events, settle, level_n)):
         creep_slope = None
         if b - a >= 5:
             line = _line(t[a:b], m[a:b])
@@ -320,6 +316,20 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         net_creep = max(0.0, creep_slope - slope) * s.level_window_s / 2 if creep_slope else 0.0
         net_sd = math.sqrt(sd**2 - creep**2 + (slope_sd * span) ** 2 + net_creep**2)
         out.append((mass, sd, not (baselines[k][1] and settled_after), mass - slope * span, net_sd))
+    return out
+
+
+def read_windows(n: int, events, settle: int, level_n: int) -> list[tuple[int, int]]:
+    """The samples [a, b) where the level after each event is read: from ``settle`` samples
+    past the episode's end, over ``level_n`` samples, cut at the next event's start (a read
+    shorter than 5 samples is too short, and the next event's baseline is used instead)."""
+    out = []
+    for k, (_, hi) in enumerate(events):
+        a = min(n, hi + settle)
+        b = min(n, a + level_n)
+        if k + 1 < len(events):
+            b = min(b, events[k + 1][0])
+        out.append((a, b))
     return out
 
 
