@@ -30,8 +30,6 @@ from __future__ import annotations
 import argparse
 import collections
 import math
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +38,7 @@ import yaml
 from scipy import special
 
 from fakirplane.bench import simulate
+from fakirplane.parallel import progress_bar
 from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.laplace import laplace_step, noise_of
@@ -323,20 +322,16 @@ def main() -> None:
         for key, value in sorted(counts.items()):
             print(f"{key}: {value}")
         return
-    progress, started, rows = sys.stderr.isatty(), time.perf_counter(), []
-    for r in range(args.first, args.first + args.replicates):
-        truth = replicate_truth(calibration, r, seed, design=design)
-        datasets, truths = simulate_replicate(truth)
-        for arm in arms:
-            rows += _fit_arm(arm, r, truth, datasets, truths)
-        if args.out:  # every replicate's rows written as it ends: a long run can be read early
-            pd.DataFrame(rows).to_csv(args.out, index=False)
-        if progress:
-            seconds = time.perf_counter() - started
-            line = f"\rreplicate {r + 1 - args.first}/{args.replicates}, {seconds:.0f} s"
-            print(line, end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
+    rows = []
+    with progress_bar(args.replicates, args.design, "replicate") as bar:
+        for r in range(args.first, args.first + args.replicates):
+            truth = replicate_truth(calibration, r, seed, design=design)
+            datasets, truths = simulate_replicate(truth)
+            for arm in arms:
+                rows += _fit_arm(arm, r, truth, datasets, truths)
+            if args.out:  # every replicate's rows written as it ends: a long run can be read early
+                pd.DataFrame(rows).to_csv(args.out, index=False)
+            bar.update()
     frame = pd.DataFrame(rows)
     print(summary(frame, args.reference).to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
 

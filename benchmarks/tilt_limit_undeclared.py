@@ -14,13 +14,12 @@ from __future__ import annotations
 import argparse
 import collections
 import math
-import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import yaml
 
+from fakirplane.parallel import progress_bar
 from fakirplane.science.likelihood import censoring
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.estimators import REPORTED_SETTING, run_estimators, score_estimators
@@ -50,7 +49,8 @@ def main() -> None:
     calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
     designs = resolve_designs(config["study"]["designs"])
     seed, method = config["study"]["seed"], config["study"]["estimators"]["method"]
-    progress, started, frames = sys.stderr.isatty(), time.perf_counter(), []
+    frames = []
+    bar = progress_bar(args.replicates, "tilt_limit_undeclared", "replicate")
     sources = collections.Counter()
     real = censoring.infer_tilt_limit
     for r in range(args.replicates):
@@ -65,12 +65,8 @@ def main() -> None:
         for ds in simulate_replicate(truth)[0].values():
             found = censoring.tilt_limit(ds)
             sources[(found.source, found.tilt_limit_deg)] += 1
-        if progress:
-            elapsed = time.perf_counter() - started
-            line = f"\rreplicate {r + 1}/{args.replicates}, {elapsed:.0f} s"
-            print(line, end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
+        bar.update()
+    bar.close()
     records = pd.concat(frames, ignore_index=True)
     if args.out:
         records.to_csv(args.out, index=False)

@@ -61,6 +61,25 @@ def progress_shown(quiet: bool = False, stream=None) -> bool:
     return not quiet and bool(isatty and isatty())
 
 
+def progress_bar(
+    total: int, description: str = "", unit: str = "task", *, quiet=False, stream=None
+):
+    """A tqdm bar on ``stream`` (default stderr): done/total, rate and ETA, drawn only where
+    ``progress_shown``; run_tasks draws its progress with it."""
+    from tqdm import tqdm
+
+    stream = sys.stderr if stream is None else stream
+    return tqdm(
+        total=total,
+        desc=description or None,
+        unit=unit,
+        file=stream,
+        disable=not progress_shown(quiet, stream),
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
+
+
 def _context():
     # fork starts a worker in milliseconds and shares the parent's imports; where it does not
     # exist (or is unsafe, macOS), spawn.
@@ -84,20 +103,9 @@ def run_tasks(
 
     ``function`` and the tasks must pickle (a module-level function, plain data).  An exception
     in a task is raised here, after the other running tasks are cancelled."""
-    from tqdm import tqdm
-
     tasks = list(tasks)
-    stream = sys.stderr if stream is None else stream
     jobs = max(1, min(resolve_jobs(jobs), len(tasks)))
-    bar = tqdm(
-        total=len(tasks),
-        desc=description or None,
-        unit=unit,
-        file=stream,
-        disable=not progress_shown(quiet, stream),
-        dynamic_ncols=True,
-        smoothing=0.1,
-    )
+    bar = progress_bar(len(tasks), description, unit, quiet=quiet, stream=stream)
     try:
         if jobs == 1:
             results = []
