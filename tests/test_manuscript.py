@@ -575,10 +575,11 @@ def test_the_report_and_the_manuscript_write_each_caption_from_one_function(monk
     facts = context.caption_facts()
     values = rendered_values(**newcomer_results())
     source = TEX.read_text()
-    names = figures.data_captions()
-    assert names == ["fig2", "fig4", "fig5", "fig6", "fig8"]
+    names = figures.shared_captions()
+    assert names == [f"fig{n}" for n in range(1, 9)]
     for name in names:
-        words = figures.figure(name).caption(facts)
+        declared = figures.figure(name).caption
+        words = declared(facts) if callable(declared) else declared
         tex_name = macros.MACROS[f"{name}_caption"].name
         assert values[tex_name] == latex(words), name
         assert figures.caption_of(name, context) == f"Fig. {name[3:]}: {plain_text(words)}"
@@ -598,6 +599,43 @@ def test_the_report_and_the_manuscript_write_each_caption_from_one_function(monk
     monkeypatch.setattr(figures, "figure", lambda name: marked if name == "fig5" else real(name))
     assert figures.caption_of("fig5", context) == "Fig. 5: marked x [10.0]"
     assert rendered_values(**newcomer_results())["FigFiveCaption"] == "marked $x$ [10.0]"
+
+
+def test_the_static_captions_are_written_once_for_the_report_and_the_manuscript(monkeypatch):
+    """Figs. 1, 3 and 7 say the same whatever the data: their words are a declared sequence of
+    parts, and both captions change when it does."""
+    from fakirplane.report import figures
+    from fakirplane.report.captions import Sym
+
+    context = newcomer_context()
+    values = rendered_values(**newcomer_results())
+    assert figures.caption_of("fig1", context).startswith(
+        "Fig. 1: Left: the inclined plane, the layer of thickness h at angle theta, and"
+    )
+    assert values["FigOneCaption"].startswith(
+        "Left: the inclined plane, the layer of thickness $h$ at angle $\\theta$, and"
+    )
+    # the report's equation numbers are the manuscript's: (1) the law, (7) and (6) for h_c
+    assert "Parameters of eq. (1) against" in figures.caption_of("fig3", context)
+    assert "Parameters of eq.~(\\ref{eq:law}) against" in values["FigThreeCaption"]
+    assert "95\\% intervals. (a)~$\\tan\\tone$ and $\\tan\\ttwo$." in values["FigThreeCaption"]
+    fig7 = figures.caption_of("fig7", context)
+    assert fig7.startswith("Fig. 7: Critical thickness h_c/d_g at the crossover of eq. (7)")
+    assert "Line: the scaling of eq. (6), h_c/d_g = k Delta^2/(D d_g)," in fig7
+    seven = values["FigSevenCaption"]
+    assert "the scaling of eq.~(\\ref{eq:hc}), $h_c/\\dg=k\\,\\Delta^2/(D\\dg)$" in seven
+    # the words do not depend on the data: the paper's facts give the same captions
+    paper_facts = {**context.caption_facts(), "fig2_grains_mm": [0.33, 0.75, 1.2]}
+    for name in ("fig1", "fig3", "fig7"):
+        assert figures.caption_tex(name, paper_facts) == figures.caption_tex(
+            name, context.caption_facts()
+        )
+    # one declaration: a changed one changes both
+    marked = dataclasses.replace(figures.figure("fig7"), caption=("marked ", Sym("x", "$x$")))
+    real = figures.figure
+    monkeypatch.setattr(figures, "figure", lambda name: marked if name == "fig7" else real(name))
+    assert figures.caption_of("fig7", context) == "Fig. 7: marked x"
+    assert rendered_values(**newcomer_results())["FigSevenCaption"] == "marked $x$"
 
 
 def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():

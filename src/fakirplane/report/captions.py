@@ -1,12 +1,14 @@
 """The words of a caption, written once and rendered for the report and for the manuscript.
 
-A figure whose caption states what it draws of the data (Figs. 2, 4, 5, 6 and 8) builds it in
-its module as a :data:`Caption`: a sequence of parts, each a plain string (the same words in
-both renderings, escaped for TeX) or a :class:`Sym` (a symbol, a cross-reference or a TeX
-spacing, which is written differently in each).  :func:`plain_text` gives the report's caption
-(``figures.caption_of``), :func:`latex` the manuscript's (``\\FigTwoCaption`` and so on in
-results/tex/macros.tex, report.design_macros).  Both read the same facts of the data
-(``figures.Context.caption_facts``), so the two captions cannot say different things.
+Every figure of the manuscript declares its caption in its module as a :data:`Caption`: a
+sequence of parts, each a plain string (the same words in both renderings, escaped for TeX) or
+a :class:`Sym` (a symbol, a cross-reference or a TeX spacing, which is written differently in
+each).  Figs. 1, 3 and 7 say the same whatever the data and declare the parts themselves; a
+caption that states what its figure draws of the data (Figs. 2, 4, 5, 6 and 8) is a function
+of the facts of the data (``figures.Context.caption_facts``) returning them.
+:func:`plain_text` gives the report's caption (``figures.caption_of``), :func:`latex` the
+manuscript's (``\\FigOneCaption`` and so on in results/tex/macros.tex, report.design_macros),
+from the same parts and the same facts, so the two captions cannot say different things.
 
 Light on purpose (no imports at module level beyond the words): the workflow reads the figure
 captions while it builds its graph.

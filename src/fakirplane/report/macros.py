@@ -24,7 +24,7 @@ from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
 from . import design_macros as dm
 from .captions import scenario_in_words
-from .figures import data_captions
+from .figures import shared_captions
 from .latex import TexSafe, as_bool, render_template, tex_escape
 from .macro_kinds import INTEGER, TEXT, Format, Macro, fixed, registry, significant
 from .words import plural
@@ -443,7 +443,7 @@ _ENTRIES = [
           dm.fig2_as_paper),
     Macro("fig2_shows", "how many grain sizes Fig. 2 shows, in words", TEXT, dm.fig2_shows),
     *(Macro(f"{name}_caption", f"the caption of {name} (its module's words, as the report's)",
-            TEXT, dm.caption(name)) for name in data_captions()),
+            TEXT, dm.caption(name)) for name in shared_captions()),
     Macro("n_fakir_planes", "number of fakir planes (D, Delta)", INTEGER, dm.n_fakir_planes),
     Macro("fakir_planes_word", "the same in words", TEXT, dm.fakir_planes_word),
     Macro("design_in_words", "the grain sizes and fakir planes, in words", TEXT,

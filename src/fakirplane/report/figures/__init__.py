@@ -2,11 +2,13 @@
 
 A figure module (``fakirplane.report.figures.<name>``) declares ``FIGURE = Figure(...)``:
 
-- ``caption``, the text of the report and of the rule's documentation: a string, or, for a
-  caption that states what the figure draws of the data (its grain sizes, planes, the few-plane
-  caveat), a function of those facts (``Context.caption_facts``) giving its words once
-  (``report.captions``): ``caption_of`` renders them for the report, ``caption_tex`` for the
-  manuscript (whose ``\\FigTwoCaption`` and so on are written from the same facts);
+- ``caption``, the text of the report and of the rule's documentation.  A figure the manuscript
+  shows gives its words once (a ``report.captions.Caption``): as a sequence of parts where the
+  caption says the same whatever the data (Figs. 1, 3, 7), or as a function of the facts of the
+  data (``Context.caption_facts``) where it states what the figure draws of them (its grain
+  sizes, planes, the few-plane caveat).  ``caption_of`` renders the words for the report,
+  ``caption_tex`` for the manuscript (whose ``\\FigOneCaption`` and so on are written from them
+  and from the same facts).  A figure only the report shows may give a plain string;
 - ``inputs(context)``, the result files it plots, by role (the rule's inputs; a figure asks only
   for what it draws, so that ``snakemake results/figures/fig4.pdf`` runs only that figure's
   series);
@@ -196,7 +198,7 @@ def _nothing(context: Context) -> dict:
 class Figure:
     """One figure's declaration (the module docstring says what each field is)."""
 
-    caption: str | Callable[[Mapping], Sequence]
+    caption: str | Sequence | Callable[[Mapping], Sequence]
     draw: Callable[[Files, Mapping], tuple]
     inputs: Callable[[Context], Files] = field(default=_nothing)
     settings: Callable[[Context], Mapping] = field(default=_nothing)
@@ -277,15 +279,21 @@ def figure_options(given: Mapping) -> dict[str, dict]:
     return resolved
 
 
+def _words(name: str, facts: Mapping) -> Sequence:
+    """Figure ``name``'s caption as its parts (``report.captions.Caption``) for these facts."""
+    caption = figure(name).caption
+    return caption(facts) if callable(caption) else caption
+
+
 def caption_of(name: str, context: Context) -> str:
-    """Figure ``name``'s caption in the report for these data (its declaration's text, or its
-    function's words in plain text after 'Fig. N: ')."""
+    """Figure ``name``'s caption in the report for these data (a plain string as declared, or
+    its words in plain text after 'Fig. N: ')."""
     from ..captions import plain_text
 
-    caption = figure(name).caption
-    if not callable(caption):
-        return caption
-    return f"Fig. {name.removeprefix('fig')}: {plain_text(caption(context.caption_facts()))}"
+    if isinstance(figure(name).caption, str):
+        return figure(name).caption
+    words = _words(name, context.caption_facts())
+    return f"Fig. {name.removeprefix('fig')}: {plain_text(words)}"
 
 
 def caption_tex(name: str, facts: Mapping):
@@ -293,12 +301,13 @@ def caption_tex(name: str, facts: Mapping):
     (the same words as ``caption_of``; LaTeX numbers the figure)."""
     from ..captions import latex
 
-    return latex(figure(name).caption(facts))
+    return latex(_words(name, facts))
 
 
-def data_captions() -> list[str]:
-    """The figures whose caption is written from the data (a function, not a string)."""
-    return [name for name in MODULES if callable(figure(name).caption)]
+def shared_captions() -> list[str]:
+    """The figures whose caption the report and the manuscript share: words of
+    ``report.captions`` (parts, or a function of the data's facts), not a plain string."""
+    return [name for name in MODULES if not isinstance(figure(name).caption, str)]
 
 
 def paper_figures() -> list[str]:

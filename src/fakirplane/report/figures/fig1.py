@@ -1,5 +1,6 @@
 """Fig. 1: the set-up, drawn from the configured geometry."""
 
+from ..captions import DELTA, THETA, Caption, H, Sym
 from . import Figure
 
 
@@ -9,9 +10,15 @@ def draw(files, settings):
     return fig1(settings["geometry"])
 
 
+# The same words whatever the data: the set-up is drawn from the configured geometry.
+CAPTION: Caption = (
+    "Left: the inclined plane, the layer of thickness ", H, " at angle ", THETA, ", and the "
+    "collected outflow. Right: top view of the square nail lattice of diameter ",
+    Sym("D", "$D$"), " and spacing ", DELTA, ". Drawn from the configured geometry.",
+)  # fmt: skip
+
 FIGURE = Figure(
-    caption="Fig. 1: (a) the tilted plane and the notations; (b) top view of the square nail "
-    "lattice, drawn from the configured geometry.",
+    caption=CAPTION,
     draw=draw,
     settings=lambda c: {"geometry": c.options("fig1")},
     options={

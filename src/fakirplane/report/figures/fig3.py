@@ -1,5 +1,6 @@
 """Fig. 3: the parameters of eq. (1) against the grain size."""
 
+from ..captions import DG, EQ_LAW, LAMBDA, TAN_THETA1, Caption, Sym
 from . import Figure, series_files
 
 
@@ -10,9 +11,16 @@ def draw(files, settings):
     return fig3(fits_and_metadata(files)[0])
 
 
+# The same words whatever the data: every grain size's parameters are drawn.
+CAPTION: Caption = (
+    "Parameters of ", EQ_LAW, " against the grain diameter, open symbols for the starting and "
+    "filled symbols for the stopping curve, with 95% intervals. ", Sym("(a) ", "(a)~"),
+    TAN_THETA1, " and ", Sym("tan theta2", r"$\tan\ttwo$"), ". ", Sym("(b) ", "(b)~"), LAMBDA,
+    ", with the line ", Sym(f"lambda = {DG.plain}", r"$\lambda=\dg$"), ".",
+)  # fmt: skip
+
 FIGURE = Figure(
-    caption="Fig. 3: (a) tan theta1 and tan theta2, (b) lambda against d_g, start (open) and "
-    "stop (filled), with the line lambda = d_g.",
+    caption=CAPTION,
     draw=draw,
     inputs=lambda c: {"fits": series_files(c.series(), "fits.json")},
     paper=True,
