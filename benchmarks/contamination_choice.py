@@ -30,6 +30,7 @@ sys.path.insert(0, str(REPO / "src"))
 
 from fakirplane.contracts import CONTAMINATION_CHOICE  # noqa: E402
 from fakirplane.io.files import write_table  # noqa: E402
+from fakirplane.parallel import announce, progress_bar  # noqa: E402
 from fakirplane.study.designs import resolve_designs  # noqa: E402
 from fakirplane.study.estimators import (  # noqa: E402
     REPORTED,
@@ -39,24 +40,25 @@ from fakirplane.study.estimators import (  # noqa: E402
 )
 
 VARIANTS = {"mixture": True, "gaussian": False}
+# CPU seconds per replicate (both variants), for the announcement: 1.6 s for a replicate of
+# "small", 1.4 s of "small_early_10pc_1.5deg" (one replicate each, on the shared machine).
+SECONDS_PER_REPLICATE = 2.0
 
 
 def records(calibration, design, replicates, seed) -> pd.DataFrame:
     """The reported likelihood's records of every replicate, once per variant."""
     frames = []
-    for i, replicate in enumerate(replicates):
-        for variant, mixture in VARIANTS.items():
-            frame = run_estimators(calibration, design, replicate, seed, contamination=mixture)
-            keep = (frame["estimator"] == REPORTED) & (
-                (frame["setting"] == REPORTED_SETTING) | (frame["error"] != "")
-            )
-            frame = frame[keep].copy()
-            frame["estimator"] = variant
-            frames.append(frame)
-        if sys.stderr.isatty():
-            print(f"\r{design['name']}: {i + 1}/{len(replicates)}", end="", file=sys.stderr)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    with progress_bar(len(replicates), design["name"], "replicate") as bar:
+        for replicate in replicates:
+            for variant, mixture in VARIANTS.items():
+                frame = run_estimators(calibration, design, replicate, seed, contamination=mixture)
+                keep = (frame["estimator"] == REPORTED) & (
+                    (frame["setting"] == REPORTED_SETTING) | (frame["error"] != "")
+                )
+                frame = frame[keep].copy()
+                frame["estimator"] = variant
+                frames.append(frame)
+            bar.update()
     return pd.concat(frames, ignore_index=True)
 
 
@@ -86,6 +88,7 @@ def main() -> None:
     study = config["study"]
     designs = resolve_designs(study["designs"])
     calibration = yaml.safe_load((REPO / study["calibration"]).read_text(encoding="utf-8"))
+    announce(args.replicates * len(args.designs), "replicate", SECONDS_PER_REPLICATE)
     frames = [
         records(calibration, designs[name], range(args.replicates), study["seed"])
         for name in args.designs

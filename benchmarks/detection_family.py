@@ -16,6 +16,7 @@ from pathlib import Path
 
 import yaml
 
+from fakirplane.parallel import announce, progress_bar
 from fakirplane.study.detection import (
     bench_runs,
     detection_scores,
@@ -24,6 +25,9 @@ from fakirplane.study.detection import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
+# CPU seconds per condition and dataset, for the announcement: 1.0-1.8 s per condition on the
+# two default datasets after the first (which takes up to 4 s), on the shared machine.
+SECONDS_PER_CONDITION_DATASET = 0.8
 
 
 def main() -> None:
@@ -43,17 +47,22 @@ def main() -> None:
         for k, c in conditions.items()
         if c.get("family") and (args.conditions is None or k in args.conditions)
     }
-    for i, (name, c) in enumerate(family.items()):
-        if sys.stderr.isatty():
-            print(f"\r{i + 1}/{len(family)} {name}", end="", file=sys.stderr, flush=True)
-        _, matched, _, _ = traces_condition(runs, c["traces"], c["detection"], family=c["family"])
-        s = detection_scores(matched)
-        print(
-            f"{name:34} {s['true_events']:5d} {s['missed']:6d} {s['false']:5d} "
-            f"{s['angle_bias_deg']:+9.4f} {s['angle_sd_deg']:7.4f} "
-            f"{s['mass_coverage95']:6.3f} {s['mass_rmse_g']:7.3f}",
-            flush=True,
-        )
+    announce(len(family), "condition", SECONDS_PER_CONDITION_DATASET * len(args.datasets))
+    with progress_bar(len(family), "detection family", "condition") as bar:
+        for name, c in family.items():
+            _, matched, _, _ = traces_condition(
+                runs, c["traces"], c["detection"], family=c["family"]
+            )
+            s = detection_scores(matched)
+            # tqdm.write keeps the bar below the table's rows
+            bar.write(
+                f"{name:34} {s['true_events']:5d} {s['missed']:6d} {s['false']:5d} "
+                f"{s['angle_bias_deg']:+9.4f} {s['angle_sd_deg']:7.4f} "
+                f"{s['mass_coverage95']:6.3f} {s['mass_rmse_g']:7.3f}",
+                file=sys.stdout,
+            )
+            sys.stdout.flush()  # a row as soon as it is known, also through a pipe
+            bar.update()
 
 
 if __name__ == "__main__":

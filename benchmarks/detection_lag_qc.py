@@ -17,10 +17,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from fakirplane.parallel import announce, progress_bar
 from fakirplane.study.detection import bench_runs, trace_conditions, traces_condition
 
 REPO = Path(__file__).resolve().parents[1]
 LAGS = ("declared", "estimated", "none")
+# CPU seconds per (condition, lag) and dataset, for the announcement: 1.3 s with the lag
+# estimated, 0.9 s without, on the two default datasets (the shared machine).
+SECONDS_PER_JOB_DATASET = 0.6
 
 
 def _number(x) -> float:
@@ -47,9 +51,9 @@ def main() -> None:
         f"{'bias deg':>9} {'sd deg':>7}  per dataset: lag s (sd), flagged share, worst closure"
     )
     jobs = [(name, c, lag) for name, c in family.items() for lag in args.lags]
-    for i, (name, c, lag) in enumerate(jobs):
-        if sys.stderr.isatty():
-            print(f"\r{i + 1}/{len(jobs)} {name} {lag}", end="", file=sys.stderr, flush=True)
+    announce(len(jobs), "condition-lag pair", SECONDS_PER_JOB_DATASET * len(args.datasets))
+    bar = progress_bar(len(jobs), "detection lag and QC", "condition")
+    for name, c, lag in jobs:
         _, matched, _, _ = traces_condition(
             runs, c["traces"], c["detection"], family=c["family"], lag=lag
         )
@@ -62,11 +66,14 @@ def main() -> None:
             f"{r.qc_flagged_share:.3f}, {r.qc_worst_closure:.4f}"
             for r in own.itertuples()
         )
-        print(
+        bar.write(
             f"{name:30} {lag:9} {len(ok):7d} {np.mean(dt):+9.3f} {np.std(dt, ddof=1):7.3f} "
             f"{np.mean(da):+9.4f} {np.std(da, ddof=1):7.4f}  {per}",
-            flush=True,
+            file=sys.stdout,
         )
+        sys.stdout.flush()  # a row as soon as it is known, also through a pipe
+        bar.update()
+    bar.close()
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import pandas as pd
 import yaml
 
 from fakirplane.io.files import write_text
+from fakirplane.parallel import announce, progress_bar
 from fakirplane.science.stats import coverage_interval
 from fakirplane.study.designs import resolve_design
 from fakirplane.study.estimators import REPORTED, REPORTED_SETTING, run_estimators
@@ -38,6 +39,9 @@ PLANES = {
     ],
 }
 TAUS = (0.0, 0.013)
+# CPU seconds per replicate of one design, for the announcement: 0.16-0.20 s for each of the
+# four designs after the first replicate (0.46 s), on the shared machine.
+SECONDS_PER_REPLICATE = 0.2
 
 
 def designs() -> dict[str, dict]:
@@ -64,15 +68,13 @@ def main(n_replicates: int) -> None:
     calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text(encoding="utf-8"))
     rows = []
     all_designs = designs()
-    for k, (name, design) in enumerate(all_designs.items(), start=1):
+    total = n_replicates * len(all_designs)
+    announce(total, "replicate", SECONDS_PER_REPLICATE)
+    bar = progress_bar(total, "few planes coverage", "replicate")
+    for name, design in all_designs.items():
         covered = n = failed = 0
         for replicate in range(n_replicates):
-            if sys.stderr.isatty():
-                print(
-                    f"\r{name} ({k}/{len(all_designs)}): replicate {replicate + 1}/{n_replicates}",
-                    end="",
-                    file=sys.stderr,
-                )
+            bar.update()
             records = run_estimators(calibration, design, replicate, SEED)
             ok = records[
                 (records["estimator"] == REPORTED)
@@ -100,8 +102,7 @@ def main(n_replicates: int) -> None:
                 "coverage95_hi": hi,
             }
         )
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    bar.close()
     table = pd.DataFrame(rows)
     OUT.parent.mkdir(parents=True, exist_ok=True)
     write_text(OUT, table.to_csv(index=False, float_format="%.4g", lineterminator="\n"))

@@ -18,23 +18,24 @@ from __future__ import annotations
 import argparse
 import glob
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import yaml
 
+from fakirplane.parallel import announce, progress_bar
+
 ROOT = Path(__file__).resolve().parents[1]
 CANDIDATES_SD = (1.5, 2.0, 2.5, 3.0)
+# CPU seconds, for the announcement: a draw of the collapse with its leave-one-plane-out refits
+# (0.76 s on the bundled design, 0.32 s on the small one) and a bench replicate of three grain
+# sizes with its series' influence (0.55 s), 5 draws of each and one replicate, shared machine.
+SECONDS_PER_DRAW = 0.55
+SECONDS_PER_REPLICATE = 0.6
 
 
-def progress(message: str) -> None:
-    if sys.stderr.isatty():
-        print(message, file=sys.stderr, end="\r", flush=True)
-
-
-def null_maxima(keys, x, cov, slope, tau, rho, draws, seed) -> np.ndarray:
+def null_maxima(keys, x, cov, slope, tau, rho, draws, seed, description) -> np.ndarray:
     """The largest |change| of each draw of the collapse from its model."""
     from fakirplane.science.collapse.gls import _same_plane, collapse_gls
     from fakirplane.science.collapse.influence import leave_one_plane_out
@@ -48,11 +49,12 @@ def null_maxima(keys, x, cov, slope, tau, rho, draws, seed) -> np.ndarray:
         return collapse_gls(x_, y_, cov_, planes_, "correlated", "hksj")
 
     maxima = []
-    for i in range(draws):
-        progress(f"draw {i + 1}/{draws}")
-        y = slope * x + chol @ rng.standard_normal(len(x))
-        entries = leave_one_plane_out(fit, x, y, cov, planes)
-        maxima.append(max(abs(e["slope_change_sd"]) for e in entries))
+    with progress_bar(draws, description, "draw") as bar:
+        for _ in range(draws):
+            y = slope * x + chol @ rng.standard_normal(len(x))
+            entries = leave_one_plane_out(fit, x, y, cov, planes)
+            maxima.append(max(abs(e["slope_change_sd"]) for e in entries))
+            bar.update()
     return np.array(maxima)
 
 
@@ -81,9 +83,11 @@ def planes_report(draws: int) -> None:
     ]
     keys, x, y, cov = analysis.collapse_inputs(bundles)
     fitted = collapse_gls(x, y, cov, [k[0] for k in keys], "correlated", "hksj")
-    bundled = null_maxima(keys, x, cov, fitted["slope"], fitted["tau"], fitted["rho"], draws, 7)
+    bundled = null_maxima(
+        keys, x, cov, fitted["slope"], fitted["tau"], fitted["rho"], draws, 7, "bundled design"
+    )
     keys, x, _, cov = collapse_inputs(fit_likelihood(replicate_planes(20121212)))
-    small = null_maxima(keys, x, cov, 5.5, 0.013, 0.5, draws, 8)
+    small = null_maxima(keys, x, cov, 5.5, 0.013, 0.5, draws, 8, "small design")
     print(f"planes: share of {draws} draws with some plane above the threshold")
     print("| threshold | bundled design | small design |")
     for t in CANDIDATES_SD:
@@ -95,10 +99,11 @@ def points_report(replicates: int) -> None:
     from fakirplane.science.likelihood.series import fit_likelihood
 
     maxima = []
-    for i in range(replicates):
-        progress(f"replicate {i + 1}/{replicates}")
-        for fit in fit_likelihood(replicate_planes(1000 + i)):
-            maxima.append(float(np.nanmax(np.abs(term_influence(fit)))))
+    with progress_bar(replicates, "points", "replicate") as bar:
+        for i in range(replicates):
+            for fit in fit_likelihood(replicate_planes(1000 + i)):
+                maxima.append(float(np.nanmax(np.abs(term_influence(fit)))))
+            bar.update()
     bundled = [
         float(pd.read_csv(p)["theta1_influence_sd"].abs().max())
         for p in sorted(glob.glob("results/series/*/points.csv"))
@@ -115,6 +120,8 @@ def main() -> None:
     parser.add_argument("--draws", type=int, default=200)
     parser.add_argument("--replicates", type=int, default=10)
     args = parser.parse_args()
+    announce(2 * args.draws, "collapse draw", SECONDS_PER_DRAW)
+    announce(args.replicates, "bench replicate", SECONDS_PER_REPLICATE)
     planes_report(args.draws)
     points_report(args.replicates)
 

@@ -23,11 +23,15 @@ from pathlib import Path
 import numpy as np
 
 from fakirplane.bench import traces as bench_traces
+from fakirplane.parallel import announce, progress_bar
 from fakirplane.science.detection import episodes
 from fakirplane.science.stats import Z95
 from fakirplane.study.detection import bench_runs, traces_condition
 
 REPO = Path(__file__).resolve().parents[1]
+# CPU seconds per (condition, seed) and dataset, for the announcement: 1.5-1.8 s per condition
+# on the two default datasets after the first (4.6 s), on the shared machine.
+SECONDS_PER_JOB_DATASET = 0.9
 # (name, family features, trace options): the tail and the tilting motor, one switch at a time
 CONDITIONS = (
     ("no tail, holds", ["front"], {"straggler_fraction": 0.0}),
@@ -182,39 +186,42 @@ def main() -> None:
         f"{'slope':>6} {'-strag':>6} {'err':>7} {'taken':>7} {'strag':>7} {'tail':>6} "
         f"{'nbr':>6} {'rest':>6} {'sd':>6}"
     )
-    for c, (name, features, options) in enumerate(CONDITIONS):
-        for seed in args.seeds:
-            if sys.stderr.isatty():
-                print(f"\r{c + 1}/{len(CONDITIONS)} {name} s{seed}", end="", file=sys.stderr)
-            rows = []
-            for one in runs:  # one dataset at a time: the records are in its runs' order
-                rec.take()
-                _, matched, _, _ = traces_condition(
-                    [one],
-                    options,
-                    {"method": "episodes"},
-                    family={"features": features, "seed": seed},
-                )
-                rows.append(decompose(matched, *rec.take()))
-            e, tail, nbr, taken, strag, sd = np.concatenate(rows).T
-            rest = e - tail - nbr
-
-            def cov(x, sd=sd):
-                return float(np.mean(np.abs(x) <= Z95 * sd))
-
-            def rms(x):
-                return float(np.sqrt(np.mean(x**2)))
-
-            # with the slope rule, the error grows by what it takes off; without the
-            # stragglers' part of it, by the rest
-            old, old_clean = e + taken, e + taken - strag
-            print(
-                f"{name:26} {seed:4d} {len(e):4d} {cov(e):6.3f} {cov(e - tail):6.3f} "
-                f"{cov(rest):6.3f} {cov(old):6.3f} {cov(old_clean):6.3f} {np.mean(e):+7.3f} "
-                f"{np.mean(taken):+7.3f} {np.mean(strag):+7.3f} {rms(tail):6.3f} "
-                f"{rms(nbr):6.3f} {rms(rest):6.3f} {rms(sd):6.3f}",
-                flush=True,
+    jobs = [(c, seed) for c in CONDITIONS for seed in args.seeds]
+    announce(len(jobs), "condition-seed pair", SECONDS_PER_JOB_DATASET * len(runs))
+    bar = progress_bar(len(jobs), "mass error sources", "condition")
+    for (name, features, options), seed in jobs:
+        rows = []
+        for one in runs:  # one dataset at a time: the records are in its runs' order
+            rec.take()
+            _, matched, _, _ = traces_condition(
+                [one],
+                options,
+                {"method": "episodes"},
+                family={"features": features, "seed": seed},
             )
+            rows.append(decompose(matched, *rec.take()))
+        e, tail, nbr, taken, strag, sd = np.concatenate(rows).T
+        rest = e - tail - nbr
+
+        def cov(x, sd=sd):
+            return float(np.mean(np.abs(x) <= Z95 * sd))
+
+        def rms(x):
+            return float(np.sqrt(np.mean(x**2)))
+
+        # with the slope rule, the error grows by what it takes off; without the
+        # stragglers' part of it, by the rest
+        old, old_clean = e + taken, e + taken - strag
+        bar.write(
+            f"{name:26} {seed:4d} {len(e):4d} {cov(e):6.3f} {cov(e - tail):6.3f} "
+            f"{cov(rest):6.3f} {cov(old):6.3f} {cov(old_clean):6.3f} {np.mean(e):+7.3f} "
+            f"{np.mean(taken):+7.3f} {np.mean(strag):+7.3f} {rms(tail):6.3f} "
+            f"{rms(nbr):6.3f} {rms(rest):6.3f} {rms(sd):6.3f}",
+            file=sys.stdout,
+        )
+        sys.stdout.flush()  # a row as soon as it is known, also through a pipe
+        bar.update()
+    bar.close()
 
 
 if __name__ == "__main__":

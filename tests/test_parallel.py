@@ -58,3 +58,43 @@ def test_durations_read_as_people_say_them():
         "3 min",
         "2.0 h",
     ]
+
+
+def test_a_long_loop_announces_its_duration_from_its_cost_per_unit():
+    stream = io.StringIO()
+    line = parallel.announce(40, "replicate", 4.5, stream=stream)
+    assert line == "40 replicates, about 3 min on one free core"
+    assert stream.getvalue() == line + "\n"
+    assert parallel.announce(1, "condition", 0.3, stream=stream) == (
+        "1 condition, about 1 s on one free core"
+    )
+    quiet = io.StringIO()
+    parallel.announce(5, "draw", 1.0, quiet=True, stream=quiet)
+    assert quiet.getvalue() == ""
+
+
+# The benchmarks that loop over replicates or conditions for more than a few seconds.
+LONG_BENCHMARKS = (
+    "contamination_choice", "detection_family", "detection_lag_qc", "few_planes_coverage",
+    "influence_thresholds", "mass_error_sources",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", LONG_BENCHMARKS)
+def test_a_long_benchmark_draws_its_progress_with_the_one_bar_and_announces_its_time(name):
+    """Progress is parallel.progress_bar's (a terminal only); none draws carriage-return lines
+    of its own, and each says up front how long it will take."""
+    import ast
+    from pathlib import Path
+
+    source = (Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py").read_text()
+    imported = {
+        alias.name
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.ImportFrom) and node.module == "fakirplane.parallel"
+        for alias in node.names
+    }
+    assert {"announce", "progress_bar"} <= imported, imported
+    for own_progress in ("isatty()", "\\r"):
+        assert own_progress not in source, own_progress
+    assert "announce(" in source and "progress_bar(" in source

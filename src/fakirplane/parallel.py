@@ -129,6 +129,21 @@ def run_tasks(
         bar.close()
 
 
+def announce(count: int, unit: str, seconds_each: float, *, quiet=False, stream=None) -> str:
+    """Say on ``stream`` (default stderr), before a long loop starts, how long it will take:
+    '40 replicates, about 3 min on one free core', from the CPU seconds one takes (measured
+    once; a machine busy with other work takes longer).  Returns the line; prints nothing
+    when ``quiet``."""
+    stream = sys.stderr if stream is None else stream
+    text = (
+        f"{count} {unit}{'' if count == 1 else 's'}, about "
+        f"{duration_text(count * seconds_each)} on one free core"
+    )
+    if not quiet:
+        print(text, file=stream, flush=True)
+    return text
+
+
 def duration_text(seconds: float) -> str:
     """A rough duration for an announcement: '40 s', '3 min', '1.5 h'."""
     if seconds < 90:
