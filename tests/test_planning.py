@@ -660,10 +660,13 @@ def test_a_noisier_bench_in_the_fits_predicts_a_less_precise_slope():
 
 
 @pytest.mark.e2e
-def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenario(tmp_path):
-    """The small configuration without planning.scenarios: one plan job, "data", whose design
-    is the three datasets' own (one grain size, two fakir planes, 16 runs), read from the
-    fits and points when it runs, and which says so."""
+def test_workflow_plans_and_checks_the_datasets_own_design_where_the_config_names_no_scenario(
+    tmp_path,
+):
+    """The small configuration without planning.scenarios: one plan, "data", whose design is
+    the three datasets' own (one grain size, two fakir planes, 16 runs), read from the fits and
+    points by a checkpoint, which says so; its fast answer checked by 4 replicates in two chunk
+    jobs at the derived runs per dataset."""
     from conftest import SMALL_RUN, copy_repo, run_snakemake
 
     from fakirplane.study.design_from_data import DERIVED_SOURCE
@@ -672,11 +675,18 @@ def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenar
     config_file = work / ".test/config/config.yaml"
     config = yaml.safe_load(config_file.read_text())
     del config["planning"]["scenarios"]
+    config["planning"].update(data_check_replicates=4, chunk_size=2)
     config_file.write_text(yaml.safe_dump(config, sort_keys=False))
     proc = run_snakemake(work, *SMALL_RUN, "planning")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = work / ".test/results/planning"
-    assert sorted(p.name for p in out.iterdir()) == ["data.csv", "data.json", "data.pdf"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "checks", "data.csv", "data.json", "data.pdf", "scenarios",
+    ]  # fmt: skip
+    chunks = sorted(p.relative_to(out).as_posix() for p in (out / "checks").rglob("*.csv"))
+    assert chunks == ["checks/data/runs16/chunk0.csv", "checks/data/runs16/chunk1.csv"]
+    scenario = json.loads((out / "scenarios/data.json").read_text())
+    assert scenario["check_replicates"] == 4 and scenario["runs_per_dataset"] == 16
     result = json.loads((out / "data.json").read_text())
     d = result["design"]
     assert d["source"] == DERIVED_SOURCE
@@ -689,4 +699,12 @@ def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenar
     # the bench that wrote the logs scatters starts by 0.4 deg and stops by 0.3 deg
     assert d["trigger_sd_deg"] == pytest.approx(0.4, abs=0.05)
     assert d["stop_sd_deg"] == pytest.approx(0.3, abs=0.05)
-    assert result["checked"] is None or result["checked"].get("n_replicates", 0) == 0
+    # the checked answer beside the fast one, at the design's 16 runs per dataset
+    checked = result["checked"]
+    assert checked["n_replicates"] == 4 and checked["n_failed"] == 0
+    (slope,) = checked["slope"]
+    assert slope["runs_per_dataset"] == 16 and slope["n_replicates"] == 4
+    assert slope["predicted_sd"] == pytest.approx(result["fast"]["slope"]["sd"], rel=1e-9)
+    assert slope["rmse"] > 0
+    again = run_snakemake(work, *SMALL_RUN, "planning", "--dry-run")
+    assert "Nothing to be done" in again.stdout + again.stderr

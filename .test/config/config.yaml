@@ -88,6 +88,7 @@ forest:
 planning:
   seed: 20140110
   chunk_size: 25             # checked replicates per job
+  data_check_replicates: 200 # of the datasets' own design, planned where no scenario is named
   scenarios:
     paper:
       description: "the bundled design: 7 grain sizes on the plane without nails and two fakir planes"

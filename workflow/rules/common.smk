@@ -11,10 +11,11 @@ import threading
 from pathlib import Path
 
 from fakirplane.domain import EVENTS_FILE, METADATA_FILE, compares_with_paper
+from fakirplane.io.files import read_json
 from fakirplane.io.logs import discover
 from fakirplane.codedeps import modules_of
 from fakirplane.study.plan import chunks as replicate_chunks
-from fakirplane.study.design_from_data import DERIVED_SCENARIO
+from fakirplane.study.design_from_data import DERIVED_SCENARIO, DERIVED_SOURCE
 from fakirplane.report import figures as figure_registry
 from fakirplane.errors import InputError
 
@@ -141,19 +142,32 @@ def forest_scenario(wildcards):
 # The experiment planner's scenarios (planning.smk): each one's chunks of checked replicates.
 
 PLANNING = config["planning"]
-# A config without scenarios plans the datasets' own design: the plan job derives it from the
-# fits and points it reads (study.design_from_data), so its scenario here is None.
+# A config without scenarios plans the datasets' own design: the checkpoint planning_scenario
+# derives it from the fits and points (study.design_from_data), so its scenario here is None.
 PLANNING_SCENARIOS = PLANNING.get("scenarios") or {DERIVED_SCENARIO: None}
 PLANNING_NAMES = "|".join(map(re.escape, PLANNING_SCENARIOS)) or "no-scenario"
+DERIVED_SCENARIO_FILE = f"results/planning/scenarios/{DERIVED_SCENARIO}.json"
+
+
+def planning_scenario(scenario):
+    """The scenario's keys: the config's, or, for the derived one, those its checkpoint read
+    from the data (Snakemake plans the jobs that need them once it has run)."""
+    s = PLANNING_SCENARIOS[scenario]
+    if s is not None:
+        return s
+    return read_json(checkpoints.planning_scenario.get().output[0])
+
+
+def planning_source(wildcards):
+    """Where the scenario came from, as its plan says it."""
+    if PLANNING_SCENARIOS[wildcards.scenario] is None:
+        return DERIVED_SOURCE
+    return f"config.yaml (planning.scenarios.{wildcards.scenario})"
 
 
 def planning_checks(scenario):
-    """{(runs per dataset, chunk index): replicates} of one scenario's checked answer (none
-    for the derived scenario, whose runs are not known before its plan job reads the fits).
-    """
-    s = PLANNING_SCENARIOS[scenario]
-    if s is None:
-        return {}
+    """{(runs per dataset, chunk index): replicates} of one scenario's checked answer."""
+    s = planning_scenario(scenario)
     runs = s.get("check_runs") or [s["runs_per_dataset"]]
     split = replicate_chunks(
         int(s.get("check_replicates", 0)), int(PLANNING["chunk_size"])
@@ -168,20 +182,17 @@ def planning_check_files(wildcards):
     ]
 
 
-def planning_data(wildcards):
-    """The tables the derived scenario is read from (study.design_from_data); none for a
-    scenario of the config."""
+def planning_derived(wildcards):
+    """The derived scenario's file, for its check and plan jobs; none for a scenario of the
+    config."""
     if PLANNING_SCENARIOS[wildcards.scenario] is not None:
         return {}
-    return {
-        "fits": "results/tables/fits.csv",
-        "points": series_files(sorted(CATALOG.series), "points.csv"),
-    }
+    return {"scenario": DERIVED_SCENARIO_FILE}
 
 
 def planning_chunk_minutes(wildcards):
     """About a second per dataset and replicate, doubled for a loaded node."""
-    s = PLANNING_SCENARIOS[wildcards.scenario]
+    s = planning_scenario(wildcards.scenario)
     n = len(
         planning_checks(wildcards.scenario)[(int(wildcards.runs), int(wildcards.chunk))]
     )

@@ -3,10 +3,31 @@
 # (its checked answer fits hundreds of replicates by maximum likelihood, minutes):
 #     snakemake planning --cores 2
 # One job per chunk of checked replicates (planning.chunk_size), then one job for the plan.
-# A config without scenarios gets one, "data", that the plan job derives from the fits and
-# points of the datasets (the fast answer only).
+# A config without scenarios gets one, "data", derived from the fits and points of the
+# datasets by a checkpoint: its runs per dataset, which name its chunks of checked replicates
+# (planning.data_check_replicates), are known only once the fits are.
 localrules:
     planning,
+
+
+checkpoint planning_scenario:
+    input:
+        code=code("planning_scenario"),
+        fits="results/tables/fits.csv",
+        points=series_files(sorted(CATALOG.series), "points.csv"),
+    output:
+        DERIVED_SCENARIO_FILE,
+    log:
+        "logs/planning/scenarios/data.log",
+    localrule: True
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        check_replicates=PLANNING["data_check_replicates"],
+    script:
+        "../scripts/planning_scenario.py"
 
 
 rule planning:
@@ -20,6 +41,7 @@ rule planning:
 
 rule planning_check:
     input:
+        unpack(planning_derived),
         code=code("planning_check"),
         joint="results/priors.json",
     output:
@@ -37,7 +59,8 @@ rule planning_check:
         mem_mb=1000,
         runtime=planning_chunk_minutes,
     params:
-        scenario=lambda w: PLANNING_SCENARIOS[w.scenario],
+        scenario=lambda w: planning_scenario(w.scenario),
+        where=planning_source,
         replicates=lambda w: planning_checks(w.scenario)[(int(w.runs), int(w.chunk))],
         seed=PLANNING["seed"],
     script:
@@ -46,7 +69,7 @@ rule planning_check:
 
 rule plan:
     input:
-        unpack(planning_data),
+        unpack(planning_derived),
         code=code("planning"),
         joint="results/priors.json",
         checks=planning_check_files,
@@ -63,7 +86,8 @@ rule plan:
         mem_mb=1000,
         runtime=10,
     params:
-        scenario=lambda w: PLANNING_SCENARIOS[w.scenario],
+        scenario=lambda w: planning_scenario(w.scenario),
+        where=planning_source,
         seed=PLANNING["seed"],
     script:
         "../scripts/planning.py"

@@ -192,6 +192,13 @@ properties:
       seed: {type: integer, minimum: 0, default: 20140110}
       chunk_size:
         {type: integer, minimum: 1, default: 25, description: checked replicates per job}
+      data_check_replicates:
+        type: integer
+        minimum: 0
+        default: 200
+        description: >-
+          checked replicates of the plan of the datasets' own design (a config without
+          scenarios; 0: the fast answer only)
       scenarios:
         type: object
         additionalProperties:

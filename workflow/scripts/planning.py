@@ -1,33 +1,26 @@
 """The experiment planner: one scenario's plan, its precision table and figure (rule plan), with
-the checked replicates of rule planning_check; the datasets' own design where the config names
-no scenario."""
+the checked replicates of rule planning_check (the scenario of the config, or the datasets' own
+design, derived by checkpoint planning_scenario, where the config names none)."""
 
 import logging
 
 import pandas as pd
 
 from fakirplane import bench
-from fakirplane.contracts import FITS, PLANNING_PRECISION, PLANNING_RECORDS, POINTS
+from fakirplane.contracts import PLANNING_PRECISION, PLANNING_RECORDS
 from fakirplane.io.files import read_json, read_table, save_figure, write_table, write_text
 from fakirplane.io.script import run_script
 from fakirplane.report.planning_figure import planning_figure
 from fakirplane.report.planning_text import format_text, result_to_json
 from fakirplane.report.style import STYLE
 from fakirplane.study.design import check_design
-from fakirplane.study.design_from_data import DERIVED_SOURCE, scenario_from_data
 from fakirplane.study.planning import plan, precision_table
 
 log = logging.getLogger("fakirplane")
 
 
 def main(snakemake):
-    scenario = snakemake.params.scenario
-    where = f"config.yaml (planning.scenarios.{snakemake.wildcards.scenario})"
-    if scenario is None:  # the config names none: the datasets' own design
-        points = pd.concat([read_table(p, POINTS) for p in snakemake.input.points])
-        fits = read_table(snakemake.input.fits, FITS)
-        scenario = scenario_from_data(fits, points, bench.DEFAULTS["angle_resolution_deg"])
-        where = DERIVED_SOURCE
+    scenario, where = snakemake.params.scenario, snakemake.params.where
     design = check_design(scenario, bench.DEFAULTS, read_json(snakemake.input.joint), where)
     frames = [read_table(f, PLANNING_RECORDS) for f in snakemake.input.checks]
     records = pd.concat(frames, ignore_index=True) if frames else None

@@ -15,8 +15,7 @@ log = logging.getLogger("fakirplane")
 
 def main(snakemake):
     w, p = snakemake.wildcards, snakemake.params
-    where = f"config.yaml (planning.scenarios.{w.scenario})"
-    design = check_design(p.scenario, bench.DEFAULTS, read_json(snakemake.input.joint), where)
+    design = check_design(p.scenario, bench.DEFAULTS, read_json(snakemake.input.joint), p.where)
     log.info("%s, %s runs per dataset: replicates %s", w.scenario, w.runs, p.replicates)
     records = check_chunk(design.with_runs(int(w.runs)), p.replicates, p.seed)
     for message in sorted(set(records["error"]) - {""}):
