@@ -107,7 +107,9 @@ def test_every_job_lists_exactly_the_modules_its_script_imports(tmp_path):
     scenario = next(
         iter(yaml.safe_load((work / "config/config.yaml").read_text())["forest"]["scenarios"])
     )
-    for target in ([], ["study"], ["planning"], [f"results/forest/{scenario}.pdf"]):
+    # the datasets' own planning scenario: its checkpoint, planned where no scenario is named
+    derived = ["results/planning/scenarios/data.json"]
+    for target in ([], ["study"], ["planning"], [f"results/forest/{scenario}.pdf"], derived):
         proc = run_snakemake(work, *target, "--dry-run", "--forceall")
         assert proc.returncode == 0, proc.stderr[-3000:]
         for job in jobs_of(proc.stdout):

@@ -6,8 +6,9 @@ thicknesses, its tilt limit and the angle scatter its fits measured.  ``scenario
 reads them from the reported fits (results/tables/fits.csv) and the points of every series
 (results/series/<series>/points.csv) and returns a scenario with the keys of a config scenario
 (``study.design.SCENARIO_KEYS``), which ``study.design.check_design`` then checks as any other.
-The plan job derives it when it runs, from the tables the build made, not when the workflow
-builds its job graph (the runs per dataset are not known before the logs are read).
+The workflow derives it in a checkpoint (rule planning_scenario), from the tables the build
+made, not when it builds its job graph: the runs per dataset, which name the chunks of its
+checked replicates, are not known before the logs are read.
 
 What the data cannot tell keeps the virtual bench's value (the balance resolution, the
 packing-fraction sd), and the scenario's description says which values were measured.
