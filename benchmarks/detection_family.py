@@ -11,12 +11,11 @@ Usage (from the repository root):
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import yaml
 
-from fakirplane.parallel import announce, progress_bar
+from fakirplane.parallel import announce, progress_bar, row_done
 from fakirplane.study.detection import (
     bench_runs,
     detection_scores,
@@ -54,15 +53,12 @@ def main() -> None:
                 runs, c["traces"], c["detection"], family=c["family"]
             )
             s = detection_scores(matched)
-            # tqdm.write keeps the bar below the table's rows
-            bar.write(
+            row_done(
+                bar,
                 f"{name:34} {s['true_events']:5d} {s['missed']:6d} {s['false']:5d} "
                 f"{s['angle_bias_deg']:+9.4f} {s['angle_sd_deg']:7.4f} "
                 f"{s['mass_coverage95']:6.3f} {s['mass_rmse_g']:7.3f}",
-                file=sys.stdout,
             )
-            sys.stdout.flush()  # a row as soon as it is known, also through a pipe
-            bar.update()
 
 
 if __name__ == "__main__":

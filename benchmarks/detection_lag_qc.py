@@ -11,13 +11,12 @@ Usage (from the repository root):
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from fakirplane.parallel import announce, progress_bar
+from fakirplane.parallel import announce, progress_bar, row_done
 from fakirplane.study.detection import bench_runs, trace_conditions, traces_condition
 
 REPO = Path(__file__).resolve().parents[1]
@@ -66,13 +65,11 @@ def main() -> None:
             f"{r.qc_flagged_share:.3f}, {r.qc_worst_closure:.4f}"
             for r in own.itertuples()
         )
-        bar.write(
+        row_done(
+            bar,
             f"{name:30} {lag:9} {len(ok):7d} {np.mean(dt):+9.3f} {np.std(dt, ddof=1):7.3f} "
             f"{np.mean(da):+9.4f} {np.std(da, ddof=1):7.4f}  {per}",
-            file=sys.stdout,
         )
-        sys.stdout.flush()  # a row as soon as it is known, also through a pipe
-        bar.update()
     bar.close()
 
 

@@ -17,13 +17,12 @@ Usage (from the repository root):
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from fakirplane.bench import traces as bench_traces
-from fakirplane.parallel import announce, progress_bar
+from fakirplane.parallel import announce, progress_bar, row_done
 from fakirplane.science.detection import episodes
 from fakirplane.science.stats import Z95
 from fakirplane.study.detection import bench_runs, traces_condition
@@ -212,15 +211,13 @@ def main() -> None:
         # with the slope rule, the error grows by what it takes off; without the
         # stragglers' part of it, by the rest
         old, old_clean = e + taken, e + taken - strag
-        bar.write(
+        row_done(
+            bar,
             f"{name:26} {seed:4d} {len(e):4d} {cov(e):6.3f} {cov(e - tail):6.3f} "
             f"{cov(rest):6.3f} {cov(old):6.3f} {cov(old_clean):6.3f} {np.mean(e):+7.3f} "
             f"{np.mean(taken):+7.3f} {np.mean(strag):+7.3f} {rms(tail):6.3f} "
             f"{rms(nbr):6.3f} {rms(rest):6.3f} {rms(sd):6.3f}",
-            file=sys.stdout,
         )
-        sys.stdout.flush()  # a row as soon as it is known, also through a pipe
-        bar.update()
     bar.close()
 
 

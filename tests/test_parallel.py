@@ -98,3 +98,12 @@ def test_a_long_benchmark_draws_its_progress_with_the_one_bar_and_announces_its_
     for own_progress in ("isatty()", "\\r"):
         assert own_progress not in source, own_progress
     assert "announce(" in source and "progress_bar(" in source
+
+
+def test_a_row_of_results_goes_to_stdout_and_moves_the_bar_on(capsys):
+    shown = Terminal()
+    with parallel.progress_bar(2, "rows", "condition", stream=shown) as bar:
+        parallel.row_done(bar, "first row")
+        assert bar.n == 1
+    assert capsys.readouterr().out == "first row\n"
+    assert "first row" not in shown.getvalue() and "1/2" in shown.getvalue()

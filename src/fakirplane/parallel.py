@@ -80,6 +80,14 @@ def progress_bar(
     )
 
 
+def row_done(bar, row: str) -> None:
+    """One result's row of a table printed on stdout above ``bar`` (tqdm.write keeps the bar
+    below it on a terminal), flushed so that a pipe has it at once, and the bar one step on."""
+    bar.write(row, file=sys.stdout)
+    sys.stdout.flush()
+    bar.update()
+
+
 def _context():
     # fork starts a worker in milliseconds and shares the parent's imports; where it does not
     # exist (or is unsafe, macOS), spawn.
