@@ -659,6 +659,30 @@ def test_a_noisier_bench_in_the_fits_predicts_a_less_precise_slope():
     assert sds[1] > 1.5 * sds[0], sds
 
 
+@pytest.mark.slow
+def test_the_derived_designs_fast_answer_agrees_with_its_checked_replicates():
+    """The datasets' own design (d_g = 0.6 mm with 16 runs and 1.1 mm with 8, each without
+    nails and on one fakir plane, the fits' angle scatter) checked as the workflow checks it:
+    the predicted slope sd inside the RMSE's 95 % interval of 60 replicates of the reported
+    estimator, or within 15 % of it, and the plan sets the two side by side."""
+    from fakirplane.study.design_from_data import DERIVED_SOURCE, scenario_from_data
+
+    fits, points = newcomer_tables()
+    scenario = scenario_from_data(fits, points, angle_resolution_deg=0.1)
+    joint = {**fitted_joint([0.6, 1.1]), "tau": 0.0}  # the planes on the line: a fit's own sd
+    d = check_design(scenario, bench.DEFAULTS, joint, DERIVED_SOURCE)
+    records = design_check.check_chunk(d, range(60), 20140110)
+    assert (records["error"] == "").all()
+    result = planning.plan(d, 20140110, None, None, records, additions=False)
+    (slope,) = result["checked"]["slope"]
+    assert slope["n_replicates"] == 60 and slope["runs_per_dataset"] == 16
+    sd = result["fast"]["slope"]["sd"]
+    assert slope["predicted_sd"] == pytest.approx(sd, rel=1e-12)
+    inside = slope["rmse_lo"] <= sd <= slope["rmse_hi"]
+    assert inside or abs(sd / slope["rmse"] - 1) < 0.15, slope
+    assert slope["coverage95_lo"] <= 0.95 <= slope["coverage95_hi"], slope
+
+
 @pytest.mark.e2e
 def test_workflow_plans_and_checks_the_datasets_own_design_where_the_config_names_no_scenario(
     tmp_path,
