@@ -298,8 +298,10 @@ def test_every_schema_default_is_the_value_config_yaml_spells_out():
     # Options whose default is derived from the datasets (null) are left out of config.yaml too.
     stated = {k: {o: x for o, x in v.items() if x is not None} for k, v in declared.items()}
     assert {k: v for k, v in stated.items() if v} == main["figures"]
-    # The planner's seed and chunk size default to config.yaml's; its scenarios are the data's.
-    assert filled["planning"] == {k: main["planning"][k] for k in ("seed", "chunk_size")}
+    # The planner's seed, chunk size and checked replicates of the datasets' own design default
+    # to config.yaml's; its scenarios are the data's.
+    sizes = ("seed", "chunk_size", "data_check_replicates")
+    assert filled["planning"] == {k: main["planning"][k] for k in sizes}
 
 
 def test_lock_satisfies_every_requirement_of_pyproject():
