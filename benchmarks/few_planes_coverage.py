@@ -74,8 +74,8 @@ def main(n_replicates: int) -> None:
     for name, design in all_designs.items():
         covered = n = failed = 0
         for replicate in range(n_replicates):
-            bar.update()
             records = run_estimators(calibration, design, replicate, SEED)
+            bar.update()
             ok = records[
                 (records["estimator"] == REPORTED)
                 & (records["parameter"] == "collapse_slope")
