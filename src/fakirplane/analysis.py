@@ -151,6 +151,7 @@ def likelihood_summary(fit) -> dict:
         "message": fit.message,
         **fit.n_censored,
         "contamination": dict(fit.contamination),
+        "run_effects": dict(fit.run_effects),
         "collapse_inputs": {
             "keys": [list(k) for k in keys],
             "x": [float(v) for v in x],
@@ -287,6 +288,7 @@ def fit_series(
     compare_laws: bool = True,
     influence: bool = True,
     contamination: bool = True,
+    run_effects: str = "laplace",
     **kwargs,
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """One series (a grain size): the points and mass-balance tables of its datasets, the
@@ -298,7 +300,8 @@ def fit_series(
     ``packing_sd``: "stated" or "estimate" (``science.likelihood.series.plane_data``);
     ``kwargs``: the least-squares fits' options; ``compare_laws``: False leaves out the comparison
     of the two laws (the study, which does not score it); ``contamination``: False fits each point
-    by its curve's terms alone, without the mixture (``science.likelihood.contamination``).  Where
+    by its curve's terms alone, without the mixture (``science.likelihood.contamination``);
+    ``run_effects``: "laplace" or "joint_mode" (``science.likelihood.laplace``).  Where
     the likelihood estimated the packing sd,
     the points of the datasets that state none carry the estimate (``h_rel_sd_run``), and the
     least-squares fits use it.  ``influence``: False leaves each point's influence on theta1
@@ -323,7 +326,7 @@ def fit_series(
     qc_all = pd.concat(qc_tables, ignore_index=True)
     points_all = pd.concat(list(point_tables.values()), ignore_index=True)
     planes = series_planes(series_groups, metadata, points_all, qc_all, packing_sd)
-    fit = fit_series_ml(planes, law=law, contamination=contamination)
+    fit = fit_series_ml(planes, law=law, contamination=contamination, run_effects=run_effects)
     point_influence = points_influence(fit, measured=influence)
     estimate = fit.packing.get("rel_sd") if fit.packing.get("estimated") else None
     if estimate is not None:

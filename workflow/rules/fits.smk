@@ -27,6 +27,7 @@ rule fits:
         groups=series_groups,
         law=config["law"],
         packing_sd=config["likelihood"]["packing_fraction_sd"],
+        run_effects=config["likelihood"]["run_effects"],
         uncertainty=config["uncertainty"],
         warn_fraction=config["mass_balance"]["warn_fraction"],
         error_fraction=config["mass_balance"]["error_fraction"],

@@ -98,6 +98,14 @@ properties:
         description: >-
           stated: a packing_fraction_sd written in dataset.yaml is taken as known, and estimated
           from the logs where none is written; estimate: estimated from the logs always
+      run_effects:
+        type: string
+        enum: [laplace, joint_mode]
+        default: laplace
+        description: >-
+          how the runs' shared thickness factors are integrated out: laplace, the mode of their
+          Laplace approximation (the joint mode plus half the sum of the log curvatures); joint_mode,
+          their joint mode with the parameters (the term left out, theta2 biased high)
   uncertainty:
     type: object
     additionalProperties: false

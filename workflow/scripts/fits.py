@@ -32,6 +32,7 @@ def main(snakemake):
         p.error_fraction,
         law=p.law,
         packing_sd=p.packing_sd,
+        run_effects=p.run_effects,
         **fit_options(p.uncertainty),
     )
     # each traces dataset's detection QC (the detect job's), carried onto its fit group

@@ -22,6 +22,14 @@ _STEP = 1e-3
 _RUN_STEP = 0.02
 
 
+def _run_of_row(design) -> np.ndarray:
+    """The run of every row of ``design.residuals``: a point's own, its Jacobian's and its
+    truncation term's rows, then one penalty row per run (the rows' order there)."""
+    run = design.run
+    penalty = np.arange(design.n_runs)
+    return np.concatenate([run, run[design.jac_rows], run[design.trunc_rows], penalty])
+
+
 def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
     """Half of log H_r of every run at ``v``: H_r the second derivative of the run's
     share of the objective, F_r = 1/2 sum of its rows' squared residuals, in its effect (a
@@ -29,15 +37,13 @@ def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
     Not the Gauss-Newton curvature: a censored term's pseudo-residual is not linear in delta,
     and the integral follows the true curvature (``tests/test_laplace.py``)."""
     n = design.n_fixed
-    _, cols, _ = design.structured(v, sigma, run_sd)
-    run_of_row = cols.max(axis=1) - n  # the one run column of a row (the others are below n)
     step = _RUN_STEP * run_sd
     shares = []
     for sign in (1.0, 0.0, -1.0):
         w = np.array(v, dtype=float)
         w[n:] += sign * step
         half_squares = 0.5 * design.residuals(w, sigma, run_sd) ** 2
-        shares.append(np.bincount(run_of_row, half_squares, design.n_runs))
+        shares.append(np.bincount(_run_of_row(design), half_squares, design.n_runs))
     curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
     return 0.5 * np.log(curvature)
 
@@ -47,11 +53,13 @@ def half_log_curvature(design, v, sigma, run_sd) -> float:
     return float(np.sum(half_log_curvatures(design, v, sigma, run_sd)))
 
 
-def laplace_gradient(design, values, sigma, run_sd) -> np.ndarray:
+def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
     """The total derivative of ``half_log_curvature`` in the fixed parameters at ``values``
     (the joint mode), the run effects following them at their joint mode: d delta / d theta =
-    -H_dd^-1 H_dt from the Gauss-Newton information.  By central differences; in the run
-    effects all at once, each run's H_r depending on its own effect only."""
+    -H_dd^-1 H_dt from the Gauss-Newton information (``info``, every parameter's J^T J; None:
+    computed here).  By central differences (forward ones, at half the residuals, move the
+    step by 1-2 % of itself on the bundled series); in the run effects all at once, each run's
+    H_r depending on its own effect only."""
     values = np.asarray(values, dtype=float)
     n = design.n_fixed
     grad = np.zeros(n)
@@ -66,8 +74,9 @@ def laplace_gradient(design, values, sigma, run_sd) -> np.ndarray:
     up = half_log_curvatures(design, values + shift, sigma, run_sd)
     down = half_log_curvatures(design, values - shift, sigma, run_sd)
     grad_delta = (up - down) / (2.0 * _STEP)
-    jac = design.jacobian(values, sigma, run_sd)
-    info = (jac.T @ jac).toarray()
+    if info is None:
+        jac = design.jacobian(values, sigma, run_sd)
+        info = (jac.T @ jac).toarray()
     follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
     return grad + follow.T @ grad_delta
 
@@ -91,3 +100,51 @@ def noise_of(fit) -> tuple[np.ndarray, np.ndarray]:
         sigma[gi] = fit.sigma_deg[key][0]
     rel_sd = fit.packing["rel_sd"] if fit.packing["estimated"] else 0.0
     return sigma, design.run_rel_sd(rel_sd)
+
+
+# Newton steps to the Laplace mode stop after one that moved no fixed parameter by more than
+# this (deg, or log mm for log lambda).  The steps shrink some twentyfold each (on the bundled
+# 0.13 mm series 0.040, 0.0018, 0.00016 deg), so what is then left is near 1e-4 deg, against a
+# correction of 0.005-0.04 deg and sds of 0.3-0.6 deg; each step costs 2 n_fixed + 2
+# evaluations of the runs' curvatures.
+_MODE_TOL = 2e-3
+MODE_STEPS = 4
+RUN_EFFECTS = ("laplace", "joint_mode")
+
+
+def laplace_mode(design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS):
+    """The mode of the Laplace approximation of the run effects' integral, started at the joint
+    mode ``values``: the minimum over the fixed parameters of F at the run effects' own mode
+    plus ``half_log_curvature`` there.  Newton steps on the joint system (the Gauss-Newton
+    information of F, the term's total gradient added to the fixed parameters' part), so that
+    the run effects follow the parameters to their mode given them; steps clipped to the bounds
+    ``lo``, ``hi``.  Returns (every value, the steps taken)."""
+    v = np.asarray(values, dtype=float).copy()
+    n = design.n_fixed
+    steps = 0
+    for steps in range(1, max_steps + 1):
+        r, cols, vals = design.structured(v, sigma, run_sd)
+        jtj, jtr = design.normal_equations(cols, vals, r)
+        jtr[:n] += laplace_gradient(design, v, sigma, run_sd, jtj)
+        moved = np.clip(v - np.linalg.solve(jtj, jtr), lo, hi)
+        change = float(np.max(np.abs(moved[:n] - v[:n])))
+        v = moved
+        if change < _MODE_TOL:
+            break
+    return v, steps
+
+
+def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds):
+    """A series' values as ``method`` integrates its run effects: "joint_mode", as fitted;
+    "laplace", moved to ``laplace_mode`` (not where the fit has no covariance: a singular
+    information has no Newton step).  Returns (values, a record of what was done: the method,
+    the Newton steps and each curve's theta2 less the joint mode's, deg)."""
+    steps, moved = 0, np.asarray(values, dtype=float)
+    if method == "laplace" and np.all(np.isfinite(covariance)):
+        moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds)
+    shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
+    return moved, {
+        "method": method if steps else "joint_mode",
+        "newton_steps": steps,
+        "theta2_shift_deg": {c: float(shift[i]) for i, c in enumerate(design.curves)},
+    }

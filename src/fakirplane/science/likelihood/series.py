@@ -65,6 +65,7 @@ from .. import identifiability as ident
 from .. import law as law_mod
 from ..stats import Z95, exp_or_nan
 from . import contamination as mix_mod
+from .laplace import RUN_EFFECTS, apply_run_effects
 from .solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
@@ -121,6 +122,9 @@ class SeriesML:
     # each term's outlier probability (science.likelihood.contamination).
     contamination: dict = field(default_factory=dict)
     mixture: mix_mod.Mixture | None = None
+    # How the run effects were integrated ("laplace", "joint_mode"), the Newton steps to the
+    # Laplace mode and how far theta2 of each curve moved from the joint mode (deg).
+    run_effects: dict = field(default_factory=dict)
 
     def outlier_probability(self, plane: PlaneData) -> np.ndarray:
         """The outlier probability of every row of ``plane.points`` (NaN: no mixture)."""
@@ -327,11 +331,16 @@ def fit_series_ml(
     truncation: bool = True,
     clamp: bool = True,
     contamination: bool = True,
+    run_effects: str = "laplace",
 ) -> SeriesML:
     """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
     point a mixture of its curve's terms and a contaminated component
-    (``science.likelihood.contamination``), False: the curve's terms alone."""
+    (``science.likelihood.contamination``), False: the curve's terms alone; ``run_effects``:
+    "laplace" reports the mode of the run effects' Laplace approximation, "joint_mode" their
+    joint mode with the parameters (``science.likelihood.laplace``)."""
     law_mod._check_law(law)
+    if run_effects not in RUN_EFFECTS:
+        raise ValueError(f"run_effects is one of {RUN_EFFECTS}, not {run_effects!r}")
     _check_series(planes)
     planes = canonical_order(planes)
     design = Design(planes, curves, law, {"truncation": truncation, "clamp": clamp})
@@ -393,6 +402,8 @@ def fit_series_ml(
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
+    # The covariance, the noise levels and the mixture stay the joint mode's.
+    v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi))
     packing = {
         "estimated": estimate_s,
         "rel_sd": float(s_est) if estimate_s else math.nan,
@@ -414,6 +425,7 @@ def fit_series_ml(
         n_censored=censored_counts(design),
         contamination={} if mixture is None else mix_mod.curve_summary(design, mixture),
         mixture=mixture,
+        run_effects=integrated,
     )
 
 
