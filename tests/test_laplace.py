@@ -1,5 +1,5 @@
 """The run effects' Laplace term (science.likelihood.laplace) against the integral over each
-run's effect that it approximates, by quadrature."""
+run's effect that it approximates, by quadrature; and the series fit that reports its mode."""
 
 import math
 
@@ -10,16 +10,31 @@ from test_likelihood import CENSORED_PLANE, bench_dataset
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.laplace import laplace_gradient, laplace_step, noise_of
 from fakirplane.science.likelihood.series import fit_series_ml, plane_data
+from fakirplane.science.likelihood.solver import bounds
 from fakirplane.science.thickness.weighings import thickness_points
 
 
 @pytest.fixture(scope="module")
-def fitted():
+def plane():
     """A censored plane whose runs' packing error is large (sd 0.03 of 0.6): its run effects
     are wide enough for their integral to differ from the joint mode."""
     params = {**CENSORED_PLANE, "n_runs": 12, "packing_fraction_sd": 0.03}
     ds = bench_dataset(params, 3)
-    plane = plane_data("x", ds.metadata, thickness_points(ds), run_ends(ds))
+    return plane_data("x", ds.metadata, thickness_points(ds), run_ends(ds))
+
+
+@pytest.fixture(scope="module")
+def fitted(plane):
+    """The plane's fit at the joint mode of the run effects and the parameters."""
+    fit = fit_series_ml([plane], contamination=False, run_effects="joint_mode")
+    assert fit.success
+    assert fit.run_effects["method"] == "joint_mode" and fit.run_effects["newton_steps"] == 0
+    return fit
+
+
+@pytest.fixture(scope="module")
+def reported(plane):
+    """The plane's fit as the pipeline reports it (the default: the Laplace mode)."""
     fit = fit_series_ml([plane], contamination=False)
     assert fit.success
     return fit
@@ -86,3 +101,38 @@ def test_the_laplace_step_is_small_against_the_sd_and_moves_theta2_down(fitted):
     sd = fitted.fixed_sd()
     assert np.all(np.abs(change) < 0.5 * sd)
     assert change[3 * design.curve_index["start"] + 1] < 0
+
+
+def test_the_reported_fit_is_the_laplace_mode_one_step_nearly_reaches(fitted, reported):
+    """The default fit applies the term: its theta2 of both curves lies below the joint mode's by
+    the one Newton step's amount within 10 % of it (the mode is a few steps on), by several
+    hundredths of a degree on this plane; its record says so; the covariance, and with it every
+    sd, is the joint mode's."""
+    design = fitted.design
+    assert reported.run_effects["method"] == "laplace"
+    assert 1 <= reported.run_effects["newton_steps"] <= 4
+    stepped = laplace_step(design, fitted.values, fitted.covariance, *noise_of(fitted))
+    for curve in design.curves:
+        k = 3 * design.curve_index[curve] + 1
+        by_step = stepped[k] - fitted.values[k]
+        shift = reported.values[k] - fitted.values[k]
+        assert by_step < -0.01  # lowered, by more than the tolerance of theta2's fits
+        assert shift == pytest.approx(by_step, rel=0.10)
+        assert reported.run_effects["theta2_shift_deg"][curve] == pytest.approx(shift, abs=1e-12)
+    np.testing.assert_array_equal(reported.covariance, fitted.covariance)
+
+
+def test_at_the_laplace_mode_the_corrected_objective_is_flat(fitted, reported):
+    """At the reported values the fixed parameters' gradient of F at the run effects' own mode
+    (J^T r, the run effects' part projected out) cancels the Laplace term's: what is left is
+    under 5 % of the term's own gradient, which at the joint mode stood alone."""
+    design, n = reported.design, reported.design.n_fixed
+    sigma, run_sd = noise_of(reported)
+    lo, hi = bounds(design)
+    assert np.all((reported.values > lo) & (reported.values < hi))
+    r, cols, vals = design.structured(reported.values, sigma, run_sd)
+    jtj, jtr = design.normal_equations(cols, vals, r)
+    profile = jtr[:n] - jtj[:n, n:] @ np.linalg.solve(jtj[n:, n:], jtr[n:])
+    term = laplace_gradient(design, reported.values, sigma, run_sd)
+    at_joint = laplace_gradient(design, fitted.values, sigma, run_sd)
+    assert np.linalg.norm(profile + term) < 0.05 * np.linalg.norm(at_joint)
