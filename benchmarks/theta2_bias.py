@@ -1,6 +1,8 @@
 """theta2's bias of the series likelihood, one piece switched at a time on the same replicates.
 
-Arms on the same simulated logs (paired with the reported fit): the reported likelihood; without
+Arms on the same simulated logs (paired with the reported fit): the reported likelihood (the run
+effects' Laplace mode); its joint mode (``run_effects="joint_mode"``, the fit before the term was
+applied) and one Newton step from it towards the Laplace mode (``laplace_step``); without
 the release truncation term (``truncation=False``); without the left-censored starts
 (``clamp=False``); started from the true values; without the contamination mixture.  Arms whose
 logs differ in one bench piece (the same truths and seeds): no run-shared packing error (sd 1e-4,
@@ -18,7 +20,10 @@ exact ones (EXACT), or with one of the reading, the run effect and the spill swi
 differences from ``--reference paired_tilt_on`` are what the procedure's piece does to the fit.
 
 One process; prints, per arm and curve, theta2's bias with its standard error, the coverage of
-its 95 % interval, and its mean difference from the reported fit on the same replicates.
+its 95 % interval with its exact (Clopper-Pearson) interval, and its mean difference from the
+reported fit on the same replicates; ``--theta1`` adds theta1 of every plane (parameter
+``theta1``) and each arm's MSE against the reference's (``mse_ratio``: reference / arm, the
+arm's efficiency relative to it).
 
 Usage (from the repository root):
     .venv/bin/python benchmarks/theta2_bias.py [--design tilt_limit] [--replicates 60]
@@ -43,7 +48,7 @@ from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.laplace import laplace_step, noise_of
 from fakirplane.science.likelihood.series import fit_likelihood, plane_data
-from fakirplane.science.stats import Z95
+from fakirplane.science.stats import Z95, coverage_interval
 from fakirplane.science.thickness.weighings import thickness_points
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.replicates import replicate_truth, simulate_replicate
@@ -56,7 +61,8 @@ SAME_LOGS = {
     "no_clamp": {"clamp": False},
     "truth_starts": {},
     "no_mixture": {"contamination": False},
-    "laplace_step": {},
+    "joint_mode": {"run_effects": "joint_mode"},
+    "laplace_step": {"run_effects": "joint_mode"},
 }
 # The bench made to write logs from the likelihood's own model: the stop drawn given the release
 # (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no
@@ -218,23 +224,37 @@ def _laplace_step(fit) -> np.ndarray:
     return laplace_step(fit.design, fit.values, fit.covariance, *noise_of(fit))
 
 
+THETA1 = {"on": False}  # --theta1: rows of every plane's theta1 too
+
+
 def _rows(arm, replicate, fits, truths):
     out = []
     for fit in fits:
-        bottom = next(p.plane for p in fit.design.planes if p.x == 0)
-        moved = _laplace_step(fit) if arm == "laplace_step" else None
-        for ci, g in enumerate(fit.group_table()):
-            if moved is not None:
-                g["theta2_deg"] = float(moved[3 * ci + 1])
-            true = truths[bottom]["curves"][g["curve"]]["theta2_deg"]
+        design = fit.design
+        bottom = next(p.plane for p in design.planes if p.x == 0)
+        values = fit.values[: design.n_fixed].copy()
+        if arm == "laplace_step":
+            values = _laplace_step(fit)
+        sd = fit.fixed_sd()
+        keys = [(bottom, c, 3 * ci + 1, "theta2") for ci, c in enumerate(design.curves)]
+        if THETA1["on"]:
+            keys += [(bottom, c, 3 * ci, "theta1") for ci, c in enumerate(design.curves)]
+            keys += [
+                (plane, c, 3 * design.n_curves + fi, "theta1")
+                for fi, (plane, c) in enumerate(design.fakir_keys)
+            ]
+        for plane, curve, k, parameter in keys:
+            true = truths[plane]["curves"][curve][f"{parameter}_deg"]
             out.append(
                 {
                     "arm": arm,
                     "replicate": replicate,
-                    "grain_diameter_mm": g["grain_diameter_mm"],
-                    "curve": g["curve"],
-                    "error_deg": g["theta2_deg"] - true,
-                    "sd_deg": g["theta2_sd_deg"],
+                    "grain_diameter_mm": design.grain,
+                    "plane": plane,
+                    "curve": curve,
+                    "parameter": parameter,
+                    "error_deg": float(values[k]) - true,
+                    "sd_deg": float(sd[k]),
                     "success": fit.success,
                 }
             )
@@ -266,23 +286,32 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
 
 
 def summary(rows: pd.DataFrame, reference: str = "reported") -> pd.DataFrame:
-    """Per arm and curve: bias, its se, coverage, and the mean paired difference from the
-    ``reference`` arm (with its se)."""
-    key = ["replicate", "grain_diameter_mm", "curve"]
+    """Per arm, parameter and curve: bias, its se, coverage with its exact interval, the MSE
+    ratio of the ``reference`` arm to this one (its efficiency relative to it) and the mean
+    paired difference from the ``reference`` arm (with its se)."""
+    rows = rows.assign(parameter=rows.get("parameter", "theta2"), plane=rows.get("plane", ""))
+    key = ["replicate", "grain_diameter_mm", "plane", "parameter", "curve"]
     reported = rows[rows["arm"] == reference].set_index(key)["error_deg"]
     out = []
-    for (arm, curve), g in rows.groupby(["arm", "curve"], sort=False):
+    for (arm, parameter, curve), g in rows.groupby(["arm", "parameter", "curve"], sort=False):
         error = g.set_index(key)["error_deg"]
         diff = (error - reported.reindex(error.index)).dropna()
         n = len(error)
+        covered = int((g["error_deg"].abs() <= Z95 * g["sd_deg"]).sum())
+        lo, hi = coverage_interval(covered, n)
+        same = reported.reindex(error.index).dropna()
         out.append(
             {
                 "arm": arm,
+                "parameter": parameter,
                 "curve": curve,
                 "n": n,
                 "bias_deg": error.mean(),
                 "bias_se_deg": error.std(ddof=1) / math.sqrt(n),
-                "coverage95": float((g["error_deg"].abs() <= Z95 * g["sd_deg"]).mean()),
+                "coverage95": covered / n,
+                "coverage_lo": lo,
+                "coverage_hi": hi,
+                "mse_ratio": float(np.mean(same**2) / np.mean(error.reindex(same.index) ** 2)),
                 "minus_reported_deg": diff.mean() if len(diff) else math.nan,
                 "minus_reported_se_deg": diff.std(ddof=1) / math.sqrt(len(diff))
                 if len(diff) > 1
@@ -304,7 +333,9 @@ def main() -> None:
     parser.add_argument(
         "--tally", action="store_true", help="count what the bench does at the release; no fits"
     )
+    parser.add_argument("--theta1", action="store_true", help="score every plane's theta1 too")
     args = parser.parse_args()
+    THETA1["on"] = args.theta1
     arms = args.arms.split(",")
     unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH) - set(PAIRED))
     if unknown:
