@@ -2,7 +2,8 @@
 
 Arms on the same simulated logs (paired with the reported fit): the reported likelihood (the run
 effects' Laplace mode); its joint mode (``run_effects="joint_mode"``, the fit before the term was
-applied) and one Newton step from it towards the Laplace mode (``laplace_step``); without
+applied) and one Newton step from it towards the Laplace mode (``laplace_step``); with the held
+runs' failed releases' term (``held_releases``, ``science.likelihood.held``); without
 the release truncation term (``truncation=False``); without the left-censored starts
 (``clamp=False``); started from the true values; without the contamination mixture.  Arms whose
 logs differ in one bench piece (the same truths and seeds): no run-shared packing error (sd 1e-4,
@@ -63,6 +64,7 @@ SAME_LOGS = {
     "no_mixture": {"contamination": False},
     "joint_mode": {"run_effects": "joint_mode"},
     "laplace_step": {"run_effects": "joint_mode"},
+    "held_releases": {"held_releases": True},
 }
 # The bench made to write logs from the likelihood's own model: the stop drawn given the release
 # (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no

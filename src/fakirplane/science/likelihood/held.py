@@ -34,6 +34,9 @@ from .terms import Term
 _NODES = 6
 _TAIL_SD = 8.0
 _STEP = 1e-3  # central-difference step of the fixed parameters and the run effects
+# A held run whose gain is below this (in log-likelihood) at the joint mode is left out of the
+# term's gradient: its part of a parameter's shift is below 1e-5 of the parameter's sd.
+NEGLIGIBLE_GAIN = 1e-7
 
 
 def log_failed_releases(mu_start, sd_start, mu_stop, sd_stop, a0, limit, step):
@@ -61,9 +64,7 @@ def _log_failed_one(mu_t, sd_t, mu_s, sd_s, a0, limit, step, nodes, weights) -> 
     n_max = int(np.floor((limit - a0) / step))
     # the clamped trigger: every attempt from a0 on, on the angles a0 + k s <= limit
     tries = a0 + step * np.arange(n_max + 1)
-    parts = [
-        special.log_ndtr((a0 - mu_t) / sd_t) + np.sum(special.log_ndtr((mu_s - tries) / sd_s))
-    ]
+    parts = [special.log_ndtr((a0 - mu_t) / sd_t) + np.sum(special.log_ndtr((mu_s - tries) / sd_s))]
     low = max(a0, mu_t - _TAIL_SD * sd_t)
     if low < limit:
         # t in (limit - (k + 1) s, limit - k s]: k + 1 attempts, at t, t + s, ..., t + k s
@@ -104,13 +105,25 @@ def held_rows(design):
     return np.asarray(rows, int), np.asarray(a0), np.asarray(step), np.asarray(stop_sigma, int)
 
 
+def held_rows_that_count(design, v, sigma):
+    """``held_rows`` less the runs whose gain at ``v`` is below NEGLIGIBLE_GAIN."""
+    rows = held_rows(design)
+    keep = log_held_gains(design, v, sigma, rows) >= NEGLIGIBLE_GAIN
+    return tuple(part[keep] for part in rows)
+
+
 def log_held_gain(design, v, sigma, rows=None) -> float:
-    """The sum over held runs of log P(held) - log P(T > M) at ``v`` (module doc): what the
-    failed releases add to the runs' terms.  ``rows``: ``held_rows(design)``, if known."""
+    """The sum over held runs of ``log_held_gains``."""
+    return float(np.sum(log_held_gains(design, v, sigma, rows)))
+
+
+def log_held_gains(design, v, sigma, rows=None) -> np.ndarray:
+    """log P(held) - log P(T > M) of every held run of ``rows`` at ``v`` (module doc): what the
+    failed releases add to the run's term.  ``rows``: ``held_rows(design)``, if known."""
     rows = held_rows(design) if rows is None else rows
     index, a0, step, stop_sigma = rows
     if index.size == 0:
-        return 0.0
+        return np.zeros(0)
     theta1, theta2, lam, delta = design.point_curves(v)
     h = design.h[index] * np.exp(-delta[index])
     limit = design.angle[index]
@@ -129,27 +142,32 @@ def log_held_gain(design, v, sigma, rows=None) -> float:
     mu_s = law_mod.theta_from_h(h, stop_theta1, g[ci, 1], np.exp(g[ci, 2]), design.law)
     log_above = special.log_ndtr((mu_t - limit) / sd_t)
     log_failed = log_failed_releases(mu_t, sd_t, mu_s, sigma[stop_sigma], a0, limit, step)
-    return float(np.sum(np.logaddexp(log_above, log_failed) - log_above))
+    return np.logaddexp(log_above, log_failed) - log_above
 
 
 def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
     """The total derivative of ``log_held_gain`` in the fixed parameters at ``values``, the run
     effects following them at their joint mode (d delta / d theta = -H_dd^-1 H_dt, ``info``
-    every parameter's Gauss-Newton information), by central differences."""
+    every parameter's Gauss-Newton information), by central differences; in the run effects
+    all at once, each held run's gain depending on its own run's effect only (one held layer a
+    run: its end)."""
     rows = held_rows(design) if rows is None else rows
     values = np.asarray(values, dtype=float)
     n = design.n_fixed
-    grad = np.zeros(values.size)
+    grad = np.zeros(n)
     if rows[0].size == 0:
-        return grad[:n]
-    held_runs = set(design.run[rows[0]].tolist())
-    for k in range(values.size):
-        if k >= n and k - n not in held_runs:
-            continue  # a run with no held layer: the gain does not depend on its effect
+        return grad
+    for k in range(n):
         step = np.zeros(values.size)
         step[k] = _STEP
         up = log_held_gain(design, values + step, sigma, rows)
         down = log_held_gain(design, values - step, sigma, rows)
         grad[k] = (up - down) / (2.0 * _STEP)
+    shift = np.zeros(values.size)
+    shift[n:] = _STEP
+    up = log_held_gains(design, values + shift, sigma, rows)
+    down = log_held_gains(design, values - shift, sigma, rows)
+    grad_delta = np.zeros(design.n_runs)
+    np.add.at(grad_delta, design.run[rows[0]], (up - down) / (2.0 * _STEP))
     follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
-    return grad[:n] + follow.T @ grad[n:]
+    return grad + follow.T @ grad_delta

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .held import held_gradient, held_rows_that_count
+
 # Central-difference steps: of the parameters (deg, log mm, log thickness factor), and of each
 # run's effect in its curvature, as a share of the run's packing sd.
 _STEP = 1e-3
@@ -112,20 +114,28 @@ MODE_STEPS = 4
 RUN_EFFECTS = ("laplace", "joint_mode")
 
 
-def laplace_mode(design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS):
+def laplace_mode(
+    design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS, laplace=True, held=False
+):
     """The mode of the Laplace approximation of the run effects' integral, started at the joint
     mode ``values``: the minimum over the fixed parameters of F at the run effects' own mode
     plus ``half_log_curvature`` there.  Newton steps on the joint system (the Gauss-Newton
     information of F, the term's total gradient added to the fixed parameters' part), so that
     the run effects follow the parameters to their mode given them; steps clipped to the bounds
-    ``lo``, ``hi``.  Returns (every value, the steps taken)."""
+    ``lo``, ``hi``.  ``held``: the held runs' failed releases' term (``likelihood.held``) added
+    to the objective the same way; ``laplace`` False: that term alone.  Returns (every value,
+    the steps taken)."""
     v = np.asarray(values, dtype=float).copy()
     n = design.n_fixed
-    steps = 0
-    for steps in range(1, max_steps + 1):
+    steps, rows = 0, held_rows_that_count(design, v, sigma) if held else None
+    while steps < (max_steps or MODE_STEPS):
+        steps += 1
         r, cols, vals = design.structured(v, sigma, run_sd)
         jtj, jtr = design.normal_equations(cols, vals, r)
-        jtr[:n] += laplace_gradient(design, v, sigma, run_sd, jtj)
+        if laplace:
+            jtr[:n] += laplace_gradient(design, v, sigma, run_sd, jtj)
+        if held:  # a log-likelihood gained: the objective, F, loses it
+            jtr[:n] -= held_gradient(design, v, sigma, jtj, rows)
         moved = np.clip(v - np.linalg.solve(jtj, jtr), lo, hi)
         change = float(np.max(np.abs(moved[:n] - v[:n])))
         v = moved
@@ -134,17 +144,20 @@ def laplace_mode(design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS):
     return v, steps
 
 
-def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds):
+def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds, held=False):
     """A series' values as ``method`` integrates its run effects: "joint_mode", as fitted;
     "laplace", moved to ``laplace_mode`` (not where the fit has no covariance: a singular
-    information has no Newton step).  Returns (values, a record of what was done: the method,
-    the Newton steps and each curve's theta2 less the joint mode's, deg)."""
+    information has no Newton step); ``held``: with the held runs' failed releases' term.
+    Returns (values, a record of what was done: the method, the term, the Newton steps and each
+    curve's theta2 less the joint mode's, deg)."""
     steps, moved = 0, np.asarray(values, dtype=float)
-    if method == "laplace" and np.all(np.isfinite(covariance)):
-        moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds)
+    laplace = method == "laplace"
+    if (laplace or held) and np.all(np.isfinite(covariance)):
+        moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
     shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
     return moved, {
-        "method": method if steps else "joint_mode",
+        "method": method if steps and laplace else "joint_mode",
+        "held_by_failed_releases": bool(held and steps),
         "newton_steps": steps,
         "theta2_shift_deg": {c: float(shift[i]) for i, c in enumerate(design.curves)},
     }

@@ -332,12 +332,14 @@ def fit_series_ml(
     clamp: bool = True,
     contamination: bool = True,
     run_effects: str = "laplace",
+    held_releases: bool = False,
 ) -> SeriesML:
     """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
     point a mixture of its curve's terms and a contaminated component
     (``science.likelihood.contamination``), False: the curve's terms alone; ``run_effects``:
     "laplace" reports the mode of the run effects' Laplace approximation, "joint_mode" their
-    joint mode with the parameters (``science.likelihood.laplace``)."""
+    joint mode with the parameters (``science.likelihood.laplace``); ``held_releases``: a run
+    held at the tilt limit may have been held by failed releases (``likelihood.held``)."""
     law_mod._check_law(law)
     if run_effects not in RUN_EFFECTS:
         raise ValueError(f"run_effects is one of {RUN_EFFECTS}, not {run_effects!r}")
@@ -403,7 +405,8 @@ def fit_series_ml(
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
     # The covariance, the noise levels and the mixture stay the joint mode's.
-    v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi))
+    held = held_releases
+    v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi), held)
     packing = {
         "estimated": estimate_s,
         "rel_sd": float(s_est) if estimate_s else math.nan,
