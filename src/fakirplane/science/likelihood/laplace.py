@@ -108,9 +108,10 @@ def noise_of(fit) -> tuple[np.ndarray, np.ndarray]:
 # this (deg, or log mm for log lambda).  The steps shrink some twentyfold each (on the bundled
 # 0.13 mm series 0.040, 0.0018, 0.00016 deg), so what is then left is near 1e-4 deg, against a
 # correction of 0.005-0.04 deg and sds of 0.3-0.6 deg; each step costs 2 n_fixed + 2
-# evaluations of the runs' curvatures.
+# evaluations of the runs' curvatures.  With the held runs' term (whose curvature the steps
+# leave out) they shrink more slowly, some fivefold, and may take four.
 _MODE_TOL = 2e-3
-MODE_STEPS = 4
+MODE_STEPS = 6
 RUN_EFFECTS = ("laplace", "joint_mode")
 
 
