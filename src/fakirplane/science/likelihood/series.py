@@ -72,6 +72,7 @@ from .solver import (
     bounds,
     information,
     minimise,
+    packing_record,
     packing_reml,
     starts,
     update_sigma,
@@ -407,15 +408,7 @@ def fit_series_ml(
     # The covariance, the noise levels and the mixture stay the joint mode's.
     held = held_releases
     v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi), held)
-    packing = {
-        "estimated": estimate_s,
-        "rel_sd": float(s_est) if estimate_s else math.nan,
-        "rel_sd_ci95": [float(s_ci[0]), float(s_ci[1])] if estimate_s else [math.nan, math.nan],
-        "at_bound": bool(s_at_bound),
-        "stated_rel_sd": sorted(
-            {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
-        ),
-    }
+    packing = packing_record(design, estimate_s, s_est, s_ci, s_at_bound)
     return SeriesML(
         law=law,
         design=design,

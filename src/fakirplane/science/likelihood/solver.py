@@ -256,3 +256,16 @@ def packing_reml(design: Design, opt: Optimum, run_sd):
         hi = math.exp(optimize.brentq(excess, log_s, hi_b, xtol=1e-8))
     at_bound = log_s <= lo_b + 1e-6 or log_s >= hi_b - 1e-6
     return math.exp(log_s), (lo, hi), at_bound
+
+
+def packing_record(design: Design, estimated: bool, rel_sd, ci, at_bound) -> dict:
+    """The relative packing sd a series' fit used: estimated (with its interval) or stated."""
+    return {
+        "estimated": estimated,
+        "rel_sd": float(rel_sd) if estimated else math.nan,
+        "rel_sd_ci95": [float(ci[0]), float(ci[1])] if estimated else [math.nan, math.nan],
+        "at_bound": bool(at_bound),
+        "stated_rel_sd": sorted(
+            {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
+        ),
+    }
