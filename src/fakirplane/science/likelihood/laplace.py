@@ -6,8 +6,10 @@ F(theta, delta) = 1/2 sum r_i^2 over both.  The Laplace approximation of the int
 run effects is that mode *plus* half the sum over runs of log H_r, H_r the curvature of F in
 delta_r (the second derivative of its share of the objective).  The joint mode
 leaves that term out; where H_r depends on the curves' parameters (the slope of a curve at
-its thin end grows with theta2) it shifts their estimate.  ``laplace_step`` moves the fixed
-parameters by one Newton step from the joint mode towards the mode with the term.
+its thin end grows with theta2) it shifts their estimate, theta2 high.  ``laplace_mode`` moves
+the fit from the joint mode to the mode with the term by Newton steps (the reported fit:
+``apply_run_effects``, ``likelihood.run_effects`` in the config); ``laplace_step`` is the first
+such step alone, by the fit's covariance.
 
 Pure functions: a fitted design and its values in, values out.
 """
@@ -154,7 +156,10 @@ def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds,
     steps, moved = 0, np.asarray(values, dtype=float)
     laplace = method == "laplace"
     if (laplace or held) and np.all(np.isfinite(covariance)):
-        moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+        try:
+            moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+        except np.linalg.LinAlgError:  # no Newton step: the joint mode stands, and says so
+            steps, moved = 0, np.asarray(values, dtype=float)
     shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
     return moved, {
         "method": method if steps and laplace else "joint_mode",

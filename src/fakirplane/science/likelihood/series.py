@@ -4,9 +4,10 @@ The model of a log, as the procedure makes it (raw_data/README.md):
 
 - the thickness computed from a run's weighings is the true one times a factor shared by all
   points of that pour, h_obs = h e^(delta_r), delta_r ~ N(0, s^2) with s = sd_phi/phi: a random
-  effect per run, integrated by the Laplace approximation (its joint mode with the parameters;
-  the parameters' covariance is the Schur complement of the full information, so it carries the
-  error all points of a pour share).  s is dataset.yaml's packing_fraction_sd / packing_fraction
+  effect per run, integrated by the Laplace approximation (the mode of the parameters with half
+  the sum of the runs' log curvatures, reached by Newton steps from their joint mode with the
+  run effects: ``likelihood.laplace``; the parameters' covariance is the joint mode's Schur
+  complement of the full information, so it carries the error all points of a pour share).  s is dataset.yaml's packing_fraction_sd / packing_fraction
   where the log states it (taken as known), and is estimated otherwise, one s for the series'
   datasets that do not state it, by restricted maximum likelihood of the runs' shared shifts
   (``packing_reml``);
