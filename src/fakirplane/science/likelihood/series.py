@@ -7,10 +7,10 @@ The model of a log, as the procedure makes it (raw_data/README.md):
   effect per run, integrated by the Laplace approximation (the mode of the parameters with half
   the sum of the runs' log curvatures, reached by Newton steps from their joint mode with the
   run effects: ``likelihood.laplace``; the parameters' covariance is the joint mode's Schur
-  complement of the full information, so it carries the error all points of a pour share).  s is dataset.yaml's packing_fraction_sd / packing_fraction
-  where the log states it (taken as known), and is estimated otherwise, one s for the series'
-  datasets that do not state it, by restricted maximum likelihood of the runs' shared shifts
-  (``packing_reml``);
+  complement of the full information, so it carries the error all points of a pour share).
+  s is dataset.yaml's packing_fraction_sd / packing_fraction where the log states it (taken
+  as known), and is estimated otherwise, one s for the series' datasets that do not state it,
+  by restricted maximum likelihood of the runs' shared shifts (``packing_reml``);
 - a start point is the angle at which a layer of (true) thickness h starts: Gaussian about
   theta_start(h), sd sigma;
 - a stop point is the thickness left at rest at the avalanche's angle: the random outcome is h,
