@@ -27,6 +27,7 @@ import numpy as np
 from scipy import special
 
 from .. import law as law_mod
+from .solver import followed_gradient
 from .terms import Term
 
 # Gauss-Legendre nodes in each reading's interval of the trigger (the product is smooth there);
@@ -147,27 +148,19 @@ def log_held_gains(design, v, sigma, rows=None) -> np.ndarray:
 
 def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
     """The total derivative of ``log_held_gain`` in the fixed parameters at ``values``, the run
-    effects following them at their joint mode (d delta / d theta = -H_dd^-1 H_dt, ``info``
-    every parameter's Gauss-Newton information), by central differences; in the run effects
-    all at once, each held run's gain depending on its own run's effect only (one held layer a
-    run: its end)."""
+    effects following them at their joint mode (``info`` every parameter's Gauss-Newton
+    information), by central differences; in the run effects all at once, each held run's gain
+    depending on its own run's effect only (one held layer a run: its end;
+    ``solver.followed_gradient``)."""
     rows = held_rows(design) if rows is None else rows
-    values = np.asarray(values, dtype=float)
-    n = design.n_fixed
-    grad = np.zeros(n)
     if rows[0].size == 0:
-        return grad
-    for k in range(n):
-        step = np.zeros(values.size)
-        step[k] = _STEP
-        up = log_held_gain(design, values + step, sigma, rows)
-        down = log_held_gain(design, values - step, sigma, rows)
-        grad[k] = (up - down) / (2.0 * _STEP)
-    shift = np.zeros(values.size)
-    shift[n:] = _STEP
-    up = log_held_gains(design, values + shift, sigma, rows)
-    down = log_held_gains(design, values - shift, sigma, rows)
-    grad_delta = np.zeros(design.n_runs)
-    np.add.at(grad_delta, design.run[rows[0]], (up - down) / (2.0 * _STEP))
-    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
-    return grad + follow.T @ grad_delta
+        return np.zeros(design.n_fixed)
+    runs = design.run[rows[0]]
+    return followed_gradient(
+        design,
+        values,
+        lambda v: log_held_gain(design, v, sigma, rows),
+        lambda v: np.bincount(runs, log_held_gains(design, v, sigma, rows), design.n_runs),
+        info,
+        _STEP,
+    )

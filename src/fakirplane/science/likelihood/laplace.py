@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .held import held_gradient, held_rows_that_count
+from .solver import followed_gradient
 
 # Central-difference steps: of the parameters (deg, log mm, log thickness factor), and of each
 # run's effect in its curvature, as a share of the run's packing sd.
@@ -63,26 +64,18 @@ def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
     -H_dd^-1 H_dt from the Gauss-Newton information (``info``, every parameter's J^T J; None:
     computed here).  By central differences (forward ones, at half the residuals, move the
     step by 1-2 % of itself on the bundled series); in the run effects all at once, each run's
-    H_r depending on its own effect only."""
-    values = np.asarray(values, dtype=float)
-    n = design.n_fixed
-    grad = np.zeros(n)
-    for k in range(n):
-        step = np.zeros(values.size)
-        step[k] = _STEP
-        up = half_log_curvature(design, values + step, sigma, run_sd)
-        down = half_log_curvature(design, values - step, sigma, run_sd)
-        grad[k] = (up - down) / (2.0 * _STEP)
-    shift = np.zeros(values.size)
-    shift[n:] = _STEP
-    up = half_log_curvatures(design, values + shift, sigma, run_sd)
-    down = half_log_curvatures(design, values - shift, sigma, run_sd)
-    grad_delta = (up - down) / (2.0 * _STEP)
+    H_r depending on its own effect only (``solver.followed_gradient``)."""
     if info is None:
         jac = design.jacobian(values, sigma, run_sd)
         info = (jac.T @ jac).toarray()
-    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
-    return grad + follow.T @ grad_delta
+    return followed_gradient(
+        design,
+        values,
+        lambda v: half_log_curvature(design, v, sigma, run_sd),
+        lambda v: half_log_curvatures(design, v, sigma, run_sd),
+        info,
+        _STEP,
+    )
 
 
 def laplace_step(design, values, covariance, sigma, run_sd) -> np.ndarray:

@@ -269,3 +269,23 @@ def packing_record(design: Design, estimated: bool, rel_sd, ci, at_bound) -> dic
             {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
         ),
     }
+
+
+def followed_gradient(design, values, total, per_run, info, step=1e-3) -> np.ndarray:
+    """The total derivative in the fixed parameters at ``values`` of a term that depends on the
+    run effects too, the run effects following the parameters at their joint mode: d delta /
+    d theta = -H_dd^-1 H_dt from ``info`` (every parameter's Gauss-Newton information).
+    ``total(v)``: the term; ``per_run(v)``: its part of each run, which depends on that run's
+    effect only, so that the run effects are stepped all at once.  Central differences."""
+    values = np.asarray(values, dtype=float)
+    n = design.n_fixed
+    grad = np.zeros(n)
+    for k in range(n):
+        shift = np.zeros(values.size)
+        shift[k] = step
+        grad[k] = (total(values + shift) - total(values - shift)) / (2.0 * step)
+    shift = np.zeros(values.size)
+    shift[n:] = step
+    grad_delta = (per_run(values + shift) - per_run(values - shift)) / (2.0 * step)
+    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
+    return grad + follow.T @ grad_delta
