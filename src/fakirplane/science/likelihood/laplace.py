@@ -6,8 +6,10 @@ F(theta, delta) = 1/2 sum r_i^2 over both.  The Laplace approximation of the int
 run effects is that mode *plus* half the sum over runs of log H_r, H_r the curvature of F in
 delta_r (the second derivative of its share of the objective).  The joint mode
 leaves that term out; where H_r depends on the curves' parameters (the slope of a curve at
-its thin end grows with theta2) it shifts their estimate.  ``laplace_step`` moves the fixed
-parameters by one Newton step from the joint mode towards the mode with the term.
+its thin end grows with theta2) it shifts their estimate, theta2 high.  ``laplace_mode`` moves
+the fit from the joint mode to the mode with the term by Newton steps (the reported fit:
+``apply_run_effects``, ``likelihood.run_effects`` in the config); ``laplace_step`` is the first
+such step alone, by the fit's covariance.
 
 Pure functions: a fitted design and its values in, values out.
 """
@@ -16,10 +18,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from .held import held_gradient, held_rows_that_count
+from .solver import followed_gradient
+
 # Central-difference steps: of the parameters (deg, log mm, log thickness factor), and of each
 # run's effect in its curvature, as a share of the run's packing sd.
 _STEP = 1e-3
 _RUN_STEP = 0.02
+
+
+def _run_of_row(design) -> np.ndarray:
+    """The run of every row of ``design.residuals``: a point's own, its Jacobian's and its
+    truncation term's rows, then one penalty row per run (the rows' order there)."""
+    run = design.run
+    penalty = np.arange(design.n_runs)
+    return np.concatenate([run, run[design.jac_rows], run[design.trunc_rows], penalty])
 
 
 def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
@@ -29,15 +42,13 @@ def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
     Not the Gauss-Newton curvature: a censored term's pseudo-residual is not linear in delta,
     and the integral follows the true curvature (``tests/test_laplace.py``)."""
     n = design.n_fixed
-    _, cols, _ = design.structured(v, sigma, run_sd)
-    run_of_row = cols.max(axis=1) - n  # the one run column of a row (the others are below n)
     step = _RUN_STEP * run_sd
     shares = []
     for sign in (1.0, 0.0, -1.0):
         w = np.array(v, dtype=float)
         w[n:] += sign * step
         half_squares = 0.5 * design.residuals(w, sigma, run_sd) ** 2
-        shares.append(np.bincount(run_of_row, half_squares, design.n_runs))
+        shares.append(np.bincount(_run_of_row(design), half_squares, design.n_runs))
     curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
     return 0.5 * np.log(curvature)
 
@@ -47,29 +58,24 @@ def half_log_curvature(design, v, sigma, run_sd) -> float:
     return float(np.sum(half_log_curvatures(design, v, sigma, run_sd)))
 
 
-def laplace_gradient(design, values, sigma, run_sd) -> np.ndarray:
+def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
     """The total derivative of ``half_log_curvature`` in the fixed parameters at ``values``
     (the joint mode), the run effects following them at their joint mode: d delta / d theta =
-    -H_dd^-1 H_dt from the Gauss-Newton information.  By central differences; in the run
-    effects all at once, each run's H_r depending on its own effect only."""
-    values = np.asarray(values, dtype=float)
-    n = design.n_fixed
-    grad = np.zeros(n)
-    for k in range(n):
-        step = np.zeros(values.size)
-        step[k] = _STEP
-        up = half_log_curvature(design, values + step, sigma, run_sd)
-        down = half_log_curvature(design, values - step, sigma, run_sd)
-        grad[k] = (up - down) / (2.0 * _STEP)
-    shift = np.zeros(values.size)
-    shift[n:] = _STEP
-    up = half_log_curvatures(design, values + shift, sigma, run_sd)
-    down = half_log_curvatures(design, values - shift, sigma, run_sd)
-    grad_delta = (up - down) / (2.0 * _STEP)
-    jac = design.jacobian(values, sigma, run_sd)
-    info = (jac.T @ jac).toarray()
-    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
-    return grad + follow.T @ grad_delta
+    -H_dd^-1 H_dt from the Gauss-Newton information (``info``, every parameter's J^T J; None:
+    computed here).  By central differences (forward ones, at half the residuals, move the
+    step by 1-2 % of itself on the bundled series); in the run effects all at once, each run's
+    H_r depending on its own effect only (``solver.followed_gradient``)."""
+    if info is None:
+        jac = design.jacobian(values, sigma, run_sd)
+        info = (jac.T @ jac).toarray()
+    return followed_gradient(
+        design,
+        values,
+        lambda v: half_log_curvature(design, v, sigma, run_sd),
+        lambda v: half_log_curvatures(design, v, sigma, run_sd),
+        info,
+        _STEP,
+    )
 
 
 def laplace_step(design, values, covariance, sigma, run_sd) -> np.ndarray:
@@ -91,3 +97,66 @@ def noise_of(fit) -> tuple[np.ndarray, np.ndarray]:
         sigma[gi] = fit.sigma_deg[key][0]
     rel_sd = fit.packing["rel_sd"] if fit.packing["estimated"] else 0.0
     return sigma, design.run_rel_sd(rel_sd)
+
+
+# Newton steps to the Laplace mode stop after one that moved no fixed parameter by more than
+# this (deg, or log mm for log lambda).  The steps shrink some twentyfold each (on the bundled
+# 0.13 mm series 0.040, 0.0018, 0.00016 deg), so what is then left is near 1e-4 deg, against a
+# correction of 0.005-0.04 deg and sds of 0.3-0.6 deg; each step costs 2 n_fixed + 2
+# evaluations of the runs' curvatures.  With the held runs' term (whose curvature the steps
+# leave out) they shrink more slowly, some fivefold, and may take four.
+_MODE_TOL = 2e-3
+MODE_STEPS = 6
+RUN_EFFECTS = ("laplace", "joint_mode")
+
+
+def laplace_mode(
+    design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS, laplace=True, held=False
+):
+    """The mode of the Laplace approximation of the run effects' integral, started at the joint
+    mode ``values``: the minimum over the fixed parameters of F at the run effects' own mode
+    plus ``half_log_curvature`` there.  Newton steps on the joint system (the Gauss-Newton
+    information of F, the term's total gradient added to the fixed parameters' part), so that
+    the run effects follow the parameters to their mode given them; steps clipped to the bounds
+    ``lo``, ``hi``.  ``held``: the held runs' failed releases' term (``likelihood.held``) added
+    to the objective the same way; ``laplace`` False: that term alone.  Returns (every value,
+    the steps taken)."""
+    v = np.asarray(values, dtype=float).copy()
+    n = design.n_fixed
+    steps, rows = 0, held_rows_that_count(design, v, sigma) if held else None
+    while steps < (max_steps or MODE_STEPS):
+        steps += 1
+        r, cols, vals = design.structured(v, sigma, run_sd)
+        jtj, jtr = design.normal_equations(cols, vals, r)
+        if laplace:
+            jtr[:n] += laplace_gradient(design, v, sigma, run_sd, jtj)
+        if held:  # a log-likelihood gained: the objective, F, loses it
+            jtr[:n] -= held_gradient(design, v, sigma, jtj, rows)
+        moved = np.clip(v - np.linalg.solve(jtj, jtr), lo, hi)
+        change = float(np.max(np.abs(moved[:n] - v[:n])))
+        v = moved
+        if change < _MODE_TOL:
+            break
+    return v, steps
+
+
+def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds, held=False):
+    """A series' values as ``method`` integrates its run effects: "joint_mode", as fitted;
+    "laplace", moved to ``laplace_mode`` (not where the fit has no covariance: a singular
+    information has no Newton step); ``held``: with the held runs' failed releases' term.
+    Returns (values, a record of what was done: the method, the term, the Newton steps and each
+    curve's theta2 less the joint mode's, deg)."""
+    steps, moved = 0, np.asarray(values, dtype=float)
+    laplace = method == "laplace"
+    if (laplace or held) and np.all(np.isfinite(covariance)):
+        try:
+            moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+        except np.linalg.LinAlgError:  # no Newton step: the joint mode stands, and says so
+            steps, moved = 0, np.asarray(values, dtype=float)
+    shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
+    return moved, {
+        "method": method if steps and laplace else "joint_mode",
+        "held_by_failed_releases": bool(held and steps),
+        "newton_steps": steps,
+        "theta2_shift_deg": {c: float(shift[i]) for i, c in enumerate(design.curves)},
+    }

@@ -4,12 +4,13 @@ The model of a log, as the procedure makes it (raw_data/README.md):
 
 - the thickness computed from a run's weighings is the true one times a factor shared by all
   points of that pour, h_obs = h e^(delta_r), delta_r ~ N(0, s^2) with s = sd_phi/phi: a random
-  effect per run, integrated by the Laplace approximation (its joint mode with the parameters;
-  the parameters' covariance is the Schur complement of the full information, so it carries the
-  error all points of a pour share).  s is dataset.yaml's packing_fraction_sd / packing_fraction
-  where the log states it (taken as known), and is estimated otherwise, one s for the series'
-  datasets that do not state it, by restricted maximum likelihood of the runs' shared shifts
-  (``packing_reml``);
+  effect per run, integrated by the Laplace approximation (the mode of the parameters with half
+  the sum of the runs' log curvatures, reached by Newton steps from their joint mode with the
+  run effects: ``likelihood.laplace``; the parameters' covariance is the joint mode's Schur
+  complement of the full information, so it carries the error all points of a pour share).
+  s is dataset.yaml's packing_fraction_sd / packing_fraction where the log states it (taken
+  as known), and is estimated otherwise, one s for the series' datasets that do not state it,
+  by restricted maximum likelihood of the runs' shared shifts (``packing_reml``);
 - a start point is the angle at which a layer of (true) thickness h starts: Gaussian about
   theta_start(h), sd sigma;
 - a stop point is the thickness left at rest at the avalanche's angle: the random outcome is h,
@@ -65,12 +66,14 @@ from .. import identifiability as ident
 from .. import law as law_mod
 from ..stats import Z95, exp_or_nan
 from . import contamination as mix_mod
+from .laplace import RUN_EFFECTS, apply_run_effects
 from .solver import (
     STEPS_BETWEEN_NOISE,
     aitken,
     bounds,
     information,
     minimise,
+    packing_record,
     packing_reml,
     starts,
     update_sigma,
@@ -121,6 +124,9 @@ class SeriesML:
     # each term's outlier probability (science.likelihood.contamination).
     contamination: dict = field(default_factory=dict)
     mixture: mix_mod.Mixture | None = None
+    # How the run effects were integrated ("laplace", "joint_mode"), the Newton steps to the
+    # Laplace mode and how far theta2 of each curve moved from the joint mode (deg).
+    run_effects: dict = field(default_factory=dict)
 
     def outlier_probability(self, plane: PlaneData) -> np.ndarray:
         """The outlier probability of every row of ``plane.points`` (NaN: no mixture)."""
@@ -327,11 +333,18 @@ def fit_series_ml(
     truncation: bool = True,
     clamp: bool = True,
     contamination: bool = True,
+    run_effects: str = "laplace",
+    held_releases: bool = False,
 ) -> SeriesML:
     """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
     point a mixture of its curve's terms and a contaminated component
-    (``science.likelihood.contamination``), False: the curve's terms alone."""
+    (``science.likelihood.contamination``), False: the curve's terms alone; ``run_effects``:
+    "laplace" reports the mode of the run effects' Laplace approximation, "joint_mode" their
+    joint mode with the parameters (``science.likelihood.laplace``); ``held_releases``: a run
+    held at the tilt limit may have been held by failed releases (``likelihood.held``)."""
     law_mod._check_law(law)
+    if run_effects not in RUN_EFFECTS:
+        raise ValueError(f"run_effects is one of {RUN_EFFECTS}, not {run_effects!r}")
     _check_series(planes)
     planes = canonical_order(planes)
     design = Design(planes, curves, law, {"truncation": truncation, "clamp": clamp})
@@ -393,15 +406,10 @@ def fit_series_ml(
     except np.linalg.LinAlgError:
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
-    packing = {
-        "estimated": estimate_s,
-        "rel_sd": float(s_est) if estimate_s else math.nan,
-        "rel_sd_ci95": [float(s_ci[0]), float(s_ci[1])] if estimate_s else [math.nan, math.nan],
-        "at_bound": bool(s_at_bound),
-        "stated_rel_sd": sorted(
-            {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
-        ),
-    }
+    # The covariance, the noise levels and the mixture stay the joint mode's.
+    held = held_releases
+    v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi), held)
+    packing = packing_record(design, estimate_s, s_est, s_ci, s_at_bound)
     return SeriesML(
         law=law,
         design=design,
@@ -414,6 +422,7 @@ def fit_series_ml(
         n_censored=censored_counts(design),
         contamination={} if mixture is None else mix_mod.curve_summary(design, mixture),
         mixture=mixture,
+        run_effects=integrated,
     )
 
 

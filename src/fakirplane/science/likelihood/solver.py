@@ -256,3 +256,36 @@ def packing_reml(design: Design, opt: Optimum, run_sd):
         hi = math.exp(optimize.brentq(excess, log_s, hi_b, xtol=1e-8))
     at_bound = log_s <= lo_b + 1e-6 or log_s >= hi_b - 1e-6
     return math.exp(log_s), (lo, hi), at_bound
+
+
+def packing_record(design: Design, estimated: bool, rel_sd, ci, at_bound) -> dict:
+    """The relative packing sd a series' fit used: estimated (with its interval) or stated."""
+    return {
+        "estimated": estimated,
+        "rel_sd": float(rel_sd) if estimated else math.nan,
+        "rel_sd_ci95": [float(ci[0]), float(ci[1])] if estimated else [math.nan, math.nan],
+        "at_bound": bool(at_bound),
+        "stated_rel_sd": sorted(
+            {float(s) for s in design.run_rel_sd_stated[~design.estimated_runs]}
+        ),
+    }
+
+
+def followed_gradient(design, values, total, per_run, info, step=1e-3) -> np.ndarray:
+    """The total derivative in the fixed parameters at ``values`` of a term that depends on the
+    run effects too, the run effects following the parameters at their joint mode: d delta /
+    d theta = -H_dd^-1 H_dt from ``info`` (every parameter's Gauss-Newton information).
+    ``total(v)``: the term; ``per_run(v)``: its part of each run, which depends on that run's
+    effect only, so that the run effects are stepped all at once.  Central differences."""
+    values = np.asarray(values, dtype=float)
+    n = design.n_fixed
+    grad = np.zeros(n)
+    for k in range(n):
+        shift = np.zeros(values.size)
+        shift[k] = step
+        grad[k] = (total(values + shift) - total(values - shift)) / (2.0 * step)
+    shift = np.zeros(values.size)
+    shift[n:] = step
+    grad_delta = (per_run(values + shift) - per_run(values - shift)) / (2.0 * step)
+    follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
+    return grad + follow.T @ grad_delta
