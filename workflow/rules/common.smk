@@ -347,11 +347,25 @@ def code(script, *modules):
     return [run_path(f) for f in files]
 
 
+# The checkout this workflow runs from, when it is on this disk (None for a github() module).
+CHECKOUT = Path(str(RULES_DIR)).resolve().parents[1] if RULES_DIR.is_local else None
+
+
 def run_path(path):
-    """A path as the rules name it: relative inside the working directory (so that a copy of the
-    tree plans the same jobs), absolute outside it (a module, an installed package)."""
-    path = Path(path)
-    return os.path.relpath(path) if path.is_relative_to(Path.cwd()) else str(path)
+    """A path as the rules name it: relative to the working directory when both lie in the
+    workflow's checkout (a clone run from its root, or `--directory .test`: the code is then
+    ../src/...), so that a copy of the tree, laid out the same, plans no job again; also
+    relative inside the working directory; absolute otherwise (a project importing the workflow
+    as a module, an installed package), where a relative path would name the code through the
+    project's place on the disk."""
+    path = Path(path).resolve()
+    cwd = Path.cwd().resolve()
+    in_checkout = CHECKOUT is not None and all(
+        p.is_relative_to(CHECKOUT) for p in (path, cwd)
+    )
+    if path.is_relative_to(cwd) or in_checkout:
+        return os.path.relpath(path, cwd)
+    return str(path)
 
 
 def release_scheduler_timers(log):
