@@ -140,9 +140,10 @@ def built_repo(tmp_path_factory) -> Path:
 
 def copy_of_build(built: Path, dest: Path) -> Path:
     """A copy of a build whose outputs stay up to date (copy2 keeps their times), without the
-    lock a run on the original may hold."""
+    lock a run on the original may hold (the full build's, or the small one's under .test/)."""
     shutil.copytree(built, dest, symlinks=True)
-    shutil.rmtree(dest / ".snakemake" / "locks", ignore_errors=True)
+    for workdir in (dest, dest / ".test"):
+        shutil.rmtree(workdir / ".snakemake" / "locks", ignore_errors=True)
     return dest
 
 

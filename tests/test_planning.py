@@ -522,15 +522,22 @@ QUICK = {
 
 
 @pytest.mark.e2e
-def test_workflow_writes_a_scenarios_plan_with_its_checked_replicates(tmp_path):
+def test_workflow_writes_a_scenarios_plan_with_its_checked_replicates(small_build, tmp_path):
     """The small configuration's fits give the priors; one chunk job checks 2 replicates; the
-    plan job writes the JSON, the precision table and the figure."""
-    from conftest import SMALL_RUN, copy_repo, run_snakemake
+    plan job writes the JSON, the precision table and the figure. From the finished small
+    build, those two jobs are all that runs."""
+    from conftest import SMALL_RUN, copy_of_build, run_snakemake
+    from test_workflow import planned_jobs
 
-    work = copy_repo(tmp_path / "w")
+    work = copy_of_build(small_build, tmp_path / "w")
     extra = tmp_path / "quick.yaml"
     extra.write_text(yaml.safe_dump(QUICK))
     target = "results/planning/quick.json"
+    plan = run_snakemake(
+        work, *SMALL_RUN, target, "--configfile", str(extra), "--dry-run", "--quiet", "rules"
+    )
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert planned_jobs(plan.stdout) == {"planning_check": 1, "plan": 1}, plan.stdout
     proc = run_snakemake(work, *SMALL_RUN, target, "--configfile", str(extra))
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = work / ".test/results/planning"
@@ -660,19 +667,26 @@ def test_a_noisier_bench_in_the_fits_predicts_a_less_precise_slope():
 
 
 @pytest.mark.e2e
-def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenario(tmp_path):
+def test_workflow_plans_the_datasets_own_design_where_the_config_names_no_scenario(
+    small_build, tmp_path
+):
     """The small configuration without planning.scenarios: one plan job, "data", whose design
     is the three datasets' own (one grain size, two fakir planes, 16 runs), read from the
-    fits and points when it runs, and which says so."""
-    from conftest import SMALL_RUN, copy_repo, run_snakemake
+    fits and points when it runs, and which says so. From the finished small build, that job
+    (and the target rule) is all that is planned."""
+    from conftest import SMALL_RUN, copy_of_build, run_snakemake
+    from test_workflow import planned_jobs
 
     from fakirplane.study.design_from_data import DERIVED_SOURCE
 
-    work = copy_repo(tmp_path / "w")
+    work = copy_of_build(small_build, tmp_path / "w")
     config_file = work / ".test/config/config.yaml"
     config = yaml.safe_load(config_file.read_text())
     del config["planning"]["scenarios"]
     config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    plan = run_snakemake(work, *SMALL_RUN, "planning", "--dry-run", "--quiet", "rules")
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert planned_jobs(plan.stdout) == {"plan": 1, "planning": 1}, plan.stdout
     proc = run_snakemake(work, *SMALL_RUN, "planning")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = work / ".test/results/planning"

@@ -359,19 +359,22 @@ def test_make_paper_builds_with_the_bytecode_cache_on(tmp_path):
     assert direct.stdout.split() == ["True"], direct.stdout + direct.stderr
 
 
-def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
+def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(small_build, tmp_path):
     """collapse.alpha of the config sets the eq. (6) scaling of the critical-height table and
     collapse.alpha_sd the interval of h_s (they once stopped at the script and the library's
     defaults were used instead); the exact crossover needs neither."""
     from fakirplane.science.collapse.critical import critical_height
     from fakirplane.science.collapse.weighted_line import collapse_points, collapse_summary
 
-    work = copy_repo(tmp_path / "w")
+    work = copy_of_build(small_build, tmp_path / "w")
     extra = work / "alpha.yaml"
     extra.write_text(yaml.safe_dump({"collapse": {"alpha": 4.0, "alpha_sd": 2.5}}))
-    proc = run_snakemake(
-        work, *SMALL_RUN, "results/tables/critical_height.csv", "--configfile", str(extra)
-    )
+    target = ("results/tables/critical_height.csv", "--configfile", str(extra))
+    # From the finished small build, the new settings rerun the collapse alone, not the fits.
+    plan = run_snakemake(work, *SMALL_RUN, *target, "--dry-run", "--quiet", "rules")
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert planned_jobs(plan.stdout) == {"collapse": 1}, plan.stdout
+    proc = run_snakemake(work, *SMALL_RUN, *target)
     assert proc.returncode == 0, proc.stderr[-3000:]
     written = pd.read_csv(work / ".test/results/tables/critical_height.csv")
     fits = pd.read_csv(work / ".test/results/tables/fits.csv")
@@ -448,3 +451,23 @@ def test_small_test_run_builds_its_figures(small_build):
     assert set(fits["dataset"]) <= set(
         yaml.safe_load((work / ".test/config/config.yaml").read_text())["include"]
     )
+
+
+def test_a_copy_of_the_small_build_plans_nothing(small_build, tmp_path):
+    """The rules name their code relative to the working directory wherever both lie in the
+    checkout (under .test/: ../src/...), so a copy of a finished build in another folder, laid
+    out the same, is up to date: the tests that change one setting start from one."""
+    work = copy_of_build(small_build, tmp_path / "w")
+    proc = run_snakemake(work, *SMALL_RUN, "--dry-run", "--forceall")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    code = {
+        path.strip()
+        for line in proc.stdout.splitlines()
+        if line.strip().startswith("input:")
+        for path in line.split(":", 1)[1].split(",")
+        if "fakirplane" in path
+    }
+    assert code and all(path.startswith("../src/fakirplane/") for path in code), sorted(code)
+    proc = run_snakemake(work, *SMALL_RUN, "--dry-run")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Nothing to be done" in proc.stdout + proc.stderr, proc.stdout[-3000:]
