@@ -232,6 +232,9 @@ SHARED_BUILDS = (
     "module_project",
     "locked_venv",
 )
+# Shared builds whose tests go with another's unit: the SLURM run's workstation side starts from
+# the small build, so both are made on one worker, once.
+SAME_WORKER = {"small_build": "slurm_cluster"}
 
 
 def _unit_rank(item) -> tuple[int, int]:
@@ -249,7 +252,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         for name in SHARED_BUILDS:
             if name in getattr(item, "fixturenames", ()):
-                item.add_marker(pytest.mark.xdist_group(name))
+                item.add_marker(pytest.mark.xdist_group(SAME_WORKER.get(name, name)))
                 break
     # sorted() is stable: within a unit, and among the tests of one rank, collection order stays.
     items.sort(key=_unit_rank)

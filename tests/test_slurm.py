@@ -8,6 +8,7 @@ profiles/slurm; the only extra flags are the ones a cluster without slurmdbd nee
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO, SMALL_RUN, copy_repo, run_snakemake, snakemake_cmd
+from conftest import REPO, SMALL_RUN, copy_of_build, copy_repo, run_snakemake, snakemake_cmd
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -165,8 +166,9 @@ def stop_on_slurm(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def copy_with_fast_study(dest: Path) -> Path:
-    work = copy_repo(dest)
+def copy_with_fast_study(dest: Path, built: Path | None = None) -> Path:
+    """A copy of the repository, or of a finished build of it, with FAST_STUDY in its config."""
+    work = copy_of_build(built, dest) if built else copy_repo(dest)
     config_file = work / SMALL_CONFIG
     config = yaml.safe_load(config_file.read_text())
     config["study"] = {**config.get("study", {}), **FAST_STUDY}
@@ -177,6 +179,21 @@ def copy_with_fast_study(dest: Path) -> Path:
 def has_rule(workdir: Path, rule: str) -> bool:
     proc = run_snakemake(workdir, "--list-rules", *CONFIG)
     return proc.returncode == 0 and rule in proc.stdout.split()
+
+
+def planned_outputs(workdir: Path, *targets: str) -> list[str]:
+    """Every file the targets' jobs write under results/, as a run from nothing would write them
+    (a dry run of all their jobs), relative to results/."""
+    proc = run_snakemake(workdir, *targets, *CONFIG, "--dry-run", "--forceall")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = [line.strip() for line in proc.stdout.splitlines()]
+    files = {
+        name.strip().removeprefix("results/")
+        for line in lines
+        if line.startswith("output:")
+        for name in line.removeprefix("output:").split(",")
+    }
+    return sorted(files)
 
 
 def result_files(workdir: Path) -> dict[str, bytes]:
@@ -239,8 +256,12 @@ def failing_run(slurm_cluster, tmp_path_factory):
         stop_on_slurm(started[0])
 
 
-def test_slurm_run_equals_local_run(slurm_cluster, failing_run, tmp_path):
-    local = copy_with_fast_study(tmp_path / "local")
+def test_slurm_run_equals_local_run(slurm_cluster, failing_run, small_build, tmp_path):
+    """The targets built through SLURM from nothing against the same targets on the
+    workstation: there, the fits come from the shared small build (made on the workstation from
+    the same inputs; the study's settings do not enter them) and the run makes the study's jobs
+    only."""
+    local = copy_with_fast_study(tmp_path / "local", small_build)
     cluster = copy_with_fast_study(tmp_path / "cluster")
     # The study target joins the run once the workflow has it.
     with_study = has_rule(local, "study")
@@ -248,6 +269,7 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, tmp_path):
     # The local run goes while the cluster run waits on SLURM's queue and its status polls.
     on_cluster = start_on_slurm(cluster, *targets, *CONFIG)
     try:
+        expected = planned_outputs(local, *targets)
         proc = run_snakemake(local, *targets, *CONFIG)
     except BaseException:
         stop_on_slurm(on_cluster[0])
@@ -255,6 +277,8 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, tmp_path):
     if proc.returncode != 0:
         stop_on_slurm(on_cluster[0])
     assert proc.returncode == 0, proc.stderr[-3000:]
+    ran = set(re.findall(r"^(?:local)?rule (\w+):", proc.stdout + proc.stderr, re.MULTILINE))
+    assert not ran & {"fits", "collapse"}, ran  # the fits were the small build's
     proc, seconds = finish_on_slurm(*on_cluster)
     assert proc.returncode == 0, (
         f"exit {proc.returncode} after {seconds:.0f} s\n{proc.stderr[-5000:]}"
@@ -271,12 +295,15 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, tmp_path):
 
     local_files, cluster_files = result_files(local), result_files(cluster)
     assert TARGET.removeprefix("results/") in cluster_files
-    assert sorted(cluster_files) == sorted(local_files)
+    # The cluster made exactly the files of the targets' jobs; the local copy holds the rest of
+    # the small build besides.
+    assert sorted(cluster_files) == expected
+    assert set(expected) <= set(local_files)
     if with_study:
         assert "benchmarks/speed_accuracy.csv" in cluster_files
     differing = [
         name
-        for name in local_files
+        for name in expected
         if comparable(name, local_files[name]) != comparable(name, cluster_files[name])
     ]
     assert differing == [], f"SLURM outputs differ from the local run: {differing}"
