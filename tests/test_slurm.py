@@ -46,7 +46,13 @@ FAST_STUDY = {
     },
     # ...and the trace detector's trade at its default condition only.
     "traces": {"default": {}},
+    # Every replicate and the trade are drawn from this calibration (copy_with_fast_study): two of
+    # the bundled grain sizes on the three planes, 6 datasets instead of 21. Which data the jobs
+    # compute on does not change what is compared: the same jobs on SLURM and the workstation.
+    "calibration": "../config/bench/two_grains.yaml",
 }
+# The grain sizes of config/bench/paper.yaml the calibration above keeps.
+FAST_STUDY_GRAINS_MM = (0.75, 1.2)
 CONFIG = SMALL_RUN
 # This cluster has no slurmdbd, so sacct cannot report job states: poll squeue (slurm.conf keeps
 # finished jobs for MinJobAge=300 s), and poll early, since these jobs last seconds.
@@ -173,6 +179,13 @@ def copy_with_fast_study(dest: Path, built: Path | None = None) -> Path:
     config = yaml.safe_load(config_file.read_text())
     config["study"] = {**config.get("study", {}), **FAST_STUDY}
     config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    bench = work / "config" / "bench"
+    calibration = yaml.safe_load((bench / "paper.yaml").read_text())
+    calibration["grains"] = [
+        g for g in calibration["grains"] if g["grain_diameter_mm"] in FAST_STUDY_GRAINS_MM
+    ]
+    assert len(calibration["grains"]) == len(FAST_STUDY_GRAINS_MM)
+    (bench / "two_grains.yaml").write_text(yaml.safe_dump(calibration, sort_keys=False))
     return work
 
 
