@@ -140,9 +140,10 @@ def built_repo(tmp_path_factory) -> Path:
 
 def copy_of_build(built: Path, dest: Path) -> Path:
     """A copy of a build whose outputs stay up to date (copy2 keeps their times), without the
-    lock a run on the original may hold."""
+    lock a run on the original may hold (the full build's, or the small one's under .test/)."""
     shutil.copytree(built, dest, symlinks=True)
-    shutil.rmtree(dest / ".snakemake" / "locks", ignore_errors=True)
+    for workdir in (dest, dest / ".test"):
+        shutil.rmtree(workdir / ".snakemake" / "locks", ignore_errors=True)
     return dest
 
 
@@ -231,6 +232,9 @@ SHARED_BUILDS = (
     "module_project",
     "locked_venv",
 )
+# Shared builds whose tests go with another's unit: the SLURM run's workstation side starts from
+# the small build, so both are made on one worker, once.
+SAME_WORKER = {"small_build": "slurm_cluster"}
 
 
 def _unit_rank(item) -> tuple[int, int]:
@@ -248,7 +252,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         for name in SHARED_BUILDS:
             if name in getattr(item, "fixturenames", ()):
-                item.add_marker(pytest.mark.xdist_group(name))
+                item.add_marker(pytest.mark.xdist_group(SAME_WORKER.get(name, name)))
                 break
     # sorted() is stable: within a unit, and among the tests of one rank, collection order stays.
     items.sort(key=_unit_rank)
