@@ -6,6 +6,7 @@ The trade (``snakemake study``, rule ``detection_condition``) scores the same co
 all 21 datasets and fits them too; this is its quick look, one process.
 Usage (from the repository root):
     .venv/bin/python benchmarks/detection_family.py [--datasets ...] [--conditions ...]
+        [--set episode_setting=value ...]
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", nargs="+", default=["dg0.75_bottom", "dg0.2_D2_S14.14"])
     parser.add_argument("--conditions", nargs="+", default=None, help="names; default: all")
+    parser.add_argument("--set", nargs="*", default=[], help="episode setting=value")
     args = parser.parse_args()
+    overrides = {k: float(v) for k, v in (x.split("=") for x in args.set)}
     config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     conditions = trace_conditions(config["study"]["traces"])
     runs = bench_runs(REPO / "config/bench/paper.yaml", only=set(args.datasets))
@@ -46,7 +49,10 @@ def main() -> None:
     for i, (name, c) in enumerate(family.items()):
         if sys.stderr.isatty():
             print(f"\r{i + 1}/{len(family)} {name}", end="", file=sys.stderr, flush=True)
-        _, matched, _, _ = traces_condition(runs, c["traces"], c["detection"], family=c["family"])
+        detection = dict(c["detection"] or {})
+        if overrides and detection.get("method", "episodes") == "episodes":
+            detection["episodes"] = {**dict(detection.get("episodes") or {}), **overrides}
+        _, matched, _, _ = traces_condition(runs, c["traces"], detection, family=c["family"])
         s = detection_scores(matched)
         print(
             f"{name:34} {s['true_events']:5d} {s['missed']:6d} {s['false']:5d} "

@@ -58,9 +58,10 @@ from .detector import (
     settings_problems,
 )
 
-# A level read at a plateau line's end wanders more than the window's mean: twice for white
-# noise; 3 on the family's traces (1/f noise, a curved drift, stragglers), measured on one seed.
-LEVEL_SD_FACTOR = 3.0
+# A mass read from two plateau lines' end values (each 2 sigma / sqrt(n) for white noise)
+# against the step of two windows' means (sigma sqrt(2 / n)): twice as wide.  Used only where
+# a run has too little quiet trace to measure the read's own sd (``null_read_sd``).
+WHITE_READ_PER_STEP = 2.0
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
 
 
@@ -223,6 +224,45 @@ def null_step_sd(m: np.ndarray, busy: np.ndarray, width: int, sigma: float) -> f
     return max(1.4826 * float(np.median(np.abs(quiet - np.median(quiet)))), white)
 
 
+def _window_fits(t: np.ndarray, m: np.ndarray, n: int):
+    """The least-squares line of m over samples [a, a + n) for every start a that fits:
+    (mean, slope, mean time) arrays, from running sums."""
+    t = t - t[0]  # running sums of t * t lose less to rounding from 0
+    c = [np.concatenate([[0.0], np.cumsum(x)]) for x in (t, m, t * t, t * m)]
+    st, sm, stt, stm = (x[n:] - x[:-n] for x in c)
+    den = stt - st * st / n
+    ok = den > 0
+    slope = np.where(ok, (stm - st * sm / n) / np.where(ok, den, 1.0), 0.0)
+    return sm / n, slope, st / n
+
+
+def null_read_sd(t, m, busy, n: int, gap: int, sigma: float) -> float | None:
+    """The sd of a mass read where no avalanche is, measured on the trace: the plateau before a
+    point read by its line over the ``n`` samples before it, at the point; the plateau after
+    read by its line over ``n`` samples from ``gap`` samples on, at that window's end, as
+    ``_masses`` reads an avalanche's.  Their difference over the trace's quiet stretches is what
+    the plateaus' noise (white, 1/f, a curved drift, the creep of stragglers) makes of a mass:
+    its robust sd, at least the white noise's part (2 sqrt(2 / n) sigma).  None when fewer than
+    ``n`` positions are quiet over the whole span."""
+    t = np.asarray(t, float)
+    size, span = len(t), 2 * n + gap
+    if size < span + 1:
+        return None
+    mean, slope, tm = _window_fits(t, np.asarray(m, float), n)
+    rel = t - t[0]
+    a = np.arange(0, size - span + 1)
+    b = a + n + gap
+    before = mean[a] + slope[a] * (rel[a + n] - tm[a])
+    after = mean[b] + slope[b] * (rel[b + n - 1] - tm[b])
+    busy_count = np.concatenate([[0], np.cumsum(np.asarray(busy, int))])
+    quiet = busy_count[a + span] - busy_count[a] == 0
+    if quiet.sum() < n:
+        return None
+    x = (after - before)[quiet]
+    spread = 1.4826 * float(np.median(np.abs(x - np.median(x))))
+    return max(spread, 2.0 * sigma * math.sqrt(2.0 / n))
+
+
 def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: float):
     """Per event, the line of the reading just before it and whether that was a settled
     plateau: its last ``level_window_s``, from ``settling_s`` after the previous event's end;
@@ -308,7 +348,14 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         # stragglers still coming in on the plateau after: its creep over half a window's
         # length is the tail not counted
         creep = max(0.0, creep_slope) * s.level_window_s / 2 if creep_slope else 0.0
-        sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + creep**2)
+        # level_sd is a read of two full windows; a plateau cut short (the next avalanche came
+        # early) is read from fewer samples: each half's variance grows as 1 / its samples
+        n_before = baselines[k][0][4] if baselines[k][1] else level_n
+        n_after = b - a if b - a >= 5 else level_n
+        read_sd = level_sd * math.sqrt((level_n / n_before + level_n / n_after) / 2)
+        sd = math.sqrt(
+            read_sd**2 + own_sd**2 + after_sd**2 + creep**2 + cut_var(rate, events, k, s, per_s)
+        )
         # whether it is an avalanche at all: its step beyond the creep of the plateaus around
         # continued over it (a step within a big avalanche's tail is that tail, not an event)
         slope, slope_sd = local_slope(slopes, k)
@@ -317,6 +364,19 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         net_sd = math.sqrt(sd**2 - creep**2 + (slope_sd * span) ** 2 + net_creep**2)
         out.append((mass, sd, not (baselines[k][1] and settled_after), mass - slope * span, net_sd))
     return out
+
+
+def cut_var(rate: np.ndarray, events, k: int, s: EpisodeSettings, per_s: float) -> float:
+    """The variance a cut between two avalanches of one episode adds to event k's mass: the
+    cut is placed to within the rate's smoothing window (uniform over it: sd smooth_s /
+    sqrt(12)), and what flows across it meanwhile, at the rate there, goes to either side."""
+    lo, hi = events[k]
+    var = 0.0
+    if k > 0 and events[k - 1][1] >= lo:
+        var += (max(0.0, float(rate[lo])) * s.smooth_s / math.sqrt(12.0)) ** 2
+    if k + 1 < len(events) and events[k + 1][0] <= hi and hi < len(rate):
+        var += (max(0.0, float(rate[hi])) * s.smooth_s / math.sqrt(12.0)) ** 2
+    return var
 
 
 def read_windows(n: int, events, settle: int, level_n: int) -> list[tuple[int, int]]:
@@ -377,8 +437,14 @@ def detect_run_episodes(
     for lo, hi in episodes:
         busy[max(0, lo - round(s.step_window_s * per_s)) : hi + round(s.settling_s * per_s)] = True
     level_n = max(3, round(s.level_window_s * per_s))
-    # the level at a line's end wanders twice as much as the window's mean
-    level_sd = LEVEL_SD_FACTOR * null_step_sd(m, busy, level_n, sigma)
+    # the read spans the avalanche: its settling and, typically, an episode's length
+    lengths = [hi - lo for lo, hi in episodes]
+    gap = round(s.settling_s * per_s) + (int(np.median(lengths)) if lengths else 0)
+    level_sd = null_read_sd(t, m, busy, level_n, gap, sigma)
+    if level_sd is None:
+        # too little quiet trace for the read itself: for white noise a line's end value
+        # wanders twice as much as the step of two windows' means
+        level_sd = WHITE_READ_PER_STEP * null_step_sd(m, busy, level_n, sigma)
     while True:
         peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
         baselines = _baselines(t, m, rate, events, s, per_s, sigma)
