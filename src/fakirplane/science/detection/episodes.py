@@ -62,6 +62,13 @@ from .detector import (
 # against the step of two windows' means (sigma sqrt(2 / n)): twice as wide.  Used only where
 # a run has too little quiet trace to measure the read's own sd (``null_read_sd``).
 WHITE_READ_PER_STEP = 2.0
+# Whether an episode is an avalanche: its step net of the local slope must stand min_mass_sd
+# above a plateau term of this many times the wander of a plateau's window mean
+# (``null_step_sd``).  A detection threshold, set on the family's traces when it was also the
+# masses' sd; the masses' sd itself is measured (``null_read_sd``).  With the measured sd in
+# its place, a clump's impulse behind a firmware filter splits a small flow into a false event
+# of its own (tests/test_episodes.py), and raising min_mass_sd instead missed 2-3 times as many.
+EXIST_WANDER_FACTOR = 3.0
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
 
 
@@ -171,23 +178,41 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
 
 
 def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
-    """Steps of the rest level away from the episodes, as episodes of a window's length."""
+    """Steps of the rest level away from the episodes, as episodes of a window's length.
+
+    The step statistic's two windows must both miss the episodes and their settling, so the
+    ``step_window_s`` one is blind for a window's length on either side; there a window of
+    half that length (its own threshold, from its own noise) looks again: small avalanches a few
+    seconds after a flow are most of what a noisy balance missed (docs/detection.md)."""
+    n = len(m)
+    settle = round(s.settling_s * per_s)
+    full = max(2, round(s.step_window_s * per_s))
+    found: list[int] = []
+    blind = np.zeros(n, bool)
+    for width in (full, max(2, full // 2)):
+        busy = np.zeros(n, bool)
+        for lo, hi in episodes:
+            busy[max(0, lo - width) : min(n, hi + settle + width)] = True
+        peaks = _step_peaks(m, busy, blind, width, sigma, s)
+        found += [p for p in peaks if all(abs(p - q) >= full for q in found)]
+        blind = ~busy  # the next, shorter window looks only where this one could not
+    found.sort()
+    return [[max(0, p - full // 2), min(n, p + full // 2)] for p in found]
+
+
+def _step_peaks(m, busy, seen, width: int, sigma: float, s: EpisodeSettings) -> list[int]:
+    """Where the step statistic over ``width`` samples stands above its threshold, off the
+    ``busy`` samples and those already ``seen`` by a longer window."""
     from scipy.signal import find_peaks
 
     from .detector import _step_statistic
 
-    n = len(m)
-    width = max(2, round(s.step_window_s * per_s))
     step = _step_statistic(m, width)
-    busy = np.zeros(n, bool)
-    settle = round(s.settling_s * per_s)
-    for lo, hi in episodes:
-        busy[max(0, lo - width) : min(n, hi + settle + width)] = True
     # the step's noise as the trace shows it where nothing flows (1/f noise, a curved drift)
     threshold = max(s.step_threshold_sd * null_step_sd(m, busy, width, sigma), s.min_step_g)
-    candidates = np.where(busy | np.isnan(step), -np.inf, step)
+    candidates = np.where(busy | seen | np.isnan(step), -np.inf, step)
     peaks, _ = find_peaks(candidates, height=threshold, distance=width)
-    return [[max(0, int(p) - width // 2), min(n, int(p) + width // 2)] for p in peaks]
+    return [int(p) for p in peaks]
 
 
 def _line(t: np.ndarray, y: np.ndarray):
@@ -306,7 +331,7 @@ def _onset(t, m, lo: int, peak: int, line, sigma: float, s: EpisodeSettings) -> 
     return float(t[idx[j]] + frac * (t[idx[j + 1]] - t[idx[j]]))
 
 
-def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
+def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, exist_sd=None):
     """Each event's mass, its sd, whether a level beside it was unsettled, and the mass and sd
     that decide whether it is an avalanche at all (net of the local slope, below).
 
@@ -361,7 +386,11 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         slope, slope_sd = local_slope(slopes, k)
         span = after_t - onsets[k]
         net_creep = max(0.0, creep_slope - slope) * s.level_window_s / 2 if creep_slope else 0.0
-        net_sd = math.sqrt(sd**2 - creep**2 + (slope_sd * span) ** 2 + net_creep**2)
+        # the existence test's own plateau term (``EXIST_WANDER_FACTOR``), not the mass's sd
+        plateau = exist_sd if exist_sd is not None else read_sd
+        net_sd = math.sqrt(
+            plateau**2 + own_sd**2 + after_sd**2 + (slope_sd * span) ** 2 + net_creep**2
+        )
         out.append((mass, sd, not (baselines[k][1] and settled_after), mass - slope * span, net_sd))
     return out
 
@@ -445,6 +474,7 @@ def detect_run_episodes(
         # too little quiet trace for the read itself: for white noise a line's end value
         # wanders twice as much as the step of two windows' means
         level_sd = WHITE_READ_PER_STEP * null_step_sd(m, busy, level_n, sigma)
+    exist_sd = EXIST_WANDER_FACTOR * null_step_sd(m, busy, level_n, sigma)
     while True:
         peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
         baselines = _baselines(t, m, rate, events, s, per_s, sigma)
@@ -452,7 +482,7 @@ def detect_run_episodes(
             _onset(t, m, lo, peak, line, sigma, s)
             for (lo, _), peak, (line, _) in zip(events, peaks, baselines, strict=True)
         ]
-        masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s)
+        masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, exist_sd)
         weak = [
             k
             for k, (*_, net, net_sd) in enumerate(masses)
