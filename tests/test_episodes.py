@@ -139,3 +139,45 @@ def test_a_long_tail_does_not_pull_the_masses_low(tilt_hold_s):
     assert abs(np.mean(errors)) <= 0.05, np.mean(errors)
     covered = np.mean(np.abs(errors) <= 1.96 * sds)
     assert covered >= 0.85, covered
+
+
+def test_the_read_sd_is_what_the_read_makes_of_noise():
+    """The mass sd's plateau term is the read itself applied to quiet trace: for white noise
+    two lines' end values, each 2 sigma / sqrt(n), so 2 sqrt(2 / n) sigma for their difference;
+    1/f noise widens it; a trace with no quiet stretch long enough gives none."""
+    from fakirplane.science.detection.episodes import null_read_sd
+
+    rng = np.random.default_rng(7)
+    t = np.arange(60000) * 0.1  # long: the statistic at neighbouring points is correlated
+    white = 0.05 * rng.standard_normal(len(t))
+    quiet = np.zeros(len(t), bool)
+    expected = 2 * np.sqrt(2 / 100) * 0.05
+    measured = null_read_sd(t, white, quiet, 100, 60, 0.05)
+    assert abs(measured / expected - 1) <= 0.1, (measured, expected)
+    wander = np.cumsum(0.004 * rng.standard_normal(len(t)))  # a slow walk of the level
+    assert null_read_sd(t, white + wander, quiet, 100, 60, 0.05) >= 1.3 * measured
+    busy = np.ones(len(t), bool)
+    busy[:200] = False
+    assert null_read_sd(t, white, busy, 100, 60, 0.05) is None
+
+
+@pytest.mark.parametrize(
+    "options", [{}, SMOOTH, {**SMOOTH, "flicker_noise_g": 0.05}], ids=["bench", "smooth", "1/f"]
+)
+def test_the_mass_intervals_are_not_too_wide(options):
+    """The former sd (3 x the wander of a window's mean) put the median |error| / sd at
+    0.28-0.42 on these runs (a normal error's is 0.67): intervals about twice too wide. The
+    measured read sd brings it to 0.50-0.55 while 95 % of the masses stay within."""
+    o = resolve_trace_options(options)
+    z = []
+    for seed in range(2, 8):
+        rngs = np.random.default_rng(seed), np.random.default_rng(seed + 1)
+        trace, truth = simulate_run_trace(CLOSE, 31.0, o, *rngs)
+        found = detect_run_episodes(
+            *(trace[c].to_numpy() for c in ("time_s", "angle_deg", "mass_g")), resolution_g=0.01
+        ).events
+        for i, j in match_events(found, truth)[0]:
+            z.append(abs(found["mass_g"][i] - truth["mass_g"][j]) / found["mass_sd_g"][i])
+    assert len(z) >= 55
+    assert np.median(z) >= 0.45, np.median(z)
+    assert np.mean(np.array(z) <= 1.96) >= 0.95, np.mean(np.array(z) <= 1.96)
