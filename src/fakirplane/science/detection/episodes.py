@@ -20,17 +20,21 @@ Per run:
    ``split``.
 5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
    of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
-   ``min_step_g``, away from the episodes; marked ``small``.
+   ``min_step_g``, away from the episodes (and with half that window where the full one would
+   overlap an episode); marked ``small``.
 6. **Masses.** Each rest plateau's reading, from ``settling_s`` after the previous episode to
    its next one (at most its last ``level_window_s``), is fitted with a line of its own (a
    nonlinear drift is locally straight); an avalanche's mass is the line after it, at its start,
-   minus the line before it, at its end.  Its sd combines both lines' prediction sd (from the
-   plateaus' own scatter, so 1/f noise counts) and the creep still under way on the plateau
-   after (the tail not yet in).  A plateau too short to fit (the next avalanche came before the
-   flow had settled) is read at its middle and the events marked ``unsettled``.  An episode whose
-   mass is below ``min_step_g`` or within ``min_mass_sd`` of its sd is no avalanche (a bump that
-   returned, a vibration burst): it is dropped; a part of a flow cut off from the avalanche
-   just before or after it joins that one.
+   minus the line before it, at its end.  Its sd combines the read's own spread measured on
+   the run's quiet trace (``null_read_sd``: the same two lines where no avalanche is, so white
+   and 1/f noise and a curved drift count), scaled to each read's window lengths, the creep
+   still under way on the plateau after (the tail not yet in) and, for two avalanches cut apart
+   inside one episode, the flow across the cut (``cut_var``).  A plateau too short to fit
+   (the next avalanche came before the flow had settled) is read at its middle and the events
+   marked ``unsettled``.  An episode whose mass is below ``min_step_g`` or within
+   ``min_mass_sd`` of its existence sd (the former plateau term, ``EXIST_WANDER_FACTOR``) is
+   no avalanche (a bump that returned, a vibration burst): it is dropped; a part of a flow cut
+   off from the avalanche just before or after it joins that one.
 7. **Onset.** Where the reading leaves the line of the plateau before it by ``onset_sd`` of
    that plateau's scatter (looking back from the episode's peak), minus the balance's lag
    (``lag_s``: the firmware filter's and the pan's delay, declared by the lab, or estimated from
