@@ -20,17 +20,21 @@ Per run:
    ``split``.
 5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
    of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
-   ``min_step_g``, away from the episodes; marked ``small``.
+   ``min_step_g``, away from the episodes (and with half that window where the full one would
+   overlap an episode); marked ``small``.
 6. **Masses.** Each rest plateau's reading, from ``settling_s`` after the previous episode to
    its next one (at most its last ``level_window_s``), is fitted with a line of its own (a
    nonlinear drift is locally straight); an avalanche's mass is the line after it, at its start,
-   minus the line before it, at its end.  Its sd combines both lines' prediction sd (from the
-   plateaus' own scatter, so 1/f noise counts) and the creep still under way on the plateau
-   after (the tail not yet in).  A plateau too short to fit (the next avalanche came before the
-   flow had settled) is read at its middle and the events marked ``unsettled``.  An episode whose
-   mass is below ``min_step_g`` or within ``min_mass_sd`` of its sd is no avalanche (a bump that
-   returned, a vibration burst): it is dropped; a part of a flow cut off from the avalanche
-   just before or after it joins that one.
+   minus the line before it, at its end.  Its sd combines the read's own spread measured on
+   the run's quiet trace (``null_read_sd``: the same two lines where no avalanche is, so white
+   and 1/f noise and a curved drift count), scaled to each read's window lengths, the creep
+   still under way on the plateau after (the tail not yet in) and, for two avalanches cut apart
+   inside one episode, the flow across the cut (``cut_var``).  A plateau too short to fit
+   (the next avalanche came before the flow had settled) is read at its middle and the events
+   marked ``unsettled``.  An episode whose mass is below ``min_step_g`` or within
+   ``min_mass_sd`` of its existence sd (the former plateau term, ``EXIST_WANDER_FACTOR``) is
+   no avalanche (a bump that returned, a vibration burst): it is dropped; a part of a flow cut
+   off from the avalanche just before or after it joins that one.
 7. **Onset.** Where the reading leaves the line of the plateau before it by ``onset_sd`` of
    that plateau's scatter (looking back from the episode's peak), minus the balance's lag
    (``lag_s``: the firmware filter's and the pan's delay, declared by the lab, or estimated from
@@ -58,9 +62,17 @@ from .detector import (
     settings_problems,
 )
 
-# A level read at a plateau line's end wanders more than the window's mean: twice for white
-# noise; 3 on the family's traces (1/f noise, a curved drift, stragglers), measured on one seed.
-LEVEL_SD_FACTOR = 3.0
+# A mass read from two plateau lines' end values (each 2 sigma / sqrt(n) for white noise)
+# against the step of two windows' means (sigma sqrt(2 / n)): twice as wide.  Used only where
+# a run has too little quiet trace to measure the read's own sd (``null_read_sd``).
+WHITE_READ_PER_STEP = 2.0
+# Whether an episode is an avalanche: its step net of the local slope must stand min_mass_sd
+# above a plateau term of this many times the wander of a plateau's window mean
+# (``null_step_sd``).  A detection threshold, set on the family's traces when it was also the
+# masses' sd; the masses' sd itself is measured (``null_read_sd``).  With the measured sd in
+# its place, a clump's impulse behind a firmware filter splits a small flow into a false event
+# of its own (tests/test_episodes.py), and raising min_mass_sd instead missed 2-3 times as many.
+EXIST_WANDER_FACTOR = 3.0
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
 
 
@@ -170,23 +182,41 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
 
 
 def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
-    """Steps of the rest level away from the episodes, as episodes of a window's length."""
+    """Steps of the rest level away from the episodes, as episodes of a window's length.
+
+    The step statistic's two windows must both miss the episodes and their settling, so the
+    ``step_window_s`` one is blind for a window's length on either side; there a window of
+    half that length (its own threshold, from its own noise) looks again: small avalanches a few
+    seconds after a flow are most of what a noisy balance missed (docs/detection.md)."""
+    n = len(m)
+    settle = round(s.settling_s * per_s)
+    full = max(2, round(s.step_window_s * per_s))
+    found: list[int] = []
+    blind = np.zeros(n, bool)
+    for width in (full, max(2, full // 2)):
+        busy = np.zeros(n, bool)
+        for lo, hi in episodes:
+            busy[max(0, lo - width) : min(n, hi + settle + width)] = True
+        peaks = _step_peaks(m, busy, blind, width, sigma, s)
+        found += [p for p in peaks if all(abs(p - q) >= full for q in found)]
+        blind = ~busy  # the next, shorter window looks only where this one could not
+    found.sort()
+    return [[max(0, p - full // 2), min(n, p + full // 2)] for p in found]
+
+
+def _step_peaks(m, busy, seen, width: int, sigma: float, s: EpisodeSettings) -> list[int]:
+    """Where the step statistic over ``width`` samples stands above its threshold, off the
+    ``busy`` samples and those already ``seen`` by a longer window."""
     from scipy.signal import find_peaks
 
     from .detector import _step_statistic
 
-    n = len(m)
-    width = max(2, round(s.step_window_s * per_s))
     step = _step_statistic(m, width)
-    busy = np.zeros(n, bool)
-    settle = round(s.settling_s * per_s)
-    for lo, hi in episodes:
-        busy[max(0, lo - width) : min(n, hi + settle + width)] = True
     # the step's noise as the trace shows it where nothing flows (1/f noise, a curved drift)
     threshold = max(s.step_threshold_sd * null_step_sd(m, busy, width, sigma), s.min_step_g)
-    candidates = np.where(busy | np.isnan(step), -np.inf, step)
+    candidates = np.where(busy | seen | np.isnan(step), -np.inf, step)
     peaks, _ = find_peaks(candidates, height=threshold, distance=width)
-    return [[max(0, int(p) - width // 2), min(n, int(p) + width // 2)] for p in peaks]
+    return [int(p) for p in peaks]
 
 
 def _line(t: np.ndarray, y: np.ndarray):
@@ -221,6 +251,45 @@ def null_step_sd(m: np.ndarray, busy: np.ndarray, width: int, sigma: float) -> f
     if len(quiet) < 10:
         return white
     return max(1.4826 * float(np.median(np.abs(quiet - np.median(quiet)))), white)
+
+
+def _window_fits(t: np.ndarray, m: np.ndarray, n: int):
+    """The least-squares line of m over samples [a, a + n) for every start a that fits:
+    (mean, slope, mean time) arrays, from running sums."""
+    t = t - t[0]  # running sums of t * t lose less to rounding from 0
+    c = [np.concatenate([[0.0], np.cumsum(x)]) for x in (t, m, t * t, t * m)]
+    st, sm, stt, stm = (x[n:] - x[:-n] for x in c)
+    den = stt - st * st / n
+    ok = den > 0
+    slope = np.where(ok, (stm - st * sm / n) / np.where(ok, den, 1.0), 0.0)
+    return sm / n, slope, st / n
+
+
+def null_read_sd(t, m, busy, n: int, gap: int, sigma: float) -> float | None:
+    """The sd of a mass read where no avalanche is, measured on the trace: the plateau before a
+    point read by its line over the ``n`` samples before it, at the point; the plateau after
+    read by its line over ``n`` samples from ``gap`` samples on, at that window's end, as
+    ``_masses`` reads an avalanche's.  Their difference over the trace's quiet stretches is what
+    the plateaus' noise (white, 1/f, a curved drift, the creep of stragglers) makes of a mass:
+    its robust sd, at least the white noise's part (2 sqrt(2 / n) sigma).  None when fewer than
+    ``n`` positions are quiet over the whole span."""
+    t = np.asarray(t, float)
+    size, span = len(t), 2 * n + gap
+    if size < span + 1:
+        return None
+    mean, slope, tm = _window_fits(t, np.asarray(m, float), n)
+    rel = t - t[0]
+    a = np.arange(0, size - span + 1)
+    b = a + n + gap
+    before = mean[a] + slope[a] * (rel[a + n] - tm[a])
+    after = mean[b] + slope[b] * (rel[b + n - 1] - tm[b])
+    busy_count = np.concatenate([[0], np.cumsum(np.asarray(busy, int))])
+    quiet = busy_count[a + span] - busy_count[a] == 0
+    if quiet.sum() < n:
+        return None
+    x = (after - before)[quiet]
+    spread = 1.4826 * float(np.median(np.abs(x - np.median(x))))
+    return max(spread, 2.0 * sigma * math.sqrt(2.0 / n))
 
 
 def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: float):
@@ -266,7 +335,7 @@ def _onset(t, m, lo: int, peak: int, line, sigma: float, s: EpisodeSettings) -> 
     return float(t[idx[j]] + frac * (t[idx[j + 1]] - t[idx[j]]))
 
 
-def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
+def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, exist_sd=None):
     """Each event's mass, its sd, whether a level beside it was unsettled, and the mass and sd
     that decide whether it is an avalanche at all (net of the local slope, below).
 
@@ -308,15 +377,39 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s):
         # stragglers still coming in on the plateau after: its creep over half a window's
         # length is the tail not counted
         creep = max(0.0, creep_slope) * s.level_window_s / 2 if creep_slope else 0.0
-        sd = math.sqrt(level_sd**2 + own_sd**2 + after_sd**2 + creep**2)
+        # level_sd is a read of two full windows; a plateau cut short (the next avalanche came
+        # early) is read from fewer samples: each half's variance grows as 1 / its samples
+        n_before = baselines[k][0][4] if baselines[k][1] else level_n
+        n_after = b - a if b - a >= 5 else level_n
+        read_sd = level_sd * math.sqrt((level_n / n_before + level_n / n_after) / 2)
+        sd = math.sqrt(
+            read_sd**2 + own_sd**2 + after_sd**2 + creep**2 + cut_var(rate, events, k, s, per_s)
+        )
         # whether it is an avalanche at all: its step beyond the creep of the plateaus around
         # continued over it (a step within a big avalanche's tail is that tail, not an event)
         slope, slope_sd = local_slope(slopes, k)
         span = after_t - onsets[k]
         net_creep = max(0.0, creep_slope - slope) * s.level_window_s / 2 if creep_slope else 0.0
-        net_sd = math.sqrt(sd**2 - creep**2 + (slope_sd * span) ** 2 + net_creep**2)
+        # the existence test's own plateau term (``EXIST_WANDER_FACTOR``), not the mass's sd
+        plateau = exist_sd if exist_sd is not None else read_sd
+        net_sd = math.sqrt(
+            plateau**2 + own_sd**2 + after_sd**2 + (slope_sd * span) ** 2 + net_creep**2
+        )
         out.append((mass, sd, not (baselines[k][1] and settled_after), mass - slope * span, net_sd))
     return out
+
+
+def cut_var(rate: np.ndarray, events, k: int, s: EpisodeSettings, per_s: float) -> float:
+    """The variance a cut between two avalanches of one episode adds to event k's mass: the
+    cut is placed to within the rate's smoothing window (uniform over it: sd smooth_s /
+    sqrt(12)), and what flows across it meanwhile, at the rate there, goes to either side."""
+    lo, hi = events[k]
+    var = 0.0
+    if k > 0 and events[k - 1][1] >= lo:
+        var += (max(0.0, float(rate[lo])) * s.smooth_s / math.sqrt(12.0)) ** 2
+    if k + 1 < len(events) and events[k + 1][0] <= hi and hi < len(rate):
+        var += (max(0.0, float(rate[hi])) * s.smooth_s / math.sqrt(12.0)) ** 2
+    return var
 
 
 def read_windows(n: int, events, settle: int, level_n: int) -> list[tuple[int, int]]:
@@ -377,8 +470,15 @@ def detect_run_episodes(
     for lo, hi in episodes:
         busy[max(0, lo - round(s.step_window_s * per_s)) : hi + round(s.settling_s * per_s)] = True
     level_n = max(3, round(s.level_window_s * per_s))
-    # the level at a line's end wanders twice as much as the window's mean
-    level_sd = LEVEL_SD_FACTOR * null_step_sd(m, busy, level_n, sigma)
+    # the read spans the avalanche: its settling and, typically, an episode's length
+    lengths = [hi - lo for lo, hi in episodes]
+    gap = round(s.settling_s * per_s) + (int(np.median(lengths)) if lengths else 0)
+    level_sd = null_read_sd(t, m, busy, level_n, gap, sigma)
+    if level_sd is None:
+        # too little quiet trace for the read itself: for white noise a line's end value
+        # wanders twice as much as the step of two windows' means
+        level_sd = WHITE_READ_PER_STEP * null_step_sd(m, busy, level_n, sigma)
+    exist_sd = EXIST_WANDER_FACTOR * null_step_sd(m, busy, level_n, sigma)
     while True:
         peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
         baselines = _baselines(t, m, rate, events, s, per_s, sigma)
@@ -386,7 +486,7 @@ def detect_run_episodes(
             _onset(t, m, lo, peak, line, sigma, s)
             for (lo, _), peak, (line, _) in zip(events, peaks, baselines, strict=True)
         ]
-        masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s)
+        masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, exist_sd)
         weak = [
             k
             for k, (*_, net, net_sd) in enumerate(masses)
