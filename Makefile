@@ -15,16 +15,20 @@ INSTALLER ?= uv
 
 # Install the locked versions, then the project itself (editable, built with the locked
 # setuptools: nothing unpinned is fetched). uv installs them, hashes checked, several times faster
-# than pip; uv itself is the lock's own pin, installed by pip with its hashes. Where uv cannot be
-# had (no wheel for the platform) or fails, pip installs the lock instead.
+# than pip; uv itself is the lock's own pin, installed with its hashes by the pip of the Python
+# that makes the environment (`pip --python`), so the environment is made without a pip of its
+# own: ensurepip's copy took 4.5 of the 6.9 s that making it and installing uv took (docs/speed.md);
+# the lock brings its own pip. Where uv cannot be had (no wheel for the platform, no pip beside
+# python3) or fails, ensurepip gives the environment a pip, and pip installs the lock instead.
 $(VENV)/.installed: $(LOCK) pyproject.toml
 	@echo "make: creating $(VENV) and installing $(LOCK) into it"
-	python3 -m venv $(VENV)
+	python3 -m venv --without-pip $(VENV)
 	@started=$$(date +%s); \
 	awk '/^uv==/ {keep = 1; print; next} keep && /^ / {print; next} {keep = 0}' $(LOCK) \
 	  > $(VENV)/uv-requirement.txt; \
 	if [ "$(INSTALLER)" = uv ] \
-	  && $(VENV)/bin/pip install --quiet --require-hashes -r $(VENV)/uv-requirement.txt \
+	  && python3 -m pip --python $(PYTHON) install --quiet --require-hashes \
+	    -r $(VENV)/uv-requirement.txt \
 	  && echo "make: installing the locked packages with uv" \
 	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
 	    --require-hashes -r $(LOCK) \
@@ -32,6 +36,7 @@ $(VENV)/.installed: $(LOCK) pyproject.toml
 	    --no-deps --no-build-isolation -e .; then :; \
 	else \
 	  echo "make: installing the locked packages with pip (a few minutes)"; \
+	  $(PYTHON) -m ensurepip --default-pip >/dev/null || exit 1; \
 	  $(VENV)/bin/pip install --quiet --require-hashes -r $(LOCK) \
 	  && $(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e . || exit 1; \
 	fi; \
