@@ -359,6 +359,73 @@ def test_make_paper_builds_with_the_bytecode_cache_on(tmp_path):
     assert direct.stdout.split() == ["True"], direct.stdout + direct.stderr
 
 
+# A stand-in for python3 and for what the environment's recipe runs (the environment's python, uv,
+# pip): it logs its command line and makes what the real one would leave behind.
+FAKE_INSTALLER = r"""#!/bin/sh
+echo "$(basename "$0") $*" >> "$FAKE_LOG"
+case "$1 $2" in
+  "-m venv") eval "venv=\${$#}"; mkdir -p "$venv/bin"; cp "$0" "$venv/bin/python" ;;
+  "-m pip") [ -z "$FAKE_NO_PIP" ] || exit 1; cp "$0" "$(dirname "$4")/uv" ;;
+  "-m ensurepip") cp "$0" "$(dirname "$0")/pip" ;;
+esac
+"""
+
+
+def make_environment(tmp_path, **env_extra):
+    """Run the Makefile's environment recipe with every installer replaced by FAKE_INSTALLER;
+    the commands it ran, one a line."""
+    import os
+    import subprocess
+
+    work, fake_bin = tmp_path / "w", tmp_path / "bin"
+    work.mkdir()
+    fake_bin.mkdir()
+    shutil.copy2(REPO / "Makefile", work / "Makefile")
+    lock = "six==1.0 \\\n    --hash=sha256:aa\nuv==0.1 \\\n    --hash=sha256:bb\n"
+    (work / "requirements.lock").write_text(lock)
+    (work / "pyproject.toml").write_text("")
+    (fake_bin / "python3").write_text(FAKE_INSTALLER)
+    (fake_bin / "python3").chmod(0o755)
+    log = tmp_path / "commands.log"
+    env = {**os.environ, "PATH": f"{fake_bin}:{os.environ['PATH']}", "FAKE_LOG": str(log)}
+    proc = subprocess.run(
+        ["make", "-s", "-C", str(work), ".venv/.installed"],
+        capture_output=True,
+        text=True,
+        env={**env, **env_extra},
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (work / ".venv/uv-requirement.txt").read_text().startswith("uv==0.1 \\\n    --hash=")
+    return log.read_text().splitlines()
+
+
+def test_environment_is_made_without_a_pip_of_its_own_and_uv_installs_the_lock(tmp_path):
+    """The environment is made without ensurepip's pip (4.5 of the 6.9 s that making it and
+    installing uv took, docs/speed.md): uv, its pin with hashes, is installed by the pip of
+    python3, and uv installs the lock and the project."""
+    commands = make_environment(tmp_path)
+    assert commands[0] == "python3 -m venv --without-pip .venv", commands
+    assert commands[1] == (
+        "python3 -m pip --python .venv/bin/python install --quiet --require-hashes "
+        "-r .venv/uv-requirement.txt"
+    )
+    assert [c.split()[:3] for c in commands[2:]] == [["uv", "pip", "install"]] * 2, commands
+    assert "-r requirements.lock" in commands[2] and "--require-hashes" in commands[2]
+    assert commands[3].endswith("--no-deps --no-build-isolation -e ."), commands
+    assert not [c for c in commands if "ensurepip" in c]
+
+
+def test_environment_gets_a_pip_where_python3_has_none(tmp_path):
+    """Where python3 has no pip to install uv with, ensurepip gives the environment its pip and
+    that pip installs the lock, then the project."""
+    commands = make_environment(tmp_path, FAKE_NO_PIP="1")
+    assert commands[0] == "python3 -m venv --without-pip .venv", commands
+    assert commands[2] == "python -m ensurepip --default-pip", commands
+    assert commands[3] == "pip install --quiet --require-hashes -r requirements.lock"
+    assert commands[4] == "pip install --quiet --no-deps --no-build-isolation -e ."
+    assert len(commands) == 5, commands
+
+
 def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
     """collapse.alpha of the config sets the eq. (6) scaling of the critical-height table and
     collapse.alpha_sd the interval of h_s (they once stopped at the script and the library's
