@@ -18,8 +18,9 @@ INSTALLER ?= uv
 # than pip; uv itself is the lock's own pin, installed with its hashes by the pip of the Python
 # that makes the environment (`pip --python`), so the environment is made without a pip of its
 # own: ensurepip's copy took 4.5 of the 6.9 s that making it and installing uv took (docs/speed.md);
-# the lock brings its own pip. Where uv cannot be had (no wheel for the platform, no pip beside
-# python3) or fails, ensurepip gives the environment a pip, and pip installs the lock instead.
+# the lock brings its own pip. Where python3 has no pip, ensurepip gives the environment one to
+# install uv with; where uv cannot be had (no wheel for the platform) or fails, that pip installs
+# the lock instead.
 $(VENV)/.installed: $(LOCK) pyproject.toml
 	@echo "make: creating $(VENV) and installing $(LOCK) into it"
 	python3 -m venv --without-pip $(VENV)
@@ -27,8 +28,10 @@ $(VENV)/.installed: $(LOCK) pyproject.toml
 	awk '/^uv==/ {keep = 1; print; next} keep && /^ / {print; next} {keep = 0}' $(LOCK) \
 	  > $(VENV)/uv-requirement.txt; \
 	if [ "$(INSTALLER)" = uv ] \
-	  && python3 -m pip --python $(PYTHON) install --quiet --require-hashes \
-	    -r $(VENV)/uv-requirement.txt \
+	  && { python3 -m pip --python $(PYTHON) install --quiet --require-hashes \
+	      -r $(VENV)/uv-requirement.txt 2>/dev/null \
+	    || { $(PYTHON) -m ensurepip --default-pip >/dev/null \
+	      && $(VENV)/bin/pip install --quiet --require-hashes -r $(VENV)/uv-requirement.txt; }; } \
 	  && echo "make: installing the locked packages with uv" \
 	  && UV_LINK_MODE=copy $(VENV)/bin/uv pip install --quiet --python $(PYTHON) \
 	    --require-hashes -r $(LOCK) \

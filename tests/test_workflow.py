@@ -363,10 +363,12 @@ def test_make_paper_builds_with_the_bytecode_cache_on(tmp_path):
 # pip): it logs its command line and makes what the real one would leave behind.
 FAKE_INSTALLER = r"""#!/bin/sh
 echo "$(basename "$0") $*" >> "$FAKE_LOG"
-case "$1 $2" in
-  "-m venv") eval "venv=\${$#}"; mkdir -p "$venv/bin"; cp "$0" "$venv/bin/python" ;;
-  "-m pip") [ -z "$FAKE_NO_PIP" ] || exit 1; cp "$0" "$(dirname "$4")/uv" ;;
-  "-m ensurepip") cp "$0" "$(dirname "$0")/pip" ;;
+case "$(basename "$0") $1 $2" in
+  "python3 -m venv") eval "venv=\${$#}"; mkdir -p "$venv/bin"; cp "$0" "$venv/bin/python" ;;
+  "python3 -m pip") [ -z "$FAKE_NO_PIP" ] || exit 1; cp "$0" "$(dirname "$4")/uv" ;;
+  "python -m ensurepip") cp "$0" "$(dirname "$0")/pip" ;;
+  "pip install --quiet") case "$*" in *uv-requirement*) cp "$0" "$(dirname "$0")/uv" ;; esac ;;
+  "uv pip install") [ -z "$FAKE_NO_UV" ] || exit 1 ;;
 esac
 """
 
@@ -416,14 +418,25 @@ def test_environment_is_made_without_a_pip_of_its_own_and_uv_installs_the_lock(t
 
 
 def test_environment_gets_a_pip_where_python3_has_none(tmp_path):
-    """Where python3 has no pip to install uv with, ensurepip gives the environment its pip and
-    that pip installs the lock, then the project."""
+    """Where python3 has no pip to install uv with, ensurepip gives the environment its pip, which
+    installs uv; uv installs the lock and the project."""
     commands = make_environment(tmp_path, FAKE_NO_PIP="1")
     assert commands[0] == "python3 -m venv --without-pip .venv", commands
     assert commands[2] == "python -m ensurepip --default-pip", commands
-    assert commands[3] == "pip install --quiet --require-hashes -r requirements.lock"
-    assert commands[4] == "pip install --quiet --no-deps --no-build-isolation -e ."
-    assert len(commands) == 5, commands
+    assert commands[3] == "pip install --quiet --require-hashes -r .venv/uv-requirement.txt"
+    assert [c.split()[:3] for c in commands[4:]] == [["uv", "pip", "install"]] * 2, commands
+
+
+def test_environment_is_installed_by_pip_where_uv_fails(tmp_path):
+    """Where uv cannot install the lock, the environment's pip (from ensurepip) installs it, then
+    the project."""
+    commands = make_environment(tmp_path, FAKE_NO_UV="1")
+    assert commands[-3:] == [
+        "python -m ensurepip --default-pip",
+        "pip install --quiet --require-hashes -r requirements.lock",
+        "pip install --quiet --no-deps --no-build-isolation -e .",
+    ], commands
+    assert commands[2].startswith("uv pip install"), commands
 
 
 def test_configured_alpha_reaches_the_scaling_and_alpha_sd_the_flowing_depth(tmp_path):
