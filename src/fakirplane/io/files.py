@@ -10,12 +10,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import numpy as np
 
 from ..contracts import JSON_DIGITS, Table
 from ..domain import parse_flag
@@ -98,13 +97,16 @@ def plain_json_value(value: Any, digits: int) -> Any:
         return {str(k): plain_json_value(v, digits) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [plain_json_value(v, digits) for v in value]
-    if isinstance(value, np.ndarray):
+    # A numpy value exists only where numpy is loaded: a job writing plain values (the
+    # provenance) does not import it for this (0.17 s of CPU).
+    np = sys.modules.get("numpy")
+    if np is not None and isinstance(value, np.ndarray):
         return [plain_json_value(v, digits) for v in value.tolist()]
-    if isinstance(value, (np.bool_, bool)):
+    if isinstance(value, bool) or (np is not None and isinstance(value, np.bool_)):
         return bool(value)
-    if isinstance(value, np.integer):
+    if np is not None and isinstance(value, np.integer):
         return int(value)
-    if isinstance(value, (float, np.floating)):
+    if isinstance(value, float) or (np is not None and isinstance(value, np.floating)):
         value = float(value)
         if not math.isfinite(value):
             return None  # JSON has no NaN; null means "not available"
