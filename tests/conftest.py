@@ -169,50 +169,6 @@ def locked_pins() -> dict[str, str]:
     }
 
 
-def lock_entry(name: str) -> str:
-    """One pin of requirements.lock with its hashes, as a requirements file of its own."""
-    text = (REPO / "requirements.lock").read_text(encoding="utf-8")
-    match = re.search(rf"^{re.escape(name)}==[^\n]*\n(?:[ \t]+[^\n]*\n)*", text, re.M)
-    assert match, f"{name} is not pinned in requirements.lock"
-    return match.group(0)
-
-
-@pytest.fixture(scope="session")
-def locked_venv(tmp_path_factory) -> Path:
-    """A fresh virtual environment outside the checkout holding the locked versions
-    (requirements.lock, hashes checked; the installers' caches are reused) and the package
-    itself, built from a copy of its sources and installed not editable. As the Makefile does
-    it: uv, the lock's own pin installed by pip, installs the lock; pip where uv cannot be had."""
-    root = tmp_path_factory.mktemp("locked")
-    venv = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    package = root / "package"
-    shutil.copytree(
-        REPO / "src",
-        package / "src",
-        ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"),
-    )
-    for name in ("pyproject.toml", "LICENSE"):
-        shutil.copy2(REPO / name, package / name)
-    pip = [str(venv / "bin/pip"), "install", "--quiet", "--no-compile"]
-    (root / "uv.txt").write_text(lock_entry("uv"), encoding="utf-8")
-    has_uv = subprocess.run(
-        [*pip, "--require-hashes", "-r", str(root / "uv.txt")], cwd=root, env=env,
-        capture_output=True,
-    ).returncode == 0  # fmt: skip
-    uv = [str(venv / "bin/uv"), "pip", "install", "--quiet", "--python", str(venv / "bin/python")]
-    for args in (
-        ["--require-hashes", "-r", str(REPO / "requirements.lock")],
-        # the locked setuptools builds it: nothing unpinned is fetched
-        ["--no-deps", "--no-build-isolation", str(package)],
-    ):
-        command = [*(uv if has_uv else pip), *args]
-        proc = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-    return venv
-
-
 # Session fixtures that run whole builds are built once per pytest-xdist worker: the tests that
 # share one are sent to the same worker, so that `pytest -n 2` builds each of them once. Listed
 # about longest first (their tests' times added up in a measured run; the README's project and
@@ -221,7 +177,8 @@ def locked_venv(tmp_path_factory) -> Path:
 # tests are collected, so with `--no-loadscope-reorder` (make test) the two longest start at
 # once on the two workers and the short tests fill in at the end. Without that option xdist
 # orders the units by their number of tests instead, and a one-test unit of a minute or more
-# (the README's module path) could start last.
+# (the README's module path) could start last. The locked venv's tests use the README's
+# venv (tests/test_first_try.py): they are the README's project's unit.
 SHARED_BUILDS = (
     "built_repo",
     "slurm_cluster",
@@ -229,7 +186,6 @@ SHARED_BUILDS = (
     "corpus_runs",
     "newcomer",
     "module_project",
-    "locked_venv",
 )
 
 

@@ -7,12 +7,18 @@ that is not bundled (D = 2 mm, 10 mm). The README's shell blocks run literally i
 project clones it at its current commit, installs the lock and the package from that clone, and
 builds through to the manuscript. Only what the README writes is used: its Snakefile and its
 config.yaml, extracted from it.
+
+The venv those commands make is also the locked environment the installed package is checked in
+(the lock installs what it pins; the package, not editable, runs its checks and command line):
+one install serves both.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +26,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, readme_blocks
+from conftest import REPO, locked_pins, package_name, readme_blocks
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
@@ -187,3 +193,105 @@ def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert git_head(fresh / "fakirplane") == git_head(project / "fakirplane")
     assert (fresh / "fakirplane/workflow/Snakefile").is_file()
+
+
+# --------------------------------------------------------------------------------------------
+# the locked environment: the lock installs what it pins, and the package runs installed
+# --------------------------------------------------------------------------------------------
+
+
+def lock_entry(name: str) -> str:
+    """One pin of requirements.lock with its hashes, as a requirements file of its own."""
+    text = (REPO / "requirements.lock").read_text(encoding="utf-8")
+    match = re.search(rf"^{re.escape(name)}==[^\n]*\n(?:[ \t]+[^\n]*\n)*", text, re.M)
+    assert match, f"{name} is not pinned in requirements.lock"
+    return match.group(0)
+
+
+def venv_from_the_lock(root: Path) -> Path:
+    """A fresh venv holding the locked versions (hashes checked; the installers' caches are
+    reused) and the package, built from a copy of its sources and installed not editable, as the
+    Makefile installs it: uv, the lock's own pin installed by pip, installs the lock; pip where
+    uv cannot be had."""
+    venv = root / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    package = root / "package"
+    shutil.copytree(
+        REPO / "src",
+        package / "src",
+        ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"),
+    )
+    for name in ("pyproject.toml", "LICENSE"):
+        shutil.copy2(REPO / name, package / name)
+    pip = [str(venv / "bin/pip"), "install", "--quiet", "--no-compile"]
+    (root / "uv.txt").write_text(lock_entry("uv"), encoding="utf-8")
+    has_uv = subprocess.run(
+        [*pip, "--require-hashes", "-r", str(root / "uv.txt")], cwd=root, env=env,
+        capture_output=True,
+    ).returncode == 0  # fmt: skip
+    uv = [str(venv / "bin/uv"), "pip", "install", "--quiet", "--python", str(venv / "bin/python")]
+    for args in (
+        ["--require-hashes", "-r", str(REPO / "requirements.lock")],
+        # the locked setuptools builds it: nothing unpinned is fetched
+        ["--no-deps", "--no-build-isolation", str(package)],
+    ):
+        command = [*(uv if has_uv else pip), *args]
+        proc = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return venv
+
+
+@pytest.fixture(scope="session")
+def locked_venv(newcomer, tmp_path_factory) -> Path:
+    """A fresh venv outside the checkout with the locked versions and the package, not editable:
+    the README's own (its step 1: pip installs uv's pin, uv the lock, hashes checked, and the
+    package from the project's clone of this repository), in which its module path built.
+    Installing the lock takes most of the README's setup, so it is not made twice. Where that
+    setup failed (no uv to be had, for one), a venv of its own (venv_from_the_lock)."""
+    if newcomer["setup"].returncode == 0:
+        return newcomer["project"] / ".venv"
+    return venv_from_the_lock(tmp_path_factory.mktemp("locked"))
+
+
+def run_in(venv: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    return subprocess.run(
+        [str(venv / "bin/python"), *args], cwd=cwd, env=env, capture_output=True, text=True,
+        timeout=300,
+    )  # fmt: skip
+
+
+def test_installed_package_runs_the_checks_and_the_command_line(locked_venv, tmp_path):
+    where = run_in(locked_venv, "-c", "import fakirplane; print(fakirplane.__file__)", cwd=tmp_path)
+    assert str(locked_venv) in where.stdout and str(REPO) not in where.stdout, where
+    check = run_in(
+        locked_venv, "-m", "fakirplane", "check", str(REPO / "raw_data/dg0.75_bottom"), cwd=tmp_path
+    )
+    assert check.returncode == 0, check.stderr
+    assert "ok: dg0.75_bottom: 16 runs" in check.stdout
+    bad = run_in(
+        locked_venv, "-m", "fakirplane", "check", str(REPO / "tests/bad_inputs/unknown_key"),
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert bad.returncode == 1 and "did you mean 'grain_diameter_mm'?" in bad.stderr
+    assert "Traceback" not in bad.stderr
+    forest = run_in(locked_venv, "-m", "fakirplane", "forest", "--help", cwd=tmp_path)
+    assert forest.returncode == 0 and "--obstacle-diameter-mm" in forest.stdout, forest.stderr
+
+
+def test_lock_installs_exactly_the_versions_it_pins(locked_venv, tmp_path):
+    pins = locked_pins()
+    freeze = run_in(locked_venv, "-m", "pip", "freeze", "--all", cwd=tmp_path)
+    assert freeze.returncode == 0, freeze.stderr
+    installed = {
+        package_name(name): version
+        for name, version in re.findall(r"^([^=\s@]+)==(\S+)$", freeze.stdout, re.M)
+    }
+    for name in ("snakemake", "pandas", "matplotlib", "numpy", "scipy", "pip", "setuptools"):
+        assert installed.get(name) == pins[name], (name, installed.get(name), pins[name])
+    # Every pin, and nothing beyond the pins but the package itself (installed from its folder).
+    assert installed == pins
+    assert re.search(r"^fakirplane @ file://", freeze.stdout, re.M), freeze.stdout
+    check = run_in(locked_venv, "-m", "pip", "check", cwd=tmp_path)
+    assert check.returncode == 0, check.stdout + check.stderr

@@ -22,7 +22,7 @@ COMMAND = re.compile(r"^(make |\.venv/bin/|snakemake |snakedeploy |python3? )")
 # Lines of the shell blocks that set up the shell rather than run the project.
 SETUP = re.compile(r"^(#|set |cd |mkdir |[A-Z]+=)")
 # Commands run, in their local form, by another test (file::test).
-LOCKED_INSTALL = "test_install.py::test_lock_installs_exactly_the_versions_it_pins"
+LOCKED_INSTALL = "test_first_try.py::test_lock_installs_exactly_the_versions_it_pins"
 FIRST_TRY = "test_first_try.py::test_readme_module_path_builds_a_design_of_its_own"
 ELSEWHERE = {
     "python3 -m venv .venv": LOCKED_INSTALL,
