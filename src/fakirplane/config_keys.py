@@ -11,9 +11,8 @@ from __future__ import annotations
 import difflib
 from pathlib import Path
 
-import yaml
-
 from .errors import InputError, Problem
+from .resources import safe_load
 
 
 def _known_keys(spec: dict) -> dict | None:
@@ -46,7 +45,7 @@ def unknown_keys(config: dict, schema: dict, source: str, prefix: str = "") -> l
 
 def check_keys(config: dict, schema_file: str | Path, source: str = "config") -> None:
     """Raise InputError naming every unknown key of the config (see unknown_keys)."""
-    schema = yaml.safe_load(Path(schema_file).read_text(encoding="utf-8"))
+    schema = safe_load(Path(schema_file).read_text(encoding="utf-8"))
     problems = unknown_keys(config, schema, source)
     if problems:
         raise InputError(problems, title="unknown config keys")

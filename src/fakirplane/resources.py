@@ -8,6 +8,17 @@ from pathlib import Path
 
 import yaml
 
+# libyaml where PyYAML was built with it: the same events and nodes as the pure-Python loader,
+# about ten times faster. Every Snakemake run reads the config schema, the dataset schema and
+# the study's settings with it before the first job (and the study thousands of dataset.yaml
+# texts).
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def safe_load(text: str):
+    """yaml.safe_load's result, read with SAFE_LOADER."""
+    return yaml.load(text, Loader=SAFE_LOADER)  # noqa: S506 - a safe loader
+
 
 def data_file(*parts: str):
     """A file shipped inside the package (an importlib.resources Traversable)."""
@@ -24,7 +35,7 @@ def read_text(*parts: str) -> str:
 @functools.cache
 def dataset_schema() -> dict:
     """The JSON schema of dataset.yaml (src/fakirplane/assets/dataset.schema.yaml)."""
-    return yaml.safe_load(read_text("dataset.schema.yaml"))
+    return safe_load(read_text("dataset.schema.yaml"))
 
 
 def template_dir() -> Path:

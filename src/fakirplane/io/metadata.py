@@ -13,9 +13,9 @@ import math
 import yaml
 
 from ..errors import InputError, Problem
-from ..resources import dataset_schema
+from ..resources import SAFE_LOADER, dataset_schema
 from .plausibility import plane_problems
-from .yamlsafe import SAFE_LOADER, in_file_order, key_lines, yaml_line, yaml_problems
+from .yamlsafe import in_file_order, key_lines, yaml_line, yaml_problems
 
 
 def schema_defaults() -> dict:

@@ -6,14 +6,11 @@ from __future__ import annotations
 import yaml
 
 from ..errors import Problem
-from ..resources import dataset_schema
+from ..resources import SAFE_LOADER, dataset_schema
 
 MAX_METADATA_BYTES = 1_000_000
 MAX_FLOW_DEPTH = 32
 MAX_METADATA_LINES = 2000
-# libyaml where PyYAML was built with it: the same events and nodes, about 10x faster (the
-# study parses thousands of dataset.yaml texts).
-SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def in_file_order(problems: list[Problem]) -> list[Problem]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import InputError, Problem
+from ..resources import safe_load
 
 SETTING_OPTION = {"covariance": None, "profile": None, "bootstrap": "n_boot", "emcee": "steps"}
 
@@ -171,7 +172,7 @@ def _coerce(value):
         return [_coerce(v) for v in value]
     if isinstance(value, str):
         try:
-            parsed = yaml.safe_load(value)
+            parsed = safe_load(value)
         except yaml.YAMLError:
             return value
         if parsed is None or isinstance(parsed, (int, float, bool)):
