@@ -372,3 +372,17 @@ def test_committed_trade_figure_is_drawn_from_the_committed_table(tmp_path):
     assert data.read_text() == (committed / "speed_accuracy_figure.csv").read_text()
     assert compare_images(str(committed / "speed_accuracy.png"), str(out["png"]), tol=2) is None
     assert out["pdf"].read_bytes()[:4] == b"%PDF"
+
+
+def test_study_settings_given_as_snakemake_annotated_strings_are_read_back_as_yaml():
+    """A project importing the workflow as a module passes some settings as Snakemake's
+    AnnotatedString (the paths of workflow.source_path), a subclass of str that libyaml's parser
+    refuses: they are read as the plain text they hold."""
+    from snakemake.io import AnnotatedString
+
+    from fakirplane.study.plan import study_config
+
+    path = AnnotatedString("/somewhere/config/bench/paper.yaml")
+    settings = study_config({"estimators": {"chunk_size": AnnotatedString("7")}, "bench": path})
+    assert settings["estimators"]["chunk_size"] == 7
+    assert settings["bench"] == "/somewhere/config/bench/paper.yaml"

@@ -16,8 +16,11 @@ SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def safe_load(text: str):
-    """yaml.safe_load's result, read with SAFE_LOADER."""
-    return yaml.load(text, Loader=SAFE_LOADER)  # noqa: S506 - a safe loader
+    """yaml.safe_load's result, read with SAFE_LOADER. libyaml's parser takes only an exact str
+    (or bytes, or a stream), not a subclass of str such as Snakemake's AnnotatedString, which
+    the study's settings hold in a project importing the workflow as a module (the paths that
+    workflow.source_path gives): such text is passed on as a plain str."""
+    return yaml.load(str(text), Loader=SAFE_LOADER)  # noqa: S506 - a safe loader
 
 
 def data_file(*parts: str):
