@@ -119,11 +119,10 @@ CLOSE = pd.DataFrame(
 )
 
 
-@pytest.mark.parametrize("tilt_hold_s", [None, 0.0])
-def test_a_long_tail_does_not_pull_the_masses_low(tilt_hold_s):
-    """The stragglers still coming in tilt the plateaus around an avalanche; read as the
-    balance's drift and taken off, they made the masses 0.2 g low and half the intervals miss."""
-    o = resolve_trace_options({**SMOOTH, "straggler_time_s": 4.0, "tilt_hold_s": tilt_hold_s})
+def mass_errors(options):
+    """Each detected mass's error against the matched true one, and its reported sd, over the
+    runs of seeds 2-7 of the run CLOSE at 31 deg with these trace options."""
+    o = resolve_trace_options(options)
     errors, sds = [], []
     for seed in range(2, 8):
         rngs = np.random.default_rng(seed), np.random.default_rng(seed + 1)
@@ -134,7 +133,14 @@ def test_a_long_tail_does_not_pull_the_masses_low(tilt_hold_s):
         for i, j in match_events(found, truth)[0]:
             errors.append(found["mass_g"][i] - truth["mass_g"][j])
             sds.append(found["mass_sd_g"][i])
-    errors, sds = np.array(errors), np.array(sds)
+    return np.array(errors), np.array(sds)
+
+
+@pytest.mark.parametrize("tilt_hold_s", [None, 0.0])
+def test_a_long_tail_does_not_pull_the_masses_low(tilt_hold_s):
+    """The stragglers still coming in tilt the plateaus around an avalanche; read as the
+    balance's drift and taken off, they made the masses 0.2 g low and half the intervals miss."""
+    errors, sds = mass_errors({**SMOOTH, "straggler_time_s": 4.0, "tilt_hold_s": tilt_hold_s})
     assert len(errors) >= 55
     assert abs(np.mean(errors)) <= 0.05, np.mean(errors)
     covered = np.mean(np.abs(errors) <= 1.96 * sds)
@@ -168,16 +174,8 @@ def test_the_mass_intervals_are_not_too_wide(options):
     """The former sd (3 x the wander of a window's mean) put the median |error| / sd at
     0.28-0.42 on these runs (a normal error's is 0.67): intervals about twice too wide. The
     measured read sd brings it to 0.50-0.55 while 95 % of the masses stay within."""
-    o = resolve_trace_options(options)
-    z = []
-    for seed in range(2, 8):
-        rngs = np.random.default_rng(seed), np.random.default_rng(seed + 1)
-        trace, truth = simulate_run_trace(CLOSE, 31.0, o, *rngs)
-        found = detect_run_episodes(
-            *(trace[c].to_numpy() for c in ("time_s", "angle_deg", "mass_g")), resolution_g=0.01
-        ).events
-        for i, j in match_events(found, truth)[0]:
-            z.append(abs(found["mass_g"][i] - truth["mass_g"][j]) / found["mass_sd_g"][i])
+    errors, sds = mass_errors(options)
+    z = np.abs(errors) / sds
     assert len(z) >= 55
     assert np.median(z) >= 0.45, np.median(z)
-    assert np.mean(np.array(z) <= 1.96) >= 0.95, np.mean(np.array(z) <= 1.96)
+    assert np.mean(z <= 1.96) >= 0.95, np.mean(z <= 1.96)

@@ -40,6 +40,7 @@ detection:
 # The likelihood of each series makes the reported fits (fits.csv, the figures, the collapse).
 likelihood:
   packing_fraction_sd: stated   # stated: dataset.yaml's value as known, estimated where absent; estimate: always
+  run_effects: laplace          # laplace: the run effects' Laplace mode; joint_mode: their joint mode (docs/uncertainty.md)
 
 # Intervals of the paper's least-squares fits (results/tables/fits_two_stage.csv).
 uncertainty:
