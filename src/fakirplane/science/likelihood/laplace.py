@@ -35,27 +35,77 @@ def _run_of_row(design) -> np.ndarray:
     return np.concatenate([run, run[design.jac_rows], run[design.trunc_rows], penalty])
 
 
+def _run_shifted(design, v, step) -> list[np.ndarray]:
+    """``v`` with every run's effect moved up by ``step`` (each run's own), as it is, and down:
+    the three points of the curvatures' central difference."""
+    shifted = []
+    for sign in (1.0, 0.0, -1.0):
+        w = np.array(v, dtype=float)
+        w[design.n_fixed :] += sign * step
+        shifted.append(w)
+    return shifted
+
+
+def _curvatures_of(design, residual_sets, run_of_row, step) -> np.ndarray:
+    """Half of log H_r of every run from the residuals at ``_run_shifted``'s three points."""
+    shares = [np.bincount(run_of_row, 0.5 * r**2, design.n_runs) for r in residual_sets]
+    curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
+    return 0.5 * np.log(curvature)
+
+
 def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
     """Half of log H_r of every run at ``v``: H_r the second derivative of the run's
     share of the objective, F_r = 1/2 sum of its rows' squared residuals, in its effect (a
     central difference; every row depends on one run's effect, so all are stepped at once).
     Not the Gauss-Newton curvature: a censored term's pseudo-residual is not linear in delta,
     and the integral follows the true curvature (``tests/test_laplace.py``)."""
-    n = design.n_fixed
     step = _RUN_STEP * run_sd
-    shares = []
-    for sign in (1.0, 0.0, -1.0):
-        w = np.array(v, dtype=float)
-        w[n:] += sign * step
-        half_squares = 0.5 * design.residuals(w, sigma, run_sd) ** 2
-        shares.append(np.bincount(_run_of_row(design), half_squares, design.n_runs))
-    curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
-    return 0.5 * np.log(curvature)
+    residual_sets = [design.residuals(w, sigma, run_sd) for w in _run_shifted(design, v, step)]
+    return _curvatures_of(design, residual_sets, _run_of_row(design), step)
 
 
 def half_log_curvature(design, v, sigma, run_sd) -> float:
     """Half the sum over runs of log H_r at ``v`` (``half_log_curvatures``)."""
     return float(np.sum(half_log_curvatures(design, v, sigma, run_sd)))
+
+
+class _NearCurvatures:
+    """``half_log_curvatures`` at vectors near ``base``, cheaper: of a vector that differs from
+    the base in fixed parameters alone, only the rows of the terms those parameters enter (a
+    curve's, or a fakir plane's theta1's) are computed again, every other row's residual being
+    the base's.  Each residual is a function of its own row alone, so the result is the whole
+    computation's to the bit (``tests/test_laplace.py``); a vector whose run effects differ
+    from the base's is computed whole."""
+
+    def __init__(self, design, base, sigma, run_sd):
+        self.design, self.sigma, self.run_sd = design, sigma, run_sd
+        self.base = np.array(base, dtype=float)
+        self.step = _RUN_STEP * run_sd
+        self.run_of_row = _run_of_row(design)
+        self.base_residuals = [
+            design.residuals(w, sigma, run_sd) for w in _run_shifted(design, self.base, self.step)
+        ]
+        # each term's fixed parameters: theta1 (its curve's or fakir plane's), theta2, log lambda
+        self.term_parameters = np.column_stack(design.columns(np.arange(design.n_points))[:3])
+        self.restricted = {}  # the changed parameters -> (their terms' design, their rows)
+
+    def __call__(self, v) -> np.ndarray:
+        v = np.asarray(v, dtype=float)
+        changed = np.flatnonzero(v != self.base)
+        if changed.size and changed[-1] >= self.design.n_fixed:
+            return half_log_curvatures(self.design, v, self.sigma, self.run_sd)
+        key = tuple(changed)
+        if key not in self.restricted:
+            terms = np.isin(self.term_parameters, changed).any(axis=1)
+            self.restricted[key] = (self.design.restricted(terms), self.design.term_rows(terms))
+        sub, rows = self.restricted[key]
+        residual_sets = []
+        for base, w in zip(self.base_residuals, _run_shifted(self.design, v, self.step)):
+            r = base.copy()
+            if rows.size:
+                r[rows] = sub.residuals(w, self.sigma, self.run_sd)[: rows.size]
+            residual_sets.append(r)
+        return _curvatures_of(self.design, residual_sets, self.run_of_row, self.step)
 
 
 def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
@@ -64,18 +114,13 @@ def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
     -H_dd^-1 H_dt from the Gauss-Newton information (``info``, every parameter's J^T J; None:
     computed here).  By central differences (forward ones, at half the residuals, move the
     step by 1-2 % of itself on the bundled series); in the run effects all at once, each run's
-    H_r depending on its own effect only (``solver.followed_gradient``)."""
+    H_r depending on its own effect only (``solver.followed_gradient``); a fixed parameter's
+    steps recompute only the rows of the terms it enters (``_NearCurvatures``)."""
     if info is None:
         jac = design.jacobian(values, sigma, run_sd)
         info = (jac.T @ jac).toarray()
-    return followed_gradient(
-        design,
-        values,
-        lambda v: half_log_curvature(design, v, sigma, run_sd),
-        lambda v: half_log_curvatures(design, v, sigma, run_sd),
-        info,
-        _STEP,
-    )
+    near = _NearCurvatures(design, values, sigma, run_sd)
+    return followed_gradient(design, values, lambda v: float(np.sum(near(v))), near, info, _STEP)
 
 
 def laplace_step(design, values, covariance, sigma, run_sd) -> np.ndarray:

@@ -5,6 +5,7 @@ its exact Jacobian at a parameter vector."""
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -233,6 +234,25 @@ def _resolution_floor_deg(planes: list[PlaneData], slots: dict, sigma_keys: list
     )
 
 
+# The Design's arrays with one entry per term, in the order of its terms (``Design.restricted``).
+_PER_TERM = (
+    "curve",
+    "fakir",
+    "run",
+    "angle",
+    "h",
+    "other",
+    "kind",
+    "sigma_group",
+    "plane_of_term",
+    "exact",
+    "jac_rows",
+    "trunc_rows",
+    "contaminable",
+    "weight",
+)
+
+
 class Design:
     """The index arrays of every likelihood term of one series, built once per fit."""
 
@@ -402,6 +422,29 @@ class Design:
         r = np.where(np.isfinite(r), r, 1e3)
         w = self.row_weights()
         return r if w is None else r * w
+
+    def restricted(self, terms: np.ndarray) -> Design:
+        """The design of some of its terms (a mask over them), every parameter kept: its
+        ``residuals`` are those terms' rows (point, Jacobian, truncation; ``term_rows``), each
+        as the whole design computes it, then every run's penalty.  The terms' weights are
+        copied as they are now: a design made once per use."""
+        sub = copy.copy(self)
+        for name in _PER_TERM:
+            setattr(sub, name, getattr(self, name)[terms])
+        return sub
+
+    def term_rows(self, terms: np.ndarray) -> np.ndarray:
+        """Where in ``residuals`` the rows of the terms of a mask lie, in the order
+        ``restricted(terms).residuals`` gives them: the points', their Jacobian terms', their
+        truncation terms' (not the penalties)."""
+        n, n_jac = self.n_points, int(self.jac_rows.sum())
+        return np.concatenate(
+            [
+                np.flatnonzero(terms),
+                n + np.flatnonzero(terms[self.jac_rows]),
+                n + n_jac + np.flatnonzero(terms[self.trunc_rows]),
+            ]
+        )
 
     def columns(self, rows):
         """The parameter columns of the given terms: theta1 (the curve's, or the fakir
