@@ -159,7 +159,7 @@ def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
     return followed_gradient(
         design,
         values,
-        lambda v: log_held_gain(design, v, sigma, rows),
+        lambda vectors: [log_held_gain(design, v, sigma, rows) for v in vectors],
         lambda v: np.bincount(runs, log_held_gains(design, v, sigma, rows), design.n_runs),
         info,
         _STEP,

@@ -70,42 +70,74 @@ def half_log_curvature(design, v, sigma, run_sd) -> float:
 
 
 class _NearCurvatures:
-    """``half_log_curvatures`` at vectors near ``base``, cheaper: of a vector that differs from
-    the base in fixed parameters alone, only the rows of the terms those parameters enter (a
-    curve's, or a fakir plane's theta1's) are computed again, every other row's residual being
-    the base's.  Each residual is a function of its own row alone, so the result is the whole
-    computation's to the bit (``tests/test_laplace.py``); a vector whose run effects differ
-    from the base's is computed whole."""
+    """``half_log_curvatures`` at vectors near ``base``, cheaper: of vectors that differ from
+    the base in fixed parameters alone (``many``), only the rows of the terms those parameters
+    enter (a curve's, or a fakir plane's theta1's) are computed again, all the vectors' at once,
+    every other row's residual being the base's.  Each residual is a function of its own row
+    alone, so the result is the whole computation's to the bit (``tests/test_laplace.py``); a
+    vector whose run effects differ from the base's is computed whole (``__call__``)."""
 
     def __init__(self, design, base, sigma, run_sd):
         self.design, self.sigma, self.run_sd = design, sigma, run_sd
         self.base = np.array(base, dtype=float)
         self.step = _RUN_STEP * run_sd
         self.run_of_row = _run_of_row(design)
-        self.base_residuals = [
-            design.residuals(w, sigma, run_sd) for w in _run_shifted(design, self.base, self.step)
-        ]
-        # each term's fixed parameters: theta1 (its curve's or fakir plane's), theta2, log lambda
-        self.term_parameters = np.column_stack(design.columns(np.arange(design.n_points))[:3])
-        self.restricted = {}  # the changed parameters -> (their terms' design, their rows)
+        shifted = _run_shifted(design, self.base, self.step)
+        self.base_residuals = np.array([design.residuals(w, sigma, run_sd) for w in shifted])
+        # each term's fixed parameters (theta1, its curve's or fakir plane's; theta2; log
+        # lambda) and its run's effect, as columns of the parameter vector
+        self.term_columns = np.column_stack(design.columns(np.arange(design.n_points)))
+        n, n_jac = design.n_points, int(design.jac_rows.sum())
+        # where each term's Jacobian and truncation rows lie in ``residuals`` (where it has them)
+        self.jac_row = n + np.cumsum(design.jac_rows) - 1
+        self.trunc_row = n + n_jac + np.cumsum(design.trunc_rows) - 1
 
     def __call__(self, v) -> np.ndarray:
-        v = np.asarray(v, dtype=float)
-        changed = np.flatnonzero(v != self.base)
-        if changed.size and changed[-1] >= self.design.n_fixed:
-            return half_log_curvatures(self.design, v, self.sigma, self.run_sd)
-        key = tuple(changed)
-        if key not in self.restricted:
-            terms = np.isin(self.term_parameters, changed).any(axis=1)
-            self.restricted[key] = (self.design.restricted(terms), self.design.term_rows(terms))
-        sub, rows = self.restricted[key]
-        residual_sets = []
-        for base, w in zip(self.base_residuals, _run_shifted(self.design, v, self.step)):
-            r = base.copy()
-            if rows.size:
-                r[rows] = sub.residuals(w, self.sigma, self.run_sd)[: rows.size]
-            residual_sets.append(r)
-        return _curvatures_of(self.design, residual_sets, self.run_of_row, self.step)
+        return half_log_curvatures(self.design, v, self.sigma, self.run_sd)
+
+    def _points(self, vectors):
+        """Every vector at its three run-shifted points (``_run_shifted``) and the terms that
+        each recomputes: (the points, each one's base point 0-2, the terms, each's point)."""
+        design = self.design
+        points, base_of_point, terms, point_of_term = [], [], [], []
+        for v in vectors:
+            changed = np.flatnonzero(v != self.base)
+            chosen = np.flatnonzero(np.isin(self.term_columns[:, :3], changed).any(axis=1))
+            for j, w in enumerate(_run_shifted(design, v, self.step)):
+                point_of_term.append(np.full(chosen.size, len(points)))
+                points.append(w)
+                base_of_point.append(j)
+                terms.append(chosen)
+        return np.array(points), base_of_point, np.concatenate(terms), np.concatenate(point_of_term)
+
+    def many(self, vectors) -> np.ndarray:
+        """``half_log_curvatures`` at each row of ``vectors`` (one row of runs each); computed
+        whole where one's run effects differ from the base's."""
+        design = self.design
+        if np.any(vectors[:, design.n_fixed :] != self.base[design.n_fixed :]):
+            return np.array([self(v) for v in vectors])  # the penalties' rows change too
+        points, base_of_point, terms, point_of = self._points(vectors)
+        sub = design.restricted(terms)
+        cols = self.term_columns[terms]
+        d = sub.differences_at(
+            points[point_of, cols[:, 0]],
+            points[point_of, cols[:, 1]],
+            np.exp(points[point_of, cols[:, 2]]),
+            points[point_of, cols[:, 3]],
+        )
+        # the penalties' rows (the last) depend on the run effects alone: the base's stand
+        recomputed = sub.residuals(self.base, self.sigma, self.run_sd, d)
+        jac, trunc = sub.jac_rows, sub.trunc_rows
+        rows = np.concatenate([terms, self.jac_row[terms[jac]], self.trunc_row[terms[trunc]]])
+        row_point = np.concatenate([point_of, point_of[jac], point_of[trunc]])
+        residuals = self.base_residuals[base_of_point]
+        residuals[row_point, rows] = recomputed[: rows.size]
+        n_points, n_runs = len(points), design.n_runs
+        bins = (np.arange(n_points)[:, None] * n_runs + self.run_of_row).ravel()
+        shares = np.bincount(bins, (0.5 * residuals**2).ravel(), n_points * n_runs)
+        shares = shares.reshape(-1, 3, n_runs)
+        curvature = (shares[:, 0] - 2.0 * shares[:, 1] + shares[:, 2]) / self.step**2
+        return 0.5 * np.log(curvature)
 
 
 def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
@@ -120,7 +152,11 @@ def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
         jac = design.jacobian(values, sigma, run_sd)
         info = (jac.T @ jac).toarray()
     near = _NearCurvatures(design, values, sigma, run_sd)
-    return followed_gradient(design, values, lambda v: float(np.sum(near(v))), near, info, _STEP)
+
+    def totals(vectors):
+        return [float(np.sum(each)) for each in near.many(vectors)]
+
+    return followed_gradient(design, values, totals, near, info, _STEP)
 
 
 def laplace_step(design, values, covariance, sigma, run_sd) -> np.ndarray:

@@ -271,19 +271,23 @@ def packing_record(design: Design, estimated: bool, rel_sd, ci, at_bound) -> dic
     }
 
 
-def followed_gradient(design, values, total, per_run, info, step=1e-3) -> np.ndarray:
+def followed_gradient(design, values, totals, per_run, info, step=1e-3) -> np.ndarray:
     """The total derivative in the fixed parameters at ``values`` of a term that depends on the
     run effects too, the run effects following the parameters at their joint mode: d delta /
     d theta = -H_dd^-1 H_dt from ``info`` (every parameter's Gauss-Newton information).
-    ``total(v)``: the term; ``per_run(v)``: its part of each run, which depends on that run's
-    effect only, so that the run effects are stepped all at once.  Central differences."""
+    ``totals(vectors)``: the term at each row of ``vectors`` (all the central differences'
+    points at once, so that a term can share their work); ``per_run(v)``: its part of each run,
+    which depends on that run's effect only, so that the run effects are stepped all at once.
+    Central differences."""
     values = np.asarray(values, dtype=float)
     n = design.n_fixed
-    grad = np.zeros(n)
+    vectors = []
     for k in range(n):
         shift = np.zeros(values.size)
         shift[k] = step
-        grad[k] = (total(values + shift) - total(values - shift)) / (2.0 * step)
+        vectors += [values + shift, values - shift]
+    terms = np.asarray(totals(np.array(vectors).reshape(2 * n, values.size)), dtype=float)
+    grad = (terms[0::2] - terms[1::2]) / (2.0 * step)
     shift = np.zeros(values.size)
     shift[n:] = step
     grad_delta = (per_run(values + shift) - per_run(values - shift)) / (2.0 * step)

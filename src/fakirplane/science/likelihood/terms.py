@@ -389,7 +389,11 @@ class Design:
         the points' (data - model for starts, model - data for stops; the censored terms'
         argument of Phi), the truncation terms', and the stop points' log |d theta / dh| and
         delta (their Jacobian)."""
-        theta1, theta2, lam, delta = self.point_curves(v)
+        return self.differences_at(*self.point_curves(v))
+
+    def differences_at(self, theta1, theta2, lam, delta):
+        """``differences`` from every term's own parameters (``point_curves``' four arrays):
+        each term's are its own function of its row alone."""
         h_true = self.h * np.exp(-delta)
         kind = self.kind
         with np.errstate(all="ignore"):
