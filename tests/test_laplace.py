@@ -5,12 +5,20 @@ import math
 
 import numpy as np
 import pytest
-from test_likelihood import CENSORED_PLANE, bench_dataset
+from test_likelihood import CENSORED_PLANE, JACOBIAN_CASES, _design_of, bench_dataset
 
 from fakirplane.science.likelihood.censoring import run_ends
-from fakirplane.science.likelihood.laplace import laplace_gradient, laplace_step, noise_of
+from fakirplane.science.likelihood.laplace import (
+    _STEP,
+    _NearCurvatures,
+    half_log_curvature,
+    half_log_curvatures,
+    laplace_gradient,
+    laplace_step,
+    noise_of,
+)
 from fakirplane.science.likelihood.series import fit_series_ml, plane_data
-from fakirplane.science.likelihood.solver import bounds
+from fakirplane.science.likelihood.solver import bounds, followed_gradient, starts
 from fakirplane.science.thickness.weighings import thickness_points
 
 
@@ -136,3 +144,62 @@ def test_at_the_laplace_mode_the_corrected_objective_is_flat(fitted, reported):
     term = laplace_gradient(design, reported.values, sigma, run_sd)
     at_joint = laplace_gradient(design, fitted.values, sigma, run_sd)
     assert np.linalg.norm(profile + term) < 0.05 * np.linalg.norm(at_joint)
+
+
+@pytest.fixture(scope="module", params=sorted(JACOBIAN_CASES))
+def weighted_series(request):
+    """A bottom and two fakir planes holding every kind of term, at their starting values with
+    scattered run effects, and terms weighted unevenly (as a contamination mixture weighs them):
+    (design, values, sigma, run_sd)."""
+    design = _design_of(JACOBIAN_CASES[request.param], 5)
+    rng = np.random.default_rng(11)
+    design.weight = rng.uniform(0.3, 1.0, design.kind.size)
+    v = starts(design, "hyperbolic")
+    run_sd = np.full(design.n_runs, 0.03)
+    v[design.n_fixed :] = rng.normal(0.0, 0.03, design.n_runs)
+    return design, v, np.full(len(design.sigma_keys), 0.4), run_sd
+
+
+def test_the_near_curvatures_are_the_whole_computations_to_the_bit(weighted_series):
+    """Recomputing only the terms a shifted parameter enters (a curve's, a fakir plane's theta1)
+    gives every run's curvature term exactly as computing every row does: each fixed parameter
+    stepped either way, two stepped together, and a vector with its run effects moved too."""
+    design, v, sigma, run_sd = weighted_series
+    near = _NearCurvatures(design, v, sigma, run_sd)
+    vectors = []
+    for k in range(design.n_fixed):
+        for sign in (1.0, -1.0):
+            w = v.copy()
+            w[k] += sign * _STEP
+            vectors.append(w)
+    both = v.copy()
+    both[[1, design.n_fixed - 1]] += 0.01
+    vectors.append(both)
+    whole = np.array([half_log_curvatures(design, w, sigma, run_sd) for w in vectors])
+    assert np.isfinite(whole).all() and np.ptp(whole, axis=0).max() > 0
+    np.testing.assert_array_equal(near.many(np.array(vectors)), whole)
+    moved = vectors[0].copy()
+    moved[design.n_fixed :] += 0.001
+    np.testing.assert_array_equal(
+        near.many(np.array([moved, v])),
+        [half_log_curvatures(design, w, sigma, run_sd) for w in (moved, v)],
+    )
+
+
+def test_the_laplace_gradient_is_its_central_differences_of_the_whole_term(weighted_series):
+    """``laplace_gradient`` is, to the bit, ``followed_gradient`` of the curvature term computed
+    row by row at every shifted vector."""
+    design, v, sigma, run_sd = weighted_series
+    jac = design.jacobian(v, sigma, run_sd)
+    info = (jac.T @ jac).toarray()
+    whole = followed_gradient(
+        design,
+        v,
+        lambda vectors: [half_log_curvature(design, w, sigma, run_sd) for w in vectors],
+        lambda w: half_log_curvatures(design, w, sigma, run_sd),
+        info,
+        _STEP,
+    )
+    gradient = laplace_gradient(design, v, sigma, run_sd, info)
+    assert np.all(np.abs(gradient) > 0)
+    np.testing.assert_array_equal(gradient, whole)
