@@ -70,20 +70,18 @@ def half_log_curvature(design, v, sigma, run_sd) -> float:
 
 
 class _NearCurvatures:
-    """``half_log_curvatures`` at vectors near ``base``, cheaper: of vectors that differ from
-    the base in fixed parameters alone (``many``), only the rows of the terms those parameters
-    enter (a curve's, or a fakir plane's theta1's) are computed again, all the vectors' at once,
-    every other row's residual being the base's.  Each residual is a function of its own row
-    alone, so the result is the whole computation's to the bit (``tests/test_laplace.py``); a
-    vector whose run effects differ from the base's is computed whole (``__call__``)."""
+    """``half_log_curvatures`` at vectors near ``base``, cheaper: of each vector, only the rows
+    of the terms that the parameters where it differs from the base enter (a curve's, or a fakir
+    plane's theta1's; every term, and the runs' penalties, where its run effects differ) are
+    computed again, every vector's at once (``many``), every other row's residual being the
+    base's.  Each residual is a function of its own row alone, so the result is the whole
+    computation's to the bit (``tests/test_laplace.py``)."""
 
     def __init__(self, design, base, sigma, run_sd):
         self.design, self.sigma, self.run_sd = design, sigma, run_sd
         self.base = np.array(base, dtype=float)
         self.step = _RUN_STEP * run_sd
         self.run_of_row = _run_of_row(design)
-        shifted = _run_shifted(design, self.base, self.step)
-        self.base_residuals = np.array([design.residuals(w, sigma, run_sd) for w in shifted])
         # each term's fixed parameters (theta1, its curve's or fakir plane's; theta2; log
         # lambda) and its run's effect, as columns of the parameter vector
         self.term_columns = np.column_stack(design.columns(np.arange(design.n_points)))
@@ -91,32 +89,36 @@ class _NearCurvatures:
         # where each term's Jacobian and truncation rows lie in ``residuals`` (where it has them)
         self.jac_row = n + np.cumsum(design.jac_rows) - 1
         self.trunc_row = n + n_jac + np.cumsum(design.trunc_rows) - 1
+        self.base_residuals = np.zeros((3, self.run_of_row.size))
+        self.base_residuals = self._residuals(*self._points([self.base], whole=True))
 
     def __call__(self, v) -> np.ndarray:
-        return half_log_curvatures(self.design, v, self.sigma, self.run_sd)
+        return self.many(np.asarray(v, dtype=float)[None, :])[0]
 
-    def _points(self, vectors):
+    def _points(self, vectors, whole=False):
         """Every vector at its three run-shifted points (``_run_shifted``) and the terms that
-        each recomputes: (the points, each one's base point 0-2, the terms, each's point)."""
-        design = self.design
-        points, base_of_point, terms, point_of_term = [], [], [], []
+        each recomputes (``whole``: every one): (the points, each one's base point 0-2, the
+        terms, each term's point, whether each point's run effects differ from the base's)."""
+        design, n = self.design, self.design.n_fixed
+        points, base_of_point, terms, point_of_term, moved = [], [], [], [], []
         for v in vectors:
             changed = np.flatnonzero(v != self.base)
-            chosen = np.flatnonzero(np.isin(self.term_columns[:, :3], changed).any(axis=1))
+            runs_moved = whole or bool(changed.size and changed[-1] >= n)
+            chosen = np.flatnonzero(
+                runs_moved | np.isin(self.term_columns[:, :3], changed).any(axis=1)
+            )
             for j, w in enumerate(_run_shifted(design, v, self.step)):
                 point_of_term.append(np.full(chosen.size, len(points)))
                 points.append(w)
                 base_of_point.append(j)
                 terms.append(chosen)
-        return np.array(points), base_of_point, np.concatenate(terms), np.concatenate(point_of_term)
+                moved.append(runs_moved)  # its penalties differ from the base point's
+        terms, point_of_term = np.concatenate(terms), np.concatenate(point_of_term)
+        return np.array(points), base_of_point, terms, point_of_term, np.array(moved)
 
-    def many(self, vectors) -> np.ndarray:
-        """``half_log_curvatures`` at each row of ``vectors`` (one row of runs each); computed
-        whole where one's run effects differ from the base's."""
+    def _residuals(self, points, base_of_point, terms, point_of, moved) -> np.ndarray:
+        """``design.residuals`` at every point (rows), from ``_points``."""
         design = self.design
-        if np.any(vectors[:, design.n_fixed :] != self.base[design.n_fixed :]):
-            return np.array([self(v) for v in vectors])  # the penalties' rows change too
-        points, base_of_point, terms, point_of = self._points(vectors)
         sub = design.restricted(terms)
         cols = self.term_columns[terms]
         d = sub.differences_at(
@@ -125,14 +127,21 @@ class _NearCurvatures:
             np.exp(points[point_of, cols[:, 2]]),
             points[point_of, cols[:, 3]],
         )
-        # the penalties' rows (the last) depend on the run effects alone: the base's stand
-        recomputed = sub.residuals(self.base, self.sigma, self.run_sd, d)
+        recomputed = sub.residuals(self.base, self.sigma, self.run_sd, d)  # penalties apart
         jac, trunc = sub.jac_rows, sub.trunc_rows
         rows = np.concatenate([terms, self.jac_row[terms[jac]], self.trunc_row[terms[trunc]]])
         row_point = np.concatenate([point_of, point_of[jac], point_of[trunc]])
         residuals = self.base_residuals[base_of_point]
         residuals[row_point, rows] = recomputed[: rows.size]
-        n_points, n_runs = len(points), design.n_runs
+        if np.any(moved):  # the penalties (weight 1), as ``design.residuals`` has them
+            penalty = points[moved, design.n_fixed :] / self.run_sd
+            residuals[moved, -design.n_runs :] = np.where(np.isfinite(penalty), penalty, 1e3)
+        return residuals
+
+    def many(self, vectors) -> np.ndarray:
+        """``half_log_curvatures`` at each row of ``vectors`` (one row of runs each)."""
+        residuals = self._residuals(*self._points(vectors))
+        n_points, n_runs = residuals.shape[0], self.design.n_runs
         bins = (np.arange(n_points)[:, None] * n_runs + self.run_of_row).ravel()
         shares = np.bincount(bins, (0.5 * residuals**2).ravel(), n_points * n_runs)
         shares = shares.reshape(-1, 3, n_runs)
