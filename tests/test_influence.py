@@ -31,7 +31,6 @@ from fakirplane.science.likelihood.influence import (
     noise_levels,
     points_influence,
     term_influence,
-    term_rows,
 )
 from fakirplane.science.likelihood.series import fit_series_ml, plane_data
 from fakirplane.science.likelihood.solver import bounds, minimise
@@ -104,7 +103,7 @@ def exact_change_sd(fit, term):
     """(theta1 without the term - theta1) / sd(theta1), the likelihood refitted without it at
     the fit's noise levels."""
     d = fit.design
-    rows = term_rows(d)[term]
+    rows = d.term_rows()[term]
     sigma, run_sd = noise_levels(fit)
     lo, hi = bounds(d)
     res = minimise(Without(d, rows[rows >= 0]), fit.values, sigma, run_sd, lo, hi)

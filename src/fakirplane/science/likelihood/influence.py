@@ -44,19 +44,6 @@ def noise_levels(fit) -> tuple[np.ndarray, np.ndarray]:
     return sigma, design.run_rel_sd(estimated)
 
 
-def term_rows(design) -> np.ndarray:
-    """The rows of the residual vector that belong to each term (n_terms x 3, -1: none): its
-    own, its Jacobian pseudo-residual (a stop point) and its truncation term (a stop or drained
-    point)."""
-    n = design.n_points
-    n_jac = int(design.jac_rows.sum())
-    jac = np.full(n, -1)
-    jac[design.jac_rows] = n + np.arange(n_jac)
-    trunc = np.full(n, -1)
-    trunc[design.trunc_rows] = n + n_jac + np.arange(int(design.trunc_rows.sum()))
-    return np.stack([np.arange(n), jac, trunc], axis=1)
-
-
 def term_influence(fit) -> np.ndarray:
     """Per term of the fit's design: (theta1 without the term - theta1) / sd(theta1), theta1 its
     curve's (the bottom's theta1_inf, or the fakir plane's own); NaN where the information is
@@ -76,7 +63,7 @@ def term_influence(fit) -> np.ndarray:
     except np.linalg.LinAlgError:
         return out
     p = design.n_params
-    rows = term_rows(design)
+    rows = design.term_rows()
     # g_i = J_i^T r_i over the term's rows; a_i its own row of J (the one in the information).
     flat_g = np.zeros(n * p)
     for k in range(rows.shape[1]):

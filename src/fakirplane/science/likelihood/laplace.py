@@ -85,10 +85,8 @@ class _NearCurvatures:
         # each term's fixed parameters (theta1, its curve's or fakir plane's; theta2; log
         # lambda) and its run's effect, as columns of the parameter vector
         self.term_columns = np.column_stack(design.columns(np.arange(design.n_points)))
-        n, n_jac = design.n_points, int(design.jac_rows.sum())
         # where each term's Jacobian and truncation rows lie in ``residuals`` (where it has them)
-        self.jac_row = n + np.cumsum(design.jac_rows) - 1
-        self.trunc_row = n + n_jac + np.cumsum(design.trunc_rows) - 1
+        _, self.jac_row, self.trunc_row = design.term_rows().T
         self.base_residuals = np.zeros((3, self.run_of_row.size))
         self.base_residuals = self._residuals(*self._points([self.base], whole=True))
 

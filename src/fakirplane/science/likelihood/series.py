@@ -407,8 +407,9 @@ def fit_series_ml(
         cov = np.full((design.n_fixed, design.n_fixed), np.nan)
     _, dof = update_sigma(design, res, sigma)
     # The covariance, the noise levels and the mixture stay the joint mode's.
-    held = held_releases
-    v, integrated = apply_run_effects(run_effects, design, v, cov, sigma, run_sd, (lo, hi), held)
+    v, integrated = apply_run_effects(
+        run_effects, design, v, cov, sigma, run_sd, (lo, hi), held_releases
+    )
     packing = packing_record(design, estimate_s, s_est, s_ci, s_at_bound)
     return SeriesML(
         law=law,

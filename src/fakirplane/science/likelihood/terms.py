@@ -429,7 +429,7 @@ class Design:
 
     def restricted(self, terms: np.ndarray) -> Design:
         """The design of some of its terms (a mask over them), every parameter kept: its
-        ``residuals`` are those terms' rows (point, Jacobian, truncation; ``term_rows``), each
+        ``residuals`` are those terms' rows (point, Jacobian, truncation), each
         as the whole design computes it, then every run's penalty.  The terms' weights are
         copied as they are now: a design made once per use."""
         sub = copy.copy(self)
@@ -437,18 +437,17 @@ class Design:
             setattr(sub, name, getattr(self, name)[terms])
         return sub
 
-    def term_rows(self, terms: np.ndarray) -> np.ndarray:
-        """Where in ``residuals`` the rows of the terms of a mask lie, in the order
-        ``restricted(terms).residuals`` gives them: the points', their Jacobian terms', their
-        truncation terms' (not the penalties)."""
-        n, n_jac = self.n_points, int(self.jac_rows.sum())
-        return np.concatenate(
-            [
-                np.flatnonzero(terms),
-                n + np.flatnonzero(terms[self.jac_rows]),
-                n + n_jac + np.flatnonzero(terms[self.trunc_rows]),
-            ]
-        )
+    def term_rows(self) -> np.ndarray:
+        """The rows of ``residuals`` that belong to each term (n_terms x 3, -1: none): its own,
+        its Jacobian pseudo-residual (a stop point) and its truncation term (a stop or drained
+        point)."""
+        n = self.n_points
+        n_jac = int(self.jac_rows.sum())
+        jac = np.full(n, -1)
+        jac[self.jac_rows] = n + np.arange(n_jac)
+        trunc = np.full(n, -1)
+        trunc[self.trunc_rows] = n + n_jac + np.arange(int(self.trunc_rows.sum()))
+        return np.stack([np.arange(n), jac, trunc], axis=1)
 
     def columns(self, rows):
         """The parameter columns of the given terms: theta1 (the curve's, or the fakir
