@@ -41,6 +41,7 @@ from .style import (
     require_columns,
     start_stop_handles,
 )
+from .words import plural
 
 COLLAPSE_COLUMNS = (
     "grain_diameter_mm",
@@ -182,7 +183,7 @@ def _finish_axes(ax, handles, labels, x_right, x_label, empty: bool, summary=Non
         ax.text(
             0.98,
             0.03,
-            f"{n} plane{'' if n == 1 else 's'}: scatter about the line unknown;\n"
+            f"{plural(n, 'plane', in_words=False)}: scatter about the line unknown;\n"
             r"intervals assume $\tau = 0$",
             transform=ax.transAxes,
             ha="right",
