@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize_scalar
 from test_likelihood import CENSORED_PLANE, JACOBIAN_CASES, _design_of, bench_dataset
 
 from fakirplane.science.likelihood.censoring import run_ends
@@ -65,10 +66,19 @@ def _log_integral_correction(design, v, sigma, run_sd, rows, r):
         w[k] = delta
         return 0.5 * float(np.sum(design.residuals(w, sigma, run_sd)[rows] ** 2))
 
+    # The integrand is smooth and negligible beyond 12 sd, so the trapezoid rule on 241 points
+    # has converged; the minimum of F, which the result is taken relative to, is found to 1e-9
+    # of the grid's width between the grid's lowest point's neighbours, so that it does not
+    # depend on where the grid's points fall (with the grid's own minimum the derivative below
+    # moves by 0.1 % at this spacing).
     width = 12.0 * run_sd[r]
-    grid = v[k] + np.linspace(-width, width, 1201)
+    grid = v[k] + np.linspace(-width, width, 241)
     values = np.array([f(d) for d in grid])
-    low = values.min()
+    i = int(np.clip(values.argmin(), 1, grid.size - 2))
+    lowest = minimize_scalar(
+        f, bounds=(grid[i - 1], grid[i + 1]), method="bounded", options={"xatol": 1e-9 * width}
+    )
+    low = min(float(lowest.fun), float(values.min()))
     return -math.log(np.trapezoid(np.exp(-(values - low)), grid)), grid[values.argmin()]
 
 
