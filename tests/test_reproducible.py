@@ -5,9 +5,10 @@ Builds are compared file by file over their results:
   A. the shared ``built_repo`` build of the bundled data (2 cores);
   B. a clean build of the same in another folder with 1 core (the order in which jobs run and
      gather their series differs);
-  C. a build of the small configuration (.test/) killed with SIGKILL once its series' fits are
-     written, then restarted with the same command, against the shared ``small_build``
-     (what is killed and redone does not need every dataset).
+  C. a build of the small configuration (.test/) up to its tables, killed with SIGKILL once its
+     series' fits are written, then restarted with the same command, against the shared
+     ``small_build`` (what is killed and redone does not need every dataset, nor the figures:
+     none of their jobs can run before the fits are written, and their bytes are B's).
 Every copy is made from the same source tree, so the builds compared have the same inputs. The
 list of differing files is printed (and is the assertion message), since it says where a
 non-deterministic writer is.
@@ -111,19 +112,22 @@ def single_core_build(built_repo, tmp_path_factory) -> tuple[Path, float]:
 
 
 SMALL_RESULTS = ".test/results"
+# The killed build is the small build but its figures and what follows them (the provenance,
+# which lists them): the rerun still redoes the killed series job and every job after it.
+RESUMED_RUN = [*SMALL_RUN, "--omit-from", "figure"]
 
 
 @pytest.fixture(scope="session")
 def resumed_build(small_build, tmp_path_factory) -> dict:
-    """A 2-core build of the small configuration killed (SIGKILL to the whole process group)
-    once its series' fits are written, then rerun.
+    """A 2-core build of the small configuration up to its tables, killed (SIGKILL to the whole
+    process group) once its series' fits are written, then rerun.
 
     Snakemake leaves its lock behind after a SIGKILL; the rerun then asks for ``--unlock``.
     That is what a user is told to do, so the test does it too, and records that it had to.
     """
     work = snapshot(small_build, tmp_path_factory.mktemp("build_resumed"))
     series = work / SMALL_RESULTS / "series"
-    proc = _popen(work, *SMALL_RUN, "--cores", "2")
+    proc = _popen(work, *RESUMED_RUN, "--cores", "2")
     deadline = time.monotonic() + BUILD_TIMEOUT_S
     while not list(series.glob("*/fits.json")):
         if proc.poll() is not None:
@@ -136,12 +140,12 @@ def resumed_build(small_build, tmp_path_factory) -> dict:
     proc.communicate()
     results = work / SMALL_RESULTS
     at_kill = sorted(str(p.relative_to(results)) for p in results.rglob("*") if p.is_file())
-    rerun = _popen(work, *SMALL_RUN, "--cores", "2")
+    rerun = _popen(work, *RESUMED_RUN, "--cores", "2")
     out, _ = rerun.communicate(timeout=BUILD_TIMEOUT_S)
     needed_unlock = rerun.returncode != 0 and "--unlock" in out
     if needed_unlock:
-        _finish(_popen(work, *SMALL_RUN, "--unlock"))
-        out = _finish(_popen(work, *SMALL_RUN, "--cores", "2"))
+        _finish(_popen(work, *RESUMED_RUN, "--unlock"))
+        out = _finish(_popen(work, *RESUMED_RUN, "--cores", "2"))
     else:
         assert rerun.returncode == 0, out[-5000:]
     return {"work": work, "files_at_kill": at_kill, "needed_unlock": needed_unlock, "output": out}
@@ -167,6 +171,13 @@ def test_build_killed_and_resumed_is_byte_identical(small_build, resumed_build):
     )
     assert at_kill, "the build was killed before writing anything"
     clean, resumed = digests(small_build, SMALL_RESULTS), digests(work, SMALL_RESULTS)
+    # The small build's files but those the run was not asked for, the figures and provenance.
+    clean = {
+        name: digest
+        for name, digest in clean.items()
+        if not name.startswith("figures/") and name != "provenance.json"
+    }
+    assert any(name.startswith("tables/") for name in clean), sorted(clean)
     # killed before the end: the rerun had work left to do
     assert len(at_kill) < len(clean), at_kill
     diff = differences(clean, resumed)
@@ -174,7 +185,9 @@ def test_build_killed_and_resumed_is_byte_identical(small_build, resumed_build):
     # Nothing half-written survived: no temporaries from the atomic writers, no marker left.
     leftovers = [p for p in (work / SMALL_RESULTS).rglob(".*") if p.is_file()]
     assert not leftovers, leftovers
-    proc = snakemake(*SMALL_RUN, "--cores", "1", "--dry-run", cwd=work, env=_env(work), timeout=300)
+    proc = snakemake(
+        *RESUMED_RUN, "--cores", "1", "--dry-run", cwd=work, env=_env(work), timeout=300
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Nothing to be done" in proc.stdout + proc.stderr
 
