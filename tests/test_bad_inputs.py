@@ -134,10 +134,32 @@ def test_loader_rejects_case(case):
     assert all(p.fix for p in caught.value.problems), text
 
 
+# The cases refused by a job that run to that refusal through the workflow: one for each way a
+# job refuses its data (the event table's loader with several problems, its unit check, the
+# series' mass balance; the traces' loader with several problems, their unit check). Every
+# other case refused by a job is planned (a dry run: the workflow reads it at parse time and
+# plans the job without a word) and its refusal, the same functions the job calls, is
+# test_loader_rejects_case's (and `fakirplane check`'s, tests/test_deploy.py); a job's refusal
+# reaches the terminal and its log by the one path of io/script.py whatever the problem.
+RUN_TO_THEIR_JOB = {
+    "several_problems",
+    "masses_in_kilograms",
+    "mass_balance",
+    "trace_several_problems",
+    "trace_mass_in_kg",
+}
+
+
+def run_through(case: str) -> bool:
+    """Whether a case runs through the workflow to its refusal (else it is planned only)."""
+    return expectation(case)["fails_at"] == "parse" or case in RUN_TO_THEIR_JOB
+
+
 @pytest.fixture(scope="session")
 def corpus_runs(tmp_path_factory) -> dict:
     """Every case through the real workflow, two at a time (each run is one process on one
-    core, most of it Snakemake's start): {case: (work, raw, digest of raw before, result)}."""
+    core, most of it Snakemake's start), to its refusal or, for a case refused by a job not in
+    RUN_TO_THEIR_JOB, as a dry run: {case: (work, raw, digest of raw before, result)}."""
     from concurrent.futures import ThreadPoolExecutor
 
     # The folders are made before the threads start: pytest's first mktemp of a session creates
@@ -152,7 +174,8 @@ def corpus_runs(tmp_path_factory) -> dict:
         shutil.copytree(CORPUS / case, raw)
         before = tree_digest(raw)
         args = config_args(raw, exp.get("config"), root)
-        return work, raw, before, run_workflow(work, "--cores", "1", *args, "--", TARGET)
+        planned = [] if run_through(case) else ["--dry-run"]
+        return work, raw, before, run_workflow(work, "--cores", "1", *planned, *args, "--", TARGET)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return dict(zip(CASES, pool.map(one, CASES), strict=True))
@@ -166,6 +189,9 @@ def test_workflow_rejects_case(case, corpus_runs):
     work, raw, before, proc = corpus_runs[case]
     assert before == tree_digest(CORPUS / case)
     output = proc.stdout + proc.stderr
+    if not run_through(case):
+        assert_planned_for_its_job(case, exp, raw, work, proc)
+        return
 
     assert proc.returncode != 0, output[-3000:]
     for fragment in exp["fragments"]:
@@ -186,6 +212,23 @@ def test_workflow_rejects_case(case, corpus_runs):
         for fragment in exp["fragments"]:
             assert fragment in log, f"{fragment!r} not in the job log:\n{log}"
         assert "Traceback" not in log
+
+
+def assert_planned_for_its_job(case, exp, raw, work, proc):
+    """A case refused by a job, planned: the parse and the DAG pass without a traceback and
+    without writing anything, and the job that refuses each failing dataset is planned."""
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 0, output[-3000:]
+    assert "Traceback" not in output, output[-4000:]
+    assert tree_digest(raw) == tree_digest(CORPUS / case), "the raw data were modified"
+    assert new_results(work) == [], "files written by a dry run"
+    for dataset_id in exp["failing"]:
+        series = series_of(raw, dataset_id, **(exp.get("config") or {}))
+        if dataset_source(raw / dataset_id)[0] == SOURCE_TRACES:
+            job_log = f"logs/detect/{series}/{dataset_id}.log"
+        else:
+            job_log = f"logs/series/{series}.log"
+        assert f"log: {job_log}" in output, f"{case}: no job planned with {job_log}"
 
 
 # --------------------------------------------------------------------------------------------

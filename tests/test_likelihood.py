@@ -386,10 +386,13 @@ def test_hksj_scales_the_gls_sd_and_uses_t_with_planes_minus_one_dof():
 def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
     """The design the bench once never simulated: three grain sizes, two sparse fakir planes,
     7 runs a dataset, each plane off the collapse line by one offset shared by its start and
-    stop curves (tau = 0.01), 100 replicates, each truth drawn anew. The reported collapse (the
+    stop curves (tau = 0.01), 60 replicates, each truth drawn anew. The reported collapse (the
     series' likelihood, then GLS with correlated offsets and the HKSJ interval) covers the true
     slope at least 90 % of the time (the committed study's 200 replicates give the exact
-    interval, results/benchmarks/collapse_estimators.csv)."""
+    interval, results/benchmarks/collapse_estimators.csv). A guard, not the measurement: the
+    estimator this design was written against covered 0.767, which 60 replicates tell from 0.90
+    (it would reach the 54 of 60 asked with probability 0.007); the reported one covers 55 of
+    60 (92 of the first 100)."""
     from fakirplane.science.collapse.gls import REPORTED_INTERVAL, REPORTED_STRUCTURE
     from fakirplane.study.designs import resolve_design
 
@@ -397,7 +400,7 @@ def test_the_reported_interval_covers_when_a_planes_curves_share_their_offset():
     calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
     design = resolve_design("small_shared", config["study"]["designs"]["small_shared"])
     assert design["scatter"] == "shared" and design["tau"] == 0.01 and design["runs"] == 7
-    covered, n = 0, 100
+    covered, n = 0, 60
     for r in range(n):
         truth = replicates.replicate_truth(calibration, r, 20261217, design=design)
         datasets, _ = replicates.simulate_replicate(truth)
