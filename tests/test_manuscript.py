@@ -651,9 +651,13 @@ def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():
 
 
 def test_a_count_and_its_noun_follow_one_rule():
-    from fakirplane.report.words import plural
+    from fakirplane.words import noun_for, plural
 
     assert plural(1, "curve") == "one curve" and plural(2, "curve") == "two curves"
+    # the noun alone, for a count written apart from it ("lines 3, 4", "1.5 degrees")
+    assert noun_for(1, "line") == "line" and noun_for(3, "line") == "lines"
+    assert noun_for(0, "run") == "runs" and noun_for(1.5, "degree") == "degrees"
+    assert noun_for(2, "series", "series") == "series"
     assert plural(0, "plane") == "no planes" and plural(11, "plane") == "11 planes"
     assert plural(1, "curve", in_words=False) == "1 curve"
     assert plural(14, "curve", in_words=False) == "14 curves"
@@ -667,3 +671,26 @@ def test_a_count_and_its_noun_follow_one_rule():
     values = rendered_values(**newcomer_results())
     assert values["NModelComparisonsWithNoun"] == "1 curve"
     assert values["CollapseNPlanesWithNoun"] == "1 plane"
+
+
+# A plural made by hand in an f-string: "plane{'s' if n != 1 else ''}", "{'' if n == 1 else 's'}".
+HAND_MADE_PLURAL = re.compile(r"""\{\s*(['"])s?\1\s+if\b[^{}]*\belse\s+(['"])s?\2\s*\}""")
+
+
+def test_no_module_writes_a_plural_by_hand():
+    # every count of the package's texts, messages and announcements goes through words.plural
+    # (or words.noun_for), so that "1 plane" and "2 planes" have one home
+    assert HAND_MADE_PLURAL.search("f\"{n} plane{'' if n == 1 else 's'}\"")
+    assert HAND_MADE_PLURAL.search('f\'{n} core{"s" if n > 1 else ""}\'')
+    sources = [
+        *(REPO / "src").rglob("*.py"),
+        *(REPO / "workflow/scripts").glob("*.py"),
+        *(REPO / "benchmarks").glob("*.py"),
+    ]
+    found = [
+        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
+        for path in sources
+        for source in [path.read_text(encoding="utf-8")]
+        for m in HAND_MADE_PLURAL.finditer(source)
+    ]
+    assert len(sources) > 100 and not found, found

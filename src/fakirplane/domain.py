@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import InputError, Problem
+from .words import plural
 
 # Two grain diameters are the same grain size when they differ by less than this, relatively.
 GRAIN_RTOL = 1e-6
@@ -491,7 +492,7 @@ def scatter_caveat(collapse: Mapping) -> str | None:
     if collapse.get("scatter_estimated") is not False:
         return None
     n = collapse.get("n_planes")
-    planes = "" if n is None else f"{int(n)} plane{'' if int(n) == 1 else 's'}, "
+    planes = "" if n is None else f"{plural(int(n), 'plane', in_words=False)}, "
     return (
         f"the scatter of the planes about the collapse line is unknown ({planes}fewer than "
         f"{MIN_PLANES_FOR_SCATTER}): the slope's interval assumes tau = 0, that the planes lie "

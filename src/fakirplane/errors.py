@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .words import plural
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -47,7 +49,7 @@ class InputError(Exception):
 
     def render(self) -> str:
         n = len(self.problems)
-        head = f"fakirplane: {self.title} ({n} problem{'s' if n != 1 else ''}):"
+        head = f"fakirplane: {self.title} ({plural(n, 'problem', in_words=False)}):"
         lines = [head, *(p.render() for p in self.problems[:MAX_SHOWN])]
         if n > MAX_SHOWN:
             lines.append(f"  ... and {n - MAX_SHOWN} more (the first {MAX_SHOWN} are shown)")

@@ -20,6 +20,8 @@ import sys
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
+from .words import plural
+
 BLAS_THREAD_VARIABLES = (
     "OPENBLAS_NUM_THREADS",
     "OMP_NUM_THREADS",
@@ -144,7 +146,7 @@ def announce(count: int, unit: str, seconds_each: float, *, quiet=False, stream=
     when ``quiet``."""
     stream = sys.stderr if stream is None else stream
     text = (
-        f"{count} {unit}{'' if count == 1 else 's'}, about "
+        f"{plural(count, unit, in_words=False)}, about "
         f"{duration_text(count * seconds_each)} on one free core"
     )
     if not quiet:

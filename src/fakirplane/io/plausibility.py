@@ -20,6 +20,7 @@ from ..domain import (
     mm_per_g,
 )
 from ..errors import Problem
+from ..words import noun_for
 
 PLANE_KEYS = ("plane_length_mm", "plane_width_mm")
 
@@ -85,7 +86,7 @@ def likely_slips(h_over_d: list[float]) -> list[str]:
 
 
 def _runs_text(runs: list[int]) -> str:
-    return f"run {runs[0]}" if len(runs) == 1 else f"runs {', '.join(map(str, runs))}"
+    return f"{noun_for(len(runs), 'run')} {', '.join(map(str, runs))}"
 
 
 def pour_problems(pours: list[tuple[int, int, float]], filename: str, metadata: dict):

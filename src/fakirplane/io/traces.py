@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..domain import RUNS_FILE, TRACES_DIR
 from ..errors import Problem
+from ..words import noun_for
 from .trace_masses import check_masses, check_range
 
 RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
@@ -44,7 +45,7 @@ MAX_RUN = 1_000_000
 def _rows_text(lines: np.ndarray) -> str:
     shown = ", ".join(str(int(x)) for x in lines[:SHOWN_ROWS])
     more = f" and {len(lines) - SHOWN_ROWS} more" if len(lines) > SHOWN_ROWS else ""
-    return f"line{'s' if len(lines) > 1 else ''} {shown}{more}"
+    return f"{noun_for(len(lines), 'line')} {shown}{more}"
 
 
 def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], limit: int):

@@ -20,7 +20,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from ..domain import MIN_PLANES_FOR_SCATTER, scatter_caveat
-from .words import plural
+from ..words import plural
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,9 @@ from ..domain import (
     scatter_caveat,
     shows_papers_grains,
 )
+from ..words import listing, number_word, plural
 from .figures import caption_tex
 from .latex import TexSafe
-from .words import listing, number_word, plural
 
 
 def _design(r: Any) -> Mapping:

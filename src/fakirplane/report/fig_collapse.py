@@ -19,6 +19,7 @@ from matplotlib.lines import Line2D
 
 from ..domain import scatter_caveat
 from ..science.stats import Z95
+from ..words import plural
 from .style import (
     BLACK,
     CURVE_SYMBOLS,
@@ -41,7 +42,6 @@ from .style import (
     require_columns,
     start_stop_handles,
 )
-from .words import plural
 
 COLLAPSE_COLUMNS = (
     "grain_diameter_mm",

@@ -22,12 +22,12 @@ import pandas as pd
 from ..domain import bottom_rows, grain_key, same_grain, scatter_caveat
 from ..io.files import nan_if_none
 from ..study.plan import ESTIMATOR_MEASURES, estimator_key
+from ..words import plural
 from . import design_macros as dm
 from .captions import scenario_in_words
 from .figures import shared_captions
 from .latex import TexSafe, as_bool, render_template, tex_escape
 from .macro_kinds import INTEGER, TEXT, Format, Macro, fixed, registry, significant
-from .words import plural
 
 __all__ = [
     "Format",

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..words import noun_for
 from . import law as law_mod
 
 # Degrees of freedom (exact points minus free parameters) below which the residual variance is
@@ -53,7 +54,7 @@ def too_few_dof(dof: float, n_points: int, n_free: float) -> str | None:
     if dof >= MIN_DOF:
         return None
     return (
-        f"only {dof:.3g} degree{'' if dof == 1 else 's'} of freedom ({n_points} points, "
+        f"only {dof:.3g} {noun_for(dof, 'degree')} of freedom ({n_points} points, "
         f"{n_free:.3g} parameters): the "
         f"residual scatter, and so every interval, is unknown (at least {MIN_DOF} needed)"
     )

@@ -25,6 +25,7 @@ import pandas as pd
 
 from ..domain import fakir_rows, grain_key
 from ..errors import InputError, Problem
+from ..words import plural
 
 # The name of the plan of the datasets' own design (results/planning/<name>.*), made when the
 # config names no scenario of its own (planning.scenarios).
@@ -135,8 +136,8 @@ def scenario_from_data(
         measured.append("angle scatter")
     n_planes = len(planes)
     scenario["description"] = (
-        f"the datasets' own design: {len(grains)} grain size{'s' if len(grains) != 1 else ''} "
-        f"on the plane without nails and {n_planes} fakir plane{'s' if n_planes != 1 else ''} "
+        f"the datasets' own design: {plural(len(grains), 'grain size', in_words=False)} "
+        f"on the plane without nails and {plural(n_planes, 'fakir plane', in_words=False)} "
         f"({', '.join(measured)} as logged and fitted)"
     )
     return scenario

@@ -42,6 +42,7 @@ from ..science import law as law_mod
 from ..science.collapse.critical import crossover_thickness
 from ..science.law import theta1_on_plane_deg
 from ..science.stats import Z95
+from ..words import plural
 from .crlb import bench_points, run_information
 from .design import Design, dataset_label, design_datasets
 
@@ -423,7 +424,7 @@ def _plane_problem(design, d, ri: RunInformation, curve, bottom) -> str | None:
     if points < n_params + MIN_DOF:
         return (
             f"about {points:.1f} {curve} points expected from {d['runs']} run(s), fewer than "
-            f"the {n_params} parameter{'s' if n_params > 1 else ''} + {MIN_DOF} degrees of "
+            f"the {plural(n_params, 'parameter', in_words=False)} + {MIN_DOF} degrees of "
             "freedom a fit needs: too few runs"
         )
     return None

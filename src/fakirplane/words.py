@@ -1,6 +1,8 @@
-"""Counts and lists in words, as the manuscript and the figure captions write them.
+"""Counts and lists in words: the one count rule of everything the package writes ('1 plane',
+'2 planes'), for the manuscript, the figure captions, the error messages and the announcements.
 
-Light on purpose (no imports): the workflow reads the figure captions while it builds its graph.
+Below every other module of the package (no imports): the leaves that write counts (errors,
+parallel) use it too, and the workflow reads the figure captions while it builds its graph.
 """
 
 from __future__ import annotations
@@ -21,9 +23,16 @@ def listing(items: Iterable[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
+def noun_for(n: float, noun: str, plural_noun: str | None = None) -> str:
+    """The noun as a count of ``n`` takes it: singular for exactly one, else the plural (regular,
+    's' added, unless ``plural_noun`` is given).  For a count written apart from its noun
+    ('lines 3, 4', '1.5 degrees of freedom'); ``plural`` writes the two together."""
+    return noun if n == 1 else plural_noun or noun + "s"
+
+
 def plural(n: int, noun: str, plural_noun: str | None = None, *, in_words: bool = True) -> str:
     """A count with its noun, the one rule of the text: 'one plane', 'two planes', 'no planes';
     'one grain size', '14 runs' (``in_words=False``: the count in digits, '1 curve').  The plural
     is regular ('s' added) unless ``plural_noun`` is given ('1 series', '2 series')."""
     count = number_word(n) if in_words else str(n)
-    return f"{count} {noun if n == 1 else plural_noun or noun + 's'}"
+    return f"{count} {noun_for(n, noun, plural_noun)}"
