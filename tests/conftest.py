@@ -89,6 +89,23 @@ def run_snakemake(workdir: Path, *args: str, timeout: int = 900) -> subprocess.C
     return snakemake("--cores", "2", *args, cwd=workdir, env=workflow_env(workdir), timeout=timeout)
 
 
+def run_workflow_script(name: str, job) -> None:
+    """workflow/scripts/<name>.py run in this process as Snakemake runs it, with ``job`` (a
+    stand-in for the ``snakemake`` object: rule, input, output, params, log). The script's
+    logging setup (io.script.run_script) is undone afterwards, so later tests log as before."""
+    import logging
+    import runpy
+
+    handlers, level = logging.root.handlers[:], logging.root.level
+    try:
+        runpy.run_path(str(REPO / "workflow" / "scripts" / f"{name}.py"), {"snakemake": job})
+    finally:
+        for handler in logging.root.handlers:
+            if handler not in handlers:
+                handler.close()
+        logging.root.handlers[:], logging.root.level = handlers, level
+
+
 @functools.cache
 def working_tree_commit() -> str:
     """A commit of the checkout's working tree as it is (tracked files and the untracked ones

@@ -27,7 +27,14 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, copy_of_build, copy_repo, snakemake, workflow_env
+from conftest import (
+    REPO,
+    copy_of_build,
+    copy_repo,
+    run_workflow_script,
+    snakemake,
+    workflow_env,
+)
 
 from fakirplane.domain import SOURCE_TRACES
 from fakirplane.errors import InputError
@@ -378,3 +385,56 @@ def test_hostile_description_is_printed_literally(built_repo, tmp_path):
     flat = " ".join(text.split())
     assert "50% & $5 #1 a_b {x}" in flat
     assert "input{/etc/hostname}" in flat and "textbf{bold}" in flat
+
+
+# A YAML file the parser refuses: an unclosed flow list, found on line 3.
+BROKEN_YAML = "seed: 1\nlist: [1, 2\nnext: 3\n"
+
+
+def _broken_yaml_message(tmp_path: Path, read) -> str:
+    path = tmp_path / "broken.yaml"
+    path.write_text(BROKEN_YAML, encoding="utf-8")
+    with pytest.raises(InputError) as caught:
+        read(path)
+    return caught.value.render()
+
+
+@pytest.mark.parametrize(
+    "reader", ["validation file", "bench config", "trace options", "design", "check config"]
+)
+def test_a_yaml_syntax_error_names_the_file_and_its_line(tmp_path, reader):
+    from fakirplane.bench.params import load_config
+    from fakirplane.cli.bench import _trace_options
+    from fakirplane.cli.check import _detection_settings
+    from fakirplane.cli.plan import _read_yaml
+    from fakirplane.validate import load_validation_file
+
+    read = {
+        "validation file": load_validation_file,
+        "bench config": load_config,
+        "trace options": lambda path: _trace_options(str(path)),
+        "design": _read_yaml,
+        "check config": _detection_settings,
+    }[reader]
+    message = _broken_yaml_message(tmp_path, read)
+    assert f"{tmp_path / 'broken.yaml'}, line 3: " in message, message
+    assert "YAML" in message and "fix" in message, message
+    # the parser's one-line complaint, not its several-line report with a caret
+    assert "did not find expected ',' or ']'" in message and "^" not in message, message
+
+
+def test_a_yaml_syntax_error_in_the_study_calibration_names_the_file_and_its_line(tmp_path):
+    from types import SimpleNamespace
+
+    # the study script run as Snakemake runs it, on a calibration the parser refuses
+    path, log = tmp_path / "broken.yaml", tmp_path / "study.log"
+    path.write_text(BROKEN_YAML, encoding="utf-8")
+    job = SimpleNamespace(
+        rule="study_chunk", input=SimpleNamespace(calibration=str(path)), log=[str(log)]
+    )
+    with pytest.raises(SystemExit) as exited:
+        run_workflow_script("study", job)
+    message = log.read_text(encoding="utf-8")
+    assert exited.value.code == 1
+    assert f"{path}, line 3: the calibration is not valid YAML" in message, message
+    assert "did not find expected ',' or ']'" in message and "Traceback" not in message

@@ -12,6 +12,8 @@ import yaml
 from .contracts import VALIDATION
 from .domain import bottom_rows, is_fakir, same_grain
 from .errors import InputError, Problem
+from .io.yamlsafe import yaml_syntax_problem
+from .resources import safe_load
 from .science.stats import Z95
 
 SPACING_RTOL = 0.01  # published spacings are rounded (10*sqrt(2) mm is quoted as 14 mm)
@@ -106,22 +108,14 @@ def load_validation_file(path: str | Path) -> dict:
             [Problem(str(path), "the validation file does not exist", VALIDATION_FILE_FIX)],
             title="invalid validation file",
         )
+    fix = "fix the syntax (the format is that of config/published.yaml)"
     try:
-        with open(path, encoding="utf-8") as handle:
-            return yaml.safe_load(handle)
-    except (yaml.YAMLError, UnicodeDecodeError) as error:
-        mark = getattr(error, "problem_mark", None)
-        raise InputError(
-            [
-                Problem(
-                    str(path),
-                    f"not readable as YAML: {getattr(error, 'problem', None) or error}",
-                    "fix the syntax (the format is that of config/published.yaml)",
-                    line=mark.line + 1 if mark is not None else None,
-                )
-            ],
-            title="invalid validation file",
-        ) from None
+        return safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as error:
+        problem = yaml_syntax_problem(str(path), error, fix, what="not readable as YAML")
+    except UnicodeDecodeError as error:
+        problem = Problem(str(path), f"not readable as YAML: {error}", fix)
+    raise InputError([problem], title="invalid validation file") from None
 
 
 VALIDATION_FILE_FIX = (

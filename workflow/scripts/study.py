@@ -10,7 +10,9 @@ from fakirplane import contracts
 from fakirplane.errors import InputError, Problem
 from fakirplane.io.files import read_table, save_figure, write_table
 from fakirplane.io.script import run_script
+from fakirplane.io.yamlsafe import yaml_syntax_problem
 from fakirplane.report.study_figure import write_speed_accuracy_figure
+from fakirplane.resources import safe_load
 from fakirplane.study.estimators import run_estimator_chunk, score_estimators
 from fakirplane.study.replicates import run_chunk
 from fakirplane.study.score import joint_vs_two_stage, score
@@ -21,9 +23,12 @@ log = logging.getLogger("fakirplane")
 def read_calibration(path):
     try:
         with open(path, encoding="utf-8") as handle:
-            return yaml.safe_load(handle)
-    except (OSError, yaml.YAMLError) as error:
+            return safe_load(handle.read())
+    except OSError as error:
         raise InputError([Problem(str(path), f"cannot read the calibration: {error}")]) from None
+    except yaml.YAMLError as error:
+        what = "the calibration is not valid YAML"
+        raise InputError([yaml_syntax_problem(str(path), error, what=what)]) from None
 
 
 def write_records(path, records):

@@ -16,6 +16,8 @@ import yaml
 from ..contracts import RAW_EVENTS
 from ..domain import CURVES
 from ..errors import InputError, Problem
+from ..io.yamlsafe import yaml_syntax_problem
+from ..resources import safe_load
 from ..science.law import LAWS, theta1_on_plane_deg
 
 GENERATOR = "fakirplane.bench"
@@ -536,13 +538,11 @@ def _scattered(params: dict, scatter: dict, seed: int, did: str) -> dict:
 def load_config(path) -> list[tuple[str, dict, int]]:
     path = Path(path)
     try:
-        config = yaml.safe_load(path.read_text(encoding="utf-8"))
+        config = safe_load(path.read_text(encoding="utf-8"))
     except OSError as error:
         raise InputError(
             [Problem(str(path), f"cannot read: {error.strerror}", "check the path")]
         ) from None
     except yaml.YAMLError as error:
-        raise InputError(
-            [Problem(str(path), f"not valid YAML: {error}", "fix the syntax")]
-        ) from None
+        raise InputError([yaml_syntax_problem(str(path), error)]) from None
     return expand_config(config, source=str(path))

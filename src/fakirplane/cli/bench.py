@@ -59,11 +59,17 @@ def _trace_options(path: str) -> dict:
     import yaml
 
     from ..errors import InputError, Problem
+    from ..io.yamlsafe import yaml_syntax_problem
+    from ..resources import safe_load
 
     try:
-        options = yaml.safe_load(open(path, encoding="utf-8").read()) or {}
-    except (OSError, yaml.YAMLError) as error:
+        with open(path, encoding="utf-8") as handle:
+            options = safe_load(handle.read()) or {}
+    except OSError as error:
         raise InputError([Problem(path, f"cannot read the trace options: {error}")]) from None
+    except yaml.YAMLError as error:
+        what = "the trace options are not valid YAML"
+        raise InputError([yaml_syntax_problem(path, error, what=what)]) from None
     if not isinstance(options, dict):
         raise InputError([Problem(path, "trace options must be a mapping of option: value")])
     return options

@@ -136,9 +136,19 @@ def _detection_settings(path: Path | None) -> dict | None:
         return None
     import yaml
 
+    from ..errors import InputError, Problem
+    from ..io.yamlsafe import yaml_syntax_problem
+    from ..resources import safe_load
     from ..science.detection.choice import detection_of
 
-    options = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("detection") or {}
+    try:
+        config = safe_load(path.read_text(encoding="utf-8")) or {}
+    except OSError as error:
+        problem = Problem(str(path), f"cannot read: {error.strerror}", "check the path")
+        raise InputError([problem], "invalid config file") from None
+    except yaml.YAMLError as error:
+        raise InputError([yaml_syntax_problem(str(path), error)], "invalid config file") from None
+    options = (config.get("detection") if isinstance(config, dict) else None) or {}
     detection_of(options, f"{path} (detection)")
     return options
 

@@ -198,10 +198,9 @@ def _output_arguments(a) -> None:
 
 def _read_yaml(path: Path):
     """A YAML file's content, every problem of its text as one message."""
-    import yaml
-
     from ..errors import InputError, Problem
     from ..io.yamlsafe import yaml_problems
+    from ..resources import safe_load
 
     where = str(path)
     try:
@@ -213,7 +212,7 @@ def _read_yaml(path: Path):
     _, problems = yaml_problems(text, where)
     if problems:
         raise InputError(problems, "invalid design file")
-    return yaml.safe_load(text)
+    return safe_load(text)
 
 
 def _mapping(value, where: str) -> dict:
@@ -351,14 +350,15 @@ SECONDS_PER_CHECKED_RUN = 0.0038
 def _announcement(design, n_check: int, runs: list[int], jobs: int) -> str:
     from ..parallel import duration_text, resolve_jobs
     from ..study.design import design_datasets
+    from ..words import plural
 
     pours = sum(d["runs"] for n in runs for d in design_datasets(design.with_runs(n)))
     cores = max(1, min(resolve_jobs(jobs), n_check))
     seconds = SECONDS_PER_CHECKED_RUN * pours * n_check / cores
     total = n_check * len(runs)
     return (
-        f"{total} checked replicates, about {duration_text(seconds)} on {cores} "
-        f"core{'s' if cores > 1 else ''}; --check 0 for the fast answer only"
+        f"{total} checked replicates, about {duration_text(seconds)} on "
+        f"{plural(cores, 'core', in_words=False)}; --check 0 for the fast answer only"
     )
 
 

@@ -24,6 +24,15 @@ def yaml_line(error: yaml.YAMLError) -> int | None:
     return mark.line + 1 if mark is not None else None
 
 
+def yaml_syntax_problem(
+    filename: str, error: yaml.YAMLError, fix: str = "fix the syntax", what: str = "not valid YAML"
+) -> Problem:
+    """A YAML file the parser refused, as one Problem: the file, the line, and what the parser
+    found wrong in one line ("did not find expected ',' or ']'"), not its several-line report."""
+    complaint = getattr(error, "problem", None) or str(error).splitlines()[0]
+    return Problem(filename, f"{what}: {complaint}", fix, line=yaml_line(error))
+
+
 def _flow_depth(text: str) -> int:
     """Deepest nesting of YAML flow brackets, counted naively (quotes ignored)."""
     depth = deepest = 0
@@ -103,15 +112,8 @@ def yaml_problems(text: str, filename: str) -> tuple[yaml.Node | None, list[Prob
             )
         ]
     except yaml.YAMLError as error:
-        what = getattr(error, "problem", None) or str(error).splitlines()[0]
-        return None, [
-            Problem(
-                filename,
-                f"not valid YAML: {what}",
-                "fix the syntax: one 'key: value' per line; quote text containing ':' or '#'",
-                line=yaml_line(error),
-            )
-        ]
+        fix = "fix the syntax: one 'key: value' per line; quote text containing ':' or '#'"
+        return None, [yaml_syntax_problem(filename, error, fix)]
     if node is None:
         return None, [
             Problem(
