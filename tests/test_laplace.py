@@ -1,6 +1,7 @@
 """The run effects' Laplace term (science.likelihood.laplace) against the integral over each
 run's effect that it approximates, by quadrature; and the series fit that reports its mode."""
 
+import json
 import math
 
 import numpy as np
@@ -203,3 +204,63 @@ def test_the_laplace_gradient_is_its_central_differences_of_the_whole_term(weigh
     gradient = laplace_gradient(design, v, sigma, run_sd, info)
     assert np.all(np.abs(gradient) > 0)
     np.testing.assert_array_equal(gradient, whole)
+
+
+def test_a_singular_newton_system_keeps_the_joint_mode_and_the_fits_log_says_so(
+    tmp_path, monkeypatch
+):
+    from types import SimpleNamespace
+
+    from conftest import REPO, run_workflow_script
+
+    from fakirplane.science.likelihood import laplace
+
+    def singular(*args, **kwargs):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    # the Newton system of the Laplace mode made singular; the rest of the fit as it is
+    monkeypatch.setattr(laplace, "laplace_mode", singular)
+    dataset = REPO / "raw_data" / "dg0.75_bottom"
+    out, log = tmp_path / "series", tmp_path / "series.log"
+    job = SimpleNamespace(
+        rule="fits",
+        input=SimpleNamespace(
+            metadata=[str(dataset / "dataset.yaml")],
+            events=[str(dataset / "avalanches.csv")],
+            detection_qc=[],
+        ),
+        output=SimpleNamespace(
+            points=str(out / "points.csv"), qc=str(out / "qc.csv"), fits=str(out / "fits.json")
+        ),
+        params=SimpleNamespace(
+            series="dg0.75",
+            groups={"dg0.75_bottom": {"datasets": ["dg0.75_bottom"], "reference": None}},
+            law="hyperbolic",
+            packing_sd="stated",
+            run_effects="laplace",
+            uncertainty={"method": "covariance", "seed": 1, "n_boot": 10, "emcee_steps": 10},
+            warn_fraction=0.01,
+            error_fraction=0.05,
+        ),
+        log=[str(log)],
+    )
+    run_workflow_script("fits", job)
+    record = json.loads((out / "fits.json").read_text(encoding="utf-8"))["likelihood"]
+    assert record["run_effects"]["method"] == "joint_mode"
+    assert record["run_effects"]["newton_steps"] == 0
+    (line,) = [t for t in log.read_text(encoding="utf-8").splitlines() if "Laplace" in t]
+    assert line.startswith("series dg0.75: no Newton step to the run effects' Laplace mode")
+    assert "the fits are the joint mode's" in line
+
+
+def test_the_fits_log_names_the_laplace_fallback_only_where_laplace_was_asked_for():
+    from fakirplane.analysis import fits_messages
+
+    def result(method):
+        return {"series": "dg1", "groups": {}, "likelihood": {"run_effects": {"method": method}}}
+
+    (line,) = fits_messages(result("joint_mode"), "laplace")
+    assert line.startswith("series dg1: no Newton step")
+    assert fits_messages(result("laplace"), "laplace") == []
+    assert fits_messages(result("joint_mode"), "joint_mode") == []
+    assert fits_messages(result("joint_mode")) == []

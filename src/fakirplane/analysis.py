@@ -223,15 +223,26 @@ def with_detection_qc(result: dict, series_groups: Mapping[str, Mapping], qcs: M
     return {**result, "groups": groups}
 
 
-def fits_messages(result: Mapping) -> list[str]:
-    """The lines the fits job writes for a series (terminal and log): each fit group whose
-    detection QC failed, each dataset's tilt limit that dataset.yaml does not declare, each
+def fits_messages(result: Mapping, run_effects: str | None = None) -> list[str]:
+    """The lines the fits job writes for a series (terminal and log): the Laplace approximation
+    of the run effects asked for (``run_effects``, the config's) but not taken, each fit group
+    whose detection QC failed, each dataset's tilt limit that dataset.yaml does not declare, each
     reported curve left out of the fit with why, every point above the influence threshold and
     every row at a bound."""
     from .science.detection.qc import FAILED
     from .science.likelihood.influence import point_message
 
-    lines = [
+    lines = []
+    integrated = result["likelihood"].get("run_effects", {}).get("method")
+    if run_effects == "laplace" and integrated == "joint_mode":
+        # science.likelihood.laplace.apply_run_effects keeps the joint mode where the Newton
+        # system has no solution; fits.json says so only by its method, which a reader may miss
+        lines.append(
+            f"series {result.get('series', '')}: no Newton step to the run effects' Laplace mode "
+            "(the system is singular): the fits are the joint mode's "
+            "(fits.json: likelihood.run_effects.method joint_mode)"
+        )
+    lines += [
         f"dataset {group}: its detection QC failed "
         f"({entry['detection_qc']['detection_qc_reasons']}); its fits use these events: look at "
         "its check figure (results/figures/traces/)"

@@ -43,7 +43,7 @@ def main(snakemake):
         **fits,
         "datasets": [dataset_row(datasets[d]) for g in p.groups.values() for d in g["datasets"]],
     }
-    for line in fits_messages(fits):
+    for line in fits_messages(fits, p.run_effects):
         logging.getLogger("fakirplane").warning("%s", line)
     write_table(snakemake.output.qc, qc, QC)
     write_table(snakemake.output.points, points, POINTS)
