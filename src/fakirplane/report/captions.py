@@ -10,8 +10,8 @@ of the facts of the data (``figures.Context.caption_facts``) returning them.
 manuscript's (``\\FigOneCaption`` and so on in results/tex/macros.tex, report.design_macros),
 from the same parts and the same facts, so the two captions cannot say different things.
 
-Light on purpose (no imports at module level beyond the words): the workflow reads the figure
-captions while it builds its graph.
+Light on purpose (no imports at module level beyond the count rule and the domain's few-planes
+caveat): the workflow reads the figure captions while it builds its graph.
 """
 
 from __future__ import annotations

@@ -74,6 +74,9 @@ WHITE_READ_PER_STEP = 2.0
 # of its own (tests/test_episodes.py), and raising min_mass_sd instead missed 2-3 times as many.
 EXIST_WANDER_FACTOR = 3.0
 _MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
+# A plateau with fewer samples than this is not read by a line of its own: a line and its
+# residual sd (ddof 2) from fewer would be mostly noise.
+MIN_PLATEAU_SAMPLES = 5
 
 
 @dataclass(frozen=True)
@@ -304,7 +307,7 @@ def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: floa
     out = []
     for k, (lo, hi) in enumerate(events):
         begin = 0 if k == 0 else min(n, events[k - 1][1] + settle)
-        if lo - begin >= 5:
+        if lo - begin >= MIN_PLATEAU_SAMPLES:
             a = max(begin, lo - level_n)
             out.append((_line(t[a:lo], m[a:lo]), True))
             continue
@@ -360,7 +363,7 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, ex
     out = []
     for k, (a, b) in enumerate(read_windows(n, events, settle, level_n)):
         creep_slope = None
-        if b - a >= 5:
+        if b - a >= MIN_PLATEAU_SAMPLES:
             line = _line(t[a:b], m[a:b])
             after, after_sd, settled_after = *_at(line, t[b - 1], sigma), True
             after_t = float(t[b - 1])
@@ -379,8 +382,8 @@ def _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, ex
         creep = max(0.0, creep_slope) * s.level_window_s / 2 if creep_slope else 0.0
         # level_sd is a read of two full windows; a plateau cut short (the next avalanche came
         # early) is read from fewer samples: each half's variance grows as 1 / its samples
-        n_before = baselines[k][0][4] if baselines[k][1] else level_n
-        n_after = b - a if b - a >= 5 else level_n
+        n_before = baselines[k][0][4] if baselines[k][1] else level_n  # _line's sample count
+        n_after = b - a if b - a >= MIN_PLATEAU_SAMPLES else level_n
         read_sd = level_sd * math.sqrt((level_n / n_before + level_n / n_after) / 2)
         sd = math.sqrt(
             read_sd**2 + own_sd**2 + after_sd**2 + creep**2 + cut_var(rate, events, k, s, per_s)

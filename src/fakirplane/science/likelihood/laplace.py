@@ -87,6 +87,8 @@ class _NearCurvatures:
         self.term_columns = np.column_stack(design.columns(np.arange(design.n_points)))
         # where each term's Jacobian and truncation rows lie in ``residuals`` (where it has them)
         _, self.jac_row, self.trunc_row = design.term_rows().T
+        # _residuals starts from the base's residuals; for the base itself every row is
+        # recomputed (whole), so a placeholder of their shape stands in until then
         self.base_residuals = np.zeros((3, self.run_of_row.size))
         self.base_residuals = self._residuals(*self._points([self.base], whole=True))
 
@@ -212,7 +214,7 @@ def laplace_mode(
     v = np.asarray(values, dtype=float).copy()
     n = design.n_fixed
     steps, rows = 0, held_rows_that_count(design, v, sigma) if held else None
-    while steps < (max_steps or MODE_STEPS):
+    while steps < max_steps:
         steps += 1
         r, cols, vals = design.structured(v, sigma, run_sd)
         jtj, jtr = design.normal_equations(cols, vals, r)
@@ -238,7 +240,9 @@ def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds,
     laplace = method == "laplace"
     if (laplace or held) and np.all(np.isfinite(covariance)):
         try:
-            moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+            moved, steps = laplace_mode(
+                design, values, sigma, run_sd, *bounds, laplace=laplace, held=held
+            )
         except np.linalg.LinAlgError:  # no Newton step: the joint mode stands, and says so
             steps, moved = 0, np.asarray(values, dtype=float)
     shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
