@@ -1,11 +1,13 @@
 """The architecture's contracts (pyproject.toml, ``[tool.importlinter]``) hold on the package, and
 they catch what they are for: in a copy of the package, an upward import, an import between two
 of science's stages past their entry points, and a module left out of the layers each break one.
+And one rule the layers cannot check: every count is written by the count rule (words.plural).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -114,3 +116,26 @@ def test_a_module_outside_every_layer_breaks_the_layers(tmp_path):
     assert proc.returncode != 0, proc.stdout
     assert verdicts(proc.stdout)[LAYERS] == "BROKEN", proc.stdout
     assert "fakirplane.helpers" in proc.stdout + proc.stderr
+
+
+# A plural made by hand in an f-string: "plane{'s' if n != 1 else ''}", "{'' if n == 1 else 's'}".
+HAND_MADE_PLURAL = re.compile(r"""\{\s*(['"])s?\1\s+if\b[^{}]*\belse\s+(['"])s?\2\s*\}""")
+
+
+def test_no_module_writes_a_plural_by_hand():
+    # every count of the package's texts, messages and announcements goes through words.plural
+    # (or words.noun_for), so that "1 plane" and "2 planes" have one home
+    assert HAND_MADE_PLURAL.search("f\"{n} plane{'' if n == 1 else 's'}\"")
+    assert HAND_MADE_PLURAL.search('f\'{n} core{"s" if n > 1 else ""}\'')
+    sources = [
+        *(REPO / "src").rglob("*.py"),
+        *(REPO / "workflow/scripts").glob("*.py"),
+        *(REPO / "benchmarks").glob("*.py"),
+    ]
+    found = [
+        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
+        for path in sources
+        for source in [path.read_text(encoding="utf-8")]
+        for m in HAND_MADE_PLURAL.finditer(source)
+    ]
+    assert len(sources) > 100 and not found, found

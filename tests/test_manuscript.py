@@ -671,26 +671,3 @@ def test_a_count_and_its_noun_follow_one_rule():
     values = rendered_values(**newcomer_results())
     assert values["NModelComparisonsWithNoun"] == "1 curve"
     assert values["CollapseNPlanesWithNoun"] == "1 plane"
-
-
-# A plural made by hand in an f-string: "plane{'s' if n != 1 else ''}", "{'' if n == 1 else 's'}".
-HAND_MADE_PLURAL = re.compile(r"""\{\s*(['"])s?\1\s+if\b[^{}]*\belse\s+(['"])s?\2\s*\}""")
-
-
-def test_no_module_writes_a_plural_by_hand():
-    # every count of the package's texts, messages and announcements goes through words.plural
-    # (or words.noun_for), so that "1 plane" and "2 planes" have one home
-    assert HAND_MADE_PLURAL.search("f\"{n} plane{'' if n == 1 else 's'}\"")
-    assert HAND_MADE_PLURAL.search('f\'{n} core{"s" if n > 1 else ""}\'')
-    sources = [
-        *(REPO / "src").rglob("*.py"),
-        *(REPO / "workflow/scripts").glob("*.py"),
-        *(REPO / "benchmarks").glob("*.py"),
-    ]
-    found = [
-        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
-        for path in sources
-        for source in [path.read_text(encoding="utf-8")]
-        for m in HAND_MADE_PLURAL.finditer(source)
-    ]
-    assert len(sources) > 100 and not found, found
