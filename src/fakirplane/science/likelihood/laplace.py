@@ -46,11 +46,16 @@ def _run_shifted(design, v, step) -> list[np.ndarray]:
     return shifted
 
 
+def _half_log_second_difference(up, mid, down, step) -> np.ndarray:
+    """Half of log H_r from each run's share of the objective at ``_run_shifted``'s three
+    points (its effect up by ``step``, as it is, down): the central second difference."""
+    return 0.5 * np.log((up - 2.0 * mid + down) / step**2)
+
+
 def _curvatures_of(design, residual_sets, run_of_row, step) -> np.ndarray:
     """Half of log H_r of every run from the residuals at ``_run_shifted``'s three points."""
     shares = [np.bincount(run_of_row, 0.5 * r**2, design.n_runs) for r in residual_sets]
-    curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
-    return 0.5 * np.log(curvature)
+    return _half_log_second_difference(*shares, step)
 
 
 def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
@@ -145,8 +150,7 @@ class _NearCurvatures:
         bins = (np.arange(n_points)[:, None] * n_runs + self.run_of_row).ravel()
         shares = np.bincount(bins, (0.5 * residuals**2).ravel(), n_points * n_runs)
         shares = shares.reshape(-1, 3, n_runs)
-        curvature = (shares[:, 0] - 2.0 * shares[:, 1] + shares[:, 2]) / self.step**2
-        return 0.5 * np.log(curvature)
+        return _half_log_second_difference(shares[:, 0], shares[:, 1], shares[:, 2], self.step)
 
 
 def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
