@@ -651,9 +651,13 @@ def test_a_caption_escapes_the_words_of_the_data_and_keeps_its_math():
 
 
 def test_a_count_and_its_noun_follow_one_rule():
-    from fakirplane.report.words import plural
+    from fakirplane.words import noun_for, plural
 
     assert plural(1, "curve") == "one curve" and plural(2, "curve") == "two curves"
+    # the noun alone, for a count written apart from it ("lines 3, 4", "1.5 degrees")
+    assert noun_for(1, "line") == "line" and noun_for(3, "line") == "lines"
+    assert noun_for(0, "run") == "runs" and noun_for(1.5, "degree") == "degrees"
+    assert noun_for(2, "series", "series") == "series"
     assert plural(0, "plane") == "no planes" and plural(11, "plane") == "11 planes"
     assert plural(1, "curve", in_words=False) == "1 curve"
     assert plural(14, "curve", in_words=False) == "14 curves"

@@ -10,8 +10,8 @@ of the facts of the data (``figures.Context.caption_facts``) returning them.
 manuscript's (``\\FigOneCaption`` and so on in results/tex/macros.tex, report.design_macros),
 from the same parts and the same facts, so the two captions cannot say different things.
 
-Light on purpose (no imports at module level beyond the words): the workflow reads the figure
-captions while it builds its graph.
+Light on purpose (no imports at module level beyond the count rule and the domain's few-planes
+caveat): the workflow reads the figure captions while it builds its graph.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from ..domain import MIN_PLANES_FOR_SCATTER, scatter_caveat
-from .words import plural
+from ..words import plural
 
 
 @dataclass(frozen=True)

@@ -46,11 +46,16 @@ def _run_shifted(design, v, step) -> list[np.ndarray]:
     return shifted
 
 
+def _half_log_second_difference(up, mid, down, step) -> np.ndarray:
+    """Half of log H_r from each run's share of the objective at ``_run_shifted``'s three
+    points (its effect up by ``step``, as it is, down): the central second difference."""
+    return 0.5 * np.log((up - 2.0 * mid + down) / step**2)
+
+
 def _curvatures_of(design, residual_sets, run_of_row, step) -> np.ndarray:
     """Half of log H_r of every run from the residuals at ``_run_shifted``'s three points."""
     shares = [np.bincount(run_of_row, 0.5 * r**2, design.n_runs) for r in residual_sets]
-    curvature = (shares[0] - 2.0 * shares[1] + shares[2]) / step**2
-    return 0.5 * np.log(curvature)
+    return _half_log_second_difference(*shares, step)
 
 
 def half_log_curvatures(design, v, sigma, run_sd) -> np.ndarray:
@@ -87,6 +92,8 @@ class _NearCurvatures:
         self.term_columns = np.column_stack(design.columns(np.arange(design.n_points)))
         # where each term's Jacobian and truncation rows lie in ``residuals`` (where it has them)
         _, self.jac_row, self.trunc_row = design.term_rows().T
+        # _residuals starts from the base's residuals; for the base itself every row is
+        # recomputed (whole), so a placeholder of their shape stands in until then
         self.base_residuals = np.zeros((3, self.run_of_row.size))
         self.base_residuals = self._residuals(*self._points([self.base], whole=True))
 
@@ -143,8 +150,7 @@ class _NearCurvatures:
         bins = (np.arange(n_points)[:, None] * n_runs + self.run_of_row).ravel()
         shares = np.bincount(bins, (0.5 * residuals**2).ravel(), n_points * n_runs)
         shares = shares.reshape(-1, 3, n_runs)
-        curvature = (shares[:, 0] - 2.0 * shares[:, 1] + shares[:, 2]) / self.step**2
-        return 0.5 * np.log(curvature)
+        return _half_log_second_difference(shares[:, 0], shares[:, 1], shares[:, 2], self.step)
 
 
 def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
@@ -212,7 +218,7 @@ def laplace_mode(
     v = np.asarray(values, dtype=float).copy()
     n = design.n_fixed
     steps, rows = 0, held_rows_that_count(design, v, sigma) if held else None
-    while steps < (max_steps or MODE_STEPS):
+    while steps < max_steps:
         steps += 1
         r, cols, vals = design.structured(v, sigma, run_sd)
         jtj, jtr = design.normal_equations(cols, vals, r)
@@ -238,7 +244,9 @@ def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds,
     laplace = method == "laplace"
     if (laplace or held) and np.all(np.isfinite(covariance)):
         try:
-            moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+            moved, steps = laplace_mode(
+                design, values, sigma, run_sd, *bounds, laplace=laplace, held=held
+            )
         except np.linalg.LinAlgError:  # no Newton step: the joint mode stands, and says so
             steps, moved = 0, np.asarray(values, dtype=float)
     shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
