@@ -46,9 +46,11 @@ from scipy import special
 from fakirplane.bench import simulate
 from fakirplane.parallel import progress_bar
 from fakirplane.science.likelihood import series as likelihood_series
+from fakirplane.science.likelihood import terms as likelihood_terms
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.laplace import laplace_step, noise_of
 from fakirplane.science.likelihood.series import fit_likelihood, plane_data
+from fakirplane.science.likelihood.terms import Term
 from fakirplane.science.stats import Z95, coverage_interval
 from fakirplane.science.thickness.weighings import thickness_points
 from fakirplane.study.designs import resolve_designs
@@ -106,16 +108,30 @@ PAIRED = {
     "paired_fine_reading": ("tilt_on", {"angle_resolution_deg": 1e-4}),
     "paired_no_run_effect": ("tilt_on", {"packing_fraction_sd": 1e-4}),
     "paired_no_spill": ("tilt_on", {"spill_fraction_min": 0.0, "spill_fraction_max": 0.0}),
+    # The reading's pieces, one at a time on the bench's procedure and the same draws: (a) a
+    # release whose first draw failed is released at the angle it failed at (its stop drawn
+    # given the release there), unless the bench's tilt would have held it at the limit;
+    # (b) the likelihood told which starts' triggers lay below the angle already reached (the
+    # clamp window replaced by the truth); (c) the angle logged unrounded (1e-4 deg) while the
+    # tilt still steps by the design's reading and the logs still state it.
+    "paired_no_step": ("no_step", {}),
+    "paired_clamp_known": ("tilt_on", {}),
+    "paired_angle_unrounded": ("tilt_on", {"angle_resolution_deg": 1e-4}),
 }
+# (c): the reading the tilt steps by and the logs state while the angle is logged unrounded.
+STEP_DEG = {"paired_angle_unrounded": 0.1}
 REAL_STARTS = likelihood_series.starts
 REAL_BENCH = (simulate._stop_noise, simulate._tilt_to_avalanche)
+REAL_CURVE_TERMS = likelihood_terms._curve_terms
 
 
-def _paired_bench(mode: str):
+def _paired_bench(mode: str, fixed_step_deg: float | None = None, clamped: dict | None = None):
     """The bench's stop draw and tilt with the release done by ``mode`` (PAIRED): every mode
     takes the trigger, the first release draw (a uniform) and the spill from the bench's stream,
     the later release draws of a failed release from a stream of their own, so that the logs of
-    the modes differ only where a release failed."""
+    the modes differ only where a release failed.  ``fixed_step_deg``: the tilt's step after a
+    failed release whatever the reading; ``clamped``: filled with whether each layer's trigger
+    lay below the angle already reached, keyed by its thickness."""
 
     def stop_noise(p, rng, stop, law):
         side = np.random.default_rng(int(rng.integers(2**32)))
@@ -136,7 +152,11 @@ def _paired_bench(mode: str):
     def tilt(h_mm, angle_deg, start, stop, law, step_deg, max_angle_deg, noise):
         trigger_noise, stop_draw, contamination = noise
         contamination()  # no share in these designs: draws nothing
-        angle_deg = max(angle_deg, simulate._theta_start(h_mm, start, law) + trigger_noise())
+        step_deg = fixed_step_deg or step_deg
+        trigger = simulate._theta_start(h_mm, start, law) + trigger_noise()
+        if clamped is not None:
+            clamped[h_mm] = trigger < angle_deg  # keyed by the layer: h_before_mm in the truth
+        angle_deg = first_angle = max(angle_deg, trigger)
         first = True
         while angle_deg <= max_angle_deg:
             last = angle_deg + step_deg > max_angle_deg
@@ -150,11 +170,46 @@ def _paired_bench(mode: str):
                 )
             first = False
             if h_after < h_mm:
+                if mode == "no_step" and angle_deg > first_angle:
+                    # released where its first draw failed, its stop drawn given the release
+                    h_after = simulate._h_stop(
+                        first_angle + stop_draw(first_angle, h_mm, False, True), stop, law
+                    )
+                    return first_angle, max(h_after, 0.0), ""
                 return angle_deg, max(h_after, 0.0), ""
             angle_deg += step_deg
         return max_angle_deg, None, ""
 
     return stop_noise, tilt
+
+
+def _clamp_flags(clamped: dict, truths: dict) -> dict:
+    """{(dataset, run, avalanche): the trigger lay below the angle already reached}."""
+    flags = {}
+    for did, t in truths.items():
+        columns = t["avalanches"]["columns"]
+        i_run, i_n, i_h = (columns.index(c) for c in ("run", "avalanche", "h_before_mm"))
+        for row in t["avalanches"]["rows"]:
+            flags[(did, int(row[i_run]), int(row[i_n]))] = bool(clamped[row[i_h]])
+    return flags
+
+
+def _known_clamp(flags: dict):
+    """``terms._curve_terms`` with each start's kind from the bench's truth (``flags``): left-
+    censored where its trigger lay below the angle already reached, exact elsewhere."""
+
+    def curve_terms(p, curve, clamp):
+        t = REAL_CURVE_TERMS(p, curve, clamp)
+        if curve != "start":
+            return t
+        pts = p.points[p.points["curve"] == "start"]
+        keys = zip(pts["run"], pts["avalanche"], strict=True)
+        known = np.array([flags[(p.plane, int(r), int(k))] for r, k in keys], dtype=bool)
+        n = known.size
+        t["kind"][:n] = np.where(known, Term.START_CLAMPED, Term.START)
+        return t
+
+    return curve_terms
 
 
 def _counting_tilt(counts: collections.Counter):
@@ -274,14 +329,26 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
             likelihood_series.starts = REAL_STARTS
     if arm in PAIRED:
         mode, changed = PAIRED[arm]
-        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(mode)
+        clamped = {} if arm == "paired_clamp_known" else None
+        simulate._stop_noise, simulate._tilt_to_avalanche = _paired_bench(
+            mode, STEP_DEG.get(arm), clamped
+        )
         try:
             logs, logs_truths = simulate_replicate(
                 {**truth, "defaults": {**truth["defaults"], **changed}}
             )
         finally:
             simulate._stop_noise, simulate._tilt_to_avalanche = REAL_BENCH
-        return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
+        if arm in STEP_DEG:  # the logs state the reading the tilt stepped by
+            for ds in logs.values():
+                ds.metadata["angle_resolution_deg"] = STEP_DEG[arm]
+        if clamped is None:
+            return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
+        likelihood_terms._curve_terms = _known_clamp(_clamp_flags(clamped, logs_truths))
+        try:
+            return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
+        finally:
+            likelihood_terms._curve_terms = REAL_CURVE_TERMS
     changed = {**truth, "defaults": {**truth["defaults"], **BENCH[arm]}}
     logs, logs_truths = simulate_replicate(changed)
     return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
