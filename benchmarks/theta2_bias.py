@@ -67,6 +67,8 @@ SAME_LOGS = {
     "joint_mode": {"run_effects": "joint_mode"},
     "laplace_step": {"run_effects": "joint_mode"},
     "held_releases": {"held_releases": True},
+    "release_tries": {"release_tries": True},
+    "tries_and_held": {"release_tries": True, "held_releases": True},
 }
 # The bench made to write logs from the likelihood's own model: the stop drawn given the release
 # (no failed release, no layer held at the limit by one), the angle read to 1e-4 deg, no

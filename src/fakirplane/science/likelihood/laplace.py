@@ -20,6 +20,7 @@ import numpy as np
 
 from .held import held_gradient, held_rows_that_count
 from .solver import followed_gradient
+from .tries import tries_gradient, try_rows_that_count
 
 # Central-difference steps: of the parameters (deg, log mm, log thickness factor), and of each
 # run's effect in its curvature, as a share of the run's packing sd.
@@ -199,7 +200,16 @@ RUN_EFFECTS = ("laplace", "joint_mode")
 
 
 def laplace_mode(
-    design, values, sigma, run_sd, lo, hi, max_steps=MODE_STEPS, laplace=True, held=False
+    design,
+    values,
+    sigma,
+    run_sd,
+    lo,
+    hi,
+    max_steps=MODE_STEPS,
+    laplace=True,
+    held=False,
+    tries=False,
 ):
     """The mode of the Laplace approximation of the run effects' integral, started at the joint
     mode ``values``: the minimum over the fixed parameters of F at the run effects' own mode
@@ -207,11 +217,13 @@ def laplace_mode(
     information of F, the term's total gradient added to the fixed parameters' part), so that
     the run effects follow the parameters to their mode given them; steps clipped to the bounds
     ``lo``, ``hi``.  ``held``: the held runs' failed releases' term (``likelihood.held``) added
-    to the objective the same way; ``laplace`` False: that term alone.  Returns (every value,
-    the steps taken)."""
+    to the objective the same way, and ``tries``: the releases after failed tries' term
+    (``likelihood.tries``); ``laplace`` False: those terms alone.  Returns (every value, the
+    steps taken)."""
     v = np.asarray(values, dtype=float).copy()
     n = design.n_fixed
     steps, rows = 0, held_rows_that_count(design, v, sigma) if held else None
+    tried = try_rows_that_count(design, v, sigma) if tries else None
     while steps < (max_steps or MODE_STEPS):
         steps += 1
         r, cols, vals = design.structured(v, sigma, run_sd)
@@ -220,6 +232,8 @@ def laplace_mode(
             jtr[:n] += laplace_gradient(design, v, sigma, run_sd, jtj)
         if held:  # a log-likelihood gained: the objective, F, loses it
             jtr[:n] -= held_gradient(design, v, sigma, jtj, rows)
+        if tries:
+            jtr[:n] -= tries_gradient(design, v, sigma, jtj, tried)
         moved = np.clip(v - np.linalg.solve(jtj, jtr), lo, hi)
         change = float(np.max(np.abs(moved[:n] - v[:n])))
         v = moved
@@ -228,23 +242,30 @@ def laplace_mode(
     return v, steps
 
 
-def apply_run_effects(method, design, values, covariance, sigma, run_sd, bounds, held=False):
+def apply_run_effects(
+    method, design, values, covariance, sigma, run_sd, bounds, held=False, tries=False
+):
     """A series' values as ``method`` integrates its run effects: "joint_mode", as fitted;
     "laplace", moved to ``laplace_mode`` (not where the fit has no covariance: a singular
-    information has no Newton step); ``held``: with the held runs' failed releases' term.
+    information has no Newton step); ``held``: with the held runs' failed releases' term;
+    ``tries``: with the releases after failed tries' term.
     Returns (values, a record of what was done: the method, the term, the Newton steps and each
     curve's theta2 less the joint mode's, deg)."""
     steps, moved = 0, np.asarray(values, dtype=float)
     laplace = method == "laplace"
-    if (laplace or held) and np.all(np.isfinite(covariance)):
+    if (laplace or held or tries) and np.all(np.isfinite(covariance)):
         try:
-            moved, steps = laplace_mode(design, values, sigma, run_sd, *bounds, None, laplace, held)
+            moved, steps = laplace_mode(
+                design, values, sigma, run_sd, *bounds, None, laplace, held, tries
+            )
         except np.linalg.LinAlgError:  # no Newton step: the joint mode stands, and says so
             steps, moved = 0, np.asarray(values, dtype=float)
     shift = design.unpack(moved)[0][:, 1] - design.unpack(np.asarray(values))[0][:, 1]
     return moved, {
         "method": method if steps and laplace else "joint_mode",
         "held_by_failed_releases": bool(held and steps),
+        # recorded where the term was asked for (the default fit's record as it was)
+        **({"releases_after_failed_tries": bool(steps)} if tries else {}),
         "newton_steps": steps,
         "theta2_shift_deg": {c: float(shift[i]) for i, c in enumerate(design.curves)},
     }

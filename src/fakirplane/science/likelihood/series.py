@@ -335,13 +335,15 @@ def fit_series_ml(
     contamination: bool = True,
     run_effects: str = "laplace",
     held_releases: bool = False,
+    release_tries: bool = False,
 ) -> SeriesML:
     """The maximum-likelihood fit of one series' planes (module doc); ``contamination``: each
     point a mixture of its curve's terms and a contaminated component
     (``science.likelihood.contamination``), False: the curve's terms alone; ``run_effects``:
     "laplace" reports the mode of the run effects' Laplace approximation, "joint_mode" their
     joint mode with the parameters (``science.likelihood.laplace``); ``held_releases``: a run
-    held at the tilt limit may have been held by failed releases (``likelihood.held``)."""
+    held at the tilt limit may have been held by failed releases (``likelihood.held``);
+    ``release_tries``: a release may have come after failed tries (``likelihood.tries``)."""
     law_mod._check_law(law)
     if run_effects not in RUN_EFFECTS:
         raise ValueError(f"run_effects is one of {RUN_EFFECTS}, not {run_effects!r}")
@@ -408,7 +410,7 @@ def fit_series_ml(
     _, dof = update_sigma(design, res, sigma)
     # The covariance, the noise levels and the mixture stay the joint mode's.
     v, integrated = apply_run_effects(
-        run_effects, design, v, cov, sigma, run_sd, (lo, hi), held_releases
+        run_effects, design, v, cov, sigma, run_sd, (lo, hi), held_releases, release_tries
     )
     packing = packing_record(design, estimate_s, s_est, s_ci, s_at_bound)
     return SeriesML(
