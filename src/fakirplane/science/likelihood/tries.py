@@ -1,26 +1,30 @@
-"""A release after failed tries: the start logged at the angle the layer released at, which may
-lie some readings above its trigger.
+"""A release after failed tries, and the start's reading: the start logged at the reading of the
+angle the layer released at, which may lie some readings above its trigger.
 
-The series likelihood reads a start logged at A as the trigger, N(A; theta_start(h), sigma),
-and the avalanche's stop as the stop given its release at A, divided by the probability of
-that release, 1 - q(A), q(a) = Phi((theta_stop(h) - a) / sigma_stop) the probability that a
-stop draw at a leaves the layer as thick as it was (``likelihood.terms``).  The procedure
-(raw_data/README.md) tries a release at the trigger a' = max(a0, T) (a0 the angle the run had
-reached); a failed try releases nothing and the tilt goes on by one reading s.  A release
-logged at A after k failed tries had its trigger k readings below, so the avalanche's
-probability (the start's reading and the stop drawn at A) is
+The series likelihood reads a start logged at A as the trigger, N(A; theta_start(h), sigma)
+(a left-censored Phi((A - theta_start(h)) / sigma) within 1.5 readings of the run's previous
+avalanche), and the avalanche's stop as the stop given its release at A, divided by the
+probability of that release, 1 - q(A), q(a) = Phi((theta_stop(h) - a) / sigma_stop) the
+probability that a stop draw at a leaves the layer as thick as it was (``likelihood.terms``).
+The procedure (raw_data/README.md) tries a release at the trigger a' = max(a0, T), a0 the angle
+the run had reached; a failed try releases nothing and the tilt goes on by one reading s; the
+angle is logged rounded to the reading.  So the probability that a layer is released at an
+angle logged A is
 
-    S(A) g(stop),  S(A) = sum_k c_k prod_{j=1}^{k} q(A - j s),
+    P(A) = integral over x in (A - s/2, A + s/2) of
+               sum_k f_T(x - k s) [x - k s > a0] prod_{j=1}^{k} q(x - j s) (1 - q(x)) dx
+           + P(T <= a0) prod_{j=0}^{n-1} q(a0 + j s) (1 - q(A)),   A = a0 + n s,
 
-g the stop's density without the division, c_0 the start's own term, c_k for k >= 1 the
-probability that the trigger was read at A - k s: s f_T(A - k s) where that lies a reading or
-more above the run's previous avalanche P, P(T <= a0) ~ Phi((P - theta_start(h)) / sigma)
-where it is P (the trigger clamped there), none below.  The likelihood's own term is c_0 g /
-(1 - q(A)) (for a density of the trigger flat over a few readings, sum_k q^k = 1 / (1 - q));
-``log_try_gains`` is what the exact term adds to it, log S(A) - log c_0 + log(1 - q(A)), for
-every start whose avalanche's stop carries the release term; ``tries_gradient`` its
-derivative in the fixed parameters, the run effects following them at their joint mode as in
-``likelihood.laplace``.
+the trigger read k readings below the release, or clamped at a0 and released after n failed
+tries there and above; a0 is taken as the previous avalanche's logged angle (0 for a run's
+first).  The avalanche's terms are then P(A) g / (1 - q(A)), g the stop's density at A, in
+place of the start's own term times g / (1 - q(A)) (for a density of the trigger flat over a
+few readings, sum_k q^k = 1 / (1 - q), and the two agree).  ``log_try_gains`` is what this
+adds to the avalanche's log-likelihood, log P(A) less the log of the start's own term (its
+density times the reading, or its Phi), for every start whose plane has both curves fitted;
+``tries_gradient`` its derivative in the fixed parameters, the run effects following them at
+their joint mode as in ``likelihood.laplace``.  The integral is by Gauss-Legendre over each
+half of the reading (a trigger k readings below reaches a0 at its middle).
 
 Pure functions: arrays in, arrays out.
 """
@@ -43,7 +47,9 @@ _NODES = 2
 MAX_TRIES = 40
 _STEP = 1e-3  # central-difference step of the fixed parameters and the run effects
 # A start whose one-try factor q(A - s) is below this at the joint mode is left out of the
-# term: its gain, about q, is below 1e-10 in log-likelihood.
+# term: the tries' part of its gain is below about 1e-10 in log-likelihood; the reading's part
+# (the trigger's density curved over one reading, s^2 f''/(24 f), about 1e-3 at 2 sd for a
+# reading of a quarter sd) is left out with it.
 NEGLIGIBLE_Q = 1e-10
 
 
