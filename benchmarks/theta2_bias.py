@@ -119,7 +119,11 @@ PAIRED = {
     "paired_no_step": ("no_step", {}),
     "paired_clamp_known": ("tilt_on", {}),
     "paired_angle_unrounded": ("tilt_on", {"angle_resolution_deg": 1e-4}),
+    # the bench's procedure, fitted with the releases after failed tries modelled
+    "paired_tilt_on_tries": ("tilt_on", {}),
 }
+# The likelihood's options of a paired arm (the default fit elsewhere).
+PAIRED_FIT = {"paired_tilt_on_tries": {"release_tries": True}}
 # (c): the reading the tilt steps by and the logs state while the angle is logged unrounded.
 STEP_DEG = {"paired_angle_unrounded": 0.1}
 REAL_STARTS = likelihood_series.starts
@@ -345,7 +349,8 @@ def _fit_arm(arm, replicate, truth, datasets, truths):
             for ds in logs.values():
                 ds.metadata["angle_resolution_deg"] = STEP_DEG[arm]
         if clamped is None:
-            return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
+            fits = fit_likelihood(_planes(logs), **PAIRED_FIT.get(arm, {}))
+            return _rows(arm, replicate, fits, logs_truths)
         likelihood_terms._curve_terms = _known_clamp(_clamp_flags(clamped, logs_truths))
         try:
             return _rows(arm, replicate, fit_likelihood(_planes(logs)), logs_truths)
