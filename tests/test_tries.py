@@ -68,7 +68,7 @@ def test_the_logged_start_is_the_simulated_share(case):
         special.ndtr(z),
         step * np.exp(-0.5 * z * z) / (sd_t * np.sqrt(2 * np.pi)),
     ) * special.ndtr((angle - mu_s) / sd_s)
-    assert np.max((np.abs(own - share) / se)[seen]) > 20
+    assert np.max(np.abs(own - share)[seen] / se[seen]) > 20
 
 
 def test_the_fit_with_the_tries_term_is_its_mode(held_plane):  # noqa: F811
