@@ -17,8 +17,15 @@ The ``paired_*`` arms draw their logs by one release procedure on the same draws
 bench's (a failed release tilts on by a reading, a layer that fails up to the limit is held
 there), the stop drawn given the release (the likelihood's model), and the bench's released at
 the last reading below the limit (no layer held by failed releases); on the design's logs, on
-exact ones (EXACT), or with one of the reading, the run effect and the spill switched off.  Their
-differences from ``--reference paired_tilt_on`` are what the procedure's piece does to the fit.
+exact ones (EXACT), or with one of the reading, the run effect and the spill switched off; and
+the reading's three pieces one at a time (``paired_no_step``: a release whose first draw failed
+released where it failed; ``paired_clamp_known``: the likelihood told which starts' triggers lay
+below the angle already reached; ``paired_angle_unrounded``: the angle logged unrounded, the
+tilt's step and the stated reading kept).  Their differences from ``--reference
+paired_tilt_on`` are what the procedure's piece does to the fit; ``paired_tilt_on_tries`` fits
+the reference's logs with the releases after failed tries modelled (``likelihood.tries``), as
+``release_tries`` (and ``tries_and_held``, with the held runs' term too) does the reported
+arm's.
 
 One process; prints, per arm and curve, theta2's bias with its standard error, the coverage of
 its 95 % interval with its exact (Clopper-Pearson) interval, and its mean difference from the
