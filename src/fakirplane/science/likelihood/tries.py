@@ -127,13 +127,15 @@ def try_rows(design):
     return starts[keep], np.asarray(stop_sigma, int)[keep], previous[keep], step
 
 
-def _stop_theta1(design, v, index) -> np.ndarray:
-    """theta1 of each term's plane's stop curve: its fakir plane's, or the bottom's."""
+def _stop_angles(design, v, index, h_mm) -> np.ndarray:
+    """The stop curve's angle at each term's layer ``h_mm`` (its true thickness), on the term's
+    plane: theta1 its fakir plane's, or the bottom's."""
     g, f, _ = design.unpack(v)
     ci = design.curve_index["stop"]
     where = {k: i for i, k in enumerate(design.fakir_keys)}
     fakir = np.array([where.get((design.plane_of_term[i], "stop"), -1) for i in index], int)
-    return np.where(fakir >= 0, f[np.maximum(fakir, 0)] if f.size else g[ci, 0], g[ci, 0])
+    theta1 = np.where(fakir >= 0, f[np.maximum(fakir, 0)] if f.size else g[ci, 0], g[ci, 0])
+    return law_mod.theta_from_h(h_mm, theta1, g[ci, 1], np.exp(g[ci, 2]), design.law)
 
 
 def log_try_gains(design, v, sigma, rows=None) -> np.ndarray:
@@ -147,10 +149,7 @@ def log_try_gains(design, v, sigma, rows=None) -> np.ndarray:
     theta1, theta2, lam, delta = design.point_curves(v)
     h = design.h[index] * np.exp(-delta[index])
     mu_t = law_mod.theta_from_h(h, theta1[index], theta2[index], lam[index], design.law)
-    g = design.unpack(v)[0]
-    ci = design.curve_index["stop"]
-    stop1 = _stop_theta1(design, v, index)
-    mu_s = law_mod.theta_from_h(h, stop1, g[ci, 1], np.exp(g[ci, 2]), design.law)
+    mu_s = _stop_angles(design, v, index, h)
     sd_t, sd_s = sigma[design.sigma_group[index]], sigma[stop_sigma]
     angle = design.angle[index]
     z = (angle - mu_t) / sd_t
@@ -170,12 +169,8 @@ def try_rows_that_count(design, v, sigma):
     index, stop_sigma, _, step = rows
     if index.size == 0:
         return rows
-    theta1, _, _, delta = design.point_curves(v)
-    h = design.h[index] * np.exp(-delta[index])
-    g = design.unpack(v)[0]
-    ci = design.curve_index["stop"]
-    stop1 = _stop_theta1(design, v, index)
-    mu_s = law_mod.theta_from_h(h, stop1, g[ci, 1], np.exp(g[ci, 2]), design.law)
+    delta = design.point_curves(v)[3]
+    mu_s = _stop_angles(design, v, index, design.h[index] * np.exp(-delta[index]))
     q = special.ndtr((mu_s - design.angle[index] + step) / sigma[stop_sigma])
     keep = q >= NEGLIGIBLE_Q
     return tuple(part[keep] for part in rows)
