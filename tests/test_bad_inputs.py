@@ -103,6 +103,9 @@ def config_args(raw: Path, extra: dict | None, workdir: Path) -> list[str]:
 
 def test_corpus_is_complete_and_small():
     assert len(CASES) >= 20
+    # the cases run to their job's refusal are cases a job refuses, at least 8 of them slips
+    assert len(UNIT_AND_PLAUSIBILITY_SLIPS) >= 8
+    assert all(expectation(case)["fails_at"] == "data" for case in RUN_TO_THEIR_JOB)
     for case in CASES:
         exp = expectation(case)
         assert set(exp) <= {"about", "fails_at", "failing", "fragments", "config"}, case
@@ -141,19 +144,32 @@ def test_loader_rejects_case(case):
     assert all(p.fix for p in caught.value.problems), text
 
 
-# The cases refused by a job that run to that refusal through the workflow: one for each way a
-# job refuses its data (the event table's loader with several problems, its unit check, the
-# series' mass balance; the traces' loader with several problems, their unit check). Every
-# other case refused by a job is planned (a dry run: the workflow reads it at parse time and
-# plans the job without a word) and its refusal, the same functions the job calls, is
-# test_loader_rejects_case's (and `fakirplane check`'s, tests/test_deploy.py); a job's refusal
-# reaches the terminal and its log by the one path of io/script.py whatever the problem.
-RUN_TO_THEIR_JOB = {
-    "several_problems",
+# The cases refused by a job that run to that refusal through the workflow: every unit or
+# plausibility slip (a mass, length or angle in the wrong unit, a layer thinner than a grain, a
+# balance beyond its range), and one case for each other way a job refuses its data (the event
+# table's loader with several problems, the series' mass balance, the traces' loader with
+# several problems). Every other case refused by a job is planned (a dry run: the workflow reads
+# it at parse time and plans the job without a word) and its refusal, by the same functions the
+# job calls, is test_loader_rejects_case's (and `fakirplane check`'s, tests/test_deploy.py); a
+# job's refusal reaches the terminal and its log by the one path of io/script.py whatever the
+# problem.
+UNIT_AND_PLAUSIBILITY_SLIPS = {
+    "grain_in_centimetres",
     "masses_in_kilograms",
+    "masses_in_milligrams",
+    "plane_in_centimetres",
+    "pour_thinner_than_a_grain",
+    "radians",
+    "run_in_kilograms",
+    "trace_flat_top",
+    "trace_mass_in_kg",
+    "trace_mass_kg_column",
+    "trace_spike_beyond_range",
+}
+RUN_TO_THEIR_JOB = UNIT_AND_PLAUSIBILITY_SLIPS | {
+    "several_problems",
     "mass_balance",
     "trace_several_problems",
-    "trace_mass_in_kg",
 }
 
 
