@@ -11,7 +11,6 @@ from test_likelihood import CENSORED_PLANE, JACOBIAN_CASES, _design_of, bench_da
 
 from fakirplane.science.likelihood.censoring import run_ends
 from fakirplane.science.likelihood.laplace import (
-    _STEP,
     _NearCurvatures,
     half_log_curvature,
     half_log_curvatures,
@@ -20,7 +19,12 @@ from fakirplane.science.likelihood.laplace import (
     noise_of,
 )
 from fakirplane.science.likelihood.series import fit_series_ml, plane_data
-from fakirplane.science.likelihood.solver import bounds, followed_gradient, starts
+from fakirplane.science.likelihood.solver import (
+    GRADIENT_STEP,
+    bounds,
+    followed_gradient,
+    starts,
+)
 from fakirplane.science.thickness.weighings import thickness_points
 
 
@@ -181,7 +185,7 @@ def test_the_near_curvatures_are_the_whole_computations_to_the_bit(weighted_seri
     for k in range(design.n_fixed):
         for sign in (1.0, -1.0):
             w = v.copy()
-            w[k] += sign * _STEP
+            w[k] += sign * GRADIENT_STEP
             vectors.append(w)
     both = v.copy()
     both[[1, design.n_fixed - 1]] += 0.01
@@ -209,7 +213,7 @@ def test_the_laplace_gradient_is_its_central_differences_of_the_whole_term(weigh
         lambda vectors: [half_log_curvature(design, w, sigma, run_sd) for w in vectors],
         lambda w: half_log_curvatures(design, w, sigma, run_sd),
         info,
-        _STEP,
+        GRADIENT_STEP,
     )
     gradient = laplace_gradient(design, v, sigma, run_sd, info)
     assert np.all(np.abs(gradient) > 0)

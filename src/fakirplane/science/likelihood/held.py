@@ -34,7 +34,6 @@ from .terms import Term
 # the trigger's density is followed down to this many sd below its mean.
 _NODES = 6
 _TAIL_SD = 8.0
-_STEP = 1e-3  # central-difference step of the fixed parameters and the run effects
 # A held run whose gain is below this (in log-likelihood) at the joint mode is left out of the
 # term's gradient: its part of a parameter's shift is below 1e-5 of the parameter's sd.
 NEGLIGIBLE_GAIN = 1e-7
@@ -162,5 +161,4 @@ def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
         lambda vectors: [log_held_gain(design, v, sigma, rows) for v in vectors],
         lambda v: np.bincount(runs, log_held_gains(design, v, sigma, rows), design.n_runs),
         info,
-        _STEP,
     )

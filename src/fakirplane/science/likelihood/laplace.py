@@ -22,9 +22,8 @@ from .held import held_gradient, held_rows_that_count
 from .solver import followed_gradient
 from .tries import tries_gradient, try_rows_that_count
 
-# Central-difference steps: of the parameters (deg, log mm, log thickness factor), and of each
-# run's effect in its curvature, as a share of the run's packing sd.
-_STEP = 1e-3
+# The central-difference step of each run's effect in its curvature, as a share of the run's
+# packing sd (the parameters' is the solver's GRADIENT_STEP).
 _RUN_STEP = 0.02
 
 
@@ -170,7 +169,7 @@ def laplace_gradient(design, values, sigma, run_sd, info=None) -> np.ndarray:
     def totals(vectors):
         return [float(np.sum(each)) for each in near.many(vectors)]
 
-    return followed_gradient(design, values, totals, near, info, _STEP)
+    return followed_gradient(design, values, totals, near, info)
 
 
 def laplace_step(design, values, covariance, sigma, run_sd) -> np.ndarray:

@@ -271,7 +271,12 @@ def packing_record(design: Design, estimated: bool, rel_sd, ci, at_bound) -> dic
     }
 
 
-def followed_gradient(design, values, totals, per_run, info, step=1e-3) -> np.ndarray:
+# The central-difference step of the fixed parameters (deg, log mm) and of the run effects (log
+# thickness factor) in the derivatives of the terms the run effects follow.
+GRADIENT_STEP = 1e-3
+
+
+def followed_gradient(design, values, totals, per_run, info, step=GRADIENT_STEP) -> np.ndarray:
     """The total derivative in the fixed parameters at ``values`` of a term that depends on the
     run effects too, the run effects following the parameters at their joint mode: d delta /
     d theta = -H_dd^-1 H_dt from ``info`` (every parameter's Gauss-Newton information).

@@ -45,7 +45,6 @@ _NODES = 2
 # Failed tries counted at most (a trigger this many readings below its release); each adds a
 # factor q <= Phi(0) = 1/2 where the release is likelier than not, far less in practice.
 MAX_TRIES = 40
-_STEP = 1e-3  # central-difference step of the fixed parameters and the run effects
 # A start whose one-try factor q(A - s) is below this at the joint mode is left out of the
 # term: the tries' part of its gain is below about 1e-10 in log-likelihood; the reading's part
 # (the trigger's density curved over one reading, s^2 f''/(24 f), about 1e-3 at 2 sd for a
@@ -190,5 +189,4 @@ def tries_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
         lambda vectors: [float(np.sum(log_try_gains(design, v, sigma, rows))) for v in vectors],
         lambda v: np.bincount(runs, log_try_gains(design, v, sigma, rows), design.n_runs),
         info,
-        _STEP,
     )
