@@ -73,7 +73,14 @@ WHITE_READ_PER_STEP = 2.0
 # its place, a clump's impulse behind a firmware filter splits a small flow into a false event
 # of its own (tests/test_episodes.py), and raising min_mass_sd instead missed 2-3 times as many.
 EXIST_WANDER_FACTOR = 3.0
-_MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
+_MAY_BE_ZERO = {
+    "min_step_g",
+    "settling_s",
+    "tail_fraction",
+    "lag_s",
+    "restart_rise_sd",
+    "restart_rise_fraction",
+}
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,8 @@ class EpisodeSettings:
     rest_s: float = 1.0
     split_ratio: float = 0.7
     tail_fraction: float = 0.01
+    restart_rise_sd: float = 0.0
+    restart_rise_fraction: float = 0.0
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
     min_step_g: float = 0.05
@@ -158,12 +167,22 @@ def flow_episodes(rate: np.ndarray, enter: float, leave: float, rest: int) -> li
 
 
 def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: float, dt: float):
-    """The avalanches of one episode: [start, end) ranges, cut at deep dips between fronts."""
+    """The avalanches of one episode: [start, end) ranges, cut at deep dips between fronts and
+    where the rate rises again after it had fallen (a restart inside the tail)."""
     from scipy.signal import find_peaks
 
     lo, hi = episode
-    peaks, _ = find_peaks(rate[lo:hi], height=threshold, prominence=threshold)
-    peaks = [lo + int(p) for p in peaks]
+    rate_sd = threshold / s.enter_sd
+    # the episode lies between two rests, whose rate is 0: a first peak's prominence is
+    # counted from there, not from the rate at the episode's first sample (already rising)
+    import os
+    if os.environ.get("NOPAD"):
+        padded = np.concatenate([[rate[lo]], rate[lo:hi], [rate[hi - 1]]])
+    else:
+        padded = np.concatenate([[0.0], rate[lo:hi], [0.0]])
+    low = min(threshold, s.restart_rise_sd * rate_sd) if s.restart_rise_sd > 0 else threshold
+    peaks, _ = find_peaks(padded, height=threshold, prominence=low)
+    peaks = [lo + int(p) - 1 for p in peaks]
     if len(peaks) < 2:
         return [episode]
     cuts, kept = [], [peaks[0]]
@@ -172,13 +191,25 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
         dip = q + int(np.argmin(rate[q : p + 1]))
         first = max(rate[k] for k in kept)
         front = rate[p] >= max(threshold, s.tail_fraction * first)
-        if front and rate[dip] <= s.split_ratio * min(rate[q], rate[p]):
+        deep = rate[dip] <= s.split_ratio * min(rate[q], rate[p])
+        if front and (deep or _restarts(rate, dip, p, rate_sd, s)):
             cuts.append(dip)
             kept.append(p)
         elif rate[p] > rate[q]:
             kept[-1] = p
     bounds = [lo, *cuts, hi]
     return [[a, b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _restarts(rate: np.ndarray, dip: int, peak: int, rate_sd: float, s: EpisodeSettings) -> bool:
+    """Whether the rate's rise from ``dip`` to ``peak`` is a second flow starting in the first's
+    tail: a tail only decays, so a rise of ``restart_rise_sd`` rate-noise sd and of
+    ``restart_rise_fraction`` of the rate at the dip (the pan's ringing grows with the flow) is
+    a re-acceleration."""
+    if s.restart_rise_sd <= 0:
+        return False
+    rise = rate[peak] - rate[dip]
+    return bool(rise >= s.restart_rise_sd * rate_sd and rise >= s.restart_rise_fraction * rate[dip])
 
 
 def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
