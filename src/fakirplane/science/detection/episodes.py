@@ -79,7 +79,7 @@ _MAY_BE_ZERO = {
     "tail_fraction",
     "lag_s",
     "restart_rise_sd",
-    "restart_rise_fraction",
+    "restart_tail_ratio",
 }
 
 
@@ -95,8 +95,8 @@ class EpisodeSettings:
     rest_s: float = 1.0
     split_ratio: float = 0.7
     tail_fraction: float = 0.01
-    restart_rise_sd: float = 0.0
-    restart_rise_fraction: float = 0.0
+    restart_rise_sd: float = 6.0
+    restart_tail_ratio: float = 0.3
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
     min_step_g: float = 0.05
@@ -173,16 +173,10 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
 
     lo, hi = episode
     rate_sd = threshold / s.enter_sd
-    # the episode lies between two rests, whose rate is 0: a first peak's prominence is
-    # counted from there, not from the rate at the episode's first sample (already rising)
-    import os
-    if os.environ.get("NOPAD"):
-        padded = np.concatenate([[rate[lo]], rate[lo:hi], [rate[hi - 1]]])
-    else:
-        padded = np.concatenate([[0.0], rate[lo:hi], [0.0]])
+    # a restart's own rise may be asked for with less prominence than an episode's entry
     low = min(threshold, s.restart_rise_sd * rate_sd) if s.restart_rise_sd > 0 else threshold
-    peaks, _ = find_peaks(padded, height=threshold, prominence=low)
-    peaks = [lo + int(p) - 1 for p in peaks]
+    peaks, _ = find_peaks(rate[lo:hi], height=threshold, prominence=low)
+    peaks = [lo + int(p) for p in peaks]
     if len(peaks) < 2:
         return [episode]
     cuts, kept = [], [peaks[0]]
@@ -192,7 +186,7 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
         first = max(rate[k] for k in kept)
         front = rate[p] >= max(threshold, s.tail_fraction * first)
         deep = rate[dip] <= s.split_ratio * min(rate[q], rate[p])
-        if front and (deep or _restarts(rate, dip, p, rate_sd, s)):
+        if front and (deep or _restarts(rate, dip, p, first, rate_sd, s)):
             cuts.append(dip)
             kept.append(p)
         elif rate[p] > rate[q]:
@@ -201,15 +195,16 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
     return [[a, b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
-def _restarts(rate: np.ndarray, dip: int, peak: int, rate_sd: float, s: EpisodeSettings) -> bool:
+def _restarts(rate, dip: int, peak: int, first: float, rate_sd: float, s: EpisodeSettings) -> bool:
     """Whether the rate's rise from ``dip`` to ``peak`` is a second flow starting in the first's
-    tail: a tail only decays, so a rise of ``restart_rise_sd`` rate-noise sd and of
-    ``restart_rise_fraction`` of the rate at the dip (the pan's ringing grows with the flow) is
-    a re-acceleration."""
+    tail: a tail only decays, so once the rate has fallen to ``restart_tail_ratio`` of the first
+    flow's peak, a rise again by ``restart_rise_sd`` rate-noise sd (the evidence an episode
+    starts on) is a re-acceleration.  Higher up, on the flow's front and shoulder, an
+    under-damped pan's ringing rises as much: there only a deep dip parts two avalanches."""
     if s.restart_rise_sd <= 0:
         return False
     rise = rate[peak] - rate[dip]
-    return bool(rise >= s.restart_rise_sd * rate_sd and rise >= s.restart_rise_fraction * rate[dip])
+    return bool(rise >= s.restart_rise_sd * rate_sd and rate[dip] <= s.restart_tail_ratio * first)
 
 
 def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
