@@ -179,3 +179,31 @@ def test_the_mass_intervals_are_not_too_wide(options):
     assert len(z) >= 55
     assert np.median(z) >= 0.45, np.median(z)
     assert np.mean(z <= 1.96) >= 0.95, np.mean(z <= 1.96)
+
+
+# Two layers come due 0.5 deg apart while the motor tilts on: the second waits for the first to
+# drain and restarts in its tail, a tenth of its mass (the bench's restarts, marked delayed).
+RESTARTS = pd.DataFrame(
+    {"angle_deg": [18.0, 18.05, 24.0, 24.05, 28.0], "collected_g": [40.0, 4.0, 30.0, 3.0, 20.0]}
+)
+
+
+def test_a_restart_in_a_tail_is_cut_where_the_rate_rises_again():
+    """No dip of the rate parts a restart from the tail it starts in; the rise after the rate
+    had fallen does.  Without the rule (restart_rise_sd 0) nearly all of them are missed."""
+    o = resolve_trace_options({**SMOOTH, "tilt_hold_s": 0.0})
+    found, missed_without, restarts = [], 0, 0
+    for seed in range(2, 8):
+        rngs = np.random.default_rng(seed), np.random.default_rng(seed + 1)
+        trace, truth = simulate_run_trace(RESTARTS, 31.0, o, *rngs)
+        columns = [trace[c].to_numpy() for c in ("time_s", "angle_deg", "mass_g")]
+        restarts += int(truth["delayed"].sum())
+        events = detect_run_episodes(*columns, resolution_g=0.01).events
+        _, false, missed = match_events(events, truth)
+        assert not false, (seed, events)
+        found.append(len(missed))
+        off = detect_run_episodes(*columns, EpisodeSettings(restart_rise_sd=0), resolution_g=0.01)
+        missed_without += len(match_events(off.events, truth)[2])
+    assert restarts == 12
+    assert sum(found) <= 3, found
+    assert missed_without >= 10, missed_without
