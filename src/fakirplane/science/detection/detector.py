@@ -110,7 +110,7 @@ def settings_problems(cls, options: dict | None, source: str, may_be_zero, what:
         ok = number and math.isfinite(value) and value >= (0 if key in may_be_zero else 1e-12)
         if key == "spike_window_samples":
             ok = ok and float(value).is_integer() and value >= 1
-        if key in ("split_ratio", "tail_fraction"):
+        if key in ("split_ratio", "tail_fraction", "restart_tail_ratio"):
             ok = ok and value <= 1
         if not ok:
             out.append(

@@ -16,8 +16,10 @@ Per run:
 4. **Two avalanches in one episode** (a layer set off again once the plane has drained): the
    episode is cut at a dip of the rate between two peaks when the dip falls to ``split_ratio``
    of the smaller peak and the second peak stands above ``enter_sd`` and ``tail_fraction`` of
-   the first (the pan's ringing and the tail's noise stay below that).  Both are marked
-   ``split``.
+   the first (the pan's ringing and the tail's noise stay below that); and where a second
+   flow restarts in the first's tail, which no dip parts, at the rate's minimum once it has
+   fallen to ``restart_tail_ratio`` of the first peak and risen again by ``restart_rise_sd``
+   noise sd (a tail only decays).  Both are marked ``split``.
 5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
    of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
    ``min_step_g``, away from the episodes (and with half that window where the full one would
