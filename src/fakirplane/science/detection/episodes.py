@@ -16,8 +16,10 @@ Per run:
 4. **Two avalanches in one episode** (a layer set off again once the plane has drained): the
    episode is cut at a dip of the rate between two peaks when the dip falls to ``split_ratio``
    of the smaller peak and the second peak stands above ``enter_sd`` and ``tail_fraction`` of
-   the first (the pan's ringing and the tail's noise stay below that).  Both are marked
-   ``split``.
+   the first (the pan's ringing and the tail's noise stay below that); and where a second
+   flow restarts in the first's tail, which no dip parts, at the rate's minimum once it has
+   fallen to ``restart_tail_ratio`` of the first peak and risen again by ``restart_rise_sd``
+   noise sd (a tail only decays).  Both are marked ``split``.
 5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
    of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
    ``min_step_g``, away from the episodes (and with half that window where the full one would
@@ -73,7 +75,14 @@ WHITE_READ_PER_STEP = 2.0
 # its place, a clump's impulse behind a firmware filter splits a small flow into a false event
 # of its own (tests/test_episodes.py), and raising min_mass_sd instead missed 2-3 times as many.
 EXIST_WANDER_FACTOR = 3.0
-_MAY_BE_ZERO = {"min_step_g", "settling_s", "tail_fraction", "lag_s"}
+_MAY_BE_ZERO = {
+    "min_step_g",
+    "settling_s",
+    "tail_fraction",
+    "lag_s",
+    "restart_rise_sd",
+    "restart_tail_ratio",
+}
 # A plateau with fewer samples than this is not read by a line of its own: a line and its
 # residual sd (ddof 2) from fewer would be mostly noise.
 MIN_PLATEAU_SAMPLES = 5
@@ -91,6 +100,8 @@ class EpisodeSettings:
     rest_s: float = 1.0
     split_ratio: float = 0.7
     tail_fraction: float = 0.01
+    restart_rise_sd: float = 6.0
+    restart_tail_ratio: float = 0.3
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
     min_step_g: float = 0.05
@@ -161,11 +172,15 @@ def flow_episodes(rate: np.ndarray, enter: float, leave: float, rest: int) -> li
 
 
 def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: float, dt: float):
-    """The avalanches of one episode: [start, end) ranges, cut at deep dips between fronts."""
+    """The avalanches of one episode: [start, end) ranges, cut at deep dips between fronts and
+    where the rate rises again after it had fallen (a restart inside the tail)."""
     from scipy.signal import find_peaks
 
     lo, hi = episode
-    peaks, _ = find_peaks(rate[lo:hi], height=threshold, prominence=threshold)
+    rate_sd = threshold / s.enter_sd
+    # a restart's own rise may be asked for with less prominence than an episode's entry
+    low = min(threshold, s.restart_rise_sd * rate_sd) if s.restart_rise_sd > 0 else threshold
+    peaks, _ = find_peaks(rate[lo:hi], height=threshold, prominence=low)
     peaks = [lo + int(p) for p in peaks]
     if len(peaks) < 2:
         return [episode]
@@ -175,13 +190,26 @@ def _split(rate: np.ndarray, episode: list[int], s: EpisodeSettings, threshold: 
         dip = q + int(np.argmin(rate[q : p + 1]))
         first = max(rate[k] for k in kept)
         front = rate[p] >= max(threshold, s.tail_fraction * first)
-        if front and rate[dip] <= s.split_ratio * min(rate[q], rate[p]):
+        deep = rate[dip] <= s.split_ratio * min(rate[q], rate[p])
+        if front and (deep or _restarts(rate, dip, p, first, rate_sd, s)):
             cuts.append(dip)
             kept.append(p)
         elif rate[p] > rate[q]:
             kept[-1] = p
     bounds = [lo, *cuts, hi]
     return [[a, b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _restarts(rate, dip: int, peak: int, first: float, rate_sd: float, s: EpisodeSettings) -> bool:
+    """Whether the rate's rise from ``dip`` to ``peak`` is a second flow starting in the first's
+    tail: a tail only decays, so once the rate has fallen to ``restart_tail_ratio`` of the first
+    flow's peak, a rise again by ``restart_rise_sd`` rate-noise sd (the evidence an episode
+    starts on) is a re-acceleration.  Higher up, on the flow's front and shoulder, an
+    under-damped pan's ringing rises as much: there only a deep dip parts two avalanches."""
+    if s.restart_rise_sd <= 0:
+        return False
+    rise = rate[peak] - rate[dip]
+    return bool(rise >= s.restart_rise_sd * rate_sd and rate[dip] <= s.restart_tail_ratio * first)
 
 
 def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) -> list[list[int]]:
