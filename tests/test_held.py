@@ -85,21 +85,30 @@ def test_the_fit_with_the_held_term_is_its_mode(held_plane):
     without = fit_series_ml([held_plane], contamination=False)
     fit = fit_series_ml([held_plane], contamination=False, held_releases=True)
     assert fit.success and fit.run_effects["held_by_failed_releases"]
-    design, n = fit.design, fit.design.n_fixed
-    sigma, run_sd = noise_of(fit)
+    design = fit.design
+    sigma, _ = noise_of(fit)
     rows = held_rows(design)
     assert rows[0].size == int((design.kind == Term.TILT_LIMIT).sum()) >= 5
     gains = log_held_gains(design, fit.values, sigma, rows)
     assert np.all(gains >= 0) and np.sum(gains > NEGLIGIBLE_GAIN) >= 1
+    assert_at_the_mode_with(fit, without, held_gradient)
+
+
+def assert_at_the_mode_with(fit, without, term_gradient):
+    """At ``fit``'s values the fixed parameters' gradient of the whole objective (F at the run
+    effects' mode, the Laplace term, less the term's gain: ``term_gradient(design, values,
+    sigma, info)``) is under 5 % of the term's own gradient at the fit ``without`` it."""
+    design, n = fit.design, fit.design.n_fixed
+    sigma, run_sd = noise_of(fit)
     r, cols, vals = design.structured(fit.values, sigma, run_sd)
     jtj, jtr = design.normal_equations(cols, vals, r)
     profile = jtr[:n] - jtj[:n, n:] @ np.linalg.solve(jtj[n:, n:], jtr[n:])
     total = (
         profile
         + laplace_gradient(design, fit.values, sigma, run_sd, jtj)
-        - held_gradient(design, fit.values, sigma, jtj)
+        - term_gradient(design, fit.values, sigma, jtj)
     )
     r0, c0, v0 = design.structured(without.values, sigma, run_sd)
-    alone = held_gradient(design, without.values, sigma, design.normal_equations(c0, v0, r0)[0])
+    alone = term_gradient(design, without.values, sigma, design.normal_equations(c0, v0, r0)[0])
     assert np.linalg.norm(alone) > 0
     assert np.linalg.norm(total) < 0.05 * np.linalg.norm(alone)

@@ -5,9 +5,12 @@ the fit that adds it."""
 import numpy as np
 import pytest
 from scipy import special
-from test_held import held_plane  # noqa: F401  (a fixture: a plane whose releases often fail)
+from test_held import (
+    assert_at_the_mode_with,
+    held_plane,  # noqa: F401  (a fixture: a plane whose releases often fail)
+)
 
-from fakirplane.science.likelihood.laplace import laplace_gradient, noise_of
+from fakirplane.science.likelihood.laplace import noise_of
 from fakirplane.science.likelihood.series import fit_series_ml
 from fakirplane.science.likelihood.tries import (
     log_logged_start,
@@ -79,21 +82,10 @@ def test_the_fit_with_the_tries_term_is_its_mode(held_plane):  # noqa: F811
     without = fit_series_ml([held_plane], contamination=False)
     fit = fit_series_ml([held_plane], contamination=False, release_tries=True)
     assert fit.success and fit.run_effects["releases_after_failed_tries"]
-    design, n = fit.design, fit.design.n_fixed
-    sigma, run_sd = noise_of(fit)
+    design = fit.design
+    sigma, _ = noise_of(fit)
     rows = try_rows(design)
     assert rows[0].size >= 20
     gains = log_try_gains(design, fit.values, sigma, rows)
     assert np.sum(np.abs(gains) > 1e-4) >= 5
-    r, cols, vals = design.structured(fit.values, sigma, run_sd)
-    jtj, jtr = design.normal_equations(cols, vals, r)
-    profile = jtr[:n] - jtj[:n, n:] @ np.linalg.solve(jtj[n:, n:], jtr[n:])
-    total = (
-        profile
-        + laplace_gradient(design, fit.values, sigma, run_sd, jtj)
-        - tries_gradient(design, fit.values, sigma, jtj)
-    )
-    r0, c0, v0 = design.structured(without.values, sigma, run_sd)
-    alone = tries_gradient(design, without.values, sigma, design.normal_equations(c0, v0, r0)[0])
-    assert np.linalg.norm(alone) > 0
-    assert np.linalg.norm(total) < 0.05 * np.linalg.norm(alone)
+    assert_at_the_mode_with(fit, without, tries_gradient)

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import special
 
 from .. import law as law_mod
-from .solver import followed_gradient
+from .solver import followed_gains_gradient
 from .terms import Term
 
 # Gauss-Legendre nodes in each reading's interval of the trigger (the product is smooth there);
@@ -150,15 +150,8 @@ def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
     effects following them at their joint mode (``info`` every parameter's Gauss-Newton
     information), by central differences; in the run effects all at once, each held run's gain
     depending on its own run's effect only (one held layer a run: its end;
-    ``solver.followed_gradient``)."""
+    ``solver.followed_gains_gradient``)."""
     rows = held_rows(design) if rows is None else rows
-    if rows[0].size == 0:
-        return np.zeros(design.n_fixed)
-    runs = design.run[rows[0]]
-    return followed_gradient(
-        design,
-        values,
-        lambda vectors: [log_held_gain(design, v, sigma, rows) for v in vectors],
-        lambda v: np.bincount(runs, log_held_gains(design, v, sigma, rows), design.n_runs),
-        info,
+    return followed_gains_gradient(
+        design, values, info, rows, lambda v: log_held_gains(design, v, sigma, rows)
     )

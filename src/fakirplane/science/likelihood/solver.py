@@ -298,3 +298,20 @@ def followed_gradient(design, values, totals, per_run, info, step=GRADIENT_STEP)
     grad_delta = (per_run(values + shift) - per_run(values - shift)) / (2.0 * step)
     follow = -np.linalg.solve(info[n:, n:], info[n:, :n])
     return grad + follow.T @ grad_delta
+
+
+def followed_gains_gradient(design, values, info, rows, gains) -> np.ndarray:
+    """``followed_gradient`` of a term that is a sum of gains over rows of the design, each in
+    one run: ``gains(v)`` the gains of the rows ``rows[0]`` at ``v`` (the held runs' or the
+    releases' after failed tries); zero where there are no such rows."""
+    index = rows[0]
+    if index.size == 0:
+        return np.zeros(design.n_fixed)
+    runs = design.run[index]
+    return followed_gradient(
+        design,
+        values,
+        lambda vectors: [float(np.sum(gains(v))) for v in vectors],
+        lambda v: np.bincount(runs, gains(v), design.n_runs),
+        info,
+    )

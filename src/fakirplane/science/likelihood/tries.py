@@ -37,7 +37,7 @@ import numpy as np
 from scipy import special
 
 from .. import law as law_mod
-from .solver import followed_gradient
+from .solver import followed_gains_gradient
 from .terms import Term, _previous_in_run
 
 # Gauss-Legendre nodes over each half of the reading's interval of the release angle.
@@ -178,15 +178,8 @@ def try_rows_that_count(design, v, sigma):
 def tries_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
     """The total derivative of the summed ``log_try_gains`` in the fixed parameters at
     ``values``, the run effects following them at their joint mode (``info`` every parameter's
-    Gauss-Newton information), by central differences (``solver.followed_gradient``)."""
+    Gauss-Newton information), by central differences (``solver.followed_gains_gradient``)."""
     rows = try_rows(design) if rows is None else rows
-    if rows[0].size == 0:
-        return np.zeros(design.n_fixed)
-    runs = design.run[rows[0]]
-    return followed_gradient(
-        design,
-        values,
-        lambda vectors: [float(np.sum(log_try_gains(design, v, sigma, rows))) for v in vectors],
-        lambda v: np.bincount(runs, log_try_gains(design, v, sigma, rows), design.n_runs),
-        info,
+    return followed_gains_gradient(
+        design, values, info, rows, lambda v: log_try_gains(design, v, sigma, rows)
     )
