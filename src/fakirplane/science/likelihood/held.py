@@ -14,8 +14,8 @@ held when the tilt passes M first.  So
 
 a term of both curves.  Below a0 the trigger is clamped (a' = a0: one product, times
 P(T < a0)); between a0 and M the integral runs over each reading's interval of t, where K is
-constant, by Gauss-Legendre.  ``log_held_gain`` is log P(held) - log P(T > M), what the term
-adds to the run's log-likelihood; ``held_gradient`` its derivative in the fixed parameters, the
+constant, by Gauss-Legendre.  ``log_held_gains`` is log P(held) - log P(T > M), what the term
+adds to each run's log-likelihood; ``held_gradient`` its derivative in the fixed parameters, the
 run effects following them at their joint mode as in ``likelihood.laplace``.
 
 Pure functions: arrays in, arrays out.
@@ -112,9 +112,15 @@ def held_rows_that_count(design, v, sigma):
     return tuple(part[keep] for part in rows)
 
 
-def log_held_gain(design, v, sigma, rows=None) -> float:
-    """The sum over held runs of ``log_held_gains``."""
-    return float(np.sum(log_held_gains(design, v, sigma, rows)))
+def stop_angles(design, v, index, h_mm) -> np.ndarray:
+    """The stop curve's angle at each term's layer ``h_mm`` (its true thickness), on the term's
+    plane: theta1 its fakir plane's, or the bottom's (the held runs' and the tries' terms)."""
+    g, f, _ = design.unpack(v)
+    ci = design.curve_index["stop"]
+    where = {k: i for i, k in enumerate(design.fakir_keys)}
+    fakir = np.array([where.get((design.plane_of_term[i], "stop"), -1) for i in index], int)
+    theta1 = np.where(fakir >= 0, f[np.maximum(fakir, 0)] if f.size else g[ci, 0], g[ci, 0])
+    return law_mod.theta_from_h(h_mm, theta1, g[ci, 1], np.exp(g[ci, 2]), design.law)
 
 
 def log_held_gains(design, v, sigma, rows=None) -> np.ndarray:
@@ -129,27 +135,17 @@ def log_held_gains(design, v, sigma, rows=None) -> np.ndarray:
     limit = design.angle[index]
     mu_t = law_mod.theta_from_h(h, theta1[index], theta2[index], lam[index], design.law)
     sd_t = sigma[design.sigma_group[index]]
-    g, f, _ = design.unpack(v)
-    ci = design.curve_index["stop"]
-    stop_theta1 = np.array(
-        [
-            f[design.fakir_keys.index((design.plane_of_term[i], "stop"))]
-            if (design.plane_of_term[i], "stop") in design.fakir_keys
-            else g[ci, 0]
-            for i in index
-        ]
-    )
-    mu_s = law_mod.theta_from_h(h, stop_theta1, g[ci, 1], np.exp(g[ci, 2]), design.law)
+    mu_s = stop_angles(design, v, index, h)
     log_above = special.log_ndtr((mu_t - limit) / sd_t)
     log_failed = log_failed_releases(mu_t, sd_t, mu_s, sigma[stop_sigma], a0, limit, step)
     return np.logaddexp(log_above, log_failed) - log_above
 
 
 def held_gradient(design, values, sigma, info, rows=None) -> np.ndarray:
-    """The total derivative of ``log_held_gain`` in the fixed parameters at ``values``, the run
-    effects following them at their joint mode (``info`` every parameter's Gauss-Newton
-    information), by central differences; in the run effects all at once, each held run's gain
-    depending on its own run's effect only (one held layer a run: its end;
+    """The total derivative of the summed ``log_held_gains`` in the fixed parameters at
+    ``values``, the run effects following them at their joint mode (``info`` every parameter's
+    Gauss-Newton information), by central differences; in the run effects all at once, each
+    held run's gain depending on its own run's effect only (one held layer a run: its end;
     ``solver.followed_gains_gradient``)."""
     rows = held_rows(design) if rows is None else rows
     return followed_gains_gradient(

@@ -37,6 +37,7 @@ import numpy as np
 from scipy import special
 
 from .. import law as law_mod
+from .held import stop_angles
 from .solver import followed_gains_gradient
 from .terms import Term, _previous_in_run
 
@@ -126,17 +127,6 @@ def try_rows(design):
     return starts[keep], np.asarray(stop_sigma, int)[keep], previous[keep], step
 
 
-def _stop_angles(design, v, index, h_mm) -> np.ndarray:
-    """The stop curve's angle at each term's layer ``h_mm`` (its true thickness), on the term's
-    plane: theta1 its fakir plane's, or the bottom's."""
-    g, f, _ = design.unpack(v)
-    ci = design.curve_index["stop"]
-    where = {k: i for i, k in enumerate(design.fakir_keys)}
-    fakir = np.array([where.get((design.plane_of_term[i], "stop"), -1) for i in index], int)
-    theta1 = np.where(fakir >= 0, f[np.maximum(fakir, 0)] if f.size else g[ci, 0], g[ci, 0])
-    return law_mod.theta_from_h(h_mm, theta1, g[ci, 1], np.exp(g[ci, 2]), design.law)
-
-
 def log_try_gains(design, v, sigma, rows=None) -> np.ndarray:
     """log P(A) less the log of the start's own term (its density times the reading, or
     Phi for a clamped start) of every start of ``rows`` at ``v`` (module doc): what the tries
@@ -148,7 +138,7 @@ def log_try_gains(design, v, sigma, rows=None) -> np.ndarray:
     theta1, theta2, lam, delta = design.point_curves(v)
     h = design.h[index] * np.exp(-delta[index])
     mu_t = law_mod.theta_from_h(h, theta1[index], theta2[index], lam[index], design.law)
-    mu_s = _stop_angles(design, v, index, h)
+    mu_s = stop_angles(design, v, index, h)
     sd_t, sd_s = sigma[design.sigma_group[index]], sigma[stop_sigma]
     angle = design.angle[index]
     z = (angle - mu_t) / sd_t
@@ -169,7 +159,7 @@ def try_rows_that_count(design, v, sigma):
     if index.size == 0:
         return rows
     delta = design.point_curves(v)[3]
-    mu_s = _stop_angles(design, v, index, design.h[index] * np.exp(-delta[index]))
+    mu_s = stop_angles(design, v, index, design.h[index] * np.exp(-delta[index]))
     q = special.ndtr((mu_s - design.angle[index] + step) / sigma[stop_sigma])
     keep = q >= NEGLIGIBLE_Q
     return tuple(part[keep] for part in rows)
