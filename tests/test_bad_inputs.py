@@ -213,7 +213,7 @@ def test_workflow_rejects_case(case, corpus_runs):
     assert before == tree_digest(CORPUS / case)
     output = proc.stdout + proc.stderr
     if not run_through(case):
-        assert_planned_for_its_job(case, exp, raw, work, proc)
+        assert_planned_for_its_job(case, exp, raw, before, work, proc)
         return
 
     assert proc.returncode != 0, output[-3000:]
@@ -227,30 +227,31 @@ def test_workflow_rejects_case(case, corpus_runs):
         assert "Building DAG of jobs" not in output, "the error should come before any job"
         assert files_under(work / "logs") == []
     for dataset_id in exp.get("failing", []):
-        series = series_of(raw, dataset_id, **(exp.get("config") or {}))
-        job_log = work / "logs" / "series" / f"{series}.log"
-        if dataset_source(raw / dataset_id)[0] == SOURCE_TRACES:  # refused by its detect job
-            job_log = work / "logs" / "detect" / series / f"{dataset_id}.log"
-        log = job_log.read_text(encoding="utf-8")
+        log = (work / refusing_job_log(raw, dataset_id, exp)).read_text(encoding="utf-8")
         for fragment in exp["fragments"]:
             assert fragment in log, f"{fragment!r} not in the job log:\n{log}"
         assert "Traceback" not in log
 
 
-def assert_planned_for_its_job(case, exp, raw, work, proc):
+def refusing_job_log(raw: Path, dataset_id: str, exp: dict) -> str:
+    """The log, relative to the run's folder, of the job that refuses a failing dataset: its
+    series job, or its detect job for balance traces."""
+    series = series_of(raw, dataset_id, **(exp.get("config") or {}))
+    if dataset_source(raw / dataset_id)[0] == SOURCE_TRACES:
+        return f"logs/detect/{series}/{dataset_id}.log"
+    return f"logs/series/{series}.log"
+
+
+def assert_planned_for_its_job(case, exp, raw, before, work, proc):
     """A case refused by a job, planned: the parse and the DAG pass without a traceback and
     without writing anything, and the job that refuses each failing dataset is planned."""
     output = proc.stdout + proc.stderr
     assert proc.returncode == 0, output[-3000:]
     assert "Traceback" not in output, output[-4000:]
-    assert tree_digest(raw) == tree_digest(CORPUS / case), "the raw data were modified"
+    assert tree_digest(raw) == before, "the raw data were modified"
     assert new_results(work) == [], "files written by a dry run"
     for dataset_id in exp["failing"]:
-        series = series_of(raw, dataset_id, **(exp.get("config") or {}))
-        if dataset_source(raw / dataset_id)[0] == SOURCE_TRACES:
-            job_log = f"logs/detect/{series}/{dataset_id}.log"
-        else:
-            job_log = f"logs/series/{series}.log"
+        job_log = refusing_job_log(raw, dataset_id, exp)
         assert f"log: {job_log}" in output, f"{case}: no job planned with {job_log}"
 
 
