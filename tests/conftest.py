@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import re
 import shutil
@@ -173,6 +174,15 @@ def small_build(tmp_path_factory) -> Path:
     return work
 
 
+def file_digests(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file under folder (none left out), by path relative to it."""
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
 def package_name(name: str) -> str:
     """A distribution's name as pip compares them (PEP 503)."""
     return re.sub(r"[-_.]+", "-", name).lower()
@@ -203,7 +213,6 @@ SHARED_BUILDS = (
     "small_build",
     "corpus_runs",
     "newcomer",
-    "module_project",
 )
 # Shared builds whose tests go with another's unit: the SLURM run's workstation side starts from
 # the small build, so both are made on one worker, once.

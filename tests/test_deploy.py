@@ -1,229 +1,24 @@
-"""Using the workflow the Snakemake way, on logs of one's own: a project folder outside the
-checkout imports workflow/Snakefile as a module (a local path in place of github(...)), with its
-own config, data and validation file; the checkout is only read.
+"""Deploying the workflow the Snakemake way, and the package's own metadata and checks.
 
 snakedeploy (0.17.1) cannot deploy from a local clone: its local provider copies the folder
 whatever --tag says (it checks nothing out) and writes a module directive whose snakefile is
 "workflow/Snakefile" relative to the new project, i.e. the project's own Snakefile, not the
-source. It still deploys the config/ and profiles/ templates, which is tested here, while the
-module directive is tested with a Snakefile written as snakedeploy writes it for github(...).
+source. It still deploys the config/ and profiles/ templates, which is tested here. The module
+directive itself, a project of one's own with its own validation file and the checkout only
+read, is the README's module path (tests/test_first_try.py).
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
 import re
-import shutil
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
-import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, locked_pins, package_name, readme_blocks, snakemake
-
-from fakirplane.report.figures import MODULES as FIGURES
-
-# Two datasets of one grain size: a plane without nails and the fakir plane it references.
-DATASETS = ["dg0.75_bottom", "dg0.75_D2_S14.14"]
-EXTENSIONS = ("pdf", "png", "csv")
-
-
-def _readme_block(language: str, contains: str) -> str:
-    return next(t for _, lang, t in readme_blocks() if lang == language and contains in t)
-
-
-# A project of one's own, as the README writes it: its Snakefile (the module read from this
-# checkout in place of the README's clone inside the project) and its config (the README's
-# config.yaml with the keys of its "CI for your own figures" section).
-PROJECT_SNAKEFILE = _readme_block("python", "module fakirplane:").replace(
-    '"fakirplane/workflow/Snakefile"', '"{snakefile}"'
-)
-assert "{snakefile}" in PROJECT_SNAKEFILE
-PROJECT_CONFIG = {
-    **yaml.safe_load(_readme_block("yaml", "raw_data:")),
-    **yaml.safe_load(_readme_block("yaml", "validate: true")),
-}
-# The README's config names no grain size: the figures' are derived from the datasets.
-assert "figures" not in PROJECT_CONFIG
-
-# Neither the workflow's nor Python's: written by the test runner itself, by concurrent tests'
-# imports (bytecode) or by the environment the tests run in.
-NOT_WATCHED = {".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis", ".ruff_cache"}
-
-
-def checkout_state() -> tuple[str, dict[str, tuple[int, int]]]:
-    """git status of the checkout, and every file's (mtime, size), .snakemake/ and results/
-    included."""
-    status = subprocess.run(
-        ["git", "status", "--porcelain", "--untracked-files=all", "--ignored"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    status = "\n".join(
-        line for line in status.splitlines() if not set(Path(line[3:]).parts) & NOT_WATCHED
-    )
-    files = {}
-    for folder, subfolders, names in os.walk(REPO):
-        subfolders[:] = [d for d in subfolders if d not in NOT_WATCHED]
-        for name in names:
-            path = Path(folder) / name
-            stat = path.lstat()
-            files[str(path.relative_to(REPO))] = (stat.st_mtime_ns, stat.st_size)
-    return status, files
-
-
-def digest(folder: Path) -> dict[str, str]:
-    return {
-        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(folder.rglob("*"))
-        if p.is_file()
-    }
-
-
-def own_validation_file() -> dict:
-    """A validation file of the project's own, in the format of config/published.yaml: the
-    paper's numbers that these two datasets give (the fits of d_g = 0.75 mm without nails and
-    at the 14 mm spacing), with the paper's tolerances."""
-    paper = yaml.safe_load((REPO / "config/published.yaml").read_text(encoding="utf-8"))
-    chosen = [
-        entry
-        for entry in paper["quantities"]
-        if entry["from"]["kind"] == "fit"
-        and entry["from"]["grain_diameter_mm"] == 0.75
-        and (
-            entry["from"].get("plane") == "bottom"
-            or round(entry["from"].get("nail_spacing_mm", 0)) == 14
-        )
-    ]
-    return {"cite": "our own expectations", "quantities": chosen}
-
-
-def run_in_project(project: Path, *args: str) -> subprocess.CompletedProcess:
-    # The package imported is the environment's (the checkout's editable install): bytecode
-    # caches are Python's own, kept off so that the checkout is only read.
-    env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "PYTHONDONTWRITEBYTECODE": "1"}
-    env.pop("PYTHONPATH", None)
-    return snakemake("--cores", "2", *args, cwd=project, env=env)
-
-
-@pytest.fixture(scope="session")
-def module_project(tmp_path_factory) -> dict:
-    """The project built once (default target), then its validation run against a file whose
-    tolerance was tightened; the checkout's state around both."""
-    project = tmp_path_factory.mktemp("project")
-    (project / "Snakefile").write_text(
-        PROJECT_SNAKEFILE.format(snakefile=REPO / "workflow" / "Snakefile"), encoding="utf-8"
-    )
-    (project / "config").mkdir()
-    (project / "config/config.yaml").write_text(yaml.safe_dump(PROJECT_CONFIG), encoding="utf-8")
-    own = own_validation_file()
-    (project / "config/validation.yaml").write_text(yaml.safe_dump(own), encoding="utf-8")
-    strict = yaml.safe_load(yaml.safe_dump(own))
-    strict["quantities"][0]["tolerance"] = 1e-6
-    (project / "config/strict.yaml").write_text(yaml.safe_dump(strict), encoding="utf-8")
-    for name in DATASETS:
-        shutil.copytree(REPO / "raw_data" / name, project / "raw_data" / name)
-    raw_before = digest(project / "raw_data")
-
-    before = checkout_state()
-    # The README's step 4: the logs checked without Snakemake, then the build.
-    check = subprocess.run(
-        [sys.executable, "-m", "fakirplane", "check", "raw_data"],
-        cwd=project,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"},
-    )
-    build = run_in_project(project)
-    validation = project / "results/validation.csv"
-    passed = pd.read_csv(validation) if validation.is_file() else None
-    tightened = run_in_project(
-        project, "results/validation.csv", "--config", "published=config/strict.yaml"
-    )
-    after = checkout_state()
-    return {
-        "project": project,
-        "check": check,
-        "build": build,
-        "validation": passed,  # before the tightened run (whose failure removes the file)
-        "tightened": tightened,
-        "strict": strict,
-        "own": own,
-        "checkout": (before, after),
-        "raw": (raw_before, digest(project / "raw_data")),
-    }
-
-
-@pytest.mark.e2e
-def test_module_project_builds_its_tables_and_figures(module_project):
-    project, build = module_project["project"], module_project["build"]
-    check = module_project["check"]
-    assert check.returncode == 0, check.stdout + check.stderr
-    assert build.returncode == 0, build.stderr[-4000:]
-    fits = pd.read_csv(project / "results/tables/fits.csv")
-    assert sorted(fits["dataset"].unique()) == sorted(DATASETS)
-    assert len(fits) == 2 * len(DATASETS)  # a start and a stop curve each
-    assert (
-        fits.set_index("dataset")
-        .loc["dg0.75_D2_S14.14", "reference_dataset"]
-        .eq("dg0.75_bottom")
-        .all()
-    )
-    # Every figure of the registry can be drawn from one grain size on two planes.
-    made = {p.name for p in (project / "results/figures").iterdir()}
-    assert made == {f"{name}.{ext}" for name in FIGURES for ext in EXTENSIONS}
-    fig4 = pd.read_csv(project / "results/figures/fig4.csv")
-    assert set(fig4["dataset"]) == set(DATASETS)
-    # Outputs and logs in the project; its raw data untouched.
-    assert (project / "logs/collapse.log").is_file() and (project / ".snakemake").is_dir()
-    before, after = module_project["raw"]
-    assert before == after
-
-
-@pytest.mark.e2e
-def test_module_project_passes_its_own_validation_file(module_project):
-    assert module_project["build"].returncode == 0, module_project["build"].stderr[-4000:]
-    validation = module_project["validation"]
-    wanted = [entry["quantity"] for entry in module_project["own"]["quantities"]]
-    assert len(wanted) >= 6 and list(validation["quantity"]) == wanted
-    assert validation["pass"].all(), validation.to_string()
-
-
-@pytest.mark.e2e
-def test_module_project_fails_when_a_number_moves_beyond_its_tolerance(module_project):
-    proc = module_project["tightened"]
-    assert proc.returncode != 0
-    text = proc.stdout + proc.stderr
-    entry = module_project["strict"]["quantities"][0]
-    assert "1 of" in text and "numbers of config/strict.yaml not reproduced" in text, text[-3000:]
-    assert re.search(
-        rf"- {re.escape(entry['quantity'])} \(.*\): expected {entry['value']:g} \+- 1e-06 deg, "
-        r"reproduced \d",
-        text,
-    ), text[-3000:]
-    assert "fix: if the change is intended, update 'value'" in text
-    assert "Traceback" not in text
-    assert not (module_project["project"] / "results/validation.csv").exists()
-
-
-@pytest.mark.e2e
-def test_module_project_writes_nothing_inside_the_checkout(module_project):
-    assert module_project["build"].returncode == 0, module_project["build"].stderr[-4000:]
-    (status_before, files_before), (status_after, files_after) = module_project["checkout"]
-    assert status_after == status_before
-    changed = sorted(
-        name
-        for name in files_before.keys() | files_after.keys()
-        if files_before.get(name) != files_after.get(name)
-    )
-    assert changed == []
+from conftest import REPO, file_digests, locked_pins, package_name
 
 
 def test_snakedeploy_deploys_the_config_template_but_not_from_a_local_clone(tmp_path):
@@ -247,7 +42,7 @@ def test_snakedeploy_deploys_the_config_template_but_not_from_a_local_clone(tmp_
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert digest(dest / "config") == digest(clone / "config")
+    assert file_digests(dest / "config") == file_digests(clone / "config")
     assert (dest / "config/README.md").is_file() and (dest / "profiles/default").is_dir()
     deployed = (dest / "workflow/Snakefile").read_text(encoding="utf-8")
     assert "module fakirplane:" in deployed and "use rule * from fakirplane" in deployed

@@ -8,6 +8,10 @@ project clones it at its current commit, installs the lock and the package from 
 builds through to the manuscript. Only what the README writes is used: its Snakefile and its
 config.yaml, extracted from it.
 
+The project then follows the README's "CI for your own figures": a validation file of its own
+(the numbers its design was written with, at the paper's tolerances) passes, and fails readably
+once one tolerance is tightened; through all of it the workflow's clone is only read.
+
 The venv those commands make is also the locked environment the installed package is checked in
 (the lock installs what it pins; the package, not editable, runs its checks and command line):
 one install serves both.
@@ -16,6 +20,7 @@ one install serves both.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import shutil
@@ -26,7 +31,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import REPO, locked_pins, package_name, readme_blocks
+from conftest import REPO, file_digests, locked_pins, package_name, readme_blocks
+
+from fakirplane.report.figures import MODULES as FIGURES
 
 pytestmark = [pytest.mark.slow, pytest.mark.e2e]
 
@@ -59,6 +66,91 @@ DESIGN = {
         }
     ],
 }
+
+
+def fakir_theta1_deg(curve: str) -> float:
+    """theta1 of the design's fakir plane: tan(theta1) raised by its delta_tan_theta1."""
+    (grain,) = DESIGN["grains"]
+    raised = grain["fakir"]["D2_S10"]["delta_tan_theta1"][curve]
+    return math.degrees(math.atan(math.tan(math.radians(grain[curve]["theta1_deg"])) + raised))
+
+
+def own_validation_file() -> dict:
+    """The newcomer's own validation file (the README's format): the numbers the design was
+    written with, at the paper's tolerances (config/published.yaml: 0.7 deg for theta1, 4 deg
+    for theta2, 0.08 mm for lambda)."""
+    (grain,) = DESIGN["grains"]
+    where = {"kind": "fit", "grain_diameter_mm": GRAIN_MM}
+    quantities = []
+    for curve in ("start", "stop"):
+        for column, unit, tolerance in (
+            ("theta1_deg", "deg", 0.7),
+            ("theta2_deg", "deg", 4.0),
+            ("lambda_mm", "mm", 0.08),
+        ):
+            quantities.append(
+                {"quantity": f"{column}_{curve}_bottom", "source": "design",
+                 "value": grain[curve][column], "tolerance": tolerance, "unit": unit,
+                 "from": {**where, "plane": "bottom", "curve": curve, "column": column}}
+            )  # fmt: skip
+        quantities.append(
+            {"quantity": f"theta1_deg_{curve}_spacing10", "source": "design",
+             "value": round(fakir_theta1_deg(curve), 3), "tolerance": 0.7, "unit": "deg",
+             "from": {**where, "nail_spacing_mm": 10.0, "curve": curve, "column": "theta1_deg"}}
+        )  # fmt: skip
+    return {"cite": "the newcomer's design", "quantities": quantities}
+
+
+# Not the workflow's: git's own, and Python's bytecode caches of the modules the runs import.
+NOT_WATCHED = {".git", "__pycache__"}
+
+
+def checkout_state(folder: Path) -> tuple[str, dict[str, tuple[int, int]]]:
+    """git status of a checkout (ignored files too), and every file's (mtime, size)."""
+    status = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=all", "--ignored"],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    status = "\n".join(
+        line for line in status.splitlines() if not set(Path(line[3:]).parts) & NOT_WATCHED
+    )
+    files = {}
+    for root, subfolders, names in os.walk(folder):
+        subfolders[:] = [d for d in subfolders if d not in NOT_WATCHED]
+        for name in names:
+            stat = (Path(root) / name).lstat()
+            files[str((Path(root) / name).relative_to(folder))] = (stat.st_mtime_ns, stat.st_size)
+    return status, files
+
+
+def follow_ci_section(project: Path) -> dict:
+    """The README's "CI for your own figures" in the built project: its config keys added to
+    config.yaml, a validation file of the project's own, the build run again by the last line
+    of its CI script; then one tolerance tightened to 1e-6 in a file of its own, and only the
+    validation asked for."""
+    blocks = section_blocks("CI for your own figures")
+    keys = next(t for lang, t in blocks if lang == "yaml" and "validate: true" in t)
+    ci_script = next(t for lang, t in blocks if lang == "bash")
+    build_line = ci_script.strip().splitlines()[-1]
+    assert build_line.startswith(".venv/bin/snakemake"), build_line
+    config = project / "config/config.yaml"
+    config.write_text(config.read_text(encoding="utf-8") + keys + "\n", encoding="utf-8")
+    own = own_validation_file()
+    (project / "config/validation.yaml").write_text(yaml.safe_dump(own), encoding="utf-8")
+    strict = yaml.safe_load(yaml.safe_dump(own))
+    strict["quantities"][0]["tolerance"] = 1e-6
+    (project / "config/strict.yaml").write_text(yaml.safe_dump(strict), encoding="utf-8")
+    built = shell(build_line, project)
+    validation = project / "results/validation.csv"
+    passed = pd.read_csv(validation) if validation.is_file() else None
+    tightened = shell(
+        f"{build_line} results/validation.csv --config published=config/strict.yaml", project
+    )
+    return {"own": own, "strict": strict, "build": built, "validation": passed,
+            "tightened": tightened}  # fmt: skip
 
 
 def git_head(folder: Path) -> str:
@@ -117,11 +209,27 @@ def newcomer(tmp_path_factory) -> dict:
             check=True,
         )
         assert "wrote 2 datasets" in bench.stdout, bench.stdout + bench.stderr
-    built = shell(run, project) if made.returncode == 0 else None
+    built, ci, first, checkout, raw = None, None, None, None, None
+    if made.returncode == 0:
+        clone = project / "fakirplane"
+        before, raw_before = checkout_state(clone), file_digests(project / "raw_data")
+        built = shell(run, project)
+        # what the README's run made, kept before the CI section's runs change it
+        first = root / "first_build"
+        if (project / "results").is_dir():
+            shutil.copytree(project / "results", first)
+        if built.returncode == 0:
+            ci = follow_ci_section(project)
+        checkout = (before, checkout_state(clone))
+        raw = (raw_before, file_digests(project / "raw_data"))
     return {
         "project": project,
         "setup": made,
         "run": built,
+        "results": first,
+        "ci": ci,
+        "checkout": checkout,
+        "raw": raw,
         "config": yaml.safe_load(config),
         "head": head,
     }
@@ -137,21 +245,31 @@ def test_readme_module_path_builds_a_design_of_its_own(newcomer):
         assert f"ok: {name}: 16 runs" in run.stdout, run.stdout
     # The config names nothing of the design: raw_data only.
     assert newcomer["config"] == {"raw_data": "raw_data"}
-    fits = pd.read_csv(project / "results/tables/fits.csv")
+    results = newcomer["results"]
+    fits = pd.read_csv(results / "tables/fits.csv")
     assert sorted(fits["dataset"]) == sorted(DATASETS * 2)
     assert fits["identified"].astype(str).str.lower().eq("true").all(), fits.to_string()
-    # The figures and the forest show the data's own grain size.
-    fig4 = pd.read_csv(project / "results/figures/fig4.csv")
+    fakir = fits.set_index("dataset").loc["dg0.6_D2_S10.00", "reference_dataset"]
+    assert fakir.eq("dg0.6_bottom").all()
+    # Every figure of the registry drawn from one grain size on two planes; the figures and the
+    # forest show the data's own grain size.
+    made = {p.name for p in (results / "figures").iterdir()}
+    assert made == {f"{name}.{ext}" for name in FIGURES for ext in ("pdf", "png", "csv")}
+    fig4 = pd.read_csv(results / "figures/fig4.csv")
     assert set(fig4["dataset"]) == set(DATASETS)
-    fig2 = pd.read_csv(project / "results/figures/fig2.csv")
+    fig2 = pd.read_csv(results / "figures/fig2.csv")
     assert set(fig2["dataset"]) == {"dg0.6_bottom"}
-    forest = json.loads((project / "results/forest/trunks_rocks.json").read_text())
+    forest = json.loads((results / "forest/trunks_rocks.json").read_text())
     assert json.dumps(forest).count("dg0.6_bottom") >= 1
+    # Outputs and logs in the project; its raw data untouched.
+    assert (project / "logs/collapse.log").is_file() and (project / ".snakemake").is_dir()
+    raw_before, raw_after = newcomer["raw"]
+    assert raw_after == raw_before
     # Nothing compared with the paper: the logs are not of its design and none was asked.
-    assert not (project / "results/validation.csv").exists()
-    tex = (project / "results/tex/validation_table.tex").read_text(encoding="utf-8")
+    assert not (results / "validation.csv").exists()
+    tex = (results / "tex/validation_table.tex").read_text(encoding="utf-8")
     assert "No comparison with the values published" in tex
-    pdf = project / "results/manuscript/manuscript.pdf"
+    pdf = results / "manuscript/manuscript.pdf"
     assert pdf.stat().st_size > 10_000
     # The text claims of the design only what it has: no paper's comparison, its own plane.
     printed = subprocess.run(["pdftotext", str(pdf), "-"], capture_output=True, text=True)
@@ -162,6 +280,51 @@ def test_readme_module_path_builds_a_design_of_its_own(newcomer):
         assert "a design that is not the paper" in words
         assert "the fakir plane has a spacing of 10.00" in words
         assert "unknown (1 plane, fewer than 3)" in words
+
+
+def test_readme_ci_section_passes_the_projects_own_validation_file(newcomer):
+    ci = newcomer["ci"]
+    assert ci is not None, "the README's module path did not build (see the test above)"
+    assert ci["build"].returncode == 0, ci["build"].stderr[-4000:]
+    validation = ci["validation"]
+    wanted = [entry["quantity"] for entry in ci["own"]["quantities"]]
+    assert len(wanted) == 8 and list(validation["quantity"]) == wanted
+    assert validation["pass"].all(), validation.to_string()
+    # the project's own numbers, not the paper's
+    tex = (newcomer["project"] / "results/tex/validation_table.tex").read_text(encoding="utf-8")
+    assert "No comparison with the values published" not in tex
+
+
+def test_readme_ci_section_fails_when_a_number_moves_beyond_its_tolerance(newcomer):
+    ci = newcomer["ci"]
+    assert ci is not None, "the README's module path did not build (see the test above)"
+    proc = ci["tightened"]
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    entry = ci["strict"]["quantities"][0]
+    assert "1 of" in text and "numbers of config/strict.yaml not reproduced" in text, text[-3000:]
+    assert re.search(
+        rf"- {re.escape(entry['quantity'])} \(.*\): expected {entry['value']:g} \+- 1e-06 deg, "
+        r"reproduced \d",
+        text,
+    ), text[-3000:]
+    assert "fix: if the change is intended, update 'value'" in text
+    assert "Traceback" not in text
+    assert not (newcomer["project"] / "results/validation.csv").exists()
+
+
+def test_the_workflows_clone_is_only_read(newcomer):
+    """Every run in the project (the build, its validation, the failed one) wrote nothing in
+    the clone the module is read from: results, logs and .snakemake/ are the project's."""
+    assert newcomer["checkout"] is not None, newcomer["setup"].stderr[-4000:]
+    (status_before, files_before), (status_after, files_after) = newcomer["checkout"]
+    assert status_after == status_before
+    changed = sorted(
+        name
+        for name in files_before.keys() | files_after.keys()
+        if files_before.get(name) != files_after.get(name)
+    )
+    assert changed == []
 
 
 def test_readme_submodule_line_checks_out_the_recorded_commit(tmp_path):

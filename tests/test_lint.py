@@ -10,14 +10,9 @@ from __future__ import annotations
 import re
 import subprocess
 
-import pytest
 from conftest import REPO, snakemake, snakemake_cmd
 
 ACCEPTED = {"Specify a conda environment or container for each rule."}
-
-# snakemake --lint runs in the checkout (it logs to .snakemake/): kept on the worker of the test
-# that watches the checkout for writes while a project uses the workflow as a module.
-pytestmark = pytest.mark.xdist_group("module_project")
 
 
 def test_snakemake_lint_has_no_other_lints():
