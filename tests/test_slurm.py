@@ -27,15 +27,16 @@ CI_SLURM = REPO / ".ci" / "slurm"
 SMALL_CONFIG = Path(".test") / "config" / "config.yaml"
 DATASETS = yaml.safe_load((REPO / SMALL_CONFIG).read_text())["include"]
 TARGET = "results/tables/fits.csv"
-# A small speed/accuracy study: 4 replicates in 2 jobs of the fast method. It is written into the
+# A small speed/accuracy study: 4 replicates of the fast method in one job (each job on the
+# cluster is a Snakemake of its own, about as costly as the work here). It is written into the
 # copies' config (copy_with_fast_study): a nested --config value would be merged into the
 # configured study, and could not drop its methods.
 FAST_STUDY = {
     "n_replicates": 4,
-    "chunk_size": 2,
+    "chunk_size": 4,
     "methods": {"covariance": [None]},
-    # ...and the estimator study: 2 replicates of one small design, one job each.
-    "estimators": {"chunk_size": 1, "method": "covariance"},
+    # ...and the estimator study: 2 replicates of one small design, in one job.
+    "estimators": {"chunk_size": 2, "method": "covariance"},
     "designs": {
         "tiny": {
             "grains": [0.75],
@@ -189,11 +190,6 @@ def copy_with_fast_study(dest: Path, built: Path | None = None) -> Path:
     return work
 
 
-def has_rule(workdir: Path, rule: str) -> bool:
-    proc = run_snakemake(workdir, "--list-rules", *CONFIG)
-    return proc.returncode == 0 and rule in proc.stdout.split()
-
-
 def planned_outputs(workdir: Path, *targets: str) -> list[str]:
     """Every file the targets' jobs write under results/, as a run from nothing would write them
     (a dry run of all their jobs), relative to results/."""
@@ -276,9 +272,7 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, small_build, tmp
     only."""
     local = copy_with_fast_study(tmp_path / "local", small_build)
     cluster = copy_with_fast_study(tmp_path / "cluster")
-    # The study target joins the run once the workflow has it.
-    with_study = has_rule(local, "study")
-    targets = [TARGET, "study"] if with_study else [TARGET]
+    targets = [TARGET, "study"]
     # The local run goes while the cluster run waits on SLURM's queue and its status polls.
     on_cluster = start_on_slurm(cluster, *targets, *CONFIG)
     try:
@@ -302,9 +296,8 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, small_build, tmp
     submitted = submitted_lines(log)
     series_jobs = [s for s in submitted if "/group_series" in s or "/rule_fits/" in s]
     assert len(series_jobs) == 1, log[-3000:]
-    if with_study:
-        assert sum("/rule_study_chunk/" in line for line in submitted) == 2, log[-3000:]
-        assert sum("/rule_estimators_chunk/" in line for line in submitted) == 2, log[-3000:]
+    assert sum("/rule_study_chunk/" in line for line in submitted) == 1, log[-3000:]
+    assert sum("/rule_estimators_chunk/" in line for line in submitted) == 1, log[-3000:]
 
     local_files, cluster_files = result_files(local), result_files(cluster)
     assert TARGET.removeprefix("results/") in cluster_files
@@ -312,8 +305,7 @@ def test_slurm_run_equals_local_run(slurm_cluster, failing_run, small_build, tmp
     # the small build besides.
     assert sorted(cluster_files) == expected
     assert set(expected) <= set(local_files)
-    if with_study:
-        assert "benchmarks/speed_accuracy.csv" in cluster_files
+    assert "benchmarks/speed_accuracy.csv" in cluster_files
     differing = [
         name
         for name in expected
