@@ -4,7 +4,10 @@ checkout folder, or a build killed half-way and resumed.
 Builds are compared file by file over their results:
   A. the shared ``built_repo`` build of the bundled data (2 cores);
   B. a clean build of the same in another folder with 1 core (the order in which jobs run and
-     gather their series differs);
+     gather their series differs), up to its tables (`--omit-from figure`), then two figures
+     drawn: the figure jobs are one process each, whatever the core count, and write through
+     one writer (io.files.save_figure), so two of them stand for the writer's bytes; the
+     manuscript's bytes across folders are tests/test_manuscript.py's;
   C. a build of the small configuration (.test/) up to its tables, killed with SIGKILL once its
      series' fits are written, then restarted with the same command, against the shared
      ``small_build`` (what is killed and redone does not need every dataset, nor the figures:
@@ -16,7 +19,6 @@ non-deterministic writer is.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import signal
@@ -25,7 +27,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import COPIED, REPO, SMALL_RUN, snakemake, snakemake_cmd, workflow_env
+from conftest import COPIED, REPO, SMALL_RUN, file_digests, snakemake, snakemake_cmd, workflow_env
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
@@ -80,12 +82,7 @@ def snapshot(source: Path, dest: Path) -> Path:
 
 def digests(root: Path, results: str = "results") -> dict[str, str]:
     """SHA-256 of every file under root/results (none left out), by relative path."""
-    results = root / results
-    return {
-        str(p.relative_to(results)): hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(results.rglob("*"))
-        if p.is_file()
-    }
+    return file_digests(root / results)
 
 
 def differences(a: dict[str, str], b: dict[str, str]) -> list[str]:
@@ -103,12 +100,27 @@ def _report(label: str, diff: list[str], n_files: int) -> str:
     return text
 
 
+# The figures the 1-core build draws: the collapse (every series' fits gathered) and one
+# dataset's curves.
+SINGLE_CORE_FIGURES = ("fig2", "fig6")
+
+
 @pytest.fixture(scope="session")
 def single_core_build(built_repo, tmp_path_factory) -> tuple[Path, float]:
     work = snapshot(built_repo, tmp_path_factory.mktemp("build_1core"))
     started = time.monotonic()
-    _finish(_popen(work, "--cores", "1"))
+    _finish(_popen(work, "--cores", "1", "--omit-from", "figure"))
+    figures = [f"results/figures/{name}.pdf" for name in SINGLE_CORE_FIGURES]
+    _finish(_popen(work, "--cores", "1", *figures))
     return work, time.monotonic() - started
+
+
+def drawn_only(name: str) -> bool:
+    """Whether a file of the full build is one the 1-core build makes: not a figure it did not
+    draw, nor what follows the figures (the manuscript, the provenance that lists them)."""
+    if name.startswith("figures/"):
+        return name.split("/")[1].split(".")[0] in SINGLE_CORE_FIGURES
+    return not name.startswith("manuscript/") and name != "provenance.json"
 
 
 SMALL_RESULTS = ".test/results"
@@ -153,12 +165,16 @@ def resumed_build(small_build, tmp_path_factory) -> dict:
 
 def test_two_clean_builds_1_and_2_cores_are_byte_identical(built_repo, single_core_build):
     work, seconds = single_core_build
-    a, b = digests(built_repo), digests(work)
+    a = {name: digest for name, digest in digests(built_repo).items() if drawn_only(name)}
+    b = digests(work)
     print(f"clean 1-core build: {seconds:.1f} s, {len(b)} files under results/")
     diff = differences(a, b)
     assert not diff, _report("2-core build vs 1-core build in another folder", diff, len(a))
     for kind in (".csv", ".json", ".tex", ".png", ".pdf"):
-        assert any(name.endswith(kind) for name in a), f"no {kind} file was built"
+        assert any(name.endswith(kind) for name in b), f"no {kind} file was built"
+    assert {n for n in b if n.startswith("figures/")} == {
+        f"figures/{name}.{ext}" for name in SINGLE_CORE_FIGURES for ext in ("pdf", "png", "csv")
+    }
 
 
 def test_build_killed_and_resumed_is_byte_identical(small_build, resumed_build):
