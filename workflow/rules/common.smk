@@ -4,6 +4,7 @@
 # (a clone, or a project of one's own importing this workflow as a module); the workflow's own
 # files (scripts, the manuscript template, the paper's numbers) are found with
 # workflow.source_path, which also fetches them when the module comes from github(...).
+import functools
 import os
 import re
 import sys
@@ -362,20 +363,26 @@ def code(script, *modules):
 CHECKOUT = Path(str(RULES_DIR)).resolve().parents[1] if RULES_DIR.is_local else None
 
 
+# The working directory of the run, as run_path compares paths with it: it does not change
+# while the workflow is parsed (--directory is entered before).
+RUN_DIR = Path.cwd().resolve()
+
+
+@functools.cache
 def run_path(path):
     """A path as the rules name it: relative to the working directory when both lie in the
     workflow's checkout (a clone run from its root, or `--directory .test`: the code is then
     ../src/...), so that a copy of the tree, laid out the same, plans no job again; also
     relative inside the working directory; absolute otherwise (a project importing the workflow
     as a module, an installed package), where a relative path would name the code through the
-    project's place on the disk."""
+    project's place on the disk. Cached: every rule names the same package files (about a
+    thousand calls a run, each resolving its path on the disk)."""
     path = Path(path).resolve()
-    cwd = Path.cwd().resolve()
     in_checkout = CHECKOUT is not None and all(
-        p.is_relative_to(CHECKOUT) for p in (path, cwd)
+        p.is_relative_to(CHECKOUT) for p in (path, RUN_DIR)
     )
-    if path.is_relative_to(cwd) or in_checkout:
-        return os.path.relpath(path, cwd)
+    if path.is_relative_to(RUN_DIR) or in_checkout:
+        return os.path.relpath(path, RUN_DIR)
     return str(path)
 
 
