@@ -15,7 +15,7 @@ from fakirplane.errors import InputError
 from fakirplane.io.events import parse_avalanches
 from fakirplane.io.logs import Dataset
 from fakirplane.io.metadata import parse_metadata
-from fakirplane.science.collapse.gls import collapse_gls
+from fakirplane.science.collapse.gls import NOT_FINITE, collapse_gls, collapse_summary_gls
 from fakirplane.science.likelihood.censoring import (
     DRAINED,
     TILT_LIMIT,
@@ -337,6 +337,54 @@ def test_collapse_gls_is_weighted_least_squares_when_the_points_lie_on_the_line(
         assert out["slope"] == pytest.approx(np.sum(w * x * y) / np.sum(w * x * x), rel=1e-9)
         assert out["slope_sd"] == pytest.approx(1 / math.sqrt(np.sum(w * x * x)), rel=1e-9)
         assert out["tau"] == 0.0 and out["tau_ci95"][0] == 0.0
+
+
+def _seven_planes():
+    """Seven fakir planes, each a start and a stop point on y = 5 x: the collapse inputs (keys,
+    x, y, cov) and the collapse points table they join."""
+    rng = np.random.default_rng(11)
+    x = np.repeat(np.linspace(0.005, 0.05, 7), 2)
+    y = 5.0 * x + rng.normal(0.0, 0.002, x.size)
+    keys = [(f"p{i}", curve) for i in range(7) for curve in ("start", "stop")]
+    points = pd.DataFrame(
+        {
+            "dataset": [k[0] for k in keys],
+            "curve": [k[1] for k in keys],
+            "identified": True,
+            "grain_diameter_mm": np.repeat(np.linspace(0.2, 1.2, 7), 2),
+            "nail_diameter_mm": 2.0,
+            "nail_spacing_mm": 10.0,
+        }
+    )
+    return keys, x, y, np.diag(np.full(x.size, 0.002**2)), points
+
+
+def test_a_diverged_fits_non_finite_collapse_input_is_left_out_and_named():
+    """A series whose fit diverged gives NaN in its collapse input: the GLS cannot take it (its
+    eigen-decomposition does not converge), so the reported collapse leaves that point out,
+    names it with why, and fits the others as it would without it."""
+    keys, x, y, cov, points = _seven_planes()
+    planes = [k[0] for k in keys]
+    broken = cov.copy()
+    broken[4, 5] = broken[5, 4] = math.nan  # p2's start and stop curves' covariance
+    with pytest.raises(np.linalg.LinAlgError):
+        collapse_gls(x, y, broken, planes)
+    summary = collapse_summary_gls(keys, x, y, broken, points, influence=False)
+    (excluded,) = summary["excluded"]
+    assert (excluded["dataset"], excluded["curve"]) == ("p2", "start")
+    assert excluded["why"] == NOT_FINITE
+    keep = np.arange(x.size) != 4
+    alone = collapse_gls(x[keep], y[keep], cov[np.ix_(keep, keep)], list(np.array(planes)[keep]))
+    assert summary["slope"] == pytest.approx(alone["slope"], rel=1e-12)
+    assert summary["n_points"] == 13 and summary["n_excluded"] == 1
+    (line,) = analysis.collapse_messages(summary)
+    assert line == f"collapse: dataset p2, start curve left out: {NOT_FINITE}"
+    # A non-finite ordinate (a delta tan theta1 of NaN) alike, where the GLS would give NaN.
+    y_nan = y.copy()
+    y_nan[9] = math.nan
+    summary = collapse_summary_gls(keys, x, y_nan, cov, points, influence=False)
+    assert [(e["dataset"], e["curve"]) for e in summary["excluded"]] == [("p4", "stop")]
+    assert math.isfinite(summary["slope"]) and summary["n_points"] == 13
 
 
 def test_collapse_gls_recovers_the_scatter_about_the_line():

@@ -355,6 +355,28 @@ def _empty(structure: str, interval: str) -> dict:
     }
 
 
+NOT_FINITE = (
+    "its collapse input is not finite (delta tan theta1, its abscissa or its covariance with the "
+    "series' other curves): the fit of its series did not converge to a finite optimum"
+)
+
+
+def finite_inputs(rows, x, y, cov):
+    """The collapse rows (index into x, y, cov; row) whose abscissa, ordinate and covariance
+    with every other row taken are finite: a series whose fit diverged gives NaN or infinite
+    entries, which no GLS can take (its eigen-decomposition does not converge)."""
+    kept = [(i, r) for i, r in rows if math.isfinite(x[i]) and math.isfinite(y[i])]
+    while kept:
+        m = np.array([i for i, _ in kept], dtype=int)
+        bad = np.sum(~np.isfinite(cov[np.ix_(m, m)]), axis=1)
+        if not bad.any():
+            break
+        # the row with the most non-finite entries first: a good row is not dropped for its
+        # covariance with a bad one
+        del kept[int(np.argmax(bad))]
+    return kept
+
+
 # The structure and interval the pipeline reports (chosen by the estimator study:
 # docs/uncertainty.md).
 REPORTED_STRUCTURE = "correlated"
@@ -392,13 +414,21 @@ def collapse_summary_gls(
         for r in use.to_dict("records")
         if (str(r["dataset"]), str(r["curve"])) in index
     ]
-    sel = np.array([i for i, _ in rows], dtype=int)
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
+    offered = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
+    rows = finite_inputs(rows, x, y, cov)
+    sel = np.array([i for i, _ in rows], dtype=int)
     taken = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
+
+    def why_not(r):
+        if (str(r["dataset"]), str(r["curve"])) in offered:
+            return NOT_FINITE
+        return "the likelihood of its series gave no collapse input for it"
+
     excluded = excluded_points(
         points,
         [(str(r["dataset"]), str(r["curve"])) in taken for r in points.to_dict("records")],
-        lambda _: "the likelihood of its series gave no collapse input for it",
+        why_not,
     )
 
     def fit(members, abscissa):
