@@ -27,6 +27,7 @@ from fakirplane.parallel import announce, progress_bar
 from fakirplane.science.stats import coverage_interval
 from fakirplane.study.designs import resolve_design
 from fakirplane.study.estimators import REPORTED, REPORTED_SETTING, run_estimators
+from fakirplane.words import plural
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results/benchmarks/few_planes_coverage.csv"
@@ -52,7 +53,8 @@ def designs() -> dict[str, dict]:
             out[name] = resolve_design(
                 name,
                 {
-                    "description": f"d_g = 0.6 mm, no nails and {n_planes} fakir plane(s), "
+                    "description": "d_g = 0.6 mm, no nails and "
+                    f"{plural(n_planes, 'fakir plane', in_words=False)}, "
                     f"7 runs, tau {tau:g}",
                     "grains": [0.6],
                     "planes": planes,

@@ -62,6 +62,7 @@ from fakirplane.science.stats import Z95, coverage_interval
 from fakirplane.science.thickness.weighings import thickness_points
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.replicates import replicate_truth, simulate_replicate
+from fakirplane.words import noun_for
 
 REPO = Path(__file__).resolve().parents[1]
 # Arms fitted on the reported arm's logs: the likelihood's options.
@@ -423,7 +424,7 @@ def main() -> None:
     unknown = sorted(set(arms) - set(SAME_LOGS) - set(BENCH) - set(PAIRED))
     if unknown:
         parser.error(
-            f"unknown arm(s) {', '.join(unknown)}; known: "
+            f"unknown {noun_for(len(unknown), 'arm')} {', '.join(unknown)}; known: "
             f"{', '.join([*SAME_LOGS, *BENCH, *PAIRED])}"
         )
     config = yaml.safe_load((REPO / "config/config.yaml").read_text())

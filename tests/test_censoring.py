@@ -22,6 +22,7 @@ from fakirplane.science.likelihood.censoring import (
     with_run_ends,
 )
 from fakirplane.science.thickness.weighings import mass_balance
+from fakirplane.words import plural
 
 # ------------------------------------------------------------------ the tilt limit
 
@@ -145,7 +146,7 @@ def test_a_drained_plane_is_counted_alike_everywhere():
             assert r["curves"]["stop"]["n_drained"] == n_drained[plane], plane
             assert r["curves"]["start"]["n_drained"] == 0
         (reason,) = fits["dg1_S3"]["curves"]["stop"]["reasons"]
-        assert f"only {n_drained['dg1_S3']} drained point(s)" in reason
+        assert f"only {plural(n_drained['dg1_S3'], 'drained point', in_words=False)}" in reason
     summary = result["likelihood"]
     assert summary["drained_stop_points"] == sum(n_drained.values())
     table = analysis.fits_table(result["groups"].values())

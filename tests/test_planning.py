@@ -637,7 +637,7 @@ def test_the_scenario_derived_from_the_data_is_the_datasets_own_design():
     text = format_text(result)
     assert f"Scenario: {DERIVED_SOURCE}" in text
     assert "a trigger scatter of 0.449 deg (start)" in text
-    assert "2 grain size(s), d_g = 0.6, 1.1 mm" in text
+    assert "2 grain sizes, d_g = 0.6, 1.1 mm" in text
 
 
 def test_fits_without_runs_give_no_derived_scenario_and_say_why():

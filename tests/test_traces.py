@@ -436,7 +436,7 @@ def test_trace_file_oddities_are_problems_not_crashes(tmp_path):
     (folder / "traces/run_1.csv").write_text(
         _good_trace().replace("mass_g\n", "mass_g, mass_g\n", 1)
     )
-    assert "column(s) named twice: mass_g" in _problems(folder)
+    assert "column named twice: mass_g" in _problems(folder)
     # a folder named like a trace, and two traces of one run
     folder = _trace_folder(
         tmp_path / "b",

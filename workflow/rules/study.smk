@@ -115,6 +115,8 @@ rule estimators_chunk:
         design=lambda w: ESTIMATOR_CASES[w.design]["design"],
         seed=STUDY["seed"],
         method=ESTIMATOR_PLAN["method"],
+        # the reported fits' config (fits.smk's params): the study scores what the build reports
+        fit=study_mod.reported_fit_options(config),
     script:
         "../scripts/study.py"
 

@@ -73,7 +73,8 @@ def estimators_chunk(snakemake):
     calibration = read_calibration(snakemake.input.calibration)
     p = snakemake.params
     log.info("design %s: replicates %s", p.design["name"], p.replicates)
-    records = run_estimator_chunk(calibration, p.design, p.replicates, p.seed, p.method)
+    log.info("reported fits' options: %s", p.fit)
+    records = run_estimator_chunk(calibration, p.design, p.replicates, p.seed, p.method, p.fit)
     write_records(snakemake.output[0], records)
 
 

@@ -144,7 +144,7 @@ def _simulate_run(run: int, p: dict, rng, noise, rows, avalanches, contaminated)
     ``rows``, its avalanches' true values to ``avalanches`` and its contaminated avalanches to
     ``contaminated``; returns the run's truth (packing fraction, poured mass, thicknesses).
     Draws, in order: the packing fraction, the initial thickness, then per avalanche the
-    contamination (when a share is set), the trigger, the stop scatter(s) and the spilled
+    contamination (when a share is set), the trigger, the stop scatter or scatters and the spilled
     fraction.
     """
     law = p["law"]

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..domain import METADATA_FILE
+from ..words import noun_for, plural
 
 
 def add_parser(subparsers) -> None:
@@ -114,8 +115,10 @@ def run(args: argparse.Namespace) -> int:
         if limit.source == INFERRED:
             print(f"note: {limit.note(dataset.id)}")
         if UNKNOWN in ends.index:
+            n_unknown = int(ends[UNKNOWN])
             print(
-                f"warning: {dataset.id}: the end of {ends[UNKNOWN]} run(s) is unknown (no "
+                f"warning: {dataset.id}: the end of {plural(n_unknown, 'run', in_words=False)} "
+                f"{noun_for(n_unknown, 'is', 'are')} unknown (no "
                 "max_tilt_deg in dataset.yaml and none the runs show, or an empty residual "
                 "angle): a layer left at rest at the tilt limit cannot enter the fits as censored"
             )

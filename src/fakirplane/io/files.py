@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..contracts import JSON_DIGITS, Table
 from ..domain import parse_flag
+from ..words import noun_for
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -61,7 +62,9 @@ def table_text(frame: pd.DataFrame, table: Table) -> str:
     """CSV text of a table in its contracted column order and float format, Unix line ends."""
     missing = table.missing(frame.columns)
     if missing:
-        raise ValueError(f"{table.name} table: missing column(s) {', '.join(missing)}")
+        raise ValueError(
+            f"{table.name} table: missing {noun_for(len(missing), 'column')} {', '.join(missing)}"
+        )
     frame = frame[table.ordered(frame.columns)]
     return frame.to_csv(index=False, float_format=table.float_format, lineterminator="\n")
 

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import Problem
+from ..words import plural
 
 # A reading stuck at its largest value for this long at the end, while runs.csv says more
 # flowed, is a balance over its range.
@@ -52,7 +53,8 @@ def check_range(mass, lines, run: pd.Series, path: str, range_g: float | None) -
     return [
         Problem(
             path,
-            f"{len(beyond)} reading(s) beyond {what}, the largest {worst:.6g} g "
+            f"{plural(len(beyond), 'reading', in_words=False)} beyond {what}, "
+            f"the largest {worst:.6g} g "
             f"({_rows_text(lines[beyond])}): a spike or glitch the balance cannot have weighed",
             "delete those rows (a missing reading is better than a wrong one), or check the "
             "balance's range in dataset.yaml",

@@ -18,7 +18,7 @@ import pandas as pd
 
 from ..domain import RUNS_FILE, TRACES_DIR
 from ..errors import Problem
-from ..words import noun_for
+from ..words import noun_for, plural
 from .trace_masses import check_masses, check_range
 
 RUNS_COLUMNS = ("run", "pour_mass_g", "residual_mass_g", "residual_angle_deg")
@@ -89,7 +89,7 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
         problems.append(
             Problem(
                 str(path),
-                f"column(s) named twice: {', '.join(repeated)}",
+                f"{noun_for(len(repeated), 'column')} named twice: {', '.join(repeated)}",
                 "keep one column of each name",
                 line=1,
             )
@@ -105,7 +105,11 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
             fix = "save the file as comma-separated values (',' between columns, '.' decimals)"
         problems.append(
             Problem(
-                str(path), f"missing column(s) {', '.join(missing)} (header: {header})", fix, line=1
+                str(path),
+                f"missing {noun_for(len(missing), 'column')} {', '.join(missing)} "
+                f"(header: {header})",
+                fix,
+                line=1,
             )
         )
         return None, None
@@ -123,7 +127,8 @@ def _read_csv(path: Path, columns: tuple[str, ...], problems: list[Problem], lim
             problems.append(
                 Problem(
                     str(path),
-                    f"{int(bad.sum())} cell(s) not a finite number ({_rows_text(lines[bad])}; "
+                    f"{plural(int(bad.sum()), 'cell', in_words=False)} not a finite number "
+                    f"({_rows_text(lines[bad])}; "
                     f"the first is {what})",
                     "write a plain number with '.' as decimal point in every cell; delete the "
                     "rows of a missing reading",
@@ -260,7 +265,8 @@ def _check_times(t: np.ndarray, lines: np.ndarray, path: str) -> list[Problem]:
         problems.append(
             Problem(
                 path,
-                f"gaps in the recording: {len(gaps)} step(s) longer than {GAP_FACTOR:g} x the "
+                f"gaps in the recording: {plural(len(gaps), 'step', in_words=False)} longer than "
+                f"{GAP_FACTOR:g} x the "
                 f"sampling step of {step:.3g} s, the longest {longest:.3g} s "
                 f"({_rows_text(lines[gaps + 1])})",
                 "record without interruption; an avalanche during a gap cannot be placed",
@@ -336,7 +342,8 @@ def joined_logs(paths: dict[str, Path], run: pd.Series, problems: list[Problem])
         problems.append(
             Problem(
                 balance_path,
-                f"{len(outside)} weighing(s) outside the span of the tilt log "
+                f"{plural(len(outside), 'weighing', in_words=False)} outside the span of "
+                "the tilt log "
                 f"{paths[TILT].name} ({tilt_t[0]:.6g}-{tilt_t[-1]:.6g} s): "
                 f"{_rows_text(balance_lines[outside])}",
                 "record the tilt over the whole run, on the same clock as the balance",

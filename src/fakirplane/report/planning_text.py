@@ -10,6 +10,7 @@ import math
 import textwrap
 
 from ..science.forest.calculator import readable_number
+from ..words import plural
 from .forest_text import result_to_json
 
 __all__ = ["format_text", "result_to_json"]
@@ -66,8 +67,8 @@ def _design_lines(result: dict) -> list[str]:
         )
     lines = [f"Scenario: {d['source']}"] if d.get("source") else []
     lines += [
-        f"Design: {len(d['grain_diameters_mm'])} grain size(s), d_g = {grains} mm; planes: "
-        + "; ".join(planes),
+        f"Design: {plural(len(d['grain_diameters_mm']), 'grain size', in_words=False)}, "
+        f"d_g = {grains} mm; planes: " + "; ".join(planes),
         f"  {len(result['datasets'])} datasets, {d['runs_per_dataset']} runs per dataset{extra}: "
         f"{result['total_runs']:.0f} runs, about {result['expected_avalanches']:.0f} "
         "avalanches to weigh",

@@ -16,6 +16,7 @@ import pandas as pd
 
 from ..contracts import FITS, VALIDATION
 from ..domain import EVENTS_FILE, METADATA_FILE
+from ..words import noun_for
 from .latex import (
     MISSING,
     TexSafe,
@@ -44,7 +45,7 @@ __all__ = [
 def _require_columns(frame: pd.DataFrame, columns: Iterable[str], what: str) -> None:
     missing = [c for c in columns if c not in frame.columns]
     if missing:
-        raise ValueError(f"{what}: missing column(s) {', '.join(missing)}")
+        raise ValueError(f"{what}: missing {noun_for(len(missing), 'column')} {', '.join(missing)}")
 
 
 def _is_blank(x: Any) -> bool:

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ..words import noun_for
+from ..words import noun_for, plural
 from . import law as law_mod
 
 # Degrees of freedom (exact points minus free parameters) below which the residual variance is
@@ -36,10 +36,15 @@ def too_few_points(n_points: int, n_drained: int, n_free: int, curve: str) -> st
     if n_points >= n_free + 1:
         return None
     if n_points == 0:
-        what = "no points" if n_drained == 0 else f"only {n_drained} drained point(s) (h = 0)"
+        what = (
+            "no points"
+            if n_drained == 0
+            else f"only {plural(n_drained, 'drained point', in_words=False)} (h = 0)"
+        )
         return f"the {curve} curve has {what} to fit: no layer thickness with an angle"
     return (
-        f"{n_points} {curve} point(s) cannot fit {n_free} parameter(s) with any uncertainty: at "
+        f"{plural(n_points, f'{curve} point', in_words=False)} cannot fit "
+        f"{plural(n_free, 'parameter', in_words=False)} with any uncertainty: at "
         f"least {n_free + 1} are needed, {n_free + MIN_DOF} for an identified fit"
     )
 
@@ -90,7 +95,7 @@ _ON_BOUND_DEG = 1e-6
 
 
 def parameter_bound_reasons(name: str, value: float, lo: float, hi: float, unit: str, scale):
-    """The bound(s) a parameter sits on, in words ("lambda at its upper bound 1e+06 mm");
+    """The bound or bounds a parameter sits on, in words ("lambda at its upper bound 1e+06 mm");
     ``scale`` turns the internal value into the reported one (exp for log lambda)."""
     reasons = []
     for side, bound in (("lower", lo), ("upper", hi)):

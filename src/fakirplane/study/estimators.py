@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -163,10 +164,14 @@ def run_estimators(
     seed: int,
     method: str = "covariance",
     contamination: bool = True,
+    fit: Mapping | None = None,
 ) -> pd.DataFrame:
     """Simulate one replicate of a design and analyse it as the workflow does: its records
     (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method;
-    ``contamination``: False, the likelihood without its mixture (how it was chosen)."""
+    ``contamination``: False, the likelihood without its mixture (how it was chosen); ``fit``:
+    the reported fits' options of the workflow config (``plan.reported_fit_options``: law,
+    packing sd, run effects, mass-balance limits), ``analysis.reported``'s defaults where
+    absent."""
     from .. import analysis
     from ..domain import catalog_of
     from ..science.collapse.weighted_line import collapse_points, collapse_summary
@@ -204,6 +209,7 @@ def run_estimators(
             compare_laws=False,
             influence=False,
             contamination=contamination,
+            **dict(fit or {}),
         )
         seconds = time.perf_counter() - started
         add(
@@ -225,8 +231,10 @@ def run_estimators(
     return frame
 
 
-def run_estimator_chunk(calibration, design, replicates, seed, method) -> pd.DataFrame:
-    frames = [run_estimators(calibration, design, r, seed, method=method) for r in replicates]
+def run_estimator_chunk(calibration, design, replicates, seed, method, fit=None) -> pd.DataFrame:
+    frames = [
+        run_estimators(calibration, design, r, seed, method=method, fit=fit) for r in replicates
+    ]
     if not frames:
         return pd.DataFrame(columns=list(STUDY_RECORDS.columns))
     return pd.concat(frames, ignore_index=True)

@@ -423,7 +423,8 @@ def _plane_problem(design, d, ri: RunInformation, curve, bottom) -> str | None:
     points = ri.points_per_run[curve] * d["runs"]
     if points < n_params + MIN_DOF:
         return (
-            f"about {points:.1f} {curve} points expected from {d['runs']} run(s), fewer than "
+            f"about {points:.1f} {curve} points expected from "
+            f"{plural(d['runs'], 'run', in_words=False)}, fewer than "
             f"the {plural(n_params, 'parameter', in_words=False)} + {MIN_DOF} degrees of "
             "freedom a fit needs: too few runs"
         )

@@ -10,6 +10,7 @@ import yaml
 
 from ..errors import InputError, Problem
 from ..resources import safe_load
+from ..words import noun_for
 
 SETTING_OPTION = {"covariance": None, "profile": None, "bootstrap": "n_boot", "emcee": "steps"}
 
@@ -287,7 +288,7 @@ def study_plan(config: dict | None, source: str = "config.yaml (study)") -> list
             if unknown:
                 bad(
                     "methods",
-                    f"{method}: unknown key(s) {sorted(unknown)}",
+                    f"{method}: unknown {noun_for(len(unknown), 'key')} {sorted(unknown)}",
                     "use setting, n_replicates, chunk_size",
                 )
                 continue
@@ -350,3 +351,18 @@ def default_method(uncertainty: dict | None) -> tuple[str, int | None]:
     u = uncertainty or {}
     method = u.get("method", "covariance")
     return method, {"bootstrap": u.get("n_boot"), "emcee": u.get("emcee_steps")}.get(method)
+
+
+def reported_fit_options(config: dict) -> dict:
+    """The options the build's reported fits take from the workflow config (validated, defaults
+    filled by its schema), as ``analysis.reported`` takes them: the law, the likelihood's
+    packing sd and run effects, and the mass-balance limits (workflow/rules/fits.smk's params).
+    The least-squares fits' interval method is the study's own (study.estimators.method)."""
+    likelihood, balance = config["likelihood"], config["mass_balance"]
+    return {
+        "law": config["law"],
+        "packing_sd": likelihood["packing_fraction_sd"],
+        "run_effects": likelihood["run_effects"],
+        "warn_fraction": balance["warn_fraction"],
+        "error_fraction": balance["error_fraction"],
+    }

@@ -4,5 +4,5 @@ failing:
 - tr
 fragments:
 - run_1.csv, line 1
-- missing column(s) mass_g
+- missing column mass_g
 - grams, not kilograms

@@ -4,6 +4,6 @@ failing:
 - tr
 fragments:
 - run_1_balance.csv
-- 10 weighing(s) outside the span of the tilt log run_1_tilt.csv (5-30 s)
+- 10 weighings outside the span of the tilt log run_1_tilt.csv (5-30 s)
 - lines 2, 3, 4, 5, 6 and 5 more
 - on the same clock as the balance

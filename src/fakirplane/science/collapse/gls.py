@@ -41,6 +41,7 @@ import numpy as np
 from scipy import optimize
 
 from ...domain import MIN_PLANES_FOR_SCATTER
+from ...words import plural
 from ..stats import Z95, t_quantile
 
 STRUCTURES = ("independent", "shared", "correlated")
@@ -502,7 +503,8 @@ def _plane_influence(main, x, y, cov, rows, structure, interval) -> dict:
 def _ci_note(fit: dict) -> str:
     if not fit.get("scatter_estimated", True):
         return (
-            f"GLS with the first stage's covariance alone: {fit['n_planes']} plane(s), fewer than "
+            f"GLS with the first stage's covariance alone: "
+            f"{plural(fit['n_planes'], 'plane', in_words=False)}, fewer than "
             f"{MIN_PLANES_FOR_SCATTER}, cannot tell their scatter about the line, which is taken "
             "as 0 (the interval holds only if the planes lie on the line); normal"
         )

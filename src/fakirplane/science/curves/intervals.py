@@ -26,6 +26,7 @@ import warnings
 import numpy as np
 from scipy import optimize
 
+from ...words import plural
 from ..stats import CI_LEVEL, Z95, exp_or_nan, f_quantile, t_quantile
 from . import batch_fit
 from .least_squares import (
@@ -87,7 +88,10 @@ def ci_bootstrap(res, data: CurveData, runs, free, seed, n_boot):
     groups = [np.flatnonzero(inverse == i) for i in range(labels.size)]
     n_units = len(groups)
     if n_units < 3:
-        reasons.append(f"only {n_units} run(s): a run bootstrap cannot estimate the spread")
+        reasons.append(
+            f"only {plural(n_units, 'run', in_words=False)}: "
+            "a run bootstrap cannot estimate the spread"
+        )
         nan = {k: math.nan for k in free}
         center = {k: res.params[k].value for k in INTERNAL.values()}
         return _ci_from_center_sd(center, nan, math.nan, free), reasons, {"n_boot": n_boot}
@@ -186,7 +190,11 @@ def ci_profile(data: CurveData, res, free, dof):
         ci[name] = (lo, hi)
     if any(math.isnan(v) for name in PARAMS if INTERNAL[name] in free for v in ci[name]):
         reasons.append("the profile likelihood does not reach the 95% level on both sides")
-    return ci, reasons, {"profile": f"F-test, {len(free)} free parameter(s)"}
+    return (
+        ci,
+        reasons,
+        {"profile": f"F-test, {plural(len(free), 'free parameter', in_words=False)}"},
+    )
 
 
 def ci_emcee(data: CurveData, res, free, seed, steps, nwalkers, burn, sigma_floor=0.0):
