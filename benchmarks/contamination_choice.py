@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
+
+from fakirplane.resources import safe_load
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
@@ -84,10 +85,10 @@ def main() -> None:
     parser.add_argument("--designs", nargs="+", required=True)
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    config = safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     study = config["study"]
     designs = resolve_designs(study["designs"])
-    calibration = yaml.safe_load((REPO / study["calibration"]).read_text(encoding="utf-8"))
+    calibration = safe_load((REPO / study["calibration"]).read_text(encoding="utf-8"))
     announce(args.replicates * len(args.designs), "replicate", SECONDS_PER_REPLICATE)
     frames = [
         records(calibration, designs[name], range(args.replicates), study["seed"])

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
+from fakirplane.resources import safe_load
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
@@ -36,7 +36,7 @@ def fits_stage():
     from fakirplane.analysis import fit_series
     from fakirplane.io.logs import discover, load_dataset
 
-    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    config = safe_load((ROOT / "config/config.yaml").read_text())
     catalog = discover(str(ROOT / config["raw_data"]))
     u = config["uncertainty"]
     options = dict(method=u["method"], seed=u["seed"], n_boot=u["n_boot"], steps=u["emcee_steps"])

@@ -14,9 +14,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import yaml
-
 from fakirplane.parallel import announce, progress_bar, row_done
+from fakirplane.resources import safe_load
 from fakirplane.study.detection import (
     bench_runs,
     detection_scores,
@@ -37,7 +36,7 @@ def main() -> None:
     parser.add_argument("--set", nargs="*", default=[], help="episode setting=value")
     args = parser.parse_args()
     overrides = {k: float(v) for k, v in (x.split("=") for x in args.set)}
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    config = safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     conditions = trace_conditions(config["study"]["traces"])
     runs = bench_runs(REPO / "config/bench/paper.yaml", only=set(args.datasets))
     print(

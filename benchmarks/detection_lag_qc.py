@@ -14,9 +14,9 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from fakirplane.parallel import announce, progress_bar, row_done
+from fakirplane.resources import safe_load
 from fakirplane.study.detection import bench_runs, trace_conditions, traces_condition
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,7 +37,7 @@ def main() -> None:
     parser.add_argument("--conditions", nargs="+", default=None, help="names; default: all")
     parser.add_argument("--lags", nargs="+", default=list(LAGS), choices=LAGS)
     args = parser.parse_args()
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    config = safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     conditions = trace_conditions(config["study"]["traces"])
     runs = bench_runs(REPO / "config/bench/paper.yaml", only=set(args.datasets))
     family = {

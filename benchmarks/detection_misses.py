@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from fakirplane.bench.files import trace_metadata
 from fakirplane.bench.traces import resolve_trace_options, simulate_traces
+from fakirplane.resources import safe_load
 from fakirplane.science.detection import episodes as ep
 from fakirplane.science.detection.choice import detection_of
 from fakirplane.science.detection.detector import _running_median, noise_sd
@@ -159,7 +159,7 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="folder for the per-event CSVs")
     args = parser.parse_args()
     overrides = {k: float(v) for k, v in (x.split("=") for x in args.set)}
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
+    config = safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))
     conditions = trace_conditions(config["study"]["traces"])
     only = set(args.datasets) if args.datasets else None
     runs = bench_runs(REPO / "config/bench/paper.yaml", only=only)

@@ -20,10 +20,10 @@ import sys
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from fakirplane.io.files import write_text
 from fakirplane.parallel import announce, progress_bar
+from fakirplane.resources import safe_load
 from fakirplane.science.stats import coverage_interval
 from fakirplane.study.designs import resolve_design
 from fakirplane.study.estimators import REPORTED, REPORTED_SETTING, run_estimators
@@ -67,7 +67,7 @@ def designs() -> dict[str, dict]:
 
 
 def main(n_replicates: int) -> None:
-    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text(encoding="utf-8"))
+    calibration = safe_load((ROOT / "config/bench/paper.yaml").read_text(encoding="utf-8"))
     rows = []
     all_designs = designs()
     total = n_replicates * len(all_designs)

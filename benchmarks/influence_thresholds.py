@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from fakirplane.parallel import announce, progress_bar
+from fakirplane.resources import safe_load
 
 ROOT = Path(__file__).resolve().parents[1]
 CANDIDATES_SD = (1.5, 2.0, 2.5, 3.0)
@@ -64,7 +64,7 @@ def replicate_planes(seed: int):
     from fakirplane.science.thickness.weighings import thickness_points
     from fakirplane.study import replicates
 
-    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
+    calibration = safe_load((ROOT / "config/bench/paper.yaml").read_text())
     truth = replicates.replicate_truth(calibration, 3, seed)
     datasets, _ = replicates.simulate_replicate(truth)
     return [

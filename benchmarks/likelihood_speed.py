@@ -43,11 +43,10 @@ def fitted_priors(tmp: Path) -> Path:
     built = ROOT / "results/priors.json"
     if built.is_file():
         return built
-    import yaml
-
+    from fakirplane.resources import safe_load
     from fakirplane.study.design import fitted_of_calibration
 
-    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
+    calibration = safe_load((ROOT / "config/bench/paper.yaml").read_text())
     path = tmp / "priors.json"
     path.write_text(json.dumps(fitted_of_calibration(calibration, 5.5, 0.013)))
     return path
@@ -55,14 +54,13 @@ def fitted_priors(tmp: Path) -> Path:
 
 def bundled_planes():
     """The likelihood's inputs of every bundled series, read as the workflow reads them."""
-    import yaml
-
     from fakirplane import analysis
     from fakirplane.io.logs import discover, load_dataset
+    from fakirplane.resources import safe_load
     from fakirplane.science.likelihood.censoring import run_ends, with_run_ends
     from fakirplane.science.thickness.weighings import mass_balance, thickness_points
 
-    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    config = safe_load((ROOT / "config/config.yaml").read_text())
     catalog = discover(str(ROOT / config["raw_data"]))
     out = []
     for series in catalog.series:
@@ -93,13 +91,12 @@ def time_likelihood(repeats: int) -> tuple[list[float], float]:
 
 
 def time_replicate(repeats: int, priors: Path) -> list[float]:
-    import yaml
-
     from fakirplane import bench
+    from fakirplane.resources import safe_load
     from fakirplane.study.design import check_design
     from fakirplane.study.design_check import check_replicate
 
-    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    config = safe_load((ROOT / "config/config.yaml").read_text())
     scenario = dict(config["planning"]["scenarios"]["paper"])
     design = check_design(scenario, bench.DEFAULTS, json.loads(priors.read_text()))
     check_replicate(design, 0, 1)  # imports and caches out of the timing

@@ -63,13 +63,14 @@ BYTECODE = {"PYTHONDONTWRITEBYTECODE": ""}
 ONE_PROCESS_SCRIPT = textwrap.dedent(
     """
     import sys, time
-    import yaml
+    from pathlib import Path
     from fakirplane import analysis
     from fakirplane.io.logs import discover, load_dataset
+    from fakirplane.resources import safe_load
     from fakirplane.science.thickness.weighings import thickness_points
 
     started = time.perf_counter()
-    config = yaml.safe_load(open("config/config.yaml"))
+    config = safe_load(Path("config/config.yaml").read_text(encoding="utf-8"))
     catalog = discover(config["raw_data"])
     points = {d: thickness_points(load_dataset(e.folder)) for d, e in catalog.entries.items()}
     fits, summary = analysis.two_stage(
@@ -122,11 +123,12 @@ def add_dataset(work: Path) -> str:
     """Write one new bench dataset (a grain size not in the bundled set, no nails)."""
     code = textwrap.dedent(
         """
-        import sys, yaml
+        import sys
         from pathlib import Path
         from fakirplane import bench
+        from fakirplane.resources import safe_load
         work = Path(sys.argv[1])
-        paper = yaml.safe_load((work / "config/bench/paper.yaml").read_text())
+        paper = safe_load((work / "config/bench/paper.yaml").read_text())
         grain = {
             "grain_diameter_mm": 0.6,
             "start": {"theta1_deg": 24.0, "theta2_deg": 50.0, "lambda_mm": 0.6},

@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
+from fakirplane.resources import safe_load
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANES = [{"nail_diameter_mm": 2.0, "nail_spacing_mm": s} for s in (14.1421, 7.0711)]
@@ -53,7 +53,7 @@ def joint_fit() -> tuple[dict, str]:
         return json.loads(path.read_text()), str(path.relative_to(ROOT))
     from fakirplane.study.design import fitted_of_calibration
 
-    calibration = yaml.safe_load((ROOT / "config/bench/paper.yaml").read_text())
+    calibration = safe_load((ROOT / "config/bench/paper.yaml").read_text())
     return fitted_of_calibration(calibration, 5.5, 0.013), "config/bench/paper.yaml"
 
 

@@ -40,6 +40,8 @@ from pathlib import Path
 
 import yaml
 
+from fakirplane.resources import safe_load
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 from conftest import copy_repo, snakemake_cmd  # noqa: E402
@@ -78,7 +80,7 @@ def prepare(dest: Path) -> Path:
             handle.write('\ninclude: "rules/study.smk"\n')
     # Only the covariance method: --config would merge into the configured list of methods.
     config_file = work / "config" / "config.yaml"
-    config = yaml.safe_load(config_file.read_text())
+    config = safe_load(config_file.read_text())
     config.setdefault("study", {})["methods"] = {"covariance": [None]}
     config_file.write_text(yaml.safe_dump(config, sort_keys=False))
     return work

@@ -47,11 +47,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 from scipy import special
 
 from fakirplane.bench import simulate
 from fakirplane.parallel import progress_bar
+from fakirplane.resources import safe_load
 from fakirplane.science.likelihood import series as likelihood_series
 from fakirplane.science.likelihood import terms as likelihood_terms
 from fakirplane.science.likelihood.censoring import run_ends
@@ -427,8 +427,8 @@ def main() -> None:
             f"unknown {noun_for(len(unknown), 'arm')} {', '.join(unknown)}; known: "
             f"{', '.join([*SAME_LOGS, *BENCH, *PAIRED])}"
         )
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text())
-    calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
+    config = safe_load((REPO / "config/config.yaml").read_text())
+    calibration = safe_load((REPO / config["study"]["calibration"]).read_text())
     design = resolve_designs(config["study"]["designs"])[args.design]
     seed = config["study"]["seed"]
     if args.tally:

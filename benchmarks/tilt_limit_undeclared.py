@@ -17,9 +17,9 @@ import math
 from pathlib import Path
 
 import pandas as pd
-import yaml
 
 from fakirplane.parallel import progress_bar
+from fakirplane.resources import safe_load
 from fakirplane.science.likelihood import censoring
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.estimators import REPORTED_SETTING, run_estimators, score_estimators
@@ -45,8 +45,8 @@ def main() -> None:
     parser.add_argument("--replicates", type=int, default=100)
     parser.add_argument("--out", type=Path, default=None, help="write the records here")
     args = parser.parse_args()
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text())
-    calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
+    config = safe_load((REPO / "config/config.yaml").read_text())
+    calibration = safe_load((REPO / config["study"]["calibration"]).read_text())
     designs = resolve_designs(config["study"]["designs"])
     seed, method = config["study"]["seed"], config["study"]["estimators"]["method"]
     frames = []

@@ -139,3 +139,51 @@ def test_no_module_writes_a_plural_by_hand():
         for m in HAND_MADE_PLURAL.finditer(source)
     ]
     assert len(sources) > 100 and not found, found
+
+
+# A plural hedged in a text: "3 run(s)", "missing column(s)" (a count's noun is the count
+# rule's, words.plural or words.noun_for). Only string literals are searched: code such as
+# np.isfinite(s) is no text.
+HEDGED_PLURAL = re.compile(r"[A-Za-z]\(s\)")
+
+
+def _string_literals(path: Path):
+    import tokenize
+
+    with tokenize.open(path) as handle:
+        for token in tokenize.generate_tokens(handle.readline):
+            if token.type == tokenize.STRING:
+                yield token
+
+
+def test_no_text_hedges_a_plural():
+    assert HEDGED_PLURAL.search('f"only {n} run(s): too few"')
+    assert not HEDGED_PLURAL.search('"time per dataset (s)"')
+    sources = [
+        *(REPO / "src").rglob("*.py"),
+        *(REPO / "workflow/scripts").glob("*.py"),
+        *(REPO / "benchmarks").glob("*.py"),
+    ]
+    found = [
+        f"{path.relative_to(REPO)}:{token.start[0]}"
+        for path in sources
+        for token in _string_literals(path)
+        if HEDGED_PLURAL.search(token.string)
+    ]
+    assert len(sources) > 100 and not found, found
+
+
+# YAML is read by resources.safe_load (libyaml where it is built, a plain str for Snakemake's
+# AnnotatedString): the scripts and benchmarks read it as the package does.
+DIRECT_YAML_LOAD = re.compile(r"\byaml\.(safe_load|load|full_load|unsafe_load)\(")
+
+
+def test_scripts_and_benchmarks_read_yaml_with_the_package_loader():
+    sources = [*(REPO / "workflow/scripts").glob("*.py"), *(REPO / "benchmarks").glob("*.py")]
+    found = [
+        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
+        for path in sources
+        for source in [path.read_text(encoding="utf-8")]
+        for m in DIRECT_YAML_LOAD.finditer(source)
+    ]
+    assert len(sources) > 20 and not found, found
