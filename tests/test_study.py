@@ -386,3 +386,35 @@ def test_study_settings_given_as_snakemake_annotated_strings_are_read_back_as_ya
     settings = study_config({"estimators": {"chunk_size": AnnotatedString("7")}, "bench": path})
     assert settings["estimators"]["chunk_size"] == 7
     assert settings["bench"] == "/somewhere/config/bench/paper.yaml"
+
+
+def test_an_estimator_chunk_scores_the_configured_run_effects():
+    # The study scores what the build reports: the config's likelihood options reach the chunk.
+    from fakirplane.study.designs import resolve_design
+    from fakirplane.study.estimators import REPORTED, run_estimator_chunk
+    from fakirplane.study.plan import reported_fit_options
+
+    config = yaml.safe_load(
+        (Path(__file__).resolve().parent.parent / "config/config.yaml").read_text()
+    )
+    joint_config = {**config, "likelihood": {**config["likelihood"], "run_effects": "joint_mode"}}
+    laplace, joint = reported_fit_options(config), reported_fit_options(joint_config)
+    assert laplace["run_effects"] == "laplace" and joint["run_effects"] == "joint_mode"
+    assert {k: v for k, v in joint.items() if k != "run_effects"} == {
+        k: v for k, v in laplace.items() if k != "run_effects"
+    }
+    design = resolve_design("small", config["study"]["designs"]["small"])
+    columns = [c for c in STUDY_RECORDS.columns if c != "seconds"]
+
+    def chunk(fit):
+        return run_estimator_chunk(CALIBRATION, design, [0], 20120314, "covariance", fit=fit)
+
+    by_config, by_default, by_joint = chunk(laplace), chunk(None), chunk(joint)
+    # the config's default is the study's former analysis, to the last digit
+    pd.testing.assert_frame_equal(by_config[columns], by_default[columns])
+    assert (by_joint["error"] == "").all() and len(by_joint) == len(by_config)
+    reported = by_config["estimator"] == REPORTED
+    # the likelihood's numbers move with the run effects; the paper's two-stage fits do not
+    moved = (by_joint["estimate"] - by_config["estimate"]).abs()
+    assert moved[reported].max() > 1e-6
+    assert moved[~reported].max() == 0.0
