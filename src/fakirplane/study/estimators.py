@@ -1,7 +1,8 @@
 """The estimators of every number a reader sees, scored on bench replicates of several designs.
 
 Each replicate of a design (``designs``; its truth drawn by ``replicates.replicate_truth``) is
-simulated and analysed as the workflow analyses logs (``analysis.reported``): each series'
+simulated and analysed as the workflow analyses logs (``analysis.reported``, with the workflow
+config's law, likelihood and mass-balance options: ``plan.reported_fit_options``): each series'
 likelihood, with the paper's least-squares fits beside it, then the collapse.  Scored against
 the truth, per design:
 
