@@ -166,6 +166,7 @@ rule detection_condition:
         runtime=10,
     params:
         condition=lambda w: TRACE_CONDITIONS[w.condition],
+        fit=study_mod.reported_fit_options(config),
     script:
         "../scripts/study.py"
 

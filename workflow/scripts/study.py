@@ -91,8 +91,9 @@ def detection_condition(snakemake):
     name = snakemake.wildcards.condition
     runs = detection.bench_runs(snakemake.input.calibration)
     log.info("%s: %d datasets, the event tables' fits first", name, len(runs))
-    reference = detection.reported_fits(detection.event_table_datasets(runs))
-    row = detection.condition_row(name, snakemake.params.condition, runs, reference)
+    fit = snakemake.params.fit
+    reference = detection.reported_fits(detection.event_table_datasets(runs), fit=fit)
+    row = detection.condition_row(name, snakemake.params.condition, runs, reference, fit=fit)
     write_table(snakemake.output[0], detection.trade_table([row]), contracts.DETECTION_TRADE)
 
 

@@ -123,15 +123,24 @@ def bench_runs(calibration_path, only=None) -> list[tuple]:
     return out
 
 
-def reported_fits(datasets: dict, seed: int = 2012) -> tuple[pd.DataFrame, dict]:
+def reported_fits(
+    datasets: dict, seed: int = 2012, fit: dict | None = None
+) -> tuple[pd.DataFrame, dict]:
     """The reported analysis (the likelihood's fits and the collapse) of in-memory datasets:
-    (fits table, collapse summary)."""
+    (fits table, collapse summary); ``fit``: the workflow config's options of the reported fits
+    (``plan.reported_fit_options``), ``analysis.reported``'s defaults where absent."""
     from .. import analysis
     from ..domain import catalog_of
 
     catalog = catalog_of(datasets.values())
     table, summary, _ = analysis.reported(
-        catalog, datasets, method="covariance", seed=seed, compare_laws=False, influence=False
+        catalog,
+        datasets,
+        method="covariance",
+        seed=seed,
+        compare_laws=False,
+        influence=False,
+        **dict(fit or {}),
     )
     return table, summary
 
@@ -265,8 +274,11 @@ def downstream_effect(reference: tuple, traces: tuple) -> dict:
     return out
 
 
-def condition_row(name: str, condition: dict, runs: list[tuple], reference: tuple) -> dict:
-    """One condition of the trade: its detection scores, cost and downstream effect."""
+def condition_row(
+    name: str, condition: dict, runs: list[tuple], reference: tuple, fit: dict | None = None
+) -> dict:
+    """One condition of the trade: its detection scores, cost and downstream effect (its fits
+    with the reported fits' options ``fit``, as ``reported_fits``)."""
     datasets, matched, seconds, own = traces_condition(
         runs,
         condition.get("traces"),
@@ -275,10 +287,12 @@ def condition_row(name: str, condition: dict, runs: list[tuple], reference: tupl
         condition.get("family"),
     )
     scores = detection_scores(matched)
-    fits = reported_fits(datasets)
+    fits = reported_fits(datasets, fit=fit)
     effect = downstream_effect(reference, fits)
     # The perfect-detection control's datasets are its own reference: fitted once.
-    against_own = downstream_effect(fits if condition.get("perfect") else reported_fits(own), fits)
+    against_own = downstream_effect(
+        fits if condition.get("perfect") else reported_fits(own, fit=fit), fits
+    )
     own_columns = {
         "theta1_shift_own_max": against_own["theta1_shift_max"],
         "theta2_shift_own_max": against_own["theta2_shift_max"],
