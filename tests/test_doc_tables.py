@@ -10,6 +10,7 @@ import pytest
 from conftest import REPO
 
 from fakirplane.report import doc_tables
+from fakirplane.words import number_word
 
 
 def test_every_document_quotes_the_committed_study_tables():
@@ -84,3 +85,124 @@ def test_an_unknown_block_is_named():
         doc_tables.regenerated(
             "<!-- generated: guess -->\nx\n<!-- end generated: guess -->\n", REPO
         )
+
+
+# ------------------------------------------------------------------ numbers quoted in the prose
+
+# The prose of docs/uncertainty.md reads numbers off the study tables; each quote below is its
+# sentence with the numbers left out, filled from the committed CSVs as the text writes them.
+# A study run again that moves a number fails here until its sentence is read again.
+
+
+def _f(digits):
+    return lambda x: f"{float(x):.{digits}f}".replace("-", "−")
+
+
+def _short(x) -> str:
+    """0.940 -> 0.94, 0.985 -> 0.985 (the prose's ranges drop trailing zeros)."""
+    return f"{float(x):.3f}".rstrip("0").rstrip(".")
+
+
+def _signed(digits):
+    return lambda x: f"{float(x):+.{digits}f}".replace("-", "−")
+
+
+@pytest.fixture(scope="module")
+def study():
+    benchmarks = REPO / doc_tables.BENCHMARKS
+    speed = pd.read_csv(benchmarks / "speed_accuracy.csv")
+    estimators = pd.read_csv(benchmarks / "collapse_estimators.csv")
+    estimators["curve"] = estimators["curve"].fillna("")
+
+    def method(name, setting, parameter, column="coverage95"):
+        rows = speed[
+            (speed["method"] == name)
+            & (speed["setting"] == setting)
+            & (speed["parameter"] == parameter)
+        ]
+        (value,) = rows[column]
+        return value
+
+    def estimator(design, est, setting, parameter="collapse_slope", column="coverage95", curve=""):
+        e = estimators
+        rows = e[
+            (e["design"] == design)
+            & (e["estimator"] == est)
+            & (e["setting"] == setting)
+            & (e["parameter"] == parameter)
+            & (e["curve"] == curve)
+        ]
+        (value,) = rows[column]
+        return value
+
+    return speed, estimators, method, estimator
+
+
+def _quotes(study) -> list[str]:
+    speed, e, method, estimator = study
+    f2, f3 = _f(2), _f(3)
+    slope = e[e["parameter"] == "collapse_slope"]
+    reported = slope[slope["reported"].astype(bool)]
+    two_stage = slope[slope["estimator"] == "two_stage"]
+    on_line = reported[reported["efficiency_crlb_mse"].notna()]
+    paper_on_line = two_stage[two_stage["efficiency_crlb_mse"].notna()]
+    theta2_paper = e[(e["estimator"] == "two_stage") & (e["parameter"] == "theta2_deg")]
+    theta2_ours = e[(e["estimator"] == "likelihood") & (e["parameter"] == "theta2_deg")]
+    shared = slope[(slope["setting"] == "shared/hksj") & slope["design"].str.startswith("bundled")]
+    packing = e[(e["design"] == "small_unstated_sd") & (e["parameter"] == "packing_rel_sd")]
+    (packing,) = packing.to_dict("records")
+    hksj = "likelihood", "correlated/hksj"
+    # the facts the sentences state in words
+    assert (theta2_paper["bias"] < 0).all()  # "biased low on every one"
+    assert (reported["bias"].abs() < 2 * reported["bias_se"]).all()  # "below 2 se"
+    p, paper = ("profile", "none"), ("two_stage", "none")
+    slope_coverage = speed.loc[speed["parameter"] == "collapse_slope", "coverage95"]
+    assert (slope_coverage > 0.95).all()  # "over-covered by every method"
+    return [
+        f"Profile, the default, covers θ1 ({f3(method(*p, 'theta1_deg'))}) but θ2 only "
+        f"{f3(method(*p, 'theta2_deg'))} [{f3(method(*p, 'theta2_deg', 'coverage95_lo'))}, "
+        f"{f3(method(*p, 'theta2_deg', 'coverage95_hi'))}] and λ {f3(method(*p, 'lambda_mm'))}",
+        f"(θ2 {f3(method('covariance', 'none', 'theta2_deg'))} and "
+        f"{f3(method('bootstrap', 'n_boot=100', 'theta2_deg'))})",
+        f"biased low on every one ({f2(theta2_paper['bias'].max())}° to "
+        f"{f2(theta2_paper['bias'].min())}°), while the likelihood's covers "
+        f"{f2(theta2_ours['coverage95'].min())}–{f2(theta2_ours['coverage95'].max())}",
+        "The collapse slope is over-covered ("
+        + " to ".join(f2(x) for x in slope_coverage.agg(["min", "max"]))
+        + ") by every method",
+        f"covers {f3(estimator('small_shared', 'likelihood', 'independent/wald'))} where they "
+        f"share one offset, and the paper's line {f3(estimator('small_shared', *paper))}",
+        f"with a normal interval that reaches "
+        f"{f3(estimator('small_shared', 'likelihood', 'correlated/wald'))}",
+        f"`collapse.interval: hksj`) {f3(estimator('small_shared', *hksj))}.",
+        "the independent variant covers "
+        f"{f3(estimator('bundled', 'likelihood', 'independent/wald'))}",
+        f"HKSJ interval covers {_short(reported['coverage95'].min())}–"
+        f"{_short(reported['coverage95'].max())} on all {number_word(reported['design'].nunique())}"
+        f" designs, its sd is {f2(reported['sd_over_spread'].min())}–"
+        f"{f2(reported['sd_over_spread'].max())} of the spread",
+        f"reaches {_short(estimator('small_shared', 'likelihood', 'correlated/profile'))} on "
+        "`small_shared`",
+        f"its HKSJ sd is {_f(1)(shared['sd_over_spread'].min())}–"
+        f"{_f(1)(shared['sd_over_spread'].max())} times the spread",
+        f"its relative sd is off by {_signed(4)(packing['bias'])} ± {_f(4)(packing['bias_se'])} "
+        f"and its interval covers {f3(packing['coverage95'])} [{f2(packing['coverage95_lo'])}, "
+        f"{f2(packing['coverage95_hi'])}] of the {packing['n_estimates']} series",
+        f"CRLB²/MSE is {f2(on_line['efficiency_crlb_mse'].min())}–"
+        f"{f2(on_line['efficiency_crlb_mse'].max())}",
+        f"against {f2(paper_on_line['efficiency_crlb_mse'].min())}–"
+        f"{f2(paper_on_line['efficiency_crlb_mse'].max())} for the paper's procedure",
+        f"below 2 se on every design ({_signed(3)(reported['bias'].min())} to "
+        f"{_signed(3)(reported['bias'].max())})",
+        f"the slope covers {f3(estimator('bundled_independent_conditioned', *hksj))} with it and "
+        f"{f3(estimator('bundled_independent', *hksj))} without, the bottom plane's starting θ1 "
+        f"{f3(estimator('bundled_independent_conditioned', *hksj, 'theta1_deg', curve='start'))}"
+        f" and {f3(estimator('bundled_independent', *hksj, 'theta1_deg', curve='start'))}",
+    ]
+
+
+def test_the_numbers_the_prose_quotes_are_the_committed_tables(study):
+    text = " ".join((REPO / "docs/uncertainty.md").read_text(encoding="utf-8").split())
+    quotes = _quotes(study)
+    missing = [q for q in quotes if q not in text]
+    assert len(quotes) == 16 and not missing, missing
