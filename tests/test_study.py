@@ -418,3 +418,27 @@ def test_an_estimator_chunk_scores_the_configured_run_effects():
     moved = (by_joint["estimate"] - by_config["estimate"]).abs()
     assert moved[reported].max() > 1e-6
     assert moved[~reported].max() == 0.0
+
+
+def test_the_study_takes_every_config_option_the_reported_fits_take():
+    # workflow/rules/fits.smk's params read from config, each to a path of keys; the study's
+    # chunks must take each of them to the same keyword (the least-squares interval method aside:
+    # the study sets its own, study.estimators.method)
+    import re
+
+    from fakirplane.study.plan import reported_fit_options
+
+    rules = (Path(__file__).resolve().parent.parent / "workflow/rules/fits.smk").read_text()
+    params = {
+        name: re.findall(r'\["(\w+)"\]', path)
+        for name, path in re.findall(r"^\s+(\w+)=config((?:\[\"\w+\"\])+),\s*$", rules, re.M)
+    }
+    assert {"law", "run_effects", "packing_sd"} <= set(params)
+    config = {}
+    for name, path in params.items():  # a value of its own at each path: no two can be mixed up
+        node = config
+        for key in path[:-1]:
+            node = node.setdefault(key, {})
+        node[path[-1]] = f"value of {name}"
+    options = {name: f"value of {name}" for name in params if name != "uncertainty"}
+    assert reported_fit_options(config) == options
