@@ -149,6 +149,60 @@ def collapse_slope_coverage(table: pd.DataFrame) -> str:
     return _markdown(header, rows)
 
 
+# The designs whose per-plane coverage the documents show (every design is in the CSV).
+PER_PLANE_DESIGNS = ("bundled", "small", "small_4runs", "small_heavy_tails", "tilt_limit")
+_PER_PLANE = [
+    (parameter, curve)
+    for parameter in ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_fakir_deg")
+    for curve in ("start", "stop")
+]
+
+
+def per_plane_coverage(table: pd.DataFrame) -> str:
+    """Per design of ``PER_PLANE_DESIGNS``: the coverage of each per-plane parameter by the
+    likelihood (reported) and by the paper's fits, with theta2's biases (deg)."""
+    table = table.assign(curve=table["curve"].fillna("").astype(str))
+    rows = []
+    for design in [d for d in PER_PLANE_DESIGNS if d in set(table["design"])]:
+        g = table[table["design"] == design]
+        ours = g[g["reported"].astype(bool)].set_index(["parameter", "curve"])
+        paper = g[g["estimator"] == "two_stage"].set_index(["parameter", "curve"])
+        cells = []
+        for key in _PER_PLANE:
+            cell = f"{float(ours.loc[key, 'coverage95']):.3f} / "
+            cell += f"{float(paper.loc[key, 'coverage95']):.3f}"
+            if key[0] == "theta2_deg":
+                cell += (
+                    f" ({_signed(float(ours.loc[key, 'bias']), 2)} / "
+                    f"{_signed(float(paper.loc[key, 'bias']), 2)})"
+                )
+            cells.append(cell)
+        rows.append([design, *cells])
+    header = ["design", "θ1 start", "θ1 stop", "θ2 start (bias)", "θ2 stop (bias)"]
+    header += ["λ start", "λ stop", "θ1(Δ) start", "θ1(Δ) stop"]
+    return _markdown(header, rows)
+
+
+def few_planes_coverage(table: pd.DataFrame) -> str:
+    """Per design of one or two fakir planes: the planes' true scatter, the replicates whose
+    interval held the slope, and the coverage with its exact interval
+    (results/benchmarks/few_planes_coverage.csv)."""
+    rows = []
+    for _, r in table.iterrows():
+        tau = "0 (on the line)" if float(r["tau"]) == 0 else f"{float(r['tau']):g}"
+        rows.append(
+            [
+                str(int(r["n_fakir_planes"])),
+                tau,
+                f"{int(r['n_covered'])} / {int(r['n_replicates'])}",
+                f"{float(r['coverage95']):.3f} [{float(r['coverage95_lo']):.3f}, "
+                f"{float(r['coverage95_hi']):.3f}]",
+            ]
+        )
+    header = ["fakir planes", "planes' true scatter τ", "covered"]
+    return _markdown(header + ["coverage of the 95 % interval"], rows)
+
+
 # ---------------------------------------------------------------------------------- detection
 
 
@@ -237,6 +291,8 @@ BLOCKS: dict[str, tuple[str, object, Callable[[pd.DataFrame], str]]] = {
         COLLAPSE_ESTIMATORS,
         collapse_slope_coverage,
     ),
+    "per_plane_coverage": ("collapse_estimators.csv", COLLAPSE_ESTIMATORS, per_plane_coverage),
+    "few_planes_coverage": ("few_planes_coverage.csv", None, few_planes_coverage),
     "detection_trade_rates": ("detection_trade.csv", DETECTION_TRADE, detection_trade_rates),
     "detection_trade_family": ("detection_trade.csv", DETECTION_TRADE, detection_trade_family),
 }
