@@ -503,7 +503,7 @@ def _plane_influence(main, x, y, cov, rows, structure, interval) -> dict:
 def _ci_note(fit: dict) -> str:
     if not fit.get("scatter_estimated", True):
         return (
-            f"GLS with the first stage's covariance alone: "
+            "GLS with the first stage's covariance alone: "
             f"{plural(fit['n_planes'], 'plane', in_words=False)}, fewer than "
             f"{MIN_PLANES_FOR_SCATTER}, cannot tell their scatter about the line, which is taken "
             "as 0 (the interval holds only if the planes lie on the line); normal"
