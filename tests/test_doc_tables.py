@@ -77,7 +77,7 @@ def test_a_coverage_below_95_percent_beyond_its_monte_carlo_error_is_bold():
             }
         )
     line = doc_tables.collapse_slope_coverage(pd.DataFrame(rows)).splitlines()[-1]
-    assert line == "| d | 0.950 [0.90, 0.97] | 1.00 | **0.700** | 0.930 | **0.940** | 0.960 |  |"
+    assert line == "| d | 0.950 [0.90, 0.97] | 1.00 | **0.700** | 0.930 | **0.940** | 0.960 | |"
 
 
 def test_an_unknown_block_is_named():

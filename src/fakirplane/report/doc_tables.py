@@ -23,7 +23,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..contracts import COLLAPSE_ESTIMATORS, DETECTION_TRADE, SPEED_ACCURACY
+from ..contracts import (
+    COLLAPSE_ESTIMATORS,
+    CONTAMINATION_CHOICE,
+    DETECTION_TRADE,
+    SPEED_ACCURACY,
+)
 from ..io.files import read_table, write_text
 
 BENCHMARKS = "results/benchmarks"
@@ -47,8 +52,10 @@ def _signed(value: float, digits: int) -> str:
 
 
 def _markdown(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * len(header)) + " |"]
-    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows]) + "\n"
+    def line(cells):
+        return "|" + "|".join(f" {c} " if c else " " for c in cells) + "|"
+
+    return "\n".join(line(r) for r in [header, ["---"] * len(header), *rows]) + "\n"
 
 
 # --------------------------------------------------------------------------- speed/accuracy
@@ -203,6 +210,92 @@ def few_planes_coverage(table: pd.DataFrame) -> str:
     return _markdown(header + ["coverage of the 95 % interval"], rows)
 
 
+# ------------------------------------------------------------------------ contamination choice
+
+_NAMES = {
+    ("collapse_slope", ""): "collapse slope",
+    **{
+        (parameter, curve): f"{symbol} {curve}"
+        for parameter, symbol in (
+            ("theta1_deg", "θ1"),
+            ("theta2_deg", "θ2"),
+            ("lambda_mm", "λ"),
+            ("theta1_fakir_deg", "θ1(Δ)"),
+        )
+        for curve in ("start", "stop")
+    },
+}
+_SLOPE = ("collapse_slope", "")
+# The rows the documents show of each contaminated design: what the contamination moves.
+CONTAMINATION_ROWS = {
+    "small_early_10pc_1.5deg": [
+        _SLOPE,
+        ("theta1_deg", "start"),
+        ("theta2_deg", "start"),
+        ("lambda_mm", "start"),
+        ("theta1_fakir_deg", "start"),
+        ("theta1_fakir_deg", "stop"),
+    ],
+    "small_early_5pc_0.75deg": [_SLOPE, ("theta1_deg", "start"), ("theta1_fakir_deg", "start")],
+    **{
+        design: [
+            _SLOPE,
+            ("theta1_deg", "stop"),
+            ("theta2_deg", "stop"),
+            ("lambda_mm", "stop"),
+            ("theta1_fakir_deg", "stop"),
+            ("theta1_deg", "start"),
+        ]
+        for design in ("small_outliers_drained", "small_outliers_cap")
+    },
+}
+
+
+def _bias(r: pd.Series) -> str:
+    """A bias with its standard error: 3 decimals below 1, else 3 significant digits."""
+
+    def number(x: float, signed: bool) -> str:
+        text = f"{x:+.3f}" if abs(x) < 1 else f"{x:+.3g}"
+        return (text if signed else text.lstrip("+")).replace("-", "−")
+
+    return f"{number(float(r['bias']), True)} ± {number(float(r['bias_se']), False)}"
+
+
+def _efficiency(x: float) -> str:
+    if x < 10:
+        return f"{x:.2f}"
+    mantissa, exponent = f"{x:.1e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def contamination_choice(table: pd.DataFrame) -> str:
+    """Per contaminated design (``CONTAMINATION_ROWS``): coverage with its exact interval and
+    bias ± se of the likelihood with its mixture and without, and the mixture's MSE efficiency
+    (results/benchmarks/contamination_choice.csv)."""
+    table = table.assign(curve=table["curve"].fillna("").astype(str))
+    rows = []
+    for design, keys in CONTAMINATION_ROWS.items():
+        g = table[table["design"] == design]
+        if g.empty:
+            continue
+        by = {v: t.set_index(["parameter", "curve"]) for v, t in g.groupby("variant")}
+        for i, key in enumerate(keys):
+            mixture, without = by["mixture"].loc[key], by["gaussian"].loc[key]
+            cells = [
+                f"{float(r['coverage95']):.3f} [{float(r['coverage95_lo']):.2f}, "
+                f"{float(r['coverage95_hi']):.2f}]"
+                for r in (mixture, without)
+            ]
+            label = f"`{design}` ({int(g['n_replicates'].max())})" if i == 0 else ""
+            rows.append(
+                [label, _NAMES[key], *cells, _bias(mixture), _bias(without)]
+                + [_efficiency(float(mixture["mse_efficiency"]))]
+            )
+    header = ["design (N)", "parameter", "coverage, mixture", "coverage, without"]
+    header += ["bias, mixture", "bias, without", "MSE efficiency"]
+    return _markdown(header, rows)
+
+
 # ---------------------------------------------------------------------------------- detection
 
 
@@ -293,6 +386,11 @@ BLOCKS: dict[str, tuple[str, object, Callable[[pd.DataFrame], str]]] = {
     ),
     "per_plane_coverage": ("collapse_estimators.csv", COLLAPSE_ESTIMATORS, per_plane_coverage),
     "few_planes_coverage": ("few_planes_coverage.csv", None, few_planes_coverage),
+    "contamination_choice": (
+        "contamination_choice.csv",
+        CONTAMINATION_CHOICE,
+        contamination_choice,
+    ),
     "detection_trade_rates": ("detection_trade.csv", DETECTION_TRADE, detection_trade_rates),
     "detection_trade_family": ("detection_trade.csv", DETECTION_TRADE, detection_trade_family),
 }
