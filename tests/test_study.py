@@ -386,3 +386,59 @@ def test_study_settings_given_as_snakemake_annotated_strings_are_read_back_as_ya
     settings = study_config({"estimators": {"chunk_size": AnnotatedString("7")}, "bench": path})
     assert settings["estimators"]["chunk_size"] == 7
     assert settings["bench"] == "/somewhere/config/bench/paper.yaml"
+
+
+def test_an_estimator_chunk_scores_the_configured_run_effects():
+    # The study scores what the build reports: the config's likelihood options reach the chunk.
+    from fakirplane.study.designs import resolve_design
+    from fakirplane.study.estimators import REPORTED, run_estimator_chunk
+    from fakirplane.study.plan import reported_fit_options
+
+    config = yaml.safe_load(
+        (Path(__file__).resolve().parent.parent / "config/config.yaml").read_text()
+    )
+    joint_config = {**config, "likelihood": {**config["likelihood"], "run_effects": "joint_mode"}}
+    laplace, joint = reported_fit_options(config), reported_fit_options(joint_config)
+    assert laplace["run_effects"] == "laplace" and joint["run_effects"] == "joint_mode"
+    assert {k: v for k, v in joint.items() if k != "run_effects"} == {
+        k: v for k, v in laplace.items() if k != "run_effects"
+    }
+    design = resolve_design("small", config["study"]["designs"]["small"])
+    columns = [c for c in STUDY_RECORDS.columns if c != "seconds"]
+
+    def chunk(fit):
+        return run_estimator_chunk(CALIBRATION, design, [0], 20120314, "covariance", fit=fit)
+
+    by_config, by_default, by_joint = chunk(laplace), chunk(None), chunk(joint)
+    # the config's default is the study's former analysis, to the last digit
+    pd.testing.assert_frame_equal(by_config[columns], by_default[columns])
+    assert (by_joint["error"] == "").all() and len(by_joint) == len(by_config)
+    reported = by_config["estimator"] == REPORTED
+    # the likelihood's numbers move with the run effects; the paper's two-stage fits do not
+    moved = (by_joint["estimate"] - by_config["estimate"]).abs()
+    assert moved[reported].max() > 1e-6
+    assert moved[~reported].max() == 0.0
+
+
+def test_the_study_takes_every_config_option_the_reported_fits_take():
+    # workflow/rules/fits.smk's params read from config, each to a path of keys; the study's
+    # chunks must take each of them to the same keyword (the least-squares interval method aside:
+    # the study sets its own, study.estimators.method)
+    import re
+
+    from fakirplane.study.plan import reported_fit_options
+
+    rules = (Path(__file__).resolve().parent.parent / "workflow/rules/fits.smk").read_text()
+    params = {
+        name: re.findall(r'\["(\w+)"\]', path)
+        for name, path in re.findall(r"^\s+(\w+)=config((?:\[\"\w+\"\])+),\s*$", rules, re.M)
+    }
+    assert {"law", "run_effects", "packing_sd"} <= set(params)
+    config = {}
+    for name, path in params.items():  # a value of its own at each path: no two can be mixed up
+        node = config
+        for key in path[:-1]:
+            node = node.setdefault(key, {})
+        node[path[-1]] = f"value of {name}"
+    options = {name: f"value of {name}" for name in params if name != "uncertainty"}
+    assert reported_fit_options(config) == options

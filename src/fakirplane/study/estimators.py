@@ -1,7 +1,8 @@
 """The estimators of every number a reader sees, scored on bench replicates of several designs.
 
 Each replicate of a design (``designs``; its truth drawn by ``replicates.replicate_truth``) is
-simulated and analysed as the workflow analyses logs (``analysis.reported``): each series'
+simulated and analysed as the workflow analyses logs (``analysis.reported``, with the workflow
+config's law, likelihood and mass-balance options: ``plan.reported_fit_options``): each series'
 likelihood, with the paper's least-squares fits beside it, then the collapse.  Scored against
 the truth, per design:
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -163,10 +165,14 @@ def run_estimators(
     seed: int,
     method: str = "covariance",
     contamination: bool = True,
+    fit: Mapping | None = None,
 ) -> pd.DataFrame:
     """Simulate one replicate of a design and analyse it as the workflow does: its records
     (``contracts.STUDY_RECORDS``); ``method``: the least-squares fits' interval method;
-    ``contamination``: False, the likelihood without its mixture (how it was chosen)."""
+    ``contamination``: False, the likelihood without its mixture (how it was chosen); ``fit``:
+    the reported fits' options of the workflow config (``plan.reported_fit_options``: law,
+    packing sd, run effects, mass-balance limits), ``analysis.reported``'s defaults where
+    absent."""
     from .. import analysis
     from ..domain import catalog_of
     from ..science.collapse.weighted_line import collapse_points, collapse_summary
@@ -204,6 +210,7 @@ def run_estimators(
             compare_laws=False,
             influence=False,
             contamination=contamination,
+            **dict(fit or {}),
         )
         seconds = time.perf_counter() - started
         add(
@@ -225,8 +232,10 @@ def run_estimators(
     return frame
 
 
-def run_estimator_chunk(calibration, design, replicates, seed, method) -> pd.DataFrame:
-    frames = [run_estimators(calibration, design, r, seed, method=method) for r in replicates]
+def run_estimator_chunk(calibration, design, replicates, seed, method, fit=None) -> pd.DataFrame:
+    frames = [
+        run_estimators(calibration, design, r, seed, method=method, fit=fit) for r in replicates
+    ]
     if not frames:
         return pd.DataFrame(columns=list(STUDY_RECORDS.columns))
     return pd.concat(frames, ignore_index=True)
