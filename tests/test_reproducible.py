@@ -7,7 +7,8 @@ Builds are compared file by file over their results:
      gather their series differs), up to its tables (`--omit-from figure`), then two figures
      drawn: the figure jobs are one process each, whatever the core count, and write through
      one writer (io.files.save_figure), so two of them stand for the writer's bytes; the
-     manuscript's bytes across folders are tests/test_manuscript.py's;
+     manuscript's bytes across folders are tests/test_manuscript.py's, and the provenance,
+     which lists every figure, is not compared;
   C. a build of the small configuration (.test/) up to its tables, killed with SIGKILL once its
      series' fits are written, then restarted with the same command, against the shared
      ``small_build`` (what is killed and redone does not need every dataset, nor the figures:
@@ -100,8 +101,8 @@ def _report(label: str, diff: list[str], n_files: int) -> str:
     return text
 
 
-# The figures the 1-core build draws: the collapse (every series' fits gathered) and one
-# dataset's curves.
+# The figures the 1-core build draws: the curves of the planes without nails (Fig. 2, of the
+# grain sizes it shows) and the collapse (Fig. 6, every series' fits gathered).
 SINGLE_CORE_FIGURES = ("fig2", "fig6")
 
 
