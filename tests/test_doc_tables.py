@@ -158,6 +158,19 @@ def _quotes(study) -> list[str]:
     p, paper = ("profile", "none"), ("two_stage", "none")
     slope_coverage = speed.loc[speed["parameter"] == "collapse_slope", "coverage95"]
     assert (slope_coverage > 0.95).all()  # "over-covered by every method"
+    # "of the three methods measured on 100 replicates [profile] is the closest to 95% for θ2
+    # and λ, though not for θ1, where covariance is closer (all three within the ±4 points)"
+    hundred = speed[speed["n_replicates"] == 100]
+    assert sorted(set(hundred["method"])) == ["bootstrap", "covariance", "profile"]
+    for parameter, closest in (
+        ("theta1_deg", "covariance"),
+        ("theta2_deg", "profile"),
+        ("lambda_mm", "profile"),
+    ):
+        rows = hundred[hundred["parameter"] == parameter]
+        off = (rows["coverage95"] - 0.95).abs()
+        assert rows.loc[off.idxmin(), "method"] == closest, parameter
+        assert rows["coverage95"].max() - rows["coverage95"].min() < 0.04, parameter
     return [
         f"Profile, the default, covers θ1 ({f3(method(*p, 'theta1_deg'))}) but θ2 only "
         f"{f3(method(*p, 'theta2_deg'))} [{f3(method(*p, 'theta2_deg', 'coverage95_lo'))}, "
