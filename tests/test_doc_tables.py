@@ -32,7 +32,7 @@ def copy_of_documents(tmp_path):
     return tmp_path
 
 
-def test_a_rerun_study_changes_the_documents_tables(copy_of_documents):
+def test_a_rerun_study_changes_the_documents_tables(copy_of_documents, capsys):
     root = copy_of_documents
     csv = root / doc_tables.BENCHMARKS / "speed_accuracy.csv"
     table = pd.read_csv(csv)
@@ -40,9 +40,17 @@ def test_a_rerun_study_changes_the_documents_tables(copy_of_documents):
     assert default.sum() == 1
     table.loc[default, "coverage95"] = 0.5
     table.to_csv(csv, index=False)
+    capsys.readouterr()
     assert doc_tables.main(["--check", "--root", str(root)]) == 1
+    # the one table the coverage is in is named, not the default's RMSE beside it
+    expected = (
+        "docs/uncertainty.md: table speed_accuracy_coverage differs from results/benchmarks/\n"
+    )
+    assert capsys.readouterr().err == expected
     assert doc_tables.main(["--root", str(root)]) == 0
+    assert "table speed_accuracy_coverage written anew from" in capsys.readouterr().err
     assert doc_tables.main(["--check", "--root", str(root)]) == 0
+    assert capsys.readouterr().err == ""
     text = (root / "docs/uncertainty.md").read_text(encoding="utf-8")
     (row,) = [line for line in text.splitlines() if line.startswith("| **profile likelihood**")]
     assert row.split(" | ")[3] == "0.500"
@@ -80,11 +88,23 @@ def test_a_coverage_below_95_percent_beyond_its_monte_carlo_error_is_bold():
     assert line == "| d | 0.950 [0.90, 0.97] | 1.00 | **0.700** | 0.930 | **0.940** | 0.960 | |"
 
 
-def test_an_unknown_block_is_named():
+def test_an_unknown_block_is_named(copy_of_documents, capsys):
     with pytest.raises(ValueError, match="unknown generated block 'guess'"):
         doc_tables.regenerated(
             "<!-- generated: guess -->\nx\n<!-- end generated: guess -->\n", REPO
         )
+    # from the command line: every such marker named with its document, nothing written
+    document = copy_of_documents / "docs/detection.md"
+    text = document.read_text(encoding="utf-8").replace(
+        "generated: detection_trade_family -->", "generated: detection_trade_familly -->"
+    )
+    document.write_text(text, encoding="utf-8")
+    capsys.readouterr()
+    assert doc_tables.main(["--root", str(copy_of_documents)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("docs/detection.md: unknown generated block 'detection_trade_familly'\n")
+    assert "fix: name one of speed_accuracy_coverage, " in err and "Traceback" not in err
+    assert document.read_text(encoding="utf-8") == text
 
 
 # ------------------------------------------------------------------ numbers quoted in the prose

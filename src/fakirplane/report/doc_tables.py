@@ -7,9 +7,9 @@ A document holds each such table between two markers, which a Markdown reader do
     <!-- end generated: speed_accuracy_coverage -->
 
 The table between them is this module's, from the CSV as it is: after a study is run again,
-``python -m fakirplane.report.doc_tables`` writes every block of every document anew, and
-``--check`` names the blocks that differ from their CSV (tests/test_doc_tables.py holds the
-documents to it).  Numbers are formatted here and nowhere else.
+``python -m fakirplane.report.doc_tables`` writes every block of every document anew (and names
+the blocks it changed), and ``--check`` names the blocks that differ from their CSV
+(tests/test_doc_tables.py holds the documents to it).  Numbers are formatted here and nowhere else.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from ..contracts import (
     SPEED_ACCURACY,
 )
 from ..io.files import read_table, write_text
+from ..words import noun_for
 
 BENCHMARKS = "results/benchmarks"
 DOCUMENTS = ("README.md", "docs/uncertainty.md", "docs/detection.md")
@@ -419,29 +420,52 @@ def regenerated(text: str, benchmarks: Path) -> str:
     )
 
 
+def stale_blocks(text: str, benchmarks: Path) -> list[str]:
+    """The names of the document's blocks whose text is not what their table makes."""
+    return [
+        m.group("name")
+        for m in _BLOCK.finditer(text)
+        if m.group("body") != block_text(m.group("name"), benchmarks)
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m fakirplane.report.doc_tables",
         description="Write the documents' study tables from results/benchmarks/ (--check: only "
-        "name the documents whose tables differ).",
+        "name the tables that differ).",
     )
     parser.add_argument("--check", action="store_true")
     parser.add_argument("--root", type=Path, default=Path("."), help="the repository's root")
     args = parser.parse_args(argv)
-    stale = []
-    for document in DOCUMENTS:
-        path = args.root / document
-        text = path.read_text(encoding="utf-8")
-        new = regenerated(text, args.root / BENCHMARKS)
-        if new == text:
+    benchmarks = args.root / BENCHMARKS
+    texts = {d: (args.root / d).read_text(encoding="utf-8") for d in DOCUMENTS}
+    # every marker that names no block, in every document, before anything is written
+    unknown = [
+        f"{document}: unknown generated block '{name}'"
+        for document, text in texts.items()
+        for name in block_names(text)
+        if name not in BLOCKS
+    ]
+    if unknown:
+        print(
+            "\n".join(unknown) + f"\nfix: name one of {', '.join(BLOCKS)} in both markers",
+            file=sys.stderr,
+        )
+        return 2
+    n_stale = 0
+    for document, text in texts.items():
+        stale = stale_blocks(text, benchmarks)
+        if not stale:
             continue
-        stale.append(document)
+        n_stale += len(stale)
         if not args.check:
-            write_text(path, new)
-    verb = "differ from" if args.check else "written anew from"
-    for document in stale:
-        print(f"{document}: study tables {verb} {BENCHMARKS}/", file=sys.stderr)
-    return 1 if stale and args.check else 0
+            write_text(args.root / document, regenerated(text, benchmarks))
+        one = len(stale) == 1
+        verb = ("differs" if one else "differ") if args.check else "written anew"
+        tables = f"{noun_for(len(stale), 'table')} {', '.join(stale)}"
+        print(f"{document}: {tables} {verb} from {BENCHMARKS}/", file=sys.stderr)
+    return 1 if n_stale and args.check else 0
 
 
 if __name__ == "__main__":
