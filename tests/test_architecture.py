@@ -1,7 +1,9 @@
 """The architecture's contracts (pyproject.toml, ``[tool.importlinter]``) hold on the package, and
 they catch what they are for: in a copy of the package, an upward import, an import between two
 of science's stages past their entry points, and a module left out of the layers each break one.
-And one rule the layers cannot check: every count is written by the count rule (words.plural).
+And rules the layers cannot check: every count is written by the count rule (words.plural), no
+text hedges a plural with "(s)", and the scripts and benchmarks read YAML with the package's
+loader (resources.safe_load).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -118,6 +121,26 @@ def test_a_module_outside_every_layer_breaks_the_layers(tmp_path):
     assert "fakirplane.helpers" in proc.stdout + proc.stderr
 
 
+# The Python files whose texts, messages and reading of files the rules below hold.
+def python_sources(package: bool = True) -> list[Path]:
+    """The scripts' and benchmarks' files, and the package's (``package``)."""
+    return [
+        *((REPO / "src").rglob("*.py") if package else ()),
+        *(REPO / "workflow/scripts").glob("*.py"),
+        *(REPO / "benchmarks").glob("*.py"),
+    ]
+
+
+def matching_lines(pattern: re.Pattern, sources: list[Path]) -> list[str]:
+    """path:line of every match of ``pattern`` in the sources' text."""
+    return [
+        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
+        for path in sources
+        for source in [path.read_text(encoding="utf-8")]
+        for m in pattern.finditer(source)
+    ]
+
+
 # A plural made by hand in an f-string: "plane{'s' if n != 1 else ''}", "{'' if n == 1 else 's'}".
 HAND_MADE_PLURAL = re.compile(r"""\{\s*(['"])s?\1\s+if\b[^{}]*\belse\s+(['"])s?\2\s*\}""")
 
@@ -127,17 +150,8 @@ def test_no_module_writes_a_plural_by_hand():
     # (or words.noun_for), so that "1 plane" and "2 planes" have one home
     assert HAND_MADE_PLURAL.search("f\"{n} plane{'' if n == 1 else 's'}\"")
     assert HAND_MADE_PLURAL.search('f\'{n} core{"s" if n > 1 else ""}\'')
-    sources = [
-        *(REPO / "src").rglob("*.py"),
-        *(REPO / "workflow/scripts").glob("*.py"),
-        *(REPO / "benchmarks").glob("*.py"),
-    ]
-    found = [
-        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
-        for path in sources
-        for source in [path.read_text(encoding="utf-8")]
-        for m in HAND_MADE_PLURAL.finditer(source)
-    ]
+    sources = python_sources()
+    found = matching_lines(HAND_MADE_PLURAL, sources)
     assert len(sources) > 100 and not found, found
 
 
@@ -145,31 +159,31 @@ def test_no_module_writes_a_plural_by_hand():
 # rule's, words.plural or words.noun_for). Only string literals are searched: code such as
 # np.isfinite(s) is no text.
 HEDGED_PLURAL = re.compile(r"[A-Za-z]\(s\)")
+# From Python 3.12 an f-string is tokens of its own, its text between the braces FSTRING_MIDDLE.
+TEXT_TOKENS = {tokenize.STRING} | {getattr(tokenize, "FSTRING_MIDDLE", tokenize.STRING)}
 
 
-def _string_literals(path: Path):
-    import tokenize
+def hedged_plurals(sources: list[Path], root: Path = REPO) -> list[str]:
+    """path:line (from ``root``) of every string literal, f-strings' text included, that hedges
+    a plural."""
+    found = []
+    for path in sources:
+        with tokenize.open(path) as handle:
+            for token in tokenize.generate_tokens(handle.readline):
+                if token.type in TEXT_TOKENS and HEDGED_PLURAL.search(token.string):
+                    found.append(f"{path.relative_to(root)}:{token.start[0]}")
+    return found
 
-    with tokenize.open(path) as handle:
-        for token in tokenize.generate_tokens(handle.readline):
-            if token.type == tokenize.STRING:
-                yield token
 
-
-def test_no_text_hedges_a_plural():
-    assert HEDGED_PLURAL.search('f"only {n} run(s): too few"')
-    assert not HEDGED_PLURAL.search('"time per dataset (s)"')
-    sources = [
-        *(REPO / "src").rglob("*.py"),
-        *(REPO / "workflow/scripts").glob("*.py"),
-        *(REPO / "benchmarks").glob("*.py"),
-    ]
-    found = [
-        f"{path.relative_to(REPO)}:{token.start[0]}"
-        for path in sources
-        for token in _string_literals(path)
-        if HEDGED_PLURAL.search(token.string)
-    ]
+def test_no_text_hedges_a_plural(tmp_path):
+    sample = tmp_path / "sample.py"
+    sample.write_text(
+        'ok = np.isfinite(s)\nunit = "time per dataset (s)"\nbad = f"only {n} run(s): too few"\n',
+        encoding="utf-8",
+    )
+    assert hedged_plurals([sample], tmp_path) == ["sample.py:3"]
+    sources = python_sources()
+    found = hedged_plurals(sources)
     assert len(sources) > 100 and not found, found
 
 
@@ -179,11 +193,6 @@ DIRECT_YAML_LOAD = re.compile(r"\byaml\.(safe_load|load|full_load|unsafe_load)\(
 
 
 def test_scripts_and_benchmarks_read_yaml_with_the_package_loader():
-    sources = [*(REPO / "workflow/scripts").glob("*.py"), *(REPO / "benchmarks").glob("*.py")]
-    found = [
-        f"{path.relative_to(REPO)}:{source[: m.start()].count(chr(10)) + 1}"
-        for path in sources
-        for source in [path.read_text(encoding="utf-8")]
-        for m in DIRECT_YAML_LOAD.finditer(source)
-    ]
+    sources = python_sources(package=False)
+    found = matching_lines(DIRECT_YAML_LOAD, sources)
     assert len(sources) > 20 and not found, found
