@@ -308,7 +308,7 @@ def _detection_cells(r: pd.Series) -> dict[str, str]:
     return {
         "errors": f"{int(r['missed'])} / {int(r['false'])} "
         f"({100 * r['missed_false_fraction']:.2f} %)",
-        "onset": f"{r['angle_bias_deg']:+.4f} ± {r['angle_sd_deg']:.4f}".replace("+-", "-"),
+        "onset": f"{r['angle_bias_deg']:+.4f} ± {r['angle_sd_deg']:.4f}",
         "masses": f"{100 * r['mass_coverage95']:.1f} %",
         "ms": f"{1000 * r['detect_seconds_per_run']:.1f}",
         "shifts": f"{r['theta1_shift_max']:.2f} / {r['theta2_shift_max']:.2f} / "
