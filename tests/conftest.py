@@ -24,8 +24,8 @@ limit_blas_threads()
 # Python's bytecode cache on for every process the tests start, as on a default install (an
 # environment may turn it off with PYTHONDONTWRITEBYTECODE): the jobs of a build in a copy then
 # compile the copy's package once, not each job anew. __pycache__/ is ignored everywhere
-# (.gitignore, the copies, the checkout's watch); the module project turns it off again, so
-# that it only reads the checkout.
+# (.gitignore, the copies, and the watch of the workflow's clone by the README's module path,
+# tests/test_first_try.py, which counts only the workflow's own writes).
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 import snakemake_process  # noqa: E402
