@@ -239,3 +239,44 @@ def test_the_numbers_the_prose_quotes_are_the_committed_tables(study):
     quotes = _quotes(study)
     missing = [q for q in quotes if q not in text]
     assert len(quotes) == 16 and not missing, missing
+
+
+def test_the_numbers_the_detection_prose_quotes_are_the_committed_trade():
+    """docs/detection.md's sentences on the rates detector's rows, filled from
+    detection_trade.csv as the text writes them (the largest shifts in interval widths)."""
+    trade = pd.read_csv(REPO / doc_tables.BENCHMARKS / "detection_trade.csv").set_index("condition")
+    f2, f3 = _f(2), _f(3)
+
+    def shifts(condition, suffix="_max"):
+        row = trade.loc[condition]
+        return " / ".join(f2(row[f"{p}_shift{suffix}"]) for p in ("theta1", "theta2", "lambda"))
+
+    def theta2(condition):
+        return f2(trade.loc[condition, "theta2_shift_max"])
+
+    rates = trade[~trade.index.str.startswith("family_")]
+    ms = 1000 * rates["detect_seconds_per_run"]
+    eight_sd = trade.loc["noise_0.2g_threshold_8sd"]
+    quotes = [
+        f"The fits move by at most {theta2('default')} of an interval width** (θ2) and the "
+        f"collapse slope by {f3(trade.loc['default', 'slope_shift'])}",
+        f"`perfect_detection` fits the traces' own true events and moves by "
+        f"{theta2('perfect_detection')} (θ2)",
+        f"nearly all of the control's {theta2('perfect_detection')} is the finer angles'",
+        f"With a perfect detector the fits then move by up to "
+        f"{theta2('tilt_on_during_flow_perfect')} (θ2), with the detector by up to "
+        f"{theta2('tilt_on_during_flow')}:",
+        f"the detected events move the fits by at most {shifts('default', '_own_max')} of an "
+        f"interval (θ1 / θ2 / λ) and the slope by {f3(trade.loc['default', 'slope_shift_own'])}",
+        f"and so does θ2's shift ({theta2('noise_0.02g')}, {theta2('noise_0.1g')}, "
+        f"{theta2('noise_0.2g')})",
+        f"(8 sd at 0.2 g: {100 * eight_sd['missed_false_fraction']:.1f} %, θ2 "
+        f"{theta2('noise_0.2g_threshold_8sd')})",
+        f"(θ1 / θ2 / λ {shifts('tilt_log_1hz')}, slope "
+        f"{f3(trade.loc['tilt_log_1hz', 'slope_shift'])}, against {shifts('default')} and "
+        f"{f3(trade.loc['default', 'slope_shift'])})",
+        f"**Cost:** {ms.min():.1f}-{ms.max():.0f} ms per run on one core",
+    ]
+    text = " ".join((REPO / "docs/detection.md").read_text(encoding="utf-8").split())
+    missing = [q for q in quotes if q not in text]
+    assert not missing, missing
