@@ -531,3 +531,37 @@ def test_check_refuses_unknown_detector_settings(tmp_path):
     assert "unknown detector setting 'rate_threshold'" in proc.stderr
     assert "'split_ratio' = 2 is out of range" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_a_trade_condition_fits_with_the_reported_fit_options_it_is_given(monkeypatch):
+    """detection_condition's params give the config's reported-fit options (law, likelihood,
+    mass balance): both fits of a condition, of its detected events and of the traces' true
+    events, take them; the detection and the fits themselves are left out (stand-ins)."""
+    from fakirplane import analysis, domain
+    from fakirplane.study import detection as trade
+
+    detected, true_events = {"detected": None}, {"true": None}
+    fitted = []
+
+    def reported(catalog, datasets, **options):
+        fitted.append((datasets, options))
+        return "fits", "collapse", []
+
+    monkeypatch.setattr(domain, "catalog_of", lambda datasets: None)
+    monkeypatch.setattr(analysis, "reported", reported)
+    monkeypatch.setattr(
+        trade, "traces_condition", lambda *args: (detected, None, 0.001, true_events)
+    )
+    monkeypatch.setattr(trade, "detection_scores", lambda matched: {})
+    shifts = ("theta1_shift_max", "theta2_shift_max", "lambda_shift_max", "slope_shift")
+    monkeypatch.setattr(trade, "downstream_effect", lambda a, b: dict.fromkeys(shifts, 0.0))
+    fit = {"law": "exponential", "run_effects": "joint_mode", "warn_fraction": 0.02}
+    trade.condition_row("default", {}, [], ("fits", "collapse"), fit=fit)
+    assert [datasets for datasets, _ in fitted] == [detected, true_events]
+    for _, options in fitted:
+        assert {k: options.get(k) for k in fit} == fit, options
+        assert options["method"] == "covariance"
+    # without options, analysis.reported's own defaults
+    fitted.clear()
+    trade.condition_row("default", {}, [], ("fits", "collapse"))
+    assert all(not set(fit) & set(options) for _, options in fitted) and len(fitted) == 2
