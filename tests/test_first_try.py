@@ -290,9 +290,25 @@ def test_readme_ci_section_passes_the_projects_own_validation_file(newcomer):
     wanted = [entry["quantity"] for entry in ci["own"]["quantities"]]
     assert len(wanted) == 8 and list(validation["quantity"]) == wanted
     assert validation["pass"].all(), validation.to_string()
-    # the project's own numbers, not the paper's
-    tex = (newcomer["project"] / "results/tex/validation_table.tex").read_text(encoding="utf-8")
+    # the project's own numbers, named as its own, not as the paper's
+    project = newcomer["project"]
+    tex = (project / "results/tex/validation_table.tex").read_text(encoding="utf-8")
     assert "No comparison with the values published" not in tex
+    assert "benito2012" not in tex and "Values published" not in tex
+    assert r"\texttt{config/validation.yaml} (the newcomer's design)" in tex.replace(
+        r"\textquotesingle{}", "'"
+    )
+    printed = subprocess.run(
+        ["pdftotext", str(project / "results/manuscript/manuscript.pdf"), "-"],
+        capture_output=True,
+        text=True,
+    )
+    if printed.returncode == 0:
+        words = " ".join(printed.stdout.split())
+        assert "of the project's own validation file (config/validation.yaml)" in words
+        assert "8 lie within their tolerance" in words
+        for paper_only in ("published values", "in the original work", "published collapse"):
+            assert paper_only not in words, paper_only
 
 
 def test_readme_ci_section_fails_when_a_number_moves_beyond_its_tolerance(newcomer):

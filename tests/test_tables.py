@@ -434,10 +434,20 @@ def test_validation_table_digits_follow_the_published_value():
         r"theta\_1m, d\_g=0.75 & Fig. 2 & 25.4 & 26.31 & -- & 0.5 & \textbf{no} & 25.62 \\"
     )
     assert "1 of 2 are within tolerance" in out
-    assert "paper's own procedure" in out and "(2 within\ntolerance)" in out
+    assert "paper's own procedure" in out and "(2 within tolerance)" in out
     with_unit = tex_tables.render_validation_table(df.assign(unit=["1/mm", "deg"]))
     assert data_rows(with_unit)[0].startswith(r"slope Delta=7 mm & 1/mm & Fig. 5 & 0.22 & ")
     assert r"quantity & unit & source" in with_unit
+    assert r"Values published by \cite{benito2012}" in out and "pub-" in out
+    # A validation file of the project's own: its numbers, named as its own, not the paper's.
+    own = tex_tables.render_validation_table(
+        df, own_file="config/my_validation.yaml", own_cite="our lab, 2025 runs & notes"
+    )
+    assert data_rows(own) == rows
+    assert "benito2012" not in own and "published" not in own and "pub-" not in own
+    assert r"The numbers of the project's own validation file," in own
+    assert r"\texttt{config/my\_validation.yaml} (our lab, 2025 runs \& notes)" in own
+    assert own.count(r"ex-\\pected") == 2  # the header of the first page and of the next
 
 
 def test_model_comparison_pivots_laws_and_bolds_the_lowest():

@@ -35,7 +35,12 @@ rule tables:
         study=study_manuscript_values(committed_study_table("collapse_estimators.csv")),
         # what the text may claim of the design (report.design_macros)
         design={
-            "compares_with_paper": bool(VALIDATION_TABLE),
+            # a validation table is made (domain.compares_with_paper) ...
+            "validation_table": bool(VALIDATION_TABLE),
+            # ... of the paper's numbers, or of a validation file of the project's own
+            "compares_with_paper": bool(VALIDATION_TABLE)
+            and not own_validation_file(),
+            "validation_file": PUBLISHED_NAME if own_validation_file() else None,
             "paper_design": datasets_are_the_papers(CATALOG),
             # what the figures draw: the captions are written from it (report.captions)
             "caption_facts": FIGURE_CONTEXT.caption_facts(),

@@ -46,7 +46,12 @@ def main(snakemake):
     rendered = {
         "macros": render_macros(values),
         "fits_table": tex_tables.render_fits_table(fits),
-        "validation_table": tex_tables.render_validation_table(validation, compared),
+        "validation_table": tex_tables.render_validation_table(
+            validation,
+            compared,
+            own_file=snakemake.params.design["validation_file"],
+            own_cite=published.get("cite") if isinstance(published, dict) else None,
+        ),
         "model_comparison_table": tex_tables.render_model_comparison_table(model_comparison),
         "datasets_table": tex_tables.render_datasets_table(tex_tables.dataset_records(datasets)),
         "estimators_table": tex_tables.render_estimators_table(snakemake.params.study["rows"]),

@@ -8,7 +8,9 @@ data (``\\SpacingsMm``).  The rules behind the flags are the domain's
 (``domain.compares_with_paper``, ``domain.datasets_are_the_papers``,
 ``domain.shows_papers_grains``, ``domain.scatter_caveat``); the workflow evaluates the ones that
 need the catalog while it builds its graph and hands them to the tables job as the settings'
-``design``: ``compares_with_paper`` and ``paper_design`` (the two rules) and ``caption_facts``
+``design``: ``validation_table`` (a comparison is made: the first rule), ``compares_with_paper``
+(of the paper's numbers, not a validation file of the project's own, ``validation_file``),
+``paper_design`` (the second rule) and ``caption_facts``
 (what the figures draw of the data, ``figures.Context.caption_facts``: the captions of the
 manuscript are written from them by the same functions as the report's).  Each function here
 takes the macros' ``Results``.
@@ -36,7 +38,20 @@ def _design(r: Any) -> Mapping:
 
 
 def compares_with_paper(r: Any) -> int:
+    """1 when the numbers compared (results/validation.csv) are the paper's published ones."""
     return int(bool(_design(r)["compares_with_paper"]))
+
+
+def has_validation_table(r: Any) -> int:
+    """1 when the run compares its numbers with a validation file: the paper's, or the
+    project's own (``validation_file``)."""
+    design = _design(r)
+    return int(bool(design.get("validation_table", design["compares_with_paper"])))
+
+
+def validation_file(r: Any) -> str:
+    """The project's own validation file as the config names it ('' for the paper's numbers)."""
+    return _design(r).get("validation_file") or ""
 
 
 def paper_design(r: Any) -> int:

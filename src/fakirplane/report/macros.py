@@ -322,6 +322,8 @@ _ENTRIES = [
     # what the reproduction adds
     Macro("n_validated", "number of published values checked", INTEGER,
           lambda r: len(r.validation)),
+    Macro("n_validated_own", "number of the numbers of the project's own validation file checked",
+          INTEGER, lambda r: len(r.validation)),
     Macro("n_validated_pass", "how many of them are within tolerance", INTEGER,
           lambda r: r.validation["pass"].astype(bool).sum()),
     Macro("n_model_comparisons", "number of (dataset, curve) pairs compared", INTEGER,
@@ -429,8 +431,12 @@ _ENTRIES = [
     Macro("forest_caveat", "the calculator's warning on extrapolation, in words", TEXT,
           _forest_caveat),
     # the design the data have: which sentences apply (report.design_macros)
-    Macro("compares_with_paper", "1 if the run compares with published values, else 0",
+    Macro("compares_with_paper", "1 if the run compares with the paper's published values, else 0",
           INTEGER, dm.compares_with_paper),
+    Macro("has_validation_table", "1 if the run compares with a validation file, the paper's "
+          "or its own, else 0", INTEGER, dm.has_validation_table),
+    Macro("validation_file", "the project's own validation file ('' for the paper's)", TEXT,
+          dm.validation_file),
     Macro("paper_design", "1 if every dataset is of the paper's design, else 0", INTEGER,
           dm.paper_design),
     Macro("synthetic_logs", "1 if every dataset was written by a simulator, else 0", INTEGER,
@@ -457,7 +463,8 @@ _ENTRIES = [
 # count's macro has a twin ``<key>_with_noun``.
 _NOUNS = {"n_datasets": "dataset", "n_runs": "run", "n_points": "point", "n_hc_cases":
           "combination", "n_model_comparisons": "curve", "n_series_curves": "curve",
-          "n_validated": "published value", "collapse_n_planes": "plane",
+          "n_validated": "published value", "n_validated_own": "number",
+          "collapse_n_planes": "plane",
           "estimators_n_designs": "design"}  # fmt: skip
 
 

@@ -143,10 +143,17 @@ def _cell(x: Any) -> TexSafe:
     return fmt_general(x)
 
 
-def render_validation_table(validation: pd.DataFrame, compared: bool = True) -> str:
+def render_validation_table(
+    validation: pd.DataFrame,
+    compared: bool = True,
+    own_file: str | None = None,
+    own_cite: str | None = None,
+) -> str:
     """Published against reproduced values, with the 95% CI, the tolerance and the verdict;
     ``compared`` false: nothing was compared (domain.compares_with_paper), and the table says
-    why in place of its rows.
+    why in place of its rows. ``own_file``: the values are those of the project's own
+    validation file (as the config names it; ``own_cite``, its ``cite``), not the paper's, and
+    the caption and the header say so.
 
     The tolerance is an absolute difference in the quantity's unit (optional column ``unit``).
 
@@ -188,6 +195,8 @@ def render_validation_table(validation: pd.DataFrame, compared: bool = True) -> 
         n_total=len(rows),
         has_unit="unit" in validation.columns,
         compared=compared,
+        own_file=tex_escape(own_file) if own_file else None,
+        own_cite=tex_escape(own_cite) if own_cite else None,
     )
 
 
