@@ -206,10 +206,10 @@ def test_the_contaminated_component_is_a_density_and_its_distribution_function()
     """g integrates to 1 and G is its integral (module doc), far into the early side too."""
 
     class Exact:
-        exact = np.array([True])
+        exact, two_sided = np.array([True]), np.array([False])
 
     class Censored:
-        exact = np.array([False])
+        exact, two_sided = np.array([False]), np.array([False])
 
     sigma, mean = 0.35, 1.5
     grid = np.linspace(-40.0, 4.0, 200001)
@@ -219,6 +219,77 @@ def test_the_contaminated_component_is_a_density_and_its_distribution_function()
     for d in (-30.0, -3.0, -0.5, 0.0, 1.0):
         cdf = math.exp(mix.contaminated_log_density(Censored, np.array([d]), sigma, mean)[0])
         assert cdf == pytest.approx(np.interp(d, grid, integral), abs=1e-6)
+
+
+def test_a_stop_points_contaminated_component_is_a_density_on_both_sides():
+    """g2 (a stop point's, module doc) integrates to 1, is symmetric and is half g mirrored in;
+    a start point's g is one-sided: next to nothing beyond 4 sigma above its curve."""
+
+    class Stop:
+        exact, two_sided = np.array([True]), np.array([True])
+
+    class Start:
+        exact, two_sided = np.array([True]), np.array([False])
+
+    sigma, mean = 0.3, 1.5
+    grid = np.linspace(-40.0, 40.0, 400001)
+    g2 = np.exp(mix.contaminated_log_density(Stop, grid, sigma, mean))
+    g = np.exp(mix.contaminated_log_density(Start, grid, sigma, mean))
+    assert np.trapezoid(g2, grid) == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose(g2, g2[::-1], rtol=1e-9, atol=1e-300)
+    np.testing.assert_allclose(g2, 0.5 * (g + g[::-1]), rtol=1e-9, atol=1e-300)
+    above = grid > 4 * sigma
+    assert np.trapezoid(g2[above], grid[above]) > 0.2  # half of exp(-1.2 / 1.5), about 0.22
+    assert np.trapezoid(g[above], grid[above]) < 1e-4
+
+
+def _thinned_stop_point(plane, truth, below_deg: float):
+    """The index of a stop point of a thin layer of ``plane`` and its points with that point's
+    thickness made thinner, so that it lies ``below_deg`` below the true stopping curve (a
+    layer let out early that lost more than a stopping layer would)."""
+    c = truth["curves"]["stop"]
+    points = plane.points.copy()
+    thin = (points["curve"] == "stop") & (points["h_mm"] > 0) & (points["angle_deg"] > 38.0)
+    row = points.index[thin][0]
+    from fakirplane.science.law import h_from_theta
+
+    points.at[row, "h_mm"] = float(
+        h_from_theta(
+            points.at[row, "angle_deg"] + below_deg,
+            c["theta1_deg"],
+            c["theta2_deg"],
+            c["lambda_mm"],
+        )
+    )
+    return row, points
+
+
+def test_a_stop_point_far_below_its_stopping_curve_is_flagged():
+    """A stop point 2 deg (about 7 sigma) below the stopping curve, the side a layer let out
+    early lies on when it left less than its curve would: the stop points' two-sided
+    contaminated component flags it (outlier probability > 0.9, the only one) and its curve's
+    theta1 stays within its interval; a one-sided component (offsets above the curve only)
+    leaves it to the curve's own scatter."""
+    from fakirplane.science.likelihood import terms as likelihood_terms
+
+    planes, truths = series(5)
+    bottom = next(p for p in planes if p.x == 0)
+    row, bottom.points = _thinned_stop_point(bottom, truths[bottom.plane], 2.0)
+    at = bottom.points.index.get_loc(row)
+    fit = fit_series_ml(planes)
+    probability = fit.outlier_probability(bottom)
+    assert probability[at] > 0.9
+    assert np.nanmax(np.delete(probability, at)) < 0.9
+    result = fit.plane_results()[bottom.plane]["stop"]
+    true_theta1 = truths[bottom.plane]["curves"]["stop"]["theta1_deg"]
+    assert result["theta1_lo_deg"] < true_theta1 < result["theta1_hi_deg"]
+    one_sided = likelihood_terms.TWO_SIDED_TERMS
+    try:
+        likelihood_terms.TWO_SIDED_TERMS = ()
+        before = fit_series_ml(planes)
+    finally:
+        likelihood_terms.TWO_SIDED_TERMS = one_sided
+    assert before.outlier_probability(bottom)[at] < 0.1
 
 
 def test_the_points_table_and_the_fits_carry_the_outlier_probability_and_the_share():

@@ -2,20 +2,26 @@
 
 Real logs hold points the curves do not describe: an avalanche set off early by a motor jolt or
 a vibration (its start point below the starting curve), a layer let out early that drained
-completely at a low angle or lost only its top (its stop point off the stopping curve).  Each is
-on one side: in the terms' own orientation (``likelihood_terms.Design.differences``: data minus
-model for a start, model minus data for a stop, angle minus theta2 for a drained layer) it is
-always negative.  So each point of a curve is, with probability 1 - share, the curve's own
-(the series' terms: Gaussian angle scatter sigma, the release's truncation, the drained layer's
-probability) and, with probability share, contaminated: the curve's scatter less an exponential
-offset of mean ``mean_deg``,
+completely at a low angle or lost only its top (its stop point off the stopping curve).  In the
+terms' own orientation (``likelihood_terms.Design.differences``: data minus model for a start,
+model minus data for a stop, angle minus theta2 for a drained layer) an early trigger and a
+drained layer are always negative.  A stop point of a layer let out early is not: it lies at the
+early angle with whatever part of the layer stayed, thicker than the stopping curve there (above
+it, negative) when little flowed, thinner (below it, positive) when the early angle lies below
+the stopping curve at the thickness left; on the bench's cap-only outliers 70 % of their stop
+points lie below the curve, 38 % by more than 3 sigma (docs/uncertainty.md).  So each point of a
+curve is, with probability 1 - share, the curve's own (the series' terms: Gaussian angle scatter
+sigma, the release's truncation, the drained layer's probability) and, with probability share,
+contaminated: the curve's scatter less an exponential offset of mean ``mean_deg`` (a start
+point, a drained layer), or plus or minus one, either side as likely (a stop point),
 
-    g(d) = (1/mu) exp(d/mu + sigma^2 / (2 mu^2)) Phi(-d/sigma - sigma/mu)     (a point)
+    g(d) = (1/mu) exp(d/mu + sigma^2 / (2 mu^2)) Phi(-d/sigma - sigma/mu)     (a start point)
+    g2(d) = (g(d) + g(-d)) / 2                                                (a stop point)
     G(d) = Phi(d/sigma) + exp(d/mu + sigma^2 / (2 mu^2)) Phi(-d/sigma - sigma/mu)  (drained)
 
-(the exponentially modified normal density of sigma Z - X, X ~ Exp(mu), and its distribution
-function).  One share and one mean per curve of the series, shared by its planes as sigma is.
-The censored starts (at the previous avalanche's angle, at the tilt limit) are the curve's own.
+(the exponentially modified normal density of sigma Z - X, X ~ Exp(mu), its mirror image mixed
+in, and its distribution function).  One share and one mean per curve of the series, shared by
+its planes as sigma is.  The censored starts (at the previous avalanche's angle, at the tilt limit) are the curve's own.
 
 Fitted by expectation-maximisation on top of the series' solver: at fixed parameters, the
 share and the mean maximise the mixture's log-likelihood (concave in the share: a share of
@@ -95,15 +101,21 @@ def clean_log_density(design, d, d_trunc, sigma_rows) -> np.ndarray:
 
 
 def contaminated_log_density(design, d, sigma_rows, mean_rows) -> np.ndarray:
-    """Each term's log-likelihood under the contaminated component (module doc): g for a point,
-    G for a drained layer (the other kinds get G, unused)."""
-    return _log_g(d, design.exact, sigma_rows, mean_rows)
+    """Each term's log-likelihood under the contaminated component (module doc): g for a start
+    point, g2 for a stop point, G for a drained layer or a censored start."""
+    return _log_g(d, design.exact, sigma_rows, mean_rows, design.two_sided)
 
 
-def _log_g(d, exact, sigma, mu):
-    """log g (exact terms) or log G (the others) at the differences d (module doc)."""
-    tail = d / mu + 0.5 * (sigma / mu) ** 2 + special.log_ndtr(-d / sigma - sigma / mu)
-    return np.where(exact, tail - np.log(mu), np.logaddexp(special.log_ndtr(d / sigma), tail))
+def _log_g(d, exact, sigma, mu, two_sided=False):
+    """log g (exact terms; ``two_sided``: the symmetric g2) or log G (the others) at the
+    differences d (module doc)."""
+
+    def tail(x):
+        return x / mu + 0.5 * (sigma / mu) ** 2 + special.log_ndtr(-x / sigma - sigma / mu)
+
+    early = tail(d)
+    point = np.where(two_sided, np.logaddexp(early, tail(-d)) - math.log(2.0), early)
+    return np.where(exact, point - np.log(mu), np.logaddexp(special.log_ndtr(d / sigma), early))
 
 
 def _best_share(log_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -138,12 +150,13 @@ def _best_share(log_ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return share, value
 
 
-def _group_fit(log_f, d, exact, sigma, bounds):
+def _group_fit(log_f, d, exact, two_sided, sigma, bounds):
     """The share and mean of one curve maximising its mixture log-likelihood at fixed
     parameters: the best share at each mean of a log grid between the bounds (steps of about
     18 %, finer than the likelihood can tell means apart), and the best of them."""
     grid = np.geomspace(bounds[0], bounds[1], _MEAN_GRID)
-    log_ratio = _log_g(d[:, None], exact[:, None], sigma, grid[None, :]) - log_f[:, None]
+    log_g = _log_g(d[:, None], exact[:, None], sigma, grid[None, :], two_sided[:, None])
+    log_ratio = log_g - log_f[:, None]
     share, value = _best_share(log_ratio)
     best = int(np.argmax(value)) if np.any(share > 0) else 0
     return float(share[best]), float(grid[best])
@@ -169,6 +182,7 @@ def update_mixture(design, v, sigma: np.ndarray, mixture: Mixture) -> Mixture:
                 log_f[rows],
                 d[rows],
                 design.exact[rows],
+                design.two_sided[rows],
                 float(sigma[gi]),
                 (float(lo[gi]), float(hi[gi])),
             )

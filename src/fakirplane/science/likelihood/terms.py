@@ -45,6 +45,11 @@ EXACT_TERMS = (Term.START, Term.STOP)
 # The terms a contaminated log can hold off their curve (science.likelihood.contamination): an
 # early trigger below the angle already reached is a start censored there.
 CONTAMINABLE_TERMS = (Term.START, Term.STOP, Term.DRAINED, Term.START_CLAMPED)
+# The terms whose contaminated offset may lie on either side of the curve: a stop point of a
+# layer let out early lies at the early angle with whatever part of the layer stayed, above or
+# below the stopping curve; an early trigger is always early and a drained layer always below
+# theta2 (science.likelihood.contamination).
+TWO_SIDED_TERMS = (Term.STOP,)
 
 
 @dataclass
@@ -356,6 +361,7 @@ class Design:
         if not truncation:
             self.trunc_rows[:] = False
         self.contaminable = np.isin(self.kind, CONTAMINABLE_TERMS)
+        self.two_sided = np.isin(self.kind, TWO_SIDED_TERMS)
         # Each term's weight in the fit: 1 - its outlier probability (all 1 without a mixture).
         self.weight = np.ones(self.kind.size)
 
