@@ -21,7 +21,8 @@ point, a drained layer), or plus or minus one, either side as likely (a stop poi
 
 (the exponentially modified normal density of sigma Z - X, X ~ Exp(mu), its mirror image mixed
 in, and its distribution function).  One share and one mean per curve of the series, shared by
-its planes as sigma is.  The censored starts (at the previous avalanche's angle, at the tilt limit) are the curve's own.
+its planes as sigma is.  The censored starts (at the previous avalanche's angle, at the tilt
+limit) are the curve's own.
 
 Fitted by expectation-maximisation on top of the series' solver: at fixed parameters, the
 share and the mean maximise the mixture's log-likelihood (concave in the share: a share of
