@@ -292,6 +292,58 @@ def test_a_stop_point_far_below_its_stopping_curve_is_flagged():
     assert before.outlier_probability(bottom)[at] < 0.1
 
 
+def _flagged_stop_points(datasets, truths) -> tuple[int, int]:
+    """(the bench's outlying releases' stop points flagged, other stop points flagged): outlier
+    probability > 0.5 in the likelihood of every series of a replicate."""
+    from fakirplane.science.likelihood.series import fit_likelihood
+
+    planes = [
+        plane_data(d, ds.metadata, thickness_points(ds), run_ends(ds))
+        for d, ds in sorted(datasets.items())
+    ]
+    hit = false = 0
+    for fit in fit_likelihood(planes):
+        for p in fit.design.planes:
+            flagged = fit.outlier_probability(p) > 0.5
+            outlying = {(r, a) for r, a, _ in truths[p.plane]["contamination"]["rows"]}
+            keys = zip(p.points["run"].astype(int), p.points["avalanche"].astype(int), strict=True)
+            true = np.array([k in outlying for k in keys])
+            stop = (p.points["curve"] == "stop").to_numpy()
+            hit += int(np.sum(stop & true & flagged))
+            false += int(np.sum(stop & ~true & flagged))
+    return hit, false
+
+
+def test_cap_only_outliers_stop_points_are_flagged_on_both_sides_of_the_curve():
+    """The study's design of cap-only outliers (``small_outliers_cap``: 5 % of the layers let
+    out early, keeping four fifths of their thickness), two of its replicates: most of those
+    stop points lie below the stopping curve (docs/uncertainty.md), so the two-sided component
+    flags several times as many of them as a one-sided one would, and next to no other point."""
+    from fakirplane.science.likelihood import terms as likelihood_terms
+    from fakirplane.study.designs import resolve_designs
+    from fakirplane.study.replicates import replicate_truth, simulate_replicate
+
+    config = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    calibration = yaml.safe_load((ROOT / config["study"]["calibration"]).read_text())
+    design = resolve_designs(config["study"]["designs"])["small_outliers_cap"]
+    counts = {"two_sided": [0, 0], "one_sided": [0, 0]}
+    two_sided = likelihood_terms.TWO_SIDED_TERMS
+    for replicate in (1, 2):
+        truth = replicate_truth(calibration, replicate, config["study"]["seed"], design=design)
+        datasets, truths = simulate_replicate(truth)
+        for arm in counts:
+            likelihood_terms.TWO_SIDED_TERMS = two_sided if arm == "two_sided" else ()
+            try:
+                hit, false = _flagged_stop_points(datasets, truths)
+            finally:
+                likelihood_terms.TWO_SIDED_TERMS = two_sided
+            counts[arm][0] += hit
+            counts[arm][1] += false
+    (hit, false), (hit_one_sided, _) = counts["two_sided"], counts["one_sided"]
+    assert hit >= 2 * hit_one_sided + 5, counts
+    assert false <= 3, counts
+
+
 def test_the_points_table_and_the_fits_carry_the_outlier_probability_and_the_share():
     from fakirplane import analysis
     from fakirplane.gather import fits_table
