@@ -9,6 +9,8 @@ records), once per arm:
   stopping curve), as the likelihood had it before stop points were given a two-sided one;
 - ``two_sided``: the reported likelihood (a stop point's contaminated offset on either side of
   its curve, ``likelihood.contamination``);
+- ``start_two_sided``: the start points' contaminated component two-sided too (a late trigger
+  as likely as an early one), a trial: the trigger scatter's own heavy tails are symmetric;
 - ``oracle_drop``: ``one_sided`` with the stop points of the bench's outlying releases left out
   of the likelihood (their start points kept; the bench's truth picks them): what those stop
   points alone do to the fits;
@@ -48,7 +50,15 @@ from fakirplane.study.designs import resolve_designs
 from fakirplane.study.replicates import replicate_truth, simulate_replicate
 
 REPO = Path(__file__).resolve().parents[1]
-ARMS = ("one_sided", "two_sided", "oracle_drop", "no_mixture", "share_bound_0.2", "no_sigma_floor")
+ARMS = (
+    "one_sided",
+    "two_sided",
+    "start_two_sided",
+    "oracle_drop",
+    "no_mixture",
+    "share_bound_0.2",
+    "no_sigma_floor",
+)
 PARAMETERS = ("theta1_deg", "theta2_deg", "lambda_mm", "theta1_fakir_deg", "collapse_slope")
 REAL = {
     "two_sided": likelihood_terms.TWO_SIDED_TERMS,
@@ -89,7 +99,10 @@ def _tiny_floor(*args):
 
 def _set_arm(arm: str) -> None:
     """The likelihood's pieces as ``arm`` has them (module doc)."""
-    likelihood_terms.TWO_SIDED_TERMS = REAL["two_sided"] if arm == "two_sided" else ()
+    likelihood_terms.TWO_SIDED_TERMS = {
+        "two_sided": REAL["two_sided"],
+        "start_two_sided": (likelihood_terms.Term.START, *REAL["two_sided"]),
+    }.get(arm, ())
     analysis.series_planes = (
         _without_outlier_stops if arm == "oracle_drop" else REAL["series_planes"]
     )
