@@ -40,7 +40,7 @@ import pandas as pd
 import yaml
 
 from fakirplane import analysis
-from fakirplane.parallel import progress_bar
+from fakirplane.parallel import announce, progress_bar
 from fakirplane.science.law import theta_from_h
 from fakirplane.science.likelihood import contamination as mix_mod
 from fakirplane.science.likelihood import terms as likelihood_terms
@@ -48,6 +48,7 @@ from fakirplane.science.stats import Z95
 from fakirplane.study import estimators
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.replicates import replicate_truth, simulate_replicate
+from fakirplane.words import plural
 
 REPO = Path(__file__).resolve().parents[1]
 ARMS = (
@@ -67,6 +68,9 @@ REAL = {
     "simulate": estimators.simulate_replicate,
     "sigma_floor": likelihood_terms._resolution_floor_deg,
 }
+# CPU seconds of one arm on one replicate of a small design (measured: 60 replicates of
+# small_outliers_cap, 3 arms, about 4 min); tilt_limit's take about 4 times as long.
+SECONDS_PER_FIT = 1.4
 OUTLIERS: dict = {}  # the current replicate's outlying releases: dataset -> {(run, avalanche)}
 
 
@@ -205,6 +209,7 @@ def main() -> None:
         sides(calibration, design, replicates, seed)
         return
     estimators.simulate_replicate = _remembering_simulate
+    announce(args.replicates * len(arms), "fit", SECONDS_PER_FIT)
     frames = []
     with progress_bar(args.replicates, args.design, "replicate") as bar:
         for r in replicates:
@@ -214,7 +219,8 @@ def main() -> None:
             bar.update()
     table = summary(pd.concat(frames, ignore_index=True), args.reference)
     print(table.to_string(index=False, float_format=lambda v: f"{v:+.4f}"))
-    print(f"{args.replicates} replicates from {args.first}; 95 % intervals (z = {Z95:.3f})")
+    counted = plural(args.replicates, "replicate", in_words=False)
+    print(f"{counted} from {args.first}; 95 % intervals (z = {Z95:.3f})")
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ def test_a_long_loop_announces_its_duration_from_its_cost_per_unit():
 # The benchmarks that loop over replicates or conditions for more than a few seconds.
 LONG_BENCHMARKS = (
     "contamination_choice", "detection_family", "detection_lag_qc", "few_planes_coverage",
-    "influence_thresholds", "mass_error_sources",
+    "influence_thresholds", "mass_error_sources", "outlier_stop_bias",
 )  # fmt: skip
 
 
