@@ -5,11 +5,11 @@ a vibration (its start point below the starting curve), a layer let out early th
 completely at a low angle or lost only its top (its stop point off the stopping curve).  In the
 terms' own orientation (``likelihood_terms.Design.differences``: data minus model for a start,
 model minus data for a stop, angle minus theta2 for a drained layer) an early trigger and a
-drained layer are always negative.  A stop point of a layer let out early is not: it lies at the
-early angle with whatever part of the layer stayed, thicker than the stopping curve there (above
-it, negative) when little flowed, thinner (below it, positive) when the early angle lies below
-the stopping curve at the thickness left; on the bench's cap-only outliers 70 % of their stop
-points lie below the curve, 38 % by more than 3 sigma (docs/uncertainty.md).  So each point of a
+drained layer are always negative.  A stop point of a layer let out early that kept part of
+itself is not: it lies at the early angle with whatever part of the layer stayed, a thickness
+the stopping curve does not set, so above the curve or below it (positive: an angle lower than
+the curve's at the thickness left); on the bench's cap-only outliers 70 % of their stop points
+lie below the curve, 38 % by more than 3 sigma (docs/uncertainty.md).  So each point of a
 curve is, with probability 1 - share, the curve's own (the series' terms: Gaussian angle scatter
 sigma, the release's truncation, the drained layer's probability) and, with probability share,
 contaminated: the curve's scatter less an exponential offset of mean ``mean_deg`` (a start
