@@ -68,8 +68,8 @@ REAL = {
     "simulate": estimators.simulate_replicate,
     "sigma_floor": likelihood_terms._resolution_floor_deg,
 }
-# CPU seconds of one arm on one replicate of a small design (measured: 60 replicates of
-# small_outliers_cap, 3 arms, about 4 min); tilt_limit's take about 4 times as long.
+# Seconds of one arm on one replicate of a small design (measured on the wall clock: 60
+# replicates of small_outliers_cap, 3 arms, about 4 min); tilt_limit's take about twice as long.
 SECONDS_PER_FIT = 1.4
 OUTLIERS: dict = {}  # the current replicate's outlying releases: dataset -> {(run, avalanche)}
 
