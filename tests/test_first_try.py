@@ -304,7 +304,7 @@ def test_readme_ci_section_passes_the_projects_own_validation_file(newcomer):
         text=True,
     )
     if printed.returncode == 0:
-        words = " ".join(printed.stdout.split())
+        words = " ".join(printed.stdout.replace("\u2019", "'").split())  # TeX's apostrophe
         assert "of the project's own validation file (config/validation.yaml)" in words
         assert "8 lie within their tolerance" in words
         for paper_only in ("published values", "in the original work", "published collapse"):
