@@ -196,3 +196,40 @@ def test_scripts_and_benchmarks_read_yaml_with_the_package_loader():
     sources = python_sources(package=False)
     found = matching_lines(DIRECT_YAML_LOAD, sources)
     assert len(sources) > 20 and not found, found
+
+
+# What a reader takes in at once: a module of at most 600 lines, a function of at most 100.
+MAX_MODULE_LINES = 600
+MAX_FUNCTION_LINES = 100
+
+
+def oversized(sources: list[Path], root: Path = REPO) -> list[str]:
+    """Every module over MAX_MODULE_LINES and every function over MAX_FUNCTION_LINES (its
+    decorators, signature and body), as path[:line name] (n lines)."""
+    import ast
+
+    found = []
+    for path in sources:
+        text = path.read_text(encoding="utf-8")
+        name = path.relative_to(root)
+        if text.count("\n") > MAX_MODULE_LINES:
+            found.append(f"{name} ({text.count(chr(10))} lines)")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                length = node.end_lineno - first + 1
+                if length > MAX_FUNCTION_LINES:
+                    found.append(f"{name}:{node.lineno} {node.name} ({length} lines)")
+    return found
+
+
+def test_no_module_or_function_is_longer_than_a_reader_takes_in(tmp_path):
+    sample = tmp_path / "sample.py"
+    body = "".join(f"    x{i} = {i}\n" for i in range(MAX_FUNCTION_LINES))
+    sample.write_text(f"def short():\n    pass\n\n\ndef long():\n{body}", encoding="utf-8")
+    assert oversized([sample], tmp_path) == [f"sample.py:5 long ({MAX_FUNCTION_LINES + 1} lines)"]
+    sample.write_text("x = 1\n" * (MAX_MODULE_LINES + 1), encoding="utf-8")
+    assert oversized([sample], tmp_path) == [f"sample.py ({MAX_MODULE_LINES + 1} lines)"]
+    sources = python_sources()
+    found = oversized(sources)
+    assert len(sources) > 100 and not found, found

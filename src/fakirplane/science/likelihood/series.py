@@ -326,6 +326,21 @@ def _check_series(planes: list[PlaneData]) -> None:
         )
 
 
+def _first_sigma(design: Design, v: np.ndarray) -> np.ndarray:
+    """Each noise level's first guess: its exact terms' rms difference at the starting values,
+    not below the angle reading's floor."""
+    d0 = design.differences(v)[0]
+    return np.array(
+        [
+            max(
+                float(np.sqrt(np.mean(d0[design.exact & (design.sigma_group == gi)] ** 2))),
+                design.resolution_floor[gi],
+            )
+            for gi in range(len(design.sigma_keys))
+        ]
+    )
+
+
 def fit_series_ml(
     planes: list[PlaneData],
     law: str = "hyperbolic",
@@ -355,17 +370,7 @@ def fit_series_ml(
     v = starts(design, law)
     lo, hi = bounds(design)
     v = np.clip(v, lo + 1e-9, hi - 1e-9)
-    # sigma's first guess: the exact terms' rms difference at the starting values.
-    d0 = design.differences(v)[0]
-    sigma = np.array(
-        [
-            max(
-                float(np.sqrt(np.mean(d0[design.exact & (design.sigma_group == gi)] ** 2))),
-                design.resolution_floor[gi],
-            )
-            for gi in range(len(design.sigma_keys))
-        ]
-    )
+    sigma = _first_sigma(design, v)
     mixture = mix_mod.start_mixture(design, v, sigma) if contamination else None
     estimate_s = bool(design.estimated_runs.any())
     s_est, s_ci, s_at_bound = (PACKING_REL_SD_START, (math.nan, math.nan), False)
