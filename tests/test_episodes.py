@@ -207,3 +207,45 @@ def test_a_restart_in_a_tail_is_cut_where_the_rate_rises_again():
     assert restarts == 12
     assert sum(found) <= 3, found
     assert missed_without >= 10, missed_without
+
+
+def _settling_trace(seed, small_g=None):
+    """A 30 g flow at 20 s (a gamma front, 2 % stragglers creeping in after it), optionally a
+    small avalanche of ``small_g`` from 26 s, inside the flow's settling; 0.08 g white noise."""
+    from scipy.stats import gamma
+
+    t = np.arange(0.0, 60.0, 0.1)
+    m = 5.0 + 29.4 * gamma.cdf(t - 20.0, 3, scale=0.5)
+    m += 0.6 * np.where(t > 23.0, 1.0 - np.exp(-(t - 23.0) / 1.5), 0.0)
+    if small_g:
+        m += small_g * gamma.cdf(t - 26.0, 3, scale=1.0)
+    m = np.round(m + np.random.default_rng(seed).normal(0.0, 0.08, len(t)), 2)
+    return t, np.linspace(10.0, 16.0, len(t)), m
+
+
+# seed 3's episode runs on into the small avalanche (its rate stays up): nothing to search
+@pytest.mark.parametrize("seed", range(3))
+def test_the_settling_search_sees_a_step_but_not_the_creep(seed):
+    """The settling search finds the 1.2 g avalanche that starts in the flow's settling
+    (within 2 s after its onset) and nothing in the same settling without it: the stragglers'
+    creep is not taken for a step.  With the search on, the trace without it keeps its one
+    avalanche."""
+    from fakirplane.science.detection.detector import _running_median, noise_sd
+    from fakirplane.science.detection.episodes import flow_episodes, rate_noise_sd, smoothed_rate
+    from fakirplane.science.detection.settling import settling_steps
+
+    s = EpisodeSettings(settling_step_sd=5)
+    found = []
+    for small_g in (None, 1.2):
+        t, angle, m = _settling_trace(seed, small_g)
+        despiked = _running_median(m, 5)
+        rate = smoothed_rate(despiked, 0.1, s.smooth_s)
+        rate_sd = rate_noise_sd(rate, 0.01 / np.sqrt(6.0))
+        episodes = flow_episodes(rate, s.enter_sd * rate_sd, s.leave_sd * rate_sd, 10)
+        assert len(episodes) == 1 and t[episodes[0][1]] < 26.0, episodes
+        steps = settling_steps(despiked, episodes, noise_sd(m, 0.01), s, 10.0, 5)
+        found.append([float(t[p]) for p in steps])
+    assert found[0] == [], found
+    assert len(found[1]) == 1 and 26.0 <= found[1][0] <= 28.0, found
+    t, angle, m = _settling_trace(seed)
+    assert len(detect_run_episodes(t, angle, m, s, resolution_g=0.01).events) == 1

@@ -63,6 +63,7 @@ from .detector import (
     noise_sd,
     settings_problems,
 )
+from .settling import settling_steps
 
 # A mass read from two plateau lines' end values (each 2 sigma / sqrt(n) for white noise)
 # against the step of two windows' means (sigma sqrt(2 / n)): twice as wide.  Used only where
@@ -82,6 +83,7 @@ _MAY_BE_ZERO = {
     "lag_s",
     "restart_rise_sd",
     "restart_tail_ratio",
+    "settling_step_sd",
 }
 # A plateau with fewer samples than this is not read by a line of its own: a line and its
 # residual sd (ddof 2) from fewer would be mostly noise.
@@ -104,6 +106,7 @@ class EpisodeSettings:
     restart_tail_ratio: float = 0.3
     step_window_s: float = 3.0
     step_threshold_sd: float = 8.0
+    settling_step_sd: float = 0.0
     min_step_g: float = 0.05
     min_mass_sd: float = 4.0
     settling_s: float = 3.0
@@ -231,8 +234,13 @@ def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) ->
         peaks = _step_peaks(m, busy, blind, width, sigma, s)
         found += [p for p in peaks if all(abs(p - q) >= full for q in found)]
         blind = ~busy  # the next, shorter window looks only where this one could not
-    found.sort()
-    return [[max(0, p - full // 2), min(n, p + full // 2)] for p in found]
+    steps = [[max(0, p - full // 2), min(n, p + full // 2)] for p in found]
+    steps += [
+        [p, min(n, p + full // 2), "settling"]
+        for p in settling_steps(m, episodes, sigma, s, per_s, MIN_PLATEAU_SAMPLES)
+        if all(abs(p - q) >= full for q in found)
+    ]
+    return sorted(steps)
 
 
 def _step_peaks(m, busy, seen, width: int, sigma: float, s: EpisodeSettings) -> list[int]:
@@ -323,7 +331,7 @@ def null_read_sd(t, m, busy, n: int, gap: int, sigma: float) -> float | None:
     return max(spread, 2.0 * sigma * math.sqrt(2.0 / n))
 
 
-def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: float):
+def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: float, settling=()):
     """Per event, the line of the reading just before it and whether that was a settled
     plateau: its last ``level_window_s``, from ``settling_s`` after the previous event's end;
     else (the event came before the previous flow had settled, as the second of a split
@@ -338,6 +346,11 @@ def _baselines(t, m, rate, events, s: EpisodeSettings, per_s: float, sigma: floa
         if lo - begin >= MIN_PLATEAU_SAMPLES:
             a = max(begin, lo - level_n)
             out.append((_line(t[a:lo], m[a:lo]), True))
+            continue
+        if k in settling and lo - events[k - 1][1] >= MIN_PLATEAU_SAMPLES:
+            # a step in the settling: the reading from the flow's end up to it, as found
+            a = events[k - 1][1]
+            out.append((_line(t[a:lo], m[a:lo]), False))
             continue
         peak = lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo
         rising = np.nonzero(rate[lo : peak + 1] > rate[lo] + 0.2 * (rate[peak] - rate[lo]))[0]
@@ -492,8 +505,9 @@ def detect_run_episodes(
         events += parts
         flags += [{"split"} if len(parts) > 1 else set() for _ in parts]
     for step in _small_steps(m, episodes, sigma, s, per_s):
-        events.append(step)
-        flags.append({"small"})
+        events.append(step[:2])
+        # "settling" (not written): found in a flow's settling, read from that flow's end
+        flags.append({"small", *step[2:]})
     order = np.argsort([e[0] for e in events], kind="stable")
     events = [events[i] for i in order]
     flags = [flags[i] for i in order]
@@ -512,7 +526,8 @@ def detect_run_episodes(
     exist_sd = EXIST_WANDER_FACTOR * null_step_sd(m, busy, level_n, sigma)
     while True:
         peaks = [lo + int(np.argmax(rate[lo:hi])) if hi > lo else lo for lo, hi in events]
-        baselines = _baselines(t, m, rate, events, s, per_s, sigma)
+        settling = {k for k, f in enumerate(flags) if "settling" in f}
+        baselines = _baselines(t, m, rate, events, s, per_s, sigma, settling)
         onsets = [
             _onset(t, m, lo, peak, line, sigma, s)
             for (lo, _), peak, (line, _) in zip(events, peaks, baselines, strict=True)
