@@ -209,43 +209,78 @@ def test_a_restart_in_a_tail_is_cut_where_the_rate_rises_again():
     assert missed_without >= 10, missed_without
 
 
-def _settling_trace(seed, small_g=None):
-    """A 30 g flow at 20 s (a gamma front, 2 % stragglers creeping in after it), optionally a
-    small avalanche of ``small_g`` from 26 s, inside the flow's settling; 0.08 g white noise."""
+def _noisy_family_run(dataset: str, run: int):
+    """One run of a bundled bench dataset recorded as traces on the family's noisy balance
+    (the trade's condition ``family_noisy_s1``): (time, angle, mass, truth, resolution)."""
+    from pathlib import Path
+
+    import yaml
+
+    from fakirplane.bench.files import trace_metadata
+    from fakirplane.bench.traces import simulate_traces
+    from fakirplane.study.detection import _member_options, bench_runs, trace_conditions
+
+    repo = Path(__file__).resolve().parents[1]
+    config = yaml.safe_load((repo / "config/config.yaml").read_text(encoding="utf-8"))
+    condition = trace_conditions(config["study"]["traces"])["family_noisy_s1"]
+    ((_, metadata, events, truth, seed),) = bench_runs(
+        repo / "config/bench/paper.yaml", only={dataset}
+    )
+    options = resolve_trace_options(_member_options(condition["traces"], condition["family"], seed))
+    _, traces, trace_truth = simulate_traces(truth, events, options, seed)
+    meta = trace_metadata(metadata, options)
+    trace = traces[run]
+    columns = [trace[c].to_numpy() for c in ("time_s", "angle_deg", "mass_g")]
+    own = trace_truth[trace_truth["run"] == run].reset_index(drop=True)
+    return columns, own, meta
+
+
+def test_an_avalanche_in_a_settling_is_found_with_the_settling_search():
+    """A 1.1 g avalanche that starts 0.9 s after a flow's episode has ended, on the noisy
+    balance: missed without the settling search, found with it, and nothing else changes in
+    that run."""
+    columns, truth, meta = _noisy_family_run("dg0.75_D2_S7.07", 6)
+    lag = meta["balance_lag_s"]
+    res = meta["balance_resolution_g"]
+    off = detect_run_episodes(*columns, EpisodeSettings(lag_s=lag), resolution_g=res).events
+    s = EpisodeSettings(lag_s=lag, settling_step_sd=5)
+    on = detect_run_episodes(*columns, s, resolution_g=res).events
+    target = int(np.argmin(np.abs(truth["onset_time_s"].to_numpy() - 452.43)))
+    _, false_off, missed_off = match_events(off, truth)
+    pairs, false_on, missed_on = match_events(on, truth)
+    assert target in missed_off and target not in missed_on
+    assert set(missed_on) == set(missed_off) - {target}
+    assert len(false_on) == len(false_off)
+    assert len(on) == len(off) + 1
+
+
+def _settling_trace(seed):
+    """A 30 g flow at 100 s (a gamma front, 2 % stragglers creeping in after it) in a 200 s
+    run, 0.08 g white noise: nothing begins in its settling."""
     from scipy.stats import gamma
 
-    t = np.arange(0.0, 60.0, 0.1)
-    m = 5.0 + 29.4 * gamma.cdf(t - 20.0, 3, scale=0.5)
-    m += 0.6 * np.where(t > 23.0, 1.0 - np.exp(-(t - 23.0) / 1.5), 0.0)
-    if small_g:
-        m += small_g * gamma.cdf(t - 26.0, 3, scale=1.0)
+    t = np.arange(0.0, 200.0, 0.1)
+    m = 5.0 + 29.4 * gamma.cdf(t - 100.0, 3, scale=0.5)
+    m += 0.6 * np.where(t > 103.0, 1.0 - np.exp(-(t - 103.0) / 1.5), 0.0)
     m = np.round(m + np.random.default_rng(seed).normal(0.0, 0.08, len(t)), 2)
-    return t, np.linspace(10.0, 16.0, len(t)), m
+    return t, np.linspace(10.0, 30.0, len(t)), m
 
 
-# seed 3's episode runs on into the small avalanche (its rate stays up): nothing to search
-@pytest.mark.parametrize("seed", range(3))
-def test_the_settling_search_sees_a_step_but_not_the_creep(seed):
-    """The settling search finds the 1.2 g avalanche that starts in the flow's settling
-    (within 2 s after its onset) and nothing in the same settling without it: the stragglers'
-    creep is not taken for a step.  With the search on, the trace without it keeps its one
-    avalanche."""
+@pytest.mark.parametrize("seed", range(6))
+def test_the_settling_search_adds_nothing_where_nothing_starts(seed):
+    """A flow's settling tail (its stragglers' creep, after a gamma front) with no avalanche
+    in it: the settling search finds no step there and the run keeps its one avalanche."""
     from fakirplane.science.detection.detector import _running_median, noise_sd
     from fakirplane.science.detection.episodes import flow_episodes, rate_noise_sd, smoothed_rate
     from fakirplane.science.detection.settling import settling_steps
 
     s = EpisodeSettings(settling_step_sd=5)
-    found = []
-    for small_g in (None, 1.2):
-        t, angle, m = _settling_trace(seed, small_g)
-        despiked = _running_median(m, 5)
-        rate = smoothed_rate(despiked, 0.1, s.smooth_s)
-        rate_sd = rate_noise_sd(rate, 0.01 / np.sqrt(6.0))
-        episodes = flow_episodes(rate, s.enter_sd * rate_sd, s.leave_sd * rate_sd, 10)
-        assert len(episodes) == 1 and t[episodes[0][1]] < 26.0, episodes
-        steps = settling_steps(despiked, episodes, noise_sd(m, 0.01), s, 10.0, 5)
-        found.append([float(t[p]) for p in steps])
-    assert found[0] == [], found
-    assert len(found[1]) == 1 and 26.0 <= found[1][0] <= 28.0, found
     t, angle, m = _settling_trace(seed)
-    assert len(detect_run_episodes(t, angle, m, s, resolution_g=0.01).events) == 1
+    despiked = _running_median(m, 5)
+    rate = smoothed_rate(despiked, 0.1, s.smooth_s)
+    rate_sd = rate_noise_sd(rate, 0.01 / np.sqrt(6.0))
+    episodes = flow_episodes(rate, s.enter_sd * rate_sd, s.leave_sd * rate_sd, 10)
+    assert len(episodes) == 1, episodes
+    assert settling_steps(despiked, episodes, noise_sd(m, 0.01), s, 10.0, 5) == []
+    events = detect_run_episodes(t, angle, m, s, resolution_g=0.01).events
+    assert len(events) == 1, events

@@ -533,10 +533,12 @@ def detect_run_episodes(
             for (lo, _), peak, (line, _) in zip(events, peaks, baselines, strict=True)
         ]
         masses = _masses(t, m, rate, events, onsets, baselines, sigma, level_sd, s, per_s, exist_sd)
+        # a step found in a settling has passed a test against its own statistic's noise on
+        # the trace (its read there, from a short line, is far noisier than the step test)
         weak = [
             k
-            for k, (*_, net, net_sd) in enumerate(masses)
-            if net < max(s.min_step_g, s.min_mass_sd * net_sd)
+            for k, (_, sd, _, net, net_sd) in enumerate(masses)
+            if net < max(s.min_step_g, (2.0 * sd) if k in settling else s.min_mass_sd * net_sd)
         ]
         if not weak:
             break
