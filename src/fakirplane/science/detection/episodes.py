@@ -23,7 +23,8 @@ Per run:
 5. **Small avalanches** whose rate stays in the noise: steps of the rest level (the difference
    of the means over ``step_window_s`` after and before), above ``step_threshold_sd`` and
    ``min_step_g``, away from the episodes (and with half that window where the full one would
-   overlap an episode); marked ``small``.
+   overlap an episode); marked ``small``.  With ``settling_step_sd`` above 0 (off by default),
+   also in an episode's settling, where neither window looks (``settling``).
 6. **Masses.** Each rest plateau's reading, from ``settling_s`` after the previous episode to
    its next one (at most its last ``level_window_s``), is fitted with a line of its own (a
    nonlinear drift is locally straight); an avalanche's mass is the line after it, at its start,
