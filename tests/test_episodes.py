@@ -236,16 +236,16 @@ def _noisy_family_run(dataset: str, run: int):
 
 
 def test_an_avalanche_in_a_settling_is_found_with_the_settling_search():
-    """A 1.1 g avalanche that starts 0.9 s after a flow's episode has ended, on the noisy
-    balance: missed without the settling search, found with it, and nothing else changes in
-    that run."""
-    columns, truth, meta = _noisy_family_run("dg0.75_D2_S7.07", 6)
+    """A 0.68 g avalanche that starts 3.3 s after the flow before it has ended, on the noisy
+    balance, where the step statistic's windows still reach into that flow's settling: missed
+    without the settling search, found with it, and nothing else changes in that run."""
+    columns, truth, meta = _noisy_family_run("dg0.2_bottom", 10)
     lag = meta["balance_lag_s"]
     res = meta["balance_resolution_g"]
     off = detect_run_episodes(*columns, EpisodeSettings(lag_s=lag), resolution_g=res).events
     s = EpisodeSettings(lag_s=lag, settling_step_sd=5)
     on = detect_run_episodes(*columns, s, resolution_g=res).events
-    target = int(np.argmin(np.abs(truth["onset_time_s"].to_numpy() - 452.43)))
+    target = int(np.argmin(np.abs(truth["onset_time_s"].to_numpy() - 479.45)))
     _, false_off, missed_off = match_events(off, truth)
     pairs, false_on, missed_on = match_events(on, truth)
     assert target in missed_off and target not in missed_on

@@ -237,8 +237,8 @@ def _small_steps(m, episodes, sigma: float, s: EpisodeSettings, per_s: float) ->
         blind = ~busy  # the next, shorter window looks only where this one could not
     steps = [[max(0, p - full // 2), min(n, p + full // 2)] for p in found]
     steps += [
-        [p, min(n, p + full // 2), "settling"]
-        for p in settling_steps(m, episodes, sigma, s, per_s, MIN_PLATEAU_SAMPLES)
+        [max(end + MIN_PLATEAU_SAMPLES, p - full // 2), min(n, p + full // 2), "settling"]
+        for p, end in settling_steps(m, episodes, sigma, s, per_s, MIN_PLATEAU_SAMPLES)
         if all(abs(p - q) >= full for q in found)
     ]
     return sorted(steps)

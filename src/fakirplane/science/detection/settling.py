@@ -53,8 +53,9 @@ def _null_levels(m, busy, lengths, after: int, sigma: float):
     return np.array(centre), np.array(spread)
 
 
-def settling_steps(m, episodes, sigma: float, s, per_s: float, min_before: int) -> list[int]:
-    """The samples where a step begins in an episode's settling (one at most per episode):
+def settling_steps(m, episodes, sigma: float, s, per_s: float, min_before: int) -> list:
+    """(sample, its episode's end) where a step begins in an episode's settling (at most one
+    per episode):
     ``m`` the despiked reading, ``episodes`` [start, end) sample ranges, ``s`` the episode
     settings (``settling_step_sd``, ``step_window_s``, ``settling_s``, ``tail_fraction``)."""
     if s.settling_step_sd <= 0:
@@ -82,5 +83,5 @@ def settling_steps(m, episodes, sigma: float, s, per_s: float, min_before: int) 
         best = int(np.argmax(z))
         rise = float(m[min(n - 1, hi)] - m[max(0, lo)])
         if z[best] > s.settling_step_sd and step[best] >= s.tail_fraction * rise:
-            out.append(int(at[best]))
+            out.append((int(at[best]), int(hi)))
     return out
