@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from fakirplane import analysis
 from fakirplane.parallel import announce, progress_bar
+from fakirplane.resources import safe_load
 from fakirplane.science.law import theta_from_h
 from fakirplane.science.likelihood import contamination as mix_mod
 from fakirplane.science.likelihood import terms as likelihood_terms
@@ -48,7 +48,7 @@ from fakirplane.science.stats import Z95
 from fakirplane.study import estimators
 from fakirplane.study.designs import resolve_designs
 from fakirplane.study.replicates import replicate_truth, simulate_replicate
-from fakirplane.words import plural
+from fakirplane.words import noun_for, plural
 
 REPO = Path(__file__).resolve().parents[1]
 ARMS = (
@@ -199,9 +199,10 @@ def main() -> None:
     arms = args.arms.split(",")
     unknown = sorted(set(arms) - set(ARMS))
     if unknown:
-        parser.error(f"unknown arm(s) {', '.join(unknown)}; known: {', '.join(ARMS)}")
-    config = yaml.safe_load((REPO / "config/config.yaml").read_text())
-    calibration = yaml.safe_load((REPO / config["study"]["calibration"]).read_text())
+        what = noun_for(len(unknown), "arm")
+        parser.error(f"unknown {what} {', '.join(unknown)}; known: {', '.join(ARMS)}")
+    config = safe_load((REPO / "config/config.yaml").read_text())
+    calibration = safe_load((REPO / config["study"]["calibration"]).read_text())
     design = resolve_designs(config["study"]["designs"])[args.design]
     seed = config["study"]["seed"]
     replicates = range(args.first, args.first + args.replicates)
