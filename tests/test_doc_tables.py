@@ -7,6 +7,7 @@ import shutil
 
 import pandas as pd
 import pytest
+import yaml
 from conftest import REPO
 
 from fakirplane.report import doc_tables
@@ -174,7 +175,25 @@ def _quotes(study) -> list[str]:
     hksj = "likelihood", "correlated/hksj"
     # the facts the sentences state in words
     assert (theta2_paper["bias"] < 0).all()  # "biased low on every one"
-    assert (reported["bias"].abs() < 2 * reported["bias_se"]).all()  # "below 2 se"
+    # "within 2 se on every design but small_outliers_drained"
+    beyond = reported[reported["bias"].abs() >= 2 * reported["bias_se"]]
+    assert list(beyond["design"]) == ["small_outliers_drained"]
+    (drained,) = beyond.to_dict("records")
+    # the designs whose bench contaminates the logs (early triggers, layers let out early)
+    designs = yaml.safe_load((REPO / "config/config.yaml").read_text(encoding="utf-8"))["study"][
+        "designs"
+    ]
+    contaminated = {
+        name
+        for name, design in designs.items()
+        if {"early_trigger_share", "outlier_share"} & set(design.get("bench") or {})
+    }
+
+    def span(rows, where):
+        values = rows.loc[where.reindex(rows.index, fill_value=False), "efficiency_crlb_mse"]
+        return f"{f2(values.min())}–{f2(values.max())}"
+
+    clean = ~slope["design"].isin(contaminated)
     p, paper = ("profile", "none"), ("two_stage", "none")
     slope_coverage = speed.loc[speed["parameter"] == "collapse_slope", "coverage95"]
     assert (slope_coverage > 0.95).all()  # "over-covered by every method"
@@ -221,12 +240,14 @@ def _quotes(study) -> list[str]:
         f"its relative sd is off by {_signed(4)(packing['bias'])} ± {_f(4)(packing['bias_se'])} "
         f"and its interval covers {f3(packing['coverage95'])} [{f2(packing['coverage95_lo'])}, "
         f"{f2(packing['coverage95_hi'])}] of the {packing['n_estimates']} series",
-        f"CRLB²/MSE is {f2(on_line['efficiency_crlb_mse'].min())}–"
-        f"{f2(on_line['efficiency_crlb_mse'].max())}",
-        f"against {f2(paper_on_line['efficiency_crlb_mse'].min())}–"
-        f"{f2(paper_on_line['efficiency_crlb_mse'].max())} for the paper's procedure",
-        f"below 2 se on every design ({_signed(3)(reported['bias'].min())} to "
-        f"{_signed(3)(reported['bias'].max())})",
+        f"CRLB²/MSE is {span(on_line, clean)} on the clean designs",
+        f"against {span(paper_on_line, clean)} for the paper's procedure, and "
+        f"{span(on_line, ~clean)} on the contaminated ones, against {span(paper_on_line, ~clean)}",
+        "within 2 se on every design but `small_outliers_drained` "
+        f"({_signed(3)(drained['bias'])} ± {_f(3)(drained['bias_se'])}, "
+        f"{_f(2)(drained['bias'] / drained['bias_se'])} se); over all "
+        f"{number_word(reported['design'].nunique())} it is {_signed(3)(reported['bias'].min())} "
+        f"to {_signed(3)(reported['bias'].max())}",
         f"the slope covers {f3(estimator('bundled_independent_conditioned', *hksj))} with it and "
         f"{f3(estimator('bundled_independent', *hksj))} without, the bottom plane's starting θ1 "
         f"{f3(estimator('bundled_independent_conditioned', *hksj, 'theta1_deg', curve='start'))}"
