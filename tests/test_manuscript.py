@@ -671,3 +671,15 @@ def test_a_count_and_its_noun_follow_one_rule():
     values = rendered_values(**newcomer_results())
     assert values["NModelComparisonsWithNoun"] == "1 curve"
     assert values["CollapseNPlanesWithNoun"] == "1 plane"
+
+
+def test_the_studys_replicates_a_design_are_one_count_where_every_design_has_as_many():
+    from types import SimpleNamespace
+
+    def replicates(fewest, most):
+        values = {"estimators_n_replicates": fewest, "estimators_n_replicates_max": most}
+        return macros._replicates_range(SimpleNamespace(study={"values": values}))
+
+    assert replicates(200, 200) == "200"
+    assert replicates(100, 200) == "100 to 200"
+    assert replicates(None, None) is None  # no committed study: the macro prints its missing mark

@@ -166,6 +166,15 @@ def _n_grain_sizes(grains: np.ndarray) -> int:
     return sum(1 for i, g in enumerate(ordered) if i == 0 or not same_grain(ordered[i - 1], g))
 
 
+def _replicates_range(r: Results) -> str | None:
+    """'200', or '100 to 200': the estimator study's replicates a design (None without it)."""
+    values = r.study["values"]
+    fewest, most = values["estimators_n_replicates"], values["estimators_n_replicates_max"]
+    if fewest is None or most is None:
+        return None
+    return f"{fewest:.0f}" if fewest == most else f"{fewest:.0f} to {most:.0f}"
+
+
 def _forest_caveat(r: Results) -> str:
     """The calculator's reasons as sentences (the manuscript goes on with a new one)."""
     reasons = r.scenario.get("extrapolation_reasons") or [
@@ -371,10 +380,8 @@ _ENTRIES = [
           lambda r: np.nanmax(r.sigma("stop"))),
     Macro("estimators_n_designs", "designs of the estimator study", fixed(0),
           lambda r: r.study["values"]["estimators_n_designs"]),
-    Macro("estimators_n_replicates", "fewest bench replicates of a design of the estimator study",
-          fixed(0), lambda r: r.study["values"]["estimators_n_replicates"]),
-    Macro("estimators_n_replicates_max", "most bench replicates of a design of the study",
-          fixed(0), lambda r: r.study["values"]["estimators_n_replicates_max"]),
+    Macro("estimators_replicates", "the study's replicates a design in words: one count where "
+          "every design has as many, else 'fewest to most'", TEXT, _replicates_range),
     *(
         Macro(
             estimator_key(*m),
