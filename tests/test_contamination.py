@@ -3,6 +3,7 @@ two-component mixture per point that survives them (science.likelihood.contamina
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -202,15 +203,16 @@ def test_the_share_stays_bounded_and_finite_at_the_extremes():
     assert finite.size and np.all((finite >= 0) & (finite <= 1))
 
 
+def _points(exact: bool = True, two_sided: bool = False) -> SimpleNamespace:
+    """One point's terms as contaminated_log_density reads them: exact or censored, and its
+    component one-sided (a start) or on both sides (a stop)."""
+    return SimpleNamespace(exact=np.array([exact]), two_sided=np.array([two_sided]))
+
+
 def test_the_contaminated_component_is_a_density_and_its_distribution_function():
     """g integrates to 1 and G is its integral (module doc), far into the early side too."""
 
-    class Exact:
-        exact, two_sided = np.array([True]), np.array([False])
-
-    class Censored:
-        exact, two_sided = np.array([False]), np.array([False])
-
+    Exact, Censored = _points(exact=True), _points(exact=False)
     sigma, mean = 0.35, 1.5
     grid = np.linspace(-40.0, 4.0, 200001)
     g = np.exp(mix.contaminated_log_density(Exact, grid, sigma, mean))
@@ -225,12 +227,7 @@ def test_a_stop_points_contaminated_component_is_a_density_on_both_sides():
     """g2 (a stop point's, module doc) integrates to 1, is symmetric and is half g mirrored in;
     a start point's g is one-sided: next to nothing beyond 4 sigma above its curve."""
 
-    class Stop:
-        exact, two_sided = np.array([True]), np.array([True])
-
-    class Start:
-        exact, two_sided = np.array([True]), np.array([False])
-
+    Stop, Start = _points(two_sided=True), _points()
     sigma, mean = 0.3, 1.5
     grid = np.linspace(-40.0, 40.0, 400001)
     g2 = np.exp(mix.contaminated_log_density(Stop, grid, sigma, mean))
