@@ -246,7 +246,7 @@ def test_bad_arguments():
         fits.fit_bottom(a, h, method="jackknife")
     with pytest.raises(ValueError, match="unknown law"):
         fits.fit_bottom(a, h, law="linear")
-    with pytest.raises(InputError, match="3 start point.s. cannot fit 3 parameter"):
+    with pytest.raises(InputError, match="3 start points cannot fit 3 parameters"):
         fits.fit_bottom(a[:3], h[:3])
 
 

@@ -249,8 +249,8 @@ def test_the_manuscript_quotes_the_committed_estimator_study(built_repo):
         "\\newcommand{\\LikelihoodCollapseSlopeCoverageNineFiveSmallShared}{" + coverage + "}"
         in macros
     )
-    assert "\\newcommand{\\EstimatorsNReplicates}{" + n + "}" in macros
-    assert "\\newcommand{\\EstimatorsNReplicatesMax}{" + n_max + "}" in macros
+    replicates = n if n == n_max else f"{n} to {n_max}"
+    assert "\\newcommand{\\EstimatorsReplicates}{" + replicates + "}" in macros
     # The generated tables of the study, from the same committed rows.
     assert (
         "small shared & reported &" in (built_repo / "results/tex/estimators_table.tex").read_text()

@@ -158,7 +158,7 @@ study:
       runs: calibration
       tau: 0.013
       bench: {release: conditioned}
-      n_replicates: 100
+      n_replicates: 200
     small:
       description: "3 grain sizes, no nails and D = 3 mm at 12 and 24 mm, 7 runs, planes on the line"
       grains: {n: 3, range_mm: [0.3, 1.2]}
