@@ -301,3 +301,10 @@ def test_the_numbers_the_detection_prose_quotes_are_the_committed_trade():
     text = " ".join((REPO / "docs/detection.md").read_text(encoding="utf-8").split())
     missing = [q for q in quotes if q not in text]
     assert not missing, missing
+
+
+def test_a_folder_that_is_not_the_repository_is_named(tmp_path, capsys):
+    assert doc_tables.main(["--check", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"not the repository's root: {tmp_path.resolve()} has no ")
+    assert "docs/uncertainty.md" in err and "fix: run from the repository's root" in err

@@ -439,6 +439,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--root", type=Path, default=Path("."), help="the repository's root")
     args = parser.parse_args(argv)
     benchmarks = args.root / BENCHMARKS
+    missing = [str(p) for p in (*DOCUMENTS, BENCHMARKS) if not (args.root / p).exists()]
+    if missing:
+        print(
+            f"not the repository's root: {args.root.resolve()} has no {', '.join(missing)}\n"
+            "fix: run from the repository's root, or give it with --root",
+            file=sys.stderr,
+        )
+        return 2
     texts = {d: (args.root / d).read_text(encoding="utf-8") for d in DOCUMENTS}
     # every marker that names no block, in every document, before anything is written
     unknown = [
