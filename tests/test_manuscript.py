@@ -479,7 +479,8 @@ def newcomer_results() -> dict:
     per_spacing = [{"nail_spacing_mm": 10.0, "slope_per_mm": 0.066, "slope_ci95": [0.06, 0.072]}]
     collapse = {**base["collapse"], "per_spacing": per_spacing, "n_planes": 1,
                 "scatter_estimated": False, "tau": 0.0, "tau_ci95": None}  # fmt: skip
-    design = {"compares_with_paper": False, "paper_design": False,
+    design = {"validation_table": False, "compares_with_paper": False, "validation_file": None,
+              "paper_design": False,
               "caption_facts": newcomer_context().caption_facts()}  # fmt: skip
     return {
         "fits": fits,

@@ -293,7 +293,8 @@ def stand_in_results() -> dict:
         "forest_results": {"trunks_rocks": forest},
         "settings": {"software_version": "0.1.0", "uncertainty_method": "profile",
                      "alpha": 5.0, "alpha_sd": 1.0,
-                     "design": {"compares_with_paper": True, "paper_design": True,
+                     "design": {"validation_table": True, "compares_with_paper": True,
+                                "validation_file": None, "paper_design": True,
                                 "caption_facts": PAPER_CAPTION_FACTS}},
         "study": {
             "values": {

@@ -317,10 +317,13 @@ def own_validation_file():
     )
 
 
+# Read once a run: both files' bytes are compared.
+OWN_VALIDATION_FILE = own_validation_file()
+
 # results/validation.csv, made only where there is something to compare (domain.compares_with_paper)
 VALIDATION_TABLE = (
     ["results/validation.csv"]
-    if compares_with_paper(FLAGS["validate"], own_validation_file(), CATALOG)
+    if compares_with_paper(FLAGS["validate"], OWN_VALIDATION_FILE, CATALOG)
     else []
 )
 

@@ -38,9 +38,8 @@ rule tables:
             # a validation table is made (domain.compares_with_paper) ...
             "validation_table": bool(VALIDATION_TABLE),
             # ... of the paper's numbers, or of a validation file of the project's own
-            "compares_with_paper": bool(VALIDATION_TABLE)
-            and not own_validation_file(),
-            "validation_file": PUBLISHED_NAME if own_validation_file() else None,
+            "compares_with_paper": bool(VALIDATION_TABLE) and not OWN_VALIDATION_FILE,
+            "validation_file": PUBLISHED_NAME if OWN_VALIDATION_FILE else None,
             "paper_design": datasets_are_the_papers(CATALOG),
             # what the figures draw: the captions are written from it (report.captions)
             "caption_facts": FIGURE_CONTEXT.caption_facts(),

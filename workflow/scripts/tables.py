@@ -50,7 +50,7 @@ def main(snakemake):
             validation,
             compared,
             own_file=snakemake.params.design["validation_file"],
-            own_cite=published.get("cite") if isinstance(published, dict) else None,
+            own_cite=published.get("cite"),
         ),
         "model_comparison_table": tex_tables.render_model_comparison_table(model_comparison),
         "datasets_table": tex_tables.render_datasets_table(tex_tables.dataset_records(datasets)),

@@ -45,13 +45,12 @@ def compares_with_paper(r: Any) -> int:
 def has_validation_table(r: Any) -> int:
     """1 when the run compares its numbers with a validation file: the paper's, or the
     project's own (``validation_file``)."""
-    design = _design(r)
-    return int(bool(design.get("validation_table", design["compares_with_paper"])))
+    return int(bool(_design(r)["validation_table"]))
 
 
 def validation_file(r: Any) -> str:
     """The project's own validation file as the config names it ('' for the paper's numbers)."""
-    return _design(r).get("validation_file") or ""
+    return _design(r)["validation_file"] or ""
 
 
 def paper_design(r: Any) -> int:

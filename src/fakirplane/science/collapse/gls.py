@@ -362,6 +362,11 @@ NOT_FINITE = (
 )
 
 
+def _point_key(row) -> tuple[str, str]:
+    """A collapse point's (dataset, curve), as its table row and the collapse inputs name it."""
+    return str(row["dataset"]), str(row["curve"])
+
+
 def finite_inputs(rows, x, y, cov):
     """The collapse rows (index into x, y, cov; row) whose abscissa, ordinate and covariance
     with every other row taken are finite: a series whose fit diverged gives NaN or infinite
@@ -410,26 +415,20 @@ def collapse_summary_gls(
 
     index = {(str(k[0]), str(k[1])): i for i, k in enumerate(keys)}
     use = points[points["identified"].astype(bool)] if "identified" in points else points
-    rows = [
-        (index[(str(r["dataset"]), str(r["curve"]))], r)
-        for r in use.to_dict("records")
-        if (str(r["dataset"]), str(r["curve"])) in index
-    ]
+    rows = [(index[_point_key(r)], r) for r in use.to_dict("records") if _point_key(r) in index]
     x, y, cov = np.asarray(x, float), np.asarray(y, float), np.asarray(cov, float)
-    offered = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
+    offered = {_point_key(r) for _, r in rows}
     rows = finite_inputs(rows, x, y, cov)
     sel = np.array([i for i, _ in rows], dtype=int)
-    taken = {(str(r["dataset"]), str(r["curve"])) for _, r in rows}
-
-    def why_not(r):
-        if (str(r["dataset"]), str(r["curve"])) in offered:
-            return NOT_FINITE
-        return "the likelihood of its series gave no collapse input for it"
-
+    taken = {_point_key(r) for _, r in rows}
     excluded = excluded_points(
         points,
-        [(str(r["dataset"]), str(r["curve"])) in taken for r in points.to_dict("records")],
-        why_not,
+        [_point_key(r) in taken for r in points.to_dict("records")],
+        lambda r: (
+            NOT_FINITE
+            if _point_key(r) in offered
+            else "the likelihood of its series gave no collapse input for it"
+        ),
     )
 
     def fit(members, abscissa):
